@@ -1,0 +1,66 @@
+//! Speed of whole calibrations (identifiability, the "before" fit and the method), one
+//! core, release build: `cargo bench --bench calibration`.
+
+use cablecal::calib::method::Method;
+use cablecal::calib::pipeline::{Settings, calibrate};
+use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
+use cablecal::calib::split::Split;
+use cablecal::calib::synth::{SynthSpec, synthesize};
+use cablecal::input::parse_csv;
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+const D1: &str = include_str!("../fixtures/robotcali/RobotCali_Sheet1_120pts.csv");
+
+fn bench(c: &mut Criterion) {
+    let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+    let d1 = parse_csv(D1, "D1", 6, "1").unwrap();
+    let mut group = c.benchmark_group("calibrate");
+    group.sample_size(20);
+    for method in [
+        Method::Lm,
+        Method::EkfQibas,
+        Method::Ekf,
+        Method::Qibas,
+        Method::Bas,
+    ] {
+        let settings = Settings {
+            methods: vec![method],
+            ..Settings::default()
+        };
+        group.bench_function(format!("d1_96_train/{}", method.name()), |b| {
+            b.iter(|| black_box(calibrate(&robot, &d1, &settings).unwrap()))
+        });
+    }
+    let all = Settings {
+        methods: Method::ALL.to_vec(),
+        ..Settings::default()
+    };
+    group.bench_function("d1_96_train/all", |b| {
+        b.iter(|| black_box(calibrate(&robot, &d1, &all).unwrap()))
+    });
+
+    let truth = RobotFile::parse(IRB120_TABLE4, "table4").unwrap();
+    let spec = SynthSpec {
+        points: 2000,
+        offsets: vec![0.0, 2.5, -1.5],
+        tool: [0.0, 3.0, 20.0],
+        length_noise_mm: 0.01,
+        joint_noise_deg: 0.001,
+        ..SynthSpec::default()
+    };
+    let sim = synthesize(&truth, &robot, &spec);
+    let lm_all = Settings {
+        split: Split::None,
+        cable_gain: false,
+        ..Settings::default()
+    };
+    group.sample_size(10);
+    group.bench_function("synthetic_2000_all_groups/lm", |b| {
+        b.iter(|| black_box(calibrate(&robot, &sim, &lm_all).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

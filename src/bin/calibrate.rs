@@ -1,0 +1,271 @@
+//! `calibrate`: identify a robot's kinematic parameters from logged joint angles and cable
+//! lengths, compare methods on held-out points, and write the calibrated robot.
+
+use anyhow::{Context, Result};
+use cablecal::calib::method::{Method, PriorSettings};
+use cablecal::calib::params::{Group, ModelKind};
+use cablecal::calib::pipeline::{Settings, calibrate};
+use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
+use cablecal::calib::solve::space::Coordinates;
+use cablecal::calib::split::Split;
+use cablecal::calib::synth::{SynthSpec, synthesize, to_csv};
+use cablecal::input::{Dataset, load_inputs};
+use cablecal::report;
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Calibrate a robot from joint angles and drawstring cable lengths.
+#[derive(Debug, Parser)]
+#[command(version, about, long_about = None)]
+struct Args {
+    /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm).
+    #[arg(required_unless_present = "synthetic")]
+    inputs: Vec<String>,
+    /// Methods: lm, ekf, bas, qibas, ekf-qibas, a comma-separated list, or all.
+    #[arg(long, default_value = "lm")]
+    method: String,
+    /// random, sequential, kfold:K or none.
+    #[arg(long, default_value = "random")]
+    split: String,
+    /// Fraction of points used for training (random and sequential splits).
+    #[arg(long, default_value_t = 0.8)]
+    train_fraction: f64,
+    /// Seed of the split and of the stochastic methods.
+    #[arg(long, default_value_t = 42)]
+    seed: u64,
+    /// Number of seeded random splits (seeds seed, seed+1, ...).
+    #[arg(long, default_value_t = 1)]
+    repeats: usize,
+    /// Parameter groups held at their nominal or configured values: dh, p0, tool, offsets.
+    #[arg(long, value_delimiter = ',')]
+    fix: Vec<String>,
+    /// Nominal robot file (TOML); default: the built-in ABB IRB 120 of the paper's Table I.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Kinematic model: dh (standard DH) or hayati (extra beta on parallel axes).
+    #[arg(long, default_value = "dh")]
+    model: String,
+    /// LM prior toward the nominal DH and tool: "SIGMA_MM,SIGMA_DEG" or "none".
+    #[arg(long, default_value = "50,5")]
+    prior: String,
+    /// Also identify a gain error of the cable sensor (structurally tied to the robot's
+    /// overall scale: useful with --fix dh or with the prior).
+    #[arg(long)]
+    cable_gain: bool,
+    /// Use the inputs' x,y,z (controller FK) plus a DH correction as the position model.
+    #[arg(long)]
+    anchor_xyz: bool,
+    /// EKF passes over the training points (the paper's I1).
+    #[arg(long)]
+    ekf_passes: Option<usize>,
+    /// QIBAS iterations (the paper's T).
+    #[arg(long)]
+    qibas_iterations: Option<usize>,
+    /// BAS iterations.
+    #[arg(long)]
+    bas_iterations: Option<usize>,
+    /// Search coordinates of BAS/QIBAS: whitened (default) or raw.
+    #[arg(long, default_value = "whitened")]
+    coordinates: String,
+    /// Print one JSON object on standard output instead of tables.
+    #[arg(long)]
+    json: bool,
+    /// Write the calibrated robot (first method, first fold) as a robot TOML file.
+    #[arg(long)]
+    output: Option<PathBuf>,
+    /// Write SVG plots into this directory.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Instead of inputs, simulate N points of the built-in cell (true robot: Table IV).
+    #[arg(long, value_name = "N")]
+    synthetic: Option<usize>,
+    /// Cable noise of --synthetic, mm (standard deviation).
+    #[arg(long, default_value_t = 0.01)]
+    noise_mm: f64,
+    /// Joint-angle noise of --synthetic, degrees (standard deviation).
+    #[arg(long, default_value_t = 0.001)]
+    joint_noise_deg: f64,
+    /// Also save the --synthetic points as CSV.
+    #[arg(long)]
+    write_data: Option<PathBuf>,
+}
+
+/// Errors of the user's making (exit code 2) as opposed to failures (exit code 1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct BadInput(String);
+
+fn bad(msg: impl Into<String>) -> anyhow::Error {
+    BadInput(msg.into()).into()
+}
+
+fn settings(args: &Args) -> Result<Settings> {
+    let mut s = Settings {
+        methods: Method::parse_list(&args.method).map_err(bad)?,
+        split: Split::parse(&args.split).map_err(bad)?,
+        train_fraction: args.train_fraction,
+        seed: args.seed,
+        repeats: args.repeats,
+        anchor_xyz: args.anchor_xyz,
+        ..Settings::default()
+    };
+    if !(args.train_fraction > 0.0 && args.train_fraction < 1.0) && s.split != Split::None {
+        return Err(bad(format!(
+            "--train-fraction {} must be in (0, 1)",
+            args.train_fraction
+        )));
+    }
+    if args.repeats == 0 {
+        return Err(bad("--repeats must be at least 1"));
+    }
+    s.model = match args.model.as_str() {
+        "dh" => ModelKind::Dh,
+        "hayati" => ModelKind::Hayati,
+        m => return Err(bad(format!("unknown --model {m:?} (dh or hayati)"))),
+    };
+    s.method.coordinates = match args.coordinates.as_str() {
+        "whitened" => Coordinates::Whitened,
+        "raw" => Coordinates::Raw,
+        c => {
+            return Err(bad(format!(
+                "unknown --coordinates {c:?} (whitened or raw)"
+            )));
+        }
+    };
+    for g in &args.fix {
+        let group = Group::parse(g.trim())
+            .ok_or_else(|| bad(format!("unknown --fix group {g:?} (dh, p0, tool, offsets)")))?;
+        s.fixed.push(group);
+    }
+    s.cable_gain = args.cable_gain;
+    s.method.prior = parse_prior(&args.prior)?;
+    if let Some(p) = args.ekf_passes {
+        s.method.ekf.passes = p;
+    }
+    if let Some(t) = args.qibas_iterations {
+        s.method.qibas.iterations = t;
+    }
+    if let Some(t) = args.bas_iterations {
+        s.method.bas.iterations = t;
+    }
+    Ok(s)
+}
+
+fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
+    if text == "none" {
+        return Ok(None);
+    }
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let parse = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
+    match parts.as_slice() {
+        [mm, deg] => match (parse(mm), parse(deg)) {
+            (Some(sigma_mm), Some(sigma_deg)) => Ok(Some(PriorSettings {
+                sigma_mm,
+                sigma_deg,
+                ..PriorSettings::default()
+            })),
+            _ => Err(bad(format!(
+                "--prior {text:?}: expected two positive numbers or none"
+            ))),
+        },
+        _ => Err(bad(format!(
+            "--prior {text:?}: expected SIGMA_MM,SIGMA_DEG or none"
+        ))),
+    }
+}
+
+fn load(args: &Args, robot: &RobotFile) -> Result<(Dataset, Vec<String>)> {
+    if let Some(n) = args.synthetic {
+        if !args.inputs.is_empty() {
+            return Err(bad("give either inputs or --synthetic, not both"));
+        }
+        let truth =
+            RobotFile::parse(IRB120_TABLE4, "built-in Table IV").map_err(|e| bad(e.to_string()))?;
+        let spec = SynthSpec {
+            points: n,
+            length_noise_mm: args.noise_mm,
+            joint_noise_deg: args.joint_noise_deg,
+            seed: args.seed,
+            ..SynthSpec::default()
+        };
+        let data = synthesize(&truth, robot, &spec);
+        if let Some(path) = &args.write_data {
+            std::fs::write(path, to_csv(&data))
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+        return Ok((data, vec![format!("synthetic:{n}")]));
+    }
+    let joints = robot.joints.len();
+    let data = load_inputs(&args.inputs, joints).map_err(|e| bad(e.to_string()))?;
+    Ok((data, args.inputs.clone()))
+}
+
+fn run(args: &Args) -> Result<()> {
+    let settings = settings(args)?;
+    let robot = match &args.robot {
+        Some(p) => RobotFile::load(p).map_err(|e| bad(e.to_string()))?,
+        None => RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")
+            .map_err(|e| bad(e.to_string()))?,
+    };
+    let (data, inputs) = load(args, &robot)?;
+    let cal = calibrate(&robot, &data, &settings).map_err(|e| bad(e.to_string()))?;
+    let summary = report::summarise(&cal);
+    for w in report::warnings(&cal) {
+        eprintln!("calibrate: warning: {w}");
+    }
+    if args.json {
+        let doc = report::to_json(&cal, &inputs, &data.sessions, &args.split);
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        let first = &cal.folds[0];
+        print!(
+            "{}",
+            report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
+        );
+        print!("{}", report::metrics_table(&summary, cal.folds.len()));
+        print!("{}", report::timing_table(&summary));
+        for run in &first.runs {
+            let title = format!("Calibrated parameters, {} (first fold)", run.method.name());
+            print!("{}", report::dh_table(&cal.layout, &run.x, &title));
+        }
+    }
+    if let Some(path) = &args.output {
+        let run = &cal.folds[0].runs[0];
+        let name = format!("{} calibrated by {}", robot.name, run.method.name());
+        let file = cal.layout.robot_file(&run.x, &robot, &name);
+        let comment = format!(
+            "Calibrated robot written by calibrate {} from {}\nmethod {}, {} points",
+            env!("CARGO_PKG_VERSION"),
+            inputs.join(", "),
+            run.method.name(),
+            cal.folds[0].train.len()
+        );
+        std::fs::write(path, file.to_toml(&comment))
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    if let Some(dir) = &args.report {
+        let files = report::write_report(&cal, dir).map_err(anyhow::Error::msg)?;
+        if !args.json {
+            for f in files {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("calibrate: error: {e:#}");
+            if e.downcast_ref::<BadInput>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

@@ -1,0 +1,314 @@
+//! The identified parameter vector: what each entry means, its group, its unit, and how it
+//! maps to and from a robot file.
+//!
+//! Order: for each link alpha, a, d, theta (and beta for Hayati links); then the cable
+//! anchor P0 (x, y, z), the tool point (x, y, z) and one cable offset per session.
+//! Internal units: millimetres and radians.
+
+use super::kinematics::{LINK_PARAMS, Link};
+use super::robot::{CableSpec, JointSpec, RobotFile};
+use nalgebra::Vector3;
+
+/// Which kinematic parametrisation is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// Standard DH, 4 parameters per link (paper, equation 1).
+    Dh,
+    /// Standard DH plus a Hayati beta (rotation about y) on every link whose nominal twist is
+    /// zero (parallel consecutive joint axes); that link's d is held at its nominal value.
+    Hayati,
+}
+
+/// Parameter groups that `--fix` can pin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Group {
+    Dh,
+    P0,
+    Tool,
+    Offsets,
+    /// The cable sensor's gain error (measured = (1 + gain) * true + offset).
+    Gain,
+}
+
+impl Group {
+    pub fn parse(s: &str) -> Option<Group> {
+        match s {
+            "dh" => Some(Group::Dh),
+            "p0" => Some(Group::P0),
+            "tool" => Some(Group::Tool),
+            "offsets" => Some(Group::Offsets),
+            "gain" => Some(Group::Gain),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Group::Dh => "dh",
+            Group::P0 => "p0",
+            Group::Tool => "tool",
+            Group::Offsets => "offsets",
+            Group::Gain => "gain",
+        }
+    }
+}
+
+/// What one entry of the parameter vector is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Link parameter: link index, and 0..5 for alpha, a, d, theta, beta.
+    Link(usize, usize),
+    Anchor(usize),
+    Tool(usize),
+    Offset(usize),
+    Gain,
+}
+
+/// Description of one parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamInfo {
+    pub kind: Kind,
+    pub group: Group,
+    pub is_angle: bool,
+    pub name: String,
+    /// False when the model itself holds the parameter (a Hayati link's d, any beta in DH).
+    pub modelled: bool,
+}
+
+/// Layout of the full parameter vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    pub model: ModelKind,
+    pub links: usize,
+    pub sessions: usize,
+    pub params: Vec<ParamInfo>,
+    /// Index in `params` of each link parameter (`links * LINK_PARAMS`).
+    link_index: Vec<usize>,
+    anchor0: usize,
+    tool0: usize,
+    offset0: usize,
+    gain: usize,
+}
+
+const LINK_NAMES: [&str; LINK_PARAMS] = ["alpha", "a", "d", "theta", "beta"];
+
+impl Layout {
+    /// Builds the layout for a robot with nominal links `nominal` and `sessions` sessions.
+    pub fn new(model: ModelKind, nominal: &[Link], sessions: usize) -> Self {
+        let n = nominal.len();
+        let mut params = Vec::new();
+        let mut link_index = Vec::with_capacity(n * LINK_PARAMS);
+        for (i, link) in nominal.iter().enumerate() {
+            let hayati = model == ModelKind::Hayati && i + 1 < n && link.alpha.abs() < 1e-9;
+            for (k, name) in LINK_NAMES.iter().enumerate() {
+                let modelled = match k {
+                    2 => !hayati,
+                    4 => hayati,
+                    _ => true,
+                };
+                link_index.push(params.len());
+                params.push(ParamInfo {
+                    kind: Kind::Link(i, k),
+                    group: Group::Dh,
+                    is_angle: k == 0 || k >= 3,
+                    name: format!("{name}{}", i + 1),
+                    modelled,
+                });
+            }
+        }
+        let anchor0 = params.len();
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            params.push(ParamInfo {
+                kind: Kind::Anchor(k),
+                group: Group::P0,
+                is_angle: false,
+                name: format!("p0_{axis}"),
+                modelled: true,
+            });
+        }
+        let tool0 = params.len();
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            params.push(ParamInfo {
+                kind: Kind::Tool(k),
+                group: Group::Tool,
+                is_angle: false,
+                name: format!("tool_{axis}"),
+                modelled: true,
+            });
+        }
+        let offset0 = params.len();
+        for s in 0..sessions {
+            params.push(ParamInfo {
+                kind: Kind::Offset(s),
+                group: Group::Offsets,
+                is_angle: false,
+                name: format!("offset_s{s}"),
+                modelled: true,
+            });
+        }
+        let gain = params.len();
+        params.push(ParamInfo {
+            kind: Kind::Gain,
+            group: Group::Gain,
+            is_angle: false,
+            name: "cable_gain".into(),
+            modelled: true,
+        });
+        Layout {
+            model,
+            links: n,
+            sessions,
+            params,
+            link_index,
+            anchor0,
+            tool0,
+            offset0,
+            gain,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.params.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.params.is_empty()
+    }
+
+    /// Index of link parameter `k` (alpha, a, d, theta, beta) of link `i`.
+    pub fn link_param(&self, i: usize, k: usize) -> usize {
+        self.link_index[LINK_PARAMS * i + k]
+    }
+
+    pub fn anchor_index(&self) -> usize {
+        self.anchor0
+    }
+
+    pub fn tool_index(&self) -> usize {
+        self.tool0
+    }
+
+    pub fn offset_index(&self, session: usize) -> usize {
+        self.offset0 + session
+    }
+
+    /// Index of the cable gain error (dimensionless).
+    pub fn gain_index(&self) -> usize {
+        self.gain
+    }
+
+    /// The links described by a full parameter vector.
+    pub fn links_from(&self, x: &[f64], out: &mut Vec<Link>) {
+        out.clear();
+        for i in 0..self.links {
+            let v = |k| x[self.link_param(i, k)];
+            out.push(Link {
+                alpha: v(0),
+                a: v(1),
+                d: v(2),
+                theta: v(3),
+                beta: v(4),
+            });
+        }
+    }
+
+    pub fn anchor(&self, x: &[f64]) -> Vector3<f64> {
+        Vector3::new(x[self.anchor0], x[self.anchor0 + 1], x[self.anchor0 + 2])
+    }
+
+    pub fn tool(&self, x: &[f64]) -> Vector3<f64> {
+        Vector3::new(x[self.tool0], x[self.tool0 + 1], x[self.tool0 + 2])
+    }
+
+    /// Full parameter vector from a robot file, an anchor and per-session offsets.
+    pub fn vector_from(
+        &self,
+        robot: &RobotFile,
+        anchor: Vector3<f64>,
+        offsets: &[f64],
+    ) -> Vec<f64> {
+        let mut x = vec![0.0; self.len()];
+        for (i, j) in robot.joints.iter().enumerate() {
+            let r = j.alpha_deg.to_radians();
+            x[self.link_param(i, 0)] = r;
+            x[self.link_param(i, 1)] = j.a_mm;
+            x[self.link_param(i, 2)] = j.d_mm;
+            x[self.link_param(i, 3)] = j.theta_deg.to_radians();
+            x[self.link_param(i, 4)] = j.beta_deg.to_radians();
+        }
+        for k in 0..3 {
+            x[self.anchor0 + k] = anchor[k];
+            x[self.tool0 + k] = robot.cable.tool_mm[k];
+        }
+        for s in 0..self.sessions {
+            x[self.offset0 + s] = offsets.get(s).copied().unwrap_or(0.0);
+        }
+        x
+    }
+
+    /// Robot file carrying the parameters of `x` (joint limits and name from `template`).
+    pub fn robot_file(&self, x: &[f64], template: &RobotFile, name: &str) -> RobotFile {
+        let joints = template
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| JointSpec {
+                alpha_deg: x[self.link_param(i, 0)].to_degrees(),
+                a_mm: x[self.link_param(i, 1)],
+                d_mm: x[self.link_param(i, 2)],
+                theta_deg: x[self.link_param(i, 3)].to_degrees(),
+                beta_deg: x[self.link_param(i, 4)].to_degrees(),
+                min_deg: j.min_deg,
+                max_deg: j.max_deg,
+            })
+            .collect();
+        let a = self.anchor(x);
+        let t = self.tool(x);
+        RobotFile {
+            name: name.to_string(),
+            joints,
+            cable: CableSpec {
+                tool_mm: [t.x, t.y, t.z],
+                anchor_mm: Some([a.x, a.y, a.z]),
+                offsets_mm: (0..self.sessions).map(|s| x[self.offset0 + s]).collect(),
+            },
+        }
+    }
+
+    /// Value of parameter `j` in display units (degrees or millimetres).
+    pub fn display_value(&self, j: usize, x: &[f64]) -> f64 {
+        if self.params[j].is_angle {
+            x[j].to_degrees()
+        } else if self.params[j].group == Group::Gain {
+            x[j] * 1e6
+        } else {
+            x[j]
+        }
+    }
+
+    /// Display unit of parameter `j`.
+    pub fn unit(&self, j: usize) -> &'static str {
+        if self.params[j].is_angle {
+            "deg"
+        } else if self.params[j].group == Group::Gain {
+            "ppm"
+        } else {
+            "mm"
+        }
+    }
+}
+
+/// Links of a robot file in internal units.
+pub fn links_of(robot: &RobotFile) -> Vec<Link> {
+    robot
+        .joints
+        .iter()
+        .map(|j| Link {
+            alpha: j.alpha_deg.to_radians(),
+            a: j.a_mm,
+            d: j.d_mm,
+            theta: j.theta_deg.to_radians(),
+            beta: j.beta_deg.to_radians(),
+        })
+        .collect()
+}

@@ -1,0 +1,276 @@
+//! The cable-length measurement model and its analytic Jacobian.
+//!
+//! For point i in session s: `r_i = (1 + g) |T(q_i) * tool + a_i - P0| + c_s - L_i`, where `a_i` is
+//! zero except in the xyz-anchored variant, g the sensor's gain error (held at zero unless
+//! freed), where it is the controller's flange position
+//! minus the nominal model's (so the model becomes "controller FK + correction").
+
+use super::kinematics::{
+    JointTrig, LINK_PARAMS, Link, LinkTrig, MAX_LINKS, flange_pose, flange_pose_trig,
+    tool_point_with_derivatives_trig,
+};
+use super::params::Layout;
+use crate::input::Point;
+use nalgebra::{DMatrix, Vector3};
+
+/// Residuals of a dataset under a parameter layout.
+#[derive(Debug, Clone)]
+pub struct CableModel<'a> {
+    pub layout: &'a Layout,
+    pub points: &'a [Point],
+    /// Per-point additive position correction (xyz-anchored variant), or empty.
+    anchoring: Vec<Vector3<f64>>,
+    /// Cosine and sine of every joint angle, `joints` per point.
+    trig: Vec<JointTrig>,
+    joints: usize,
+}
+
+fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
+    let joints = points.first().map_or(0, |p| p.q.len());
+    let trig = points
+        .iter()
+        .flat_map(|p| p.q.iter().map(|v| (v.cos(), v.sin())))
+        .collect();
+    (trig, joints)
+}
+
+impl<'a> CableModel<'a> {
+    pub fn new(layout: &'a Layout, points: &'a [Point]) -> Self {
+        let (trig, joints) = joint_trig_of(points);
+        CableModel {
+            layout,
+            points,
+            anchoring: Vec::new(),
+            trig,
+            joints,
+        }
+    }
+
+    /// The xyz-anchored variant: positions are the recorded x, y, z plus the change of the
+    /// flange position between `nominal` and the current parameters. Points without x, y, z
+    /// are refused by the caller before this is built.
+    pub fn anchored(layout: &'a Layout, points: &'a [Point], nominal: &[Link]) -> Self {
+        let anchoring = points
+            .iter()
+            .map(|p| {
+                let xyz = p.xyz.unwrap_or([0.0; 3]);
+                Vector3::new(xyz[0], xyz[1], xyz[2]) - flange_pose(nominal, &p.q).origin
+            })
+            .collect();
+        let (trig, joints) = joint_trig_of(points);
+        CableModel {
+            layout,
+            points,
+            anchoring,
+            trig,
+            joints,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    fn correction(&self, i: usize) -> Vector3<f64> {
+        self.anchoring
+            .get(i)
+            .copied()
+            .unwrap_or_else(Vector3::zeros)
+    }
+
+    fn point_trig(&self, i: usize) -> &[JointTrig] {
+        &self.trig[i * self.joints..(i + 1) * self.joints]
+    }
+
+    fn link_trig(&self, x: &[f64]) -> ([LinkTrig; MAX_LINKS], usize) {
+        let layout = self.layout;
+        let n = layout.links.min(MAX_LINKS);
+        let mut out = [LinkTrig::default(); MAX_LINKS];
+        for (l, t) in out.iter_mut().enumerate().take(n) {
+            let v = |k| x[layout.link_param(l, k)];
+            *t = LinkTrig::of(&Link {
+                alpha: v(0),
+                a: v(1),
+                d: v(2),
+                theta: v(3),
+                beta: v(4),
+            });
+        }
+        (out, n)
+    }
+
+    /// Residuals (model minus measurement, mm) into `out`.
+    pub fn residuals(&self, x: &[f64], out: &mut [f64]) {
+        let (links, n) = self.link_trig(x);
+        let anchor = self.layout.anchor(x);
+        let tool = self.layout.tool(x);
+        let gain = 1.0 + x[self.layout.gain_index()];
+        for (i, (p, r)) in self.points.iter().zip(out.iter_mut()).enumerate() {
+            let pos = flange_pose_trig(&links[..n], self.point_trig(i)).transform(&tool)
+                + self.correction(i);
+            let offset = x[self.layout.offset_index(p.session)];
+            *r = gain * (pos - anchor).norm() + offset - p.length;
+        }
+    }
+
+    /// Residual vector as a new allocation.
+    pub fn residual_vec(&self, x: &[f64]) -> Vec<f64> {
+        let mut r = vec![0.0; self.len()];
+        self.residuals(x, &mut r);
+        r
+    }
+
+    /// Mean squared residual (the paper's objective, equation 5), mm².
+    pub fn cost(&self, x: &[f64]) -> f64 {
+        if self.points.is_empty() {
+            return 0.0;
+        }
+        let (links, n) = self.link_trig(x);
+        let anchor = self.layout.anchor(x);
+        let tool = self.layout.tool(x);
+        let gain = 1.0 + x[self.layout.gain_index()];
+        let mut sum = 0.0;
+        for (i, p) in self.points.iter().enumerate() {
+            let pos = flange_pose_trig(&links[..n], self.point_trig(i)).transform(&tool)
+                + self.correction(i);
+            let r =
+                gain * (pos - anchor).norm() + x[self.layout.offset_index(p.session)] - p.length;
+            sum += r * r;
+        }
+        sum / self.points.len() as f64
+    }
+
+    /// Residuals and the Jacobian with respect to the parameters `cols` (full-vector
+    /// indices), each column multiplied by `scale[k]`. `jac` is resized to N x cols.len().
+    pub fn jacobian(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+        jac: &mut DMatrix<f64>,
+    ) {
+        let n = self.len();
+        if jac.nrows() != n || jac.ncols() != cols.len() {
+            *jac = DMatrix::zeros(n, cols.len());
+        }
+        let mut row = vec![0.0; self.layout.len()];
+        let (links, n_links) = self.link_trig(x);
+        for i in 0..n {
+            residuals[i] = self.gradient_with(&links[..n_links], x, i, &mut row);
+            for (k, &c) in cols.iter().enumerate() {
+                jac[(i, k)] = row[c] * scale[k];
+            }
+        }
+    }
+
+    /// Residual of point `i` and its gradient with respect to every parameter.
+    pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+        let (links, n_links) = self.link_trig(x);
+        self.gradient_with(&links[..n_links], x, i, grad)
+    }
+
+    fn gradient_with(&self, links: &[LinkTrig], x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+        let layout = self.layout;
+        let n_links = links.len();
+        let p = &self.points[i];
+        let tool = layout.tool(x);
+        let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
+        let (pos, pose) =
+            tool_point_with_derivatives_trig(links, self.point_trig(i), &tool, &mut d_point);
+        let diff = pos + self.correction(i) - layout.anchor(x);
+        let dist = diff.norm();
+        let gain = 1.0 + x[layout.gain_index()];
+        let u = if dist > 0.0 {
+            diff * (gain / dist)
+        } else {
+            Vector3::zeros()
+        };
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        for l in 0..n_links {
+            for k in 0..LINK_PARAMS {
+                grad[layout.link_param(l, k)] = u.dot(&d_point[LINK_PARAMS * l + k]);
+            }
+        }
+        let a0 = layout.anchor_index();
+        let t0 = layout.tool_index();
+        let ut = pose.rotation.transpose() * u;
+        for k in 0..3 {
+            grad[a0 + k] = -u[k];
+            grad[t0 + k] = ut[k];
+        }
+        let oi = layout.offset_index(p.session);
+        grad[oi] = 1.0;
+        grad[layout.gain_index()] = dist;
+        gain * dist + x[oi] - p.length
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::params::{ModelKind, links_of};
+    use crate::calib::robot::{IRB120_NOMINAL, RobotFile};
+
+    fn points() -> Vec<Point> {
+        (0..12)
+            .map(|i| {
+                let t = i as f64;
+                Point {
+                    q: (0..6).map(|j| (0.3 * t + 0.7 * j as f64).sin()).collect(),
+                    length: 500.0 + t,
+                    session: i % 2,
+                    xyz: None,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn analytic_jacobian_matches_finite_differences_for_every_parameter() {
+        let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+        for model in [ModelKind::Dh, ModelKind::Hayati] {
+            let layout = Layout::new(model, &links_of(&robot), 2);
+            let mut x = layout.vector_from(&robot, Vector3::new(240.0, -450.0, 20.0), &[3.0, -2.0]);
+            // Move away from the symmetric nominal point so no derivative vanishes by accident.
+            for (j, v) in x.iter_mut().enumerate() {
+                *v += 1e-3 * ((j as f64) * 1.7).sin();
+            }
+            let x = x;
+            let pts = points();
+            let m = CableModel::new(&layout, &pts);
+            let cols: Vec<usize> = (0..layout.len()).collect();
+            let scale = vec![1.0; cols.len()];
+            let mut r = vec![0.0; pts.len()];
+            let mut jac = DMatrix::zeros(0, 0);
+            m.jacobian(&x, &cols, &scale, &mut r, &mut jac);
+            for c in cols {
+                let h = if layout.params[c].is_angle {
+                    1e-7
+                } else {
+                    1e-5
+                };
+                let mut xp = x.clone();
+                let mut xm = x.clone();
+                xp[c] += h;
+                xm[c] -= h;
+                let rp = m.residual_vec(&xp);
+                let rm = m.residual_vec(&xm);
+                for i in 0..pts.len() {
+                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    let tol = 1e-5 * (1.0 + fd.abs());
+                    assert!(
+                        (fd - jac[(i, c)]).abs() < tol,
+                        "{model:?} {}: point {i}: fd {fd} analytic {}",
+                        layout.params[c].name,
+                        jac[(i, c)]
+                    );
+                }
+            }
+        }
+    }
+}

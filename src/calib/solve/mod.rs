@@ -1,0 +1,84 @@
+//! Identification methods. Each one starts from a full parameter vector, moves only the
+//! free parameters (chosen by the identifiability analysis) and reports its training RMSE
+//! after every iteration, so that convergence is comparable across methods.
+
+pub mod bas;
+pub mod ekf;
+pub mod lm;
+pub mod space;
+
+use super::params::Layout;
+
+/// Outcome of one identification run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    /// Full parameter vector.
+    pub x: Vec<f64>,
+    /// Iterations performed (the method's own unit: LM steps, EKF passes, BAS moves).
+    pub iterations: usize,
+    /// Training RMSE (mm) at the start and after each iteration.
+    pub history: Vec<f64>,
+}
+
+impl Fit {
+    /// Iterations to converge, by the one rule used for every method: the first iteration
+    /// after which the training RMSE stays within 1% of its final value.
+    pub fn iterations_to_converge(&self) -> usize {
+        let Some(&last) = self.history.last() else {
+            return 0;
+        };
+        let band = 0.01 * last.abs();
+        let mut k = self.history.len() - 1;
+        while k > 0 && (self.history[k - 1] - last).abs() <= band {
+            k -= 1;
+        }
+        k
+    }
+}
+
+/// Solver units of each free parameter: 1 mm for lengths, 1 mrad for angles, 100 ppm for
+/// the cable gain, so the
+/// columns of the scaled Jacobian have comparable size.
+pub fn solver_scale(layout: &Layout, cols: &[usize]) -> Vec<f64> {
+    cols.iter()
+        .map(|&j| {
+            if layout.params[j].is_angle {
+                1e-3
+            } else if layout.params[j].group == super::params::Group::Gain {
+                1e-4
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
+/// `x0` moved by `z` (solver units) along the free parameters `cols`.
+pub fn apply(x0: &[f64], cols: &[usize], scale: &[f64], z: &[f64]) -> Vec<f64> {
+    let mut x = x0.to_vec();
+    for ((&c, &s), &v) in cols.iter().zip(scale).zip(z) {
+        x[c] += s * v;
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn convergence_rule_counts_to_the_one_percent_band() {
+        let fit = Fit {
+            x: vec![],
+            iterations: 5,
+            history: vec![10.0, 5.0, 1.02, 1.005, 1.0, 1.0],
+        };
+        assert_eq!(fit.iterations_to_converge(), 3);
+        let flat = Fit {
+            x: vec![],
+            iterations: 0,
+            history: vec![1.0],
+        };
+        assert_eq!(flat.iterations_to_converge(), 0);
+    }
+}

@@ -1,0 +1,11 @@
+//! Kinematic calibration of an industrial robot from a drawstring (cable) length sensor.
+//!
+//! # Layout
+//! - [`input`]: measurement points and the one seam every input format goes through.
+//! - [`calib`]: the model, its analytic Jacobian, identifiability, the methods (EKF, BAS,
+//!   QIBAS, EKF-QIBAS, Levenberg–Marquardt) and the train/test pipeline.
+//! - [`report`]: terminal tables, JSON and SVG plots of a calibration.
+
+pub mod calib;
+pub mod input;
+pub mod report;

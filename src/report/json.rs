@@ -1,0 +1,158 @@
+//! The JSON object of the command-line contract:
+//! `{"input", "points", "results": [{"method", "seconds", "iterations", "before": {"train",
+//! "test"}, "after": {...}, "parameters": {...}}]}`, metrics in mm, plus identifiability and
+//! (with several folds) a `"repeats"` list per result.
+
+use super::summary::summarise;
+use crate::calib::metrics::Metrics;
+use crate::calib::params::{Layout, ModelKind};
+use crate::calib::pipeline::{Calibration, SplitMetrics};
+use serde_json::{Map, Value, json};
+
+fn metrics(m: Option<Metrics>) -> Value {
+    match m {
+        Some(m) => json!({"rmse": m.rmse, "std_paper": m.std_paper, "std": m.std, "max": m.max}),
+        None => Value::Null,
+    }
+}
+
+fn split(m: &SplitMetrics) -> Value {
+    json!({"train": metrics(Some(m.train)), "test": metrics(m.test)})
+}
+
+/// Calibrated parameters of a full vector: the DH table, the cell, and the deviation of
+/// every free parameter from its nominal value.
+pub fn parameters(
+    layout: &Layout,
+    nominal: &[f64],
+    x: &[f64],
+    free: &[usize],
+    sessions: &[String],
+) -> Value {
+    let dh: Vec<Value> = (0..layout.links)
+        .map(|i| {
+            let v = |k| x[layout.link_param(i, k)];
+            json!({
+                "joint": i + 1,
+                "alpha_deg": v(0).to_degrees(),
+                "a_mm": v(1),
+                "d_mm": v(2),
+                "theta_deg": v(3).to_degrees(),
+                "beta_deg": v(4).to_degrees(),
+            })
+        })
+        .collect();
+    let a = layout.anchor(x);
+    let t = layout.tool(x);
+    let mut offsets = Map::new();
+    for (s, label) in sessions.iter().enumerate() {
+        offsets.insert(label.clone(), json!(x[layout.offset_index(s)]));
+    }
+    let mut deviation = Map::new();
+    for &j in free {
+        let d = layout.display_value(j, x) - layout.display_value(j, nominal);
+        deviation.insert(
+            format!("{}_{}", layout.params[j].name, layout.unit(j)),
+            json!(d),
+        );
+    }
+    json!({
+        "dh": dh,
+        "p0_mm": [a.x, a.y, a.z],
+        "tool_mm": [t.x, t.y, t.z],
+        "offsets_mm": offsets,
+        "free": free.iter().map(|&j| layout.params[j].name.clone()).collect::<Vec<_>>(),
+        "deviation_from_nominal": deviation,
+    })
+}
+
+/// The whole JSON document for `calibrate --json`.
+pub fn to_json(
+    cal: &Calibration,
+    input: &[String],
+    sessions: &[String],
+    split_name: &str,
+) -> Value {
+    let summary = summarise(cal);
+    let folds = cal.folds.len();
+    let first = &cal.folds[0];
+    let mut results = Vec::new();
+    for (k, m) in summary.methods.iter().enumerate() {
+        let run0 = &first.runs[k];
+        let mut obj = Map::new();
+        obj.insert("method".into(), json!(run0.method.name()));
+        obj.insert("seconds".into(), json!(m.seconds));
+        obj.insert("iterations".into(), json!(m.iterations.round() as u64));
+        obj.insert(
+            "iterations_to_converge".into(),
+            json!(m.iterations_to_converge.round() as u64),
+        );
+        obj.insert(
+            "before".into(),
+            json!({"train": metrics(Some(summary.before.train)), "test": metrics(summary.before.test)}),
+        );
+        obj.insert(
+            "after".into(),
+            json!({"train": metrics(Some(m.train)), "test": metrics(m.test)}),
+        );
+        obj.insert("test_rmse_spread".into(), json!(m.rmse_spread));
+        obj.insert(
+            "parameters".into(),
+            parameters(&cal.layout, &cal.nominal, &run0.x, &run0.free, sessions),
+        );
+        if folds > 1 {
+            let repeats: Vec<Value> = cal
+                .folds
+                .iter()
+                .map(|f| {
+                    let r = &f.runs[k];
+                    json!({
+                        "seed": f.seed,
+                        "seconds": r.seconds,
+                        "iterations": r.iterations,
+                        "iterations_to_converge": r.iterations_to_converge,
+                        "before": split(&f.before),
+                        "after": split(&r.after),
+                    })
+                })
+                .collect();
+            obj.insert("repeats".into(), Value::Array(repeats));
+        }
+        results.push(Value::Object(obj));
+    }
+    let structural = &cal.structural;
+    let unident: Vec<Value> = structural
+        .unidentifiable
+        .iter()
+        .map(|c| {
+            let terms: Map<String, Value> =
+                c.terms.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
+            json!({"relative_singular_value": c.relative_singular_value, "terms": terms})
+        })
+        .collect();
+    json!({
+        "input": if input.len() == 1 { json!(input[0]) } else { json!(input) },
+        "points": cal.points,
+        "model": match cal.layout.model { ModelKind::Dh => "dh", ModelKind::Hayati => "hayati" },
+        "split": {"kind": split_name, "folds": folds, "seeds": cal.folds.iter().map(|f| f.seed).collect::<Vec<_>>()},
+        "identifiability": {
+            "candidates": structural.parameters,
+            "structural_rank": structural.rank,
+            "structural_condition_number": finite(structural.condition_number),
+            "free": first.free.iter().map(|&j| cal.layout.params[j].name.clone()).collect::<Vec<_>>(),
+            "data_condition_number": finite(first.data.condition_number),
+            "unidentifiable": unident,
+            "pinned": structural.pinned.iter().map(|p| json!({
+                "parameter": p.parameter,
+                "equivalent_to": p.equivalent_to.iter().map(|(n, c)| (n.clone(), json!(c))).collect::<Map<String, Value>>(),
+                "residual": p.residual,
+            })).collect::<Vec<_>>(),
+        },
+        "results": results,
+        "warnings": super::warnings(cal),
+    })
+}
+
+fn finite(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}

@@ -1,0 +1,14 @@
+//! Presenting a calibration: a summary over folds, the paper-style terminal tables, the
+//! JSON object of the command-line contract, the calibrated robot file and SVG plots.
+
+mod json;
+mod plots;
+mod summary;
+mod table;
+mod warnings;
+
+pub use json::to_json;
+pub use plots::write_report;
+pub use summary::{MethodSummary, Summary, summarise};
+pub use table::{dh_table, identifiability_text, metrics_table, timing_table};
+pub use warnings::warnings;

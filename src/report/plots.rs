@@ -1,0 +1,220 @@
+//! SVG plots of a calibration (the analogues of the paper's Figures 3–5): per-point cable
+//! error before and after, residual histograms, and the training curve of every method.
+
+use crate::calib::pipeline::Calibration;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+const COLOURS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+type PlotResult = Result<(), Box<dyn std::error::Error>>;
+
+fn colour(i: usize) -> RGBColor {
+    COLOURS[i % COLOURS.len()]
+}
+
+/// Writes `residuals.svg`, `histogram.svg` and `convergence.svg` (all methods, as Figure
+/// 4) into `dir`, from the first fold. Returns the files written.
+pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+    let fold = &cal.folds[0];
+    let use_test = !fold.test.is_empty();
+    let set = if use_test { "test" } else { "train" };
+    let before = if use_test {
+        &fold.before_test_residuals
+    } else {
+        &fold.before_train_residuals
+    };
+    let mut series: Vec<(String, Vec<f64>)> = vec![("before".to_string(), before.clone())];
+    for run in &fold.runs {
+        let r = if use_test {
+            &run.test_residuals
+        } else {
+            &run.train_residuals
+        };
+        series.push((run.method.name().to_string(), r.clone()));
+    }
+    let files = [
+        dir.join("residuals.svg"),
+        dir.join("histogram.svg"),
+        dir.join("convergence.svg"),
+    ];
+    let curves: Vec<(String, Vec<f64>)> = fold
+        .runs
+        .iter()
+        .map(|r| (r.method.name().to_string(), r.history.clone()))
+        .collect();
+    let err = |f: &Path, e: Box<dyn std::error::Error>| format!("{}: {e}", f.display());
+    per_point(&files[0], &series, set).map_err(|e| err(&files[0], e))?;
+    histogram(&files[1], &series, set).map_err(|e| err(&files[1], e))?;
+    convergence(&files[2], &curves).map_err(|e| err(&files[2], e))?;
+    Ok(files.to_vec())
+}
+
+fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResult {
+    let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = series.iter().map(|s| s.1.len()).max().unwrap_or(1).max(1);
+    let ymax = series
+        .iter()
+        .flat_map(|s| s.1.iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(1e-9)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("Absolute cable-length error per {set} point"),
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..n as f64, 0f64..ymax)?;
+    chart
+        .configure_mesh()
+        .x_desc("point")
+        .y_desc("|error| (mm)")
+        .draw()?;
+    for (i, (name, r)) in series.iter().enumerate() {
+        let c = colour(i);
+        chart
+            .draw_series(LineSeries::new(
+                r.iter().enumerate().map(|(k, v)| (k as f64, v.abs())),
+                c.stroke_width(2),
+            ))?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart.draw_series(
+            r.iter()
+                .enumerate()
+                .map(|(k, v)| Circle::new((k as f64, v.abs()), 3, c.filled())),
+        )?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResult {
+    let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let lim = series
+        .iter()
+        .flat_map(|s| s.1.iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(1e-9)
+        * 1.05;
+    let bins = 30usize;
+    let width = 2.0 * lim / bins as f64;
+    let counts: Vec<Vec<usize>> = series
+        .iter()
+        .map(|(_, r)| {
+            let mut c = vec![0usize; bins];
+            for v in r {
+                let b = (((v + lim) / width).floor() as usize).min(bins - 1);
+                c[b] += 1;
+            }
+            c
+        })
+        .collect();
+    let cmax = counts.iter().flatten().copied().max().unwrap_or(1).max(1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("Residual histogram ({set} set)"),
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-lim..lim, 0usize..cmax + 1)?;
+    chart
+        .configure_mesh()
+        .x_desc("model - measured (mm)")
+        .y_desc("points")
+        .draw()?;
+    for (i, ((name, _), c)) in series.iter().zip(&counts).enumerate() {
+        let col = colour(i);
+        chart
+            .draw_series(c.iter().enumerate().map(|(b, &k)| {
+                let x0 = -lim + b as f64 * width;
+                Rectangle::new([(x0, 0), (x0 + width, k)], col.mix(0.35).filled())
+            }))?
+            .label(name.as_str())
+            .legend(move |(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 15, y + 5)], col.mix(0.6).filled())
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn convergence(path: &Path, curves: &[(String, Vec<f64>)]) -> PlotResult {
+    let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = curves.iter().map(|c| c.1.len()).max().unwrap_or(2).max(2);
+    let positive = |v: &f64| *v > 0.0 && v.is_finite();
+    let lo = curves
+        .iter()
+        .flat_map(|c| c.1.iter())
+        .filter(|v| positive(v))
+        .fold(f64::MAX, |m, v| m.min(*v));
+    let hi = curves
+        .iter()
+        .flat_map(|c| c.1.iter())
+        .filter(|v| positive(v))
+        .fold(0.0f64, |m, v| m.max(*v));
+    let (lo, hi) = if lo <= hi {
+        (lo * 0.8, hi * 1.25)
+    } else {
+        (1e-3, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Training RMSE per iteration", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d((1usize..n).log_scale(), (lo..hi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("iteration + 1")
+        .y_desc("train RMSE (mm)")
+        .draw()?;
+    for (i, (name, h)) in curves.iter().enumerate() {
+        let c = colour(i);
+        chart
+            .draw_series(LineSeries::new(
+                h.iter()
+                    .enumerate()
+                    .filter(|(_, v)| positive(v))
+                    .map(|(k, v)| (k + 1, *v)),
+                c.stroke_width(2),
+            ))?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,78 @@
+//! Means and spreads of every method's metrics over the folds of a calibration.
+
+use crate::calib::method::Method;
+use crate::calib::metrics::{Metrics, spread};
+use crate::calib::pipeline::{Calibration, SplitMetrics};
+
+/// Means over folds of one method (or of "before").
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodSummary {
+    pub method: Option<Method>,
+    pub train: Metrics,
+    pub test: Option<Metrics>,
+    /// Sample standard deviation over folds of the test RMSE (train RMSE without a test set).
+    pub rmse_spread: f64,
+    pub seconds: f64,
+    pub iterations: f64,
+    pub iterations_to_converge: f64,
+}
+
+/// Summary of a calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub before: MethodSummary,
+    pub methods: Vec<MethodSummary>,
+}
+
+fn mean_of(all: &[SplitMetrics]) -> (Metrics, Option<Metrics>, f64) {
+    let train: Vec<Metrics> = all.iter().map(|m| m.train).collect();
+    let test: Vec<Metrics> = all.iter().filter_map(|m| m.test).collect();
+    let rmses: Vec<f64> = if test.is_empty() {
+        train.iter().map(|m| m.rmse).collect()
+    } else {
+        test.iter().map(|m| m.rmse).collect()
+    };
+    (
+        Metrics::mean(&train).unwrap_or_default(),
+        Metrics::mean(&test),
+        spread(&rmses),
+    )
+}
+
+/// Summarises a calibration over its folds.
+pub fn summarise(cal: &Calibration) -> Summary {
+    let befores: Vec<SplitMetrics> = cal.folds.iter().map(|f| f.before).collect();
+    let (train, test, rmse_spread) = mean_of(&befores);
+    let before = MethodSummary {
+        method: None,
+        train,
+        test,
+        rmse_spread,
+        seconds: 0.0,
+        iterations: 0.0,
+        iterations_to_converge: 0.0,
+    };
+    let n_methods = cal.folds.first().map_or(0, |f| f.runs.len());
+    let methods = (0..n_methods)
+        .map(|k| {
+            let runs: Vec<_> = cal.folds.iter().map(|f| &f.runs[k]).collect();
+            let n = runs.len() as f64;
+            let after: Vec<SplitMetrics> = runs.iter().map(|r| r.after).collect();
+            let (train, test, rmse_spread) = mean_of(&after);
+            MethodSummary {
+                method: Some(runs[0].method),
+                train,
+                test,
+                rmse_spread,
+                seconds: runs.iter().map(|r| r.seconds).sum::<f64>() / n,
+                iterations: runs.iter().map(|r| r.iterations as f64).sum::<f64>() / n,
+                iterations_to_converge: runs
+                    .iter()
+                    .map(|r| r.iterations_to_converge as f64)
+                    .sum::<f64>()
+                    / n,
+            }
+        })
+        .collect();
+    Summary { before, methods }
+}

@@ -1,0 +1,170 @@
+//! Terminal tables in the shape of the paper's Tables II (accuracy), III (convergence) and
+//! IV (calibrated DH), plus a short identifiability report.
+
+use super::summary::Summary;
+use crate::calib::identify::Analysis;
+use crate::calib::metrics::Metrics;
+use crate::calib::params::Layout;
+use std::fmt::Write;
+
+/// A table row: its label and how it reads a metric.
+type Row = (&'static str, fn(&Metrics) -> f64);
+
+fn pick(m: &super::MethodSummary, test: bool) -> Option<Metrics> {
+    if test { m.test } else { Some(m.train) }
+}
+
+/// Table II: rows RMSE / STD / MAX (and the true SD), columns "before" and each method, for
+/// the test set (or the training set when there is none) and the training set.
+pub fn metrics_table(summary: &Summary, folds: usize) -> String {
+    let mut out = String::new();
+    let cols: Vec<&super::MethodSummary> = std::iter::once(&summary.before)
+        .chain(summary.methods.iter())
+        .collect();
+    let has_test = summary.before.test.is_some();
+    let sets: &[(bool, &str)] = if has_test {
+        &[(true, "test"), (false, "train")]
+    } else {
+        &[(false, "train")]
+    };
+    for &(test, label) in sets {
+        let _ = writeln!(
+            out,
+            "Accuracy on the {label} set (mm, mean over {folds} fold{})",
+            if folds == 1 { "" } else { "s" }
+        );
+        let _ = write!(out, "{:<12}", "metric");
+        for c in &cols {
+            let _ = write!(out, "{:>11}", c.method.map_or("before", |m| m.name()));
+        }
+        out.push('\n');
+        let rows: [Row; 4] = [
+            ("RMSE", |m| m.rmse),
+            ("STD (paper)", |m| m.std_paper),
+            ("MAX", |m| m.max),
+            ("SD (true)", |m| m.std),
+        ];
+        for (name, f) in rows {
+            let _ = write!(out, "{name:<12}");
+            for c in &cols {
+                match pick(c, test) {
+                    Some(m) => {
+                        let _ = write!(out, "{:>11.4}", f(&m));
+                    }
+                    None => {
+                        let _ = write!(out, "{:>11}", "-");
+                    }
+                }
+            }
+            out.push('\n');
+        }
+        if test && folds > 1 {
+            let _ = write!(out, "{:<12}", "RMSE sd");
+            for c in &cols {
+                let _ = write!(out, "{:>11.4}", c.rmse_spread);
+            }
+            out.push('\n');
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Table III: iterations (total and to converge, by the 1% rule) and seconds per method.
+pub fn timing_table(summary: &Summary) -> String {
+    let mut out = String::from("Convergence and time (mean per fold)\n");
+    let _ = writeln!(
+        out,
+        "{:<12}{:>12}{:>12}{:>14}",
+        "method", "iterations", "to converge", "seconds"
+    );
+    for m in &summary.methods {
+        let _ = writeln!(
+            out,
+            "{:<12}{:>12.1}{:>12.1}{:>14.6}",
+            m.method.map_or("", |m| m.name()),
+            m.iterations,
+            m.iterations_to_converge,
+            m.seconds
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// Table IV: the DH table (and beta for Hayati links) of a parameter vector, then the cell.
+pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
+    let mut out = format!("{title}\n");
+    let _ = writeln!(
+        out,
+        "{:<6}{:>12}{:>12}{:>12}{:>12}{:>10}",
+        "joint", "alpha/deg", "a/mm", "d/mm", "theta/deg", "beta/deg"
+    );
+    for i in 0..layout.links {
+        let v = |k| x[layout.link_param(i, k)];
+        let _ = writeln!(
+            out,
+            "{:<6}{:>12.4}{:>12.4}{:>12.4}{:>12.4}{:>10.4}",
+            i + 1,
+            v(0).to_degrees(),
+            v(1),
+            v(2),
+            v(3).to_degrees(),
+            v(4).to_degrees()
+        );
+    }
+    let a = layout.anchor(x);
+    let t = layout.tool(x);
+    let _ = writeln!(out, "anchor P0 (mm): [{:.4}, {:.4}, {:.4}]", a.x, a.y, a.z);
+    let _ = writeln!(out, "tool (mm):      [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z);
+    for s in 0..layout.sessions {
+        let _ = writeln!(
+            out,
+            "offset session {s} (mm): {:.4}",
+            x[layout.offset_index(s)]
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// Identifiability summary: structural rank, the data's condition number, and the
+/// combinations that cannot be identified.
+pub fn identifiability_text(
+    structural: &Analysis,
+    data: &Analysis,
+    layout: &Layout,
+    free: &[usize],
+) -> String {
+    let mut out = String::from("Identifiability\n");
+    let _ = writeln!(
+        out,
+        "structural rank {} of {} candidate parameters (wide random poses; condition number of the free set {:.3e})",
+        structural.rank,
+        structural.parameters.len(),
+        structural.condition_number
+    );
+    let names: Vec<&str> = free
+        .iter()
+        .map(|&j| layout.params[j].name.as_str())
+        .collect();
+    let _ = writeln!(
+        out,
+        "free parameters ({}): {}",
+        names.len(),
+        names.join(" ")
+    );
+    let _ = writeln!(
+        out,
+        "condition number of the free set on the training data: {:.3e}",
+        data.condition_number
+    );
+    if !structural.pinned.is_empty() {
+        out.push_str("held at nominal, because a single cable length cannot tell them apart from the free ones:\n");
+        for p in &structural.pinned {
+            let _ = writeln!(out, "  {}", p.describe());
+        }
+    }
+    out.push('\n');
+    out
+}

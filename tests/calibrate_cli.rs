@@ -1,0 +1,244 @@
+//! The `calibrate` command line: its JSON contract, its outputs and its refusals.
+
+use crate::common::{calibrate, d1, fixture, stderr};
+use serde_json::Value;
+use std::fs;
+
+fn json_of(args: &[&str]) -> Value {
+    let out = calibrate(args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+fn assert_metrics(m: &Value) {
+    for key in ["rmse", "std_paper", "std", "max"] {
+        let v = m[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} missing in {m}"));
+        assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+    }
+}
+
+#[test]
+fn json_output_follows_the_contract() {
+    let path = d1();
+    let doc = json_of(&[path.to_str().unwrap(), "--method", "lm,ekf-qibas", "--json"]);
+    assert_eq!(doc["input"], path.to_str().unwrap());
+    assert_eq!(doc["points"], 120);
+    let results = doc["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    assert_eq!(results[0]["method"], "lm");
+    assert_eq!(results[1]["method"], "ekf-qibas");
+    for r in results {
+        assert!(r["seconds"].as_f64().unwrap() > 0.0);
+        assert!(r["iterations"].as_u64().unwrap() > 0);
+        for phase in ["before", "after"] {
+            for set in ["train", "test"] {
+                assert_metrics(&r[phase][set]);
+            }
+        }
+        let p = &r["parameters"];
+        assert_eq!(p["dh"].as_array().unwrap().len(), 6);
+        assert_eq!(p["p0_mm"].as_array().unwrap().len(), 3);
+        assert!(
+            r.get("repeats").is_none(),
+            "a single split has no repeats list"
+        );
+    }
+    assert_eq!(doc["identifiability"]["structural_rank"], 22);
+}
+
+#[test]
+fn repeats_report_means_and_every_split() {
+    let path = d1();
+    let doc = json_of(&[path.to_str().unwrap(), "--repeats", "3", "--json"]);
+    let r = &doc["results"][0];
+    let reps = r["repeats"].as_array().unwrap();
+    assert_eq!(reps.len(), 3);
+    let mean: f64 = reps
+        .iter()
+        .map(|x| x["after"]["test"]["rmse"].as_f64().unwrap())
+        .sum::<f64>()
+        / 3.0;
+    assert!((mean - r["after"]["test"]["rmse"].as_f64().unwrap()).abs() < 1e-12);
+    let seeds: Vec<u64> = reps.iter().map(|x| x["seed"].as_u64().unwrap()).collect();
+    assert_eq!(seeds, vec![42, 43, 44]);
+}
+
+#[test]
+fn split_none_has_no_test_metrics_and_kfold_tests_every_point() {
+    let path = d1();
+    let doc = json_of(&[path.to_str().unwrap(), "--split", "none", "--json"]);
+    assert!(doc["results"][0]["after"]["test"].is_null());
+    let doc = json_of(&[path.to_str().unwrap(), "--split", "kfold:4", "--json"]);
+    assert_eq!(doc["results"][0]["repeats"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn output_file_is_a_robot_file_that_seeds_the_next_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("calibrated.toml");
+    let path = d1();
+    let first = json_of(&[
+        path.to_str().unwrap(),
+        "--split",
+        "none",
+        "--json",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    let text = fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("[[joint]]") && text.contains("anchor_mm"),
+        "{text}"
+    );
+    let again = json_of(&[
+        path.to_str().unwrap(),
+        "--split",
+        "none",
+        "--json",
+        "--robot",
+        out.to_str().unwrap(),
+    ]);
+    // With the calibrated robot as nominal, fitting only the anchor already gives the
+    // calibrated accuracy.
+    let after = first["results"][0]["after"]["train"]["rmse"]
+        .as_f64()
+        .unwrap();
+    let before = again["results"][0]["before"]["train"]["rmse"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (before - after).abs() < 1e-3 * after.max(1e-3),
+        "{before} vs {after}"
+    );
+}
+
+#[test]
+fn report_writes_svg_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = d1();
+    let out = calibrate(&[
+        path.to_str().unwrap(),
+        "--method",
+        "all",
+        "--report",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    for name in ["residuals.svg", "histogram.svg", "convergence.svg"] {
+        let svg = fs::read_to_string(dir.path().join(name)).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("</svg>"), "{name}");
+        assert!(
+            svg.contains("ekf-qibas"),
+            "{name} has a legend entry per method"
+        );
+    }
+}
+
+#[test]
+fn terminal_output_has_the_paper_tables() {
+    let path = d1();
+    let out = calibrate(&[path.to_str().unwrap(), "--method", "all"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "RMSE",
+        "STD (paper)",
+        "MAX",
+        "before",
+        "ekf-qibas",
+        "alpha/deg",
+        "to converge",
+        "d2",
+    ] {
+        assert!(text.contains(needle), "missing {needle:?}");
+    }
+    assert!(text.contains("structural rank 22"), "{text}");
+}
+
+fn assert_refused(args: &[&str], needles: &[&str]) {
+    let out = calibrate(args);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "args {args:?}: {}",
+        stderr(&out)
+    );
+    let err = stderr(&out);
+    for n in needles {
+        assert!(err.contains(n), "args {args:?}: {err:?} lacks {n:?}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_cells_are_refused_with_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_toml = dir.path().join("never.toml");
+    let cases = [
+        (
+            "nan.csv",
+            "q1,q2,q3,q4,q5,q6,L\n0,0,0,0,0,0,500\n0,0,0,0,NaN,0,500\n",
+            vec!["nan.csv:3", "q5"],
+        ),
+        (
+            "text.csv",
+            "q1,q2,q3,q4,q5,q6,L\n0,0,0,zero,0,0,500\n",
+            vec!["text.csv:2", "q4"],
+        ),
+        (
+            "missing.csv",
+            "q1,q2,q3,q4,q5,L\n0,0,0,0,0,500\n",
+            vec!["missing.csv:1", "q6"],
+        ),
+        (
+            "dup.csv",
+            "q1,q2,q3,q4,q5,q6,L,L\n0,0,0,0,0,0,500,500\n",
+            vec!["dup.csv:1", "duplicate"],
+        ),
+        (
+            "short.csv",
+            "q1,q2,q3,q4,q5,q6,L\n0,0,0,0,0,0\n",
+            vec!["short.csv:2", "cells"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let p = dir.path().join(name);
+        fs::write(&p, text).unwrap();
+        assert_refused(
+            &[p.to_str().unwrap(), "--output", out_toml.to_str().unwrap()],
+            &needles,
+        );
+    }
+    assert!(!out_toml.exists(), "nothing is written on bad input");
+}
+
+#[test]
+fn too_few_points_and_bad_options_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = dir.path().join("small.csv");
+    let text = fs::read_to_string(fixture("robotcali/RobotCali_Sheet2_10pts.csv")).unwrap();
+    fs::write(&small, text).unwrap();
+    assert_refused(
+        &[small.to_str().unwrap()],
+        &["training points", "parameters"],
+    );
+    let path = d1();
+    let p = path.to_str().unwrap();
+    assert_refused(&[p, "--method", "newton"], &["unknown method", "newton"]);
+    assert_refused(&[p, "--split", "halves"], &["unknown split"]);
+    assert_refused(&[p, "--fix", "dh,wrist"], &["wrist"]);
+    assert_refused(
+        &[p, "--robot", "/nonexistent/robot.toml"],
+        &["/nonexistent/robot.toml"],
+    );
+    let bad_robot = dir.path().join("robot.toml");
+    fs::write(&bad_robot, "name = \"x\"\n[[joint]]\nalpha_deg = 0\n").unwrap();
+    assert_refused(
+        &[p, "--robot", bad_robot.to_str().unwrap()],
+        &["robot.toml"],
+    );
+    assert_refused(&["/nonexistent/data.csv"], &["/nonexistent/data.csv"]);
+    assert_refused(&[], &["INPUTS"]);
+}

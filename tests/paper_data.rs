@@ -1,0 +1,42 @@
+//! The paper's own public data (RobotCali D1, 120 points): every method beats the nominal
+//! model, and LM and EKF-QIBAS reach the accuracy the project promises, as means over 20
+//! seeded random 80/20 splits.
+
+use crate::common::{calibrate, d1, stderr};
+use serde_json::Value;
+
+#[test]
+fn d1_every_method_beats_before_and_meets_the_targets() {
+    let path = d1();
+    let out = calibrate(&[
+        path.to_str().unwrap(),
+        "--method",
+        "all",
+        "--repeats",
+        "20",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut seen = Vec::new();
+    for r in doc["results"].as_array().unwrap() {
+        let name = r["method"].as_str().unwrap().to_string();
+        let before = r["before"]["test"]["rmse"].as_f64().unwrap();
+        let after = r["after"]["test"]["rmse"].as_f64().unwrap();
+        let max = r["after"]["test"]["max"].as_f64().unwrap();
+        assert!(
+            after < before,
+            "{name}: after {after} not below before {before}"
+        );
+        match name.as_str() {
+            "lm" => {
+                assert!(after <= 0.30, "lm test RMSE {after}");
+                assert!(max <= 0.65, "lm test MAX {max}");
+            }
+            "ekf-qibas" => assert!(after <= 0.40, "ekf-qibas test RMSE {after}"),
+            _ => {}
+        }
+        seen.push(name);
+    }
+    assert_eq!(seen, ["ekf", "bas", "lm", "qibas", "ekf-qibas"]);
+}
