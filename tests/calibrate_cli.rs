@@ -242,3 +242,35 @@ fn too_few_points_and_bad_options_are_refused() {
     assert_refused(&["/nonexistent/data.csv"], &["/nonexistent/data.csv"]);
     assert_refused(&[], &["INPUTS"]);
 }
+
+#[test]
+fn xyz_anchored_variant_is_labelled_and_needs_xyz() {
+    let path = d1();
+    let doc = json_of(&[path.to_str().unwrap(), "--anchor-xyz", "--json"]);
+    assert_eq!(doc["position_model"], "xyz-anchored");
+    let plain = json_of(&[path.to_str().unwrap(), "--json"]);
+    assert_eq!(plain["position_model"], "kinematic");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("noxyz.csv");
+    let mut text = String::from("q1,q2,q3,q4,q5,q6,L\n");
+    for line in fs::read_to_string(&path).unwrap().lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        text.push_str(&cells[3..].join(","));
+        text.push('\n');
+    }
+    fs::write(&p, text).unwrap();
+    assert_refused(&[p.to_str().unwrap(), "--anchor-xyz"], &["x, y, z"]);
+    let out = calibrate(&[
+        p.to_str().unwrap(),
+        "--method",
+        "rbf",
+        "--output",
+        dir.path().join("r.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "rbf cannot be written as a robot: {}",
+        stderr(&out)
+    );
+}

@@ -1,5 +1,5 @@
-//! The paper's own public data (RobotCali D1, 120 points): every method beats the nominal
-//! model, and LM and EKF-QIBAS reach the accuracy the project promises, as means over 20
+//! The paper's own public data (RobotCali D1, 120 points): each of the twelve methods beats
+//! the nominal model, and LM and EKF-QIBAS reach the accuracy the project promises, as means over 20
 //! seeded random 80/20 splits.
 
 use crate::common::{calibrate, d1, stderr};
@@ -38,5 +38,21 @@ fn d1_every_method_beats_before_and_meets_the_targets() {
         }
         seen.push(name);
     }
-    assert_eq!(seen, ["ekf", "bas", "lm", "qibas", "ekf-qibas"]);
+    assert_eq!(
+        seen,
+        [
+            "ekf",
+            "bas",
+            "ukf",
+            "pso",
+            "rbf",
+            "lm",
+            "de",
+            "qibas",
+            "ga",
+            "sa",
+            "pf",
+            "ekf-qibas"
+        ]
+    );
 }

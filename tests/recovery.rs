@@ -136,7 +136,11 @@ fn stochastic_methods_are_bit_for_bit_reproducible() {
         ..SynthSpec::default()
     };
     let data = synthesize(&truth, &nominal, &spec);
-    let methods = vec![Method::Ekf, Method::Bas, Method::Qibas, Method::EkfQibas];
+    let methods: Vec<Method> = Method::ALL
+        .iter()
+        .copied()
+        .filter(|&m| m != Method::Lm)
+        .collect();
     let a = run(&data, methods.clone());
     let b = run(&data, methods.clone());
     let bits = |c: &Calibration| -> Vec<Vec<u64>> {

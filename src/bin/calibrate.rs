@@ -22,7 +22,8 @@ struct Args {
     /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm).
     #[arg(required_unless_present = "synthetic")]
     inputs: Vec<String>,
-    /// Methods: lm, ekf, bas, qibas, ekf-qibas, a comma-separated list, or all.
+    /// Methods: ekf, bas, ukf, pso, rbf, lm, de, qibas, ga, sa, pf, ekf-qibas (the paper's
+    /// M1-M12), a comma-separated list, or all.
     #[arg(long, default_value = "lm")]
     method: String,
     /// random, sequential, kfold:K or none.
@@ -219,6 +220,12 @@ fn run(args: &Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         let first = &cal.folds[0];
+        if cal.anchor_xyz {
+            println!(
+                "Position model: xyz-anchored (the inputs' x, y, z plus the DH correction); \
+                 not comparable with the kinematic model's figures\n"
+            );
+        }
         print!(
             "{}",
             report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
@@ -232,6 +239,12 @@ fn run(args: &Args) -> Result<()> {
     }
     if let Some(path) = &args.output {
         let run = &cal.folds[0].runs[0];
+        if !run.method.is_kinematic() {
+            return Err(bad(format!(
+                "--output needs a kinematic method first in --method; {} learns an error model, not a robot",
+                run.method.name()
+            )));
+        }
         let name = format!("{} calibrated by {}", robot.name, run.method.name());
         let file = cal.layout.robot_file(&run.x, &robot, &name);
         let comment = format!(

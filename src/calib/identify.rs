@@ -50,7 +50,11 @@ pub struct PinnedParameter {
 
 impl PinnedParameter {
     pub fn describe(&self) -> String {
-        let terms: Vec<String> = self.equivalent_to.iter().map(|(n, c)| format!("{c:+.2}*{n}")).collect();
+        let terms: Vec<String> = self
+            .equivalent_to
+            .iter()
+            .map(|(n, c)| format!("{c:+.2}*{n}"))
+            .collect();
         if terms.is_empty() {
             format!("{} has no effect on the cable length", self.parameter)
         } else {
@@ -201,14 +205,20 @@ pub fn independent_columns(jac: &DMatrix<f64>, tolerance: f64) -> Vec<usize> {
 }
 
 /// For every column not in `chosen`, its least-squares expression in the chosen columns.
-fn pinned_equivalents(jac: &DMatrix<f64>, chosen: &[usize], names: &[String]) -> Vec<PinnedParameter> {
+fn pinned_equivalents(
+    jac: &DMatrix<f64>,
+    chosen: &[usize],
+    names: &[String],
+) -> Vec<PinnedParameter> {
     let basis = DMatrix::from_fn(jac.nrows(), chosen.len(), |i, j| jac[(i, chosen[j])]);
     let svd = basis.clone().svd(true, true);
     (0..jac.ncols())
         .filter(|c| !chosen.contains(c))
         .map(|c| {
             let col = jac.column(c).into_owned();
-            let coef = svd.solve(&col, 1e-12).unwrap_or_else(|_| nalgebra::DVector::zeros(chosen.len()));
+            let coef = svd
+                .solve(&col, 1e-12)
+                .unwrap_or_else(|_| nalgebra::DVector::zeros(chosen.len()));
             let residual = (&basis * &coef - &col).norm();
             let mut terms: Vec<(String, f64)> = coef
                 .iter()

@@ -3,11 +3,12 @@
 
 use super::anchor::trilaterate;
 use super::identify::{self, Analysis};
-use super::method::{Method, MethodSettings, run_method};
+use super::method::{Method, MethodSettings};
 use super::metrics::Metrics;
 use super::params::{Group, Layout, ModelKind, links_of};
 use super::residual::CableModel;
 use super::robot::RobotFile;
+use super::run::run_method;
 use super::solve::lm::levenberg_marquardt;
 use super::solve::solver_scale;
 use super::split::{Split, folds};
@@ -88,6 +89,8 @@ pub struct MethodRun {
     pub train_residuals: Vec<f64>,
     /// The free parameters of the final fit (after re-selection at the estimate).
     pub free: Vec<usize>,
+    /// The learned error model of the RBF method.
+    pub correction: Option<super::solve::rbf::RbfNet>,
 }
 
 /// One fold: its "before" fit and every method run on it.
@@ -114,11 +117,25 @@ pub struct Calibration {
     pub free: Vec<usize>,
     pub folds: Vec<FoldResult>,
     pub points: usize,
+    /// Whether positions came from the inputs' x, y, z plus a DH correction.
+    pub anchor_xyz: bool,
 }
 
 fn metrics_of(model: &CableModel<'_>, x: &[f64]) -> (Option<Metrics>, Vec<f64>) {
     let r = model.residual_vec(x);
     (Metrics::of(&r), r)
+}
+
+/// Metrics of a fit, with its learned error model when it has one.
+fn metrics_with(model: &CableModel<'_>, fit: &super::solve::Fit) -> (Option<Metrics>, Vec<f64>) {
+    match &fit.correction {
+        None => metrics_of(model, &fit.x),
+        Some(net) => {
+            let mut r = vec![0.0; model.len()];
+            model.residuals_with(&fit.x, &|q| net.correction(q), &mut r);
+            (Metrics::of(&r), r)
+        }
+    }
 }
 
 /// Builds the model of `points` for the chosen variant.
@@ -271,7 +288,11 @@ pub fn calibrate(
             // Directions that vanish at the nominal geometry (intersecting or parallel axes)
             // can become identifiable away from it: re-select at the estimate and continue.
             let mut fit_free = fold_free.clone();
-            for _ in 0..REFINEMENTS {
+            for _ in 0..if method.is_kinematic() {
+                REFINEMENTS
+            } else {
+                0
+            } {
                 let (_, again) = identify::structural(
                     &layout,
                     &fit.x,
@@ -300,8 +321,8 @@ pub fn calibrate(
                 fit_free = again;
             }
             let seconds = start.elapsed().as_secs_f64();
-            let (tr, tr_r) = metrics_of(&train_model, &fit.x);
-            let (te, te_r) = metrics_of(&test_model, &fit.x);
+            let (tr, tr_r) = metrics_with(&train_model, &fit);
+            let (te, te_r) = metrics_with(&test_model, &fit);
             runs.push(MethodRun {
                 method,
                 seconds,
@@ -316,6 +337,7 @@ pub fn calibrate(
                 test_residuals: te_r,
                 train_residuals: tr_r,
                 free: fit_free,
+                correction: fit.correction.clone(),
             });
         }
         results.push(FoldResult {
@@ -338,6 +360,7 @@ pub fn calibrate(
         free,
         folds: results,
         points: data.points.len(),
+        anchor_xyz: settings.anchor_xyz,
     })
 }
 
@@ -347,9 +370,16 @@ const NEW_PARAMETER_VISIBILITY: f64 = 3e-3;
 
 /// `candidates` without the parameters beyond `free` that the training data cannot tell
 /// apart from `free`.
-fn seen_by_data(model: &CableModel<'_>, x: &[f64], free: &[usize], candidates: &[usize]) -> Vec<usize> {
+fn seen_by_data(
+    model: &CableModel<'_>,
+    x: &[f64],
+    free: &[usize],
+    candidates: &[usize],
+) -> Vec<usize> {
     let jac = identify::normalised_jacobian(model, x, candidates);
-    let old: Vec<usize> = (0..candidates.len()).filter(|&k| free.contains(&candidates[k])).collect();
+    let old: Vec<usize> = (0..candidates.len())
+        .filter(|&k| free.contains(&candidates[k]))
+        .collect();
     let basis = nalgebra::DMatrix::from_fn(jac.nrows(), old.len(), |i, j| jac[(i, old[j])]);
     let svd = basis.clone().svd(true, true);
     candidates

@@ -25,6 +25,15 @@ pub struct CableModel<'a> {
     joints: usize,
 }
 
+/// Link trigonometry, anchor, tool and gain of one parameter vector.
+struct Evaluator {
+    links: [LinkTrig; MAX_LINKS],
+    n_links: usize,
+    anchor: Vector3<f64>,
+    tool: Vector3<f64>,
+    gain: f64,
+}
+
 fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
     let joints = points.first().map_or(0, |p| p.q.len());
     let trig = points
@@ -103,18 +112,88 @@ impl<'a> CableModel<'a> {
         (out, n)
     }
 
+    /// The per-parameter-vector quantities every residual needs.
+    fn evaluator(&self, x: &[f64]) -> Evaluator {
+        let (links, n_links) = self.link_trig(x);
+        Evaluator {
+            links,
+            n_links,
+            anchor: self.layout.anchor(x),
+            tool: self.layout.tool(x),
+            gain: 1.0 + x[self.layout.gain_index()],
+        }
+    }
+
+    /// Cable vector (attachment minus anchor) of point `i`, with an extra position offset.
+    fn cable(&self, e: &Evaluator, i: usize, extra: Vector3<f64>) -> Vector3<f64> {
+        flange_pose_trig(&e.links[..e.n_links], self.point_trig(i)).transform(&e.tool)
+            + self.correction(i)
+            + extra
+            - e.anchor
+    }
+
+    /// Residual of point `i` given its cable vector.
+    fn residual_of_cable(&self, x: &[f64], e: &Evaluator, i: usize, cable: &Vector3<f64>) -> f64 {
+        let p = &self.points[i];
+        e.gain * cable.norm() + x[self.layout.offset_index(p.session)] - p.length
+    }
+
     /// Residuals (model minus measurement, mm) into `out`.
     pub fn residuals(&self, x: &[f64], out: &mut [f64]) {
-        let (links, n) = self.link_trig(x);
-        let anchor = self.layout.anchor(x);
-        let tool = self.layout.tool(x);
-        let gain = 1.0 + x[self.layout.gain_index()];
-        for (i, (p, r)) in self.points.iter().zip(out.iter_mut()).enumerate() {
-            let pos = flange_pose_trig(&links[..n], self.point_trig(i)).transform(&tool)
-                + self.correction(i);
-            let offset = x[self.layout.offset_index(p.session)];
-            *r = gain * (pos - anchor).norm() + offset - p.length;
+        let e = self.evaluator(x);
+        for (i, r) in out.iter_mut().enumerate().take(self.len()) {
+            *r = self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()));
         }
+    }
+
+    /// Residual of point `i` (mm).
+    pub fn residual_at(&self, x: &[f64], i: usize) -> f64 {
+        let mut out = [0.0];
+        self.residuals_of(x, &[i], &mut out);
+        out[0]
+    }
+
+    /// Residuals of the points `idx` (mm) into `out`.
+    pub fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
+        let e = self.evaluator(x);
+        for (&i, r) in idx.iter().zip(out.iter_mut()) {
+            *r = self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()));
+        }
+    }
+
+    /// Residuals (mm) when a position correction `extra(q)` is added to every flange point
+    /// (the RBF method's learned error model).
+    pub fn residuals_with(
+        &self,
+        x: &[f64],
+        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
+        out: &mut [f64],
+    ) {
+        let (_, res) = self.directions_with(x, extra);
+        out.copy_from_slice(&res);
+    }
+
+    /// Unit vector from the anchor to each point's cable attachment, times the gain (how a
+    /// position error changes the cable length), and the residuals, at `x` with `extra`.
+    pub fn directions_with(
+        &self,
+        x: &[f64],
+        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
+    ) -> (Vec<Vector3<f64>>, Vec<f64>) {
+        let e = self.evaluator(x);
+        let mut dirs = Vec::with_capacity(self.len());
+        let mut res = Vec::with_capacity(self.len());
+        for (i, p) in self.points.iter().enumerate() {
+            let cable = self.cable(&e, i, extra(&p.q));
+            let dist = cable.norm();
+            dirs.push(if dist > 0.0 {
+                cable * (e.gain / dist)
+            } else {
+                Vector3::zeros()
+            });
+            res.push(self.residual_of_cable(x, &e, i, &cable));
+        }
+        (dirs, res)
     }
 
     /// Residual vector as a new allocation.
@@ -129,18 +208,13 @@ impl<'a> CableModel<'a> {
         if self.points.is_empty() {
             return 0.0;
         }
-        let (links, n) = self.link_trig(x);
-        let anchor = self.layout.anchor(x);
-        let tool = self.layout.tool(x);
-        let gain = 1.0 + x[self.layout.gain_index()];
-        let mut sum = 0.0;
-        for (i, p) in self.points.iter().enumerate() {
-            let pos = flange_pose_trig(&links[..n], self.point_trig(i)).transform(&tool)
-                + self.correction(i);
-            let r =
-                gain * (pos - anchor).norm() + x[self.layout.offset_index(p.session)] - p.length;
-            sum += r * r;
-        }
+        let e = self.evaluator(x);
+        let sum: f64 = (0..self.len())
+            .map(|i| {
+                self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()))
+                    .powi(2)
+            })
+            .sum();
         sum / self.points.len() as f64
     }
 

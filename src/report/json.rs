@@ -96,10 +96,12 @@ pub fn to_json(
             json!({"train": metrics(Some(m.train)), "test": metrics(m.test)}),
         );
         obj.insert("test_rmse_spread".into(), json!(m.rmse_spread));
-        obj.insert(
-            "parameters".into(),
-            parameters(&cal.layout, &cal.nominal, &run0.x, &run0.free, sessions),
-        );
+        let mut params = parameters(&cal.layout, &cal.nominal, &run0.x, &run0.free, sessions);
+        if let Some(net) = &run0.correction {
+            params["rbf"] = json!({"centres": net.centres.len(), "width_rad": net.width});
+        }
+        obj.insert("parameters".into(), params);
+        obj.insert("label".into(), json!(run0.method.label()));
         if folds > 1 {
             let repeats: Vec<Value> = cal
                 .folds
@@ -134,6 +136,7 @@ pub fn to_json(
         "input": if input.len() == 1 { json!(input[0]) } else { json!(input) },
         "points": cal.points,
         "model": match cal.layout.model { ModelKind::Dh => "dh", ModelKind::Hayati => "hayati" },
+        "position_model": if cal.anchor_xyz { "xyz-anchored" } else { "kinematic" },
         "split": {"kind": split_name, "folds": folds, "seeds": cal.folds.iter().map(|f| f.seed).collect::<Vec<_>>()},
         "identifiability": {
             "candidates": structural.parameters,

@@ -5,7 +5,8 @@ use crate::calib::pipeline::Calibration;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
-const COLOURS: [RGBColor; 8] = [
+const COLOURS: [RGBColor; 13] = [
+    RGBColor(90, 90, 90),
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -13,7 +14,11 @@ const COLOURS: [RGBColor; 8] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(0, 0, 128),
+    RGBColor(128, 0, 0),
+    RGBColor(0, 128, 96),
 ];
 
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
@@ -60,9 +65,18 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, Strin
     Ok(files.to_vec())
 }
 
+/// One panel per method: its absolute error per point over the "before" error in grey
+/// (the paper's Figure 5, with a panel each so that twelve methods stay readable).
 fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResult {
-    let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
+    let panels = series.len().saturating_sub(1).max(1);
+    let cols = panels.min(3);
+    let rows = panels.div_ceil(cols);
+    let root = SVGBackend::new(path, (1200, 60 + 260 * rows as u32)).into_drawing_area();
     root.fill(&WHITE)?;
+    let root = root.titled(
+        &format!("Absolute cable-length error per {set} point"),
+        ("sans-serif", 24),
+    )?;
     let n = series.iter().map(|s| s.1.len()).max().unwrap_or(1).max(1);
     let ymax = series
         .iter()
@@ -70,40 +84,38 @@ fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResul
         .fold(0.0f64, |m, v| m.max(v.abs()))
         .max(1e-9)
         * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("Absolute cable-length error per {set} point"),
-            ("sans-serif", 22),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0f64..n as f64, 0f64..ymax)?;
-    chart
-        .configure_mesh()
-        .x_desc("point")
-        .y_desc("|error| (mm)")
-        .draw()?;
-    for (i, (name, r)) in series.iter().enumerate() {
-        let c = colour(i);
+    let before = &series[0].1;
+    for (k, area) in root.split_evenly((rows, cols)).iter().enumerate() {
+        let Some((name, r)) = series.get(k + 1) else {
+            continue;
+        };
+        let c = colour(k + 1);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{name} vs before"), ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(48)
+            .build_cartesian_2d(0f64..n as f64, 0f64..ymax)?;
         chart
-            .draw_series(LineSeries::new(
-                r.iter().enumerate().map(|(k, v)| (k as f64, v.abs())),
-                c.stroke_width(2),
-            ))?
-            .label(name.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .configure_mesh()
+            .x_desc("point")
+            .y_desc("mm")
+            .light_line_style(WHITE)
+            .draw()?;
+        chart.draw_series(LineSeries::new(
+            before.iter().enumerate().map(|(i, v)| (i as f64, v.abs())),
+            RGBColor(170, 170, 170).stroke_width(1),
+        ))?;
+        chart.draw_series(LineSeries::new(
+            r.iter().enumerate().map(|(i, v)| (i as f64, v.abs())),
+            c.stroke_width(2),
+        ))?;
         chart.draw_series(
             r.iter()
                 .enumerate()
-                .map(|(k, v)| Circle::new((k as f64, v.abs()), 3, c.filled())),
+                .map(|(i, v)| Circle::new((i as f64, v.abs()), 2, c.filled())),
         )?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
     root.present()?;
     Ok(())
 }
@@ -191,14 +203,14 @@ fn convergence(path: &Path, curves: &[(String, Vec<f64>)]) -> PlotResult {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d((1usize..n).log_scale(), (lo..hi).log_scale())?;
+        .build_cartesian_2d((1usize..n).log_scale(), lo..hi)?;
     chart
         .configure_mesh()
         .x_desc("iteration + 1")
         .y_desc("train RMSE (mm)")
         .draw()?;
     for (i, (name, h)) in curves.iter().enumerate() {
-        let c = colour(i);
+        let c = colour(i + 1);
         chart
             .draw_series(LineSeries::new(
                 h.iter()

@@ -72,16 +72,19 @@ pub fn metrics_table(summary: &Summary, folds: usize) -> String {
 
 /// Table III: iterations (total and to converge, by the 1% rule) and seconds per method.
 pub fn timing_table(summary: &Summary) -> String {
-    let mut out = String::from("Convergence and time (mean per fold)\n");
+    let mut out = String::from(
+        "Convergence and time (mean per fold; to converge: first iteration after which the training RMSE stays within 1% of its final value)\n",
+    );
     let _ = writeln!(
         out,
-        "{:<12}{:>12}{:>12}{:>14}",
-        "method", "iterations", "to converge", "seconds"
+        "{:<5}{:<12}{:>12}{:>12}{:>14}",
+        "", "method", "iterations", "to converge", "seconds"
     );
     for m in &summary.methods {
         let _ = writeln!(
             out,
-            "{:<12}{:>12.1}{:>12.1}{:>14.6}",
+            "{:<5}{:<12}{:>12.1}{:>12.1}{:>14.6}",
+            m.method.map_or(String::new(), |m| m.label()),
             m.method.map_or("", |m| m.name()),
             m.iterations,
             m.iterations_to_converge,

@@ -30,8 +30,13 @@ pub fn warnings(cal: &Calibration) -> Vec<String> {
             .filter(|&&j| layout.params[j].group == Group::Dh)
             .filter_map(|&j| {
                 let d = layout.display_value(j, &run.x) - layout.display_value(j, &cal.nominal);
-                let limit = if layout.params[j].is_angle { PLAUSIBLE_DEG } else { PLAUSIBLE_MM };
-                (d.abs() > limit).then(|| format!("{} {d:+.2} {}", layout.params[j].name, layout.unit(j)))
+                let limit = if layout.params[j].is_angle {
+                    PLAUSIBLE_DEG
+                } else {
+                    PLAUSIBLE_MM
+                };
+                (d.abs() > limit)
+                    .then(|| format!("{} {d:+.2} {}", layout.params[j].name, layout.unit(j)))
             })
             .collect();
         if !far.is_empty() {

@@ -10,7 +10,7 @@
 //! best point is updated after that (Algorithm 1, lines 24–37). Step and antenna length
 //! decay as in (16). All randomness comes from the seed.
 
-use super::space::SearchSpace;
+use super::problem::{Best, Objective, SearchResult, natural_unit};
 use crate::calib::rng::Rng;
 
 /// Settings of BAS and QIBAS. Step and antenna lengths are given in units of
@@ -50,14 +50,6 @@ impl Default for BasOptions {
     }
 }
 
-/// Result of a search: best point, its cost and the RMSE history (start, then per iteration).
-#[derive(Debug, Clone, PartialEq)]
-pub struct SearchResult {
-    pub best: Vec<f64>,
-    pub best_cost: f64,
-    pub history: Vec<f64>,
-}
-
 /// Vertex of the parabola through (x1, f1), (x2, f2), (x3, f3): equation (24).
 pub fn parabola_vertex(
     x1: f64,
@@ -84,32 +76,21 @@ pub fn parabola_vertex(
     v.is_finite().then_some(v)
 }
 
-/// Runs BAS (`quadratic = false`) or QIBAS (`quadratic = true`) from `w = 0`.
-pub fn beetle_search(space: &SearchSpace<'_>, opts: &BasOptions, quadratic: bool) -> SearchResult {
+/// Runs BAS (`quadratic = false`) or QIBAS (`quadratic = true`) from the origin.
+pub fn beetle_search(space: &impl Objective, opts: &BasOptions, quadratic: bool) -> SearchResult {
     let dim = space.dim();
     let mut rng = Rng::new(opts.seed);
-    let mut w = vec![0.0; dim];
-    let f = space.cost(&w);
-    let mut best = w.clone();
-    let mut best_cost = f;
-    let mut history = vec![f.sqrt()];
+    let mut best = Best::at_origin(space);
     if dim == 0 {
-        return SearchResult {
-            best,
-            best_cost,
-            history,
-        };
+        return best.finish();
     }
-    // A random unit direction meets the way to the optimum at about 1/sqrt(dim) of its
-    // length, so the initial step is scaled by that.
-    let unit = f.sqrt().max(1e-9) / (dim as f64).sqrt();
+    let mut w = vec![0.0; dim];
+    let unit = natural_unit(space);
     let mut delta = opts.step * unit;
     let mut m = opts.antenna * unit;
     let delta_floor = opts.step_floor * delta;
     let m_floor = opts.antenna_floor * m;
     let mut b = vec![0.0; dim];
-    let mut wl = vec![0.0; dim];
-    let mut wr = vec![0.0; dim];
     for _ in 0..opts.iterations {
         loop {
             b.iter_mut().for_each(|v| *v = rng.range(-1.0, 1.0));
@@ -121,12 +102,8 @@ pub fn beetle_search(space: &SearchSpace<'_>, opts: &BasOptions, quadratic: bool
         }
         // The antennae sense inside the feasible set, so every cost seen belongs to a
         // point the search could return.
-        for i in 0..dim {
-            wr[i] = w[i] + m * b[i];
-            wl[i] = w[i] - m * b[i];
-        }
-        wr = space.project(&wr);
-        wl = space.project(&wl);
+        let wr = space.project(&(0..dim).map(|i| w[i] + m * b[i]).collect::<Vec<_>>());
+        let wl = space.project(&(0..dim).map(|i| w[i] - m * b[i]).collect::<Vec<_>>());
         let (fr, fl) = (space.cost(&wr), space.cost(&wl));
         let sign = (fr - fl).signum();
         let stepped: Vec<f64> = (0..dim).map(|i| w[i] - delta * b[i] * sign).collect();
@@ -135,7 +112,7 @@ pub fn beetle_search(space: &SearchSpace<'_>, opts: &BasOptions, quadratic: bool
         if quadratic {
             let vertex: Vec<f64> = (0..dim)
                 .map(|i| {
-                    parabola_vertex(wl[i], wr[i], best[i], fl, fr, best_cost, opts.v0)
+                    parabola_vertex(wl[i], wr[i], best.point[i], fl, fr, best.cost, opts.v0)
                         .unwrap_or(next[i])
                 })
                 .collect();
@@ -147,22 +124,15 @@ pub fn beetle_search(space: &SearchSpace<'_>, opts: &BasOptions, quadratic: bool
             }
         }
         // The antennae are points of the search too: keep whichever sensed the lowest cost.
-        for (cand, fc) in [(&next, f_next), (&wl, fl), (&wr, fr)] {
-            if fc < best_cost {
-                best_cost = fc;
-                best.copy_from_slice(cand);
-            }
-        }
+        best.offer(&next, f_next);
+        best.offer(&wl, fl);
+        best.offer(&wr, fr);
         w = next;
         delta = opts.step_decay * delta + delta_floor * (1.0 - opts.step_decay);
         m = opts.antenna_decay * m + m_floor * (1.0 - opts.antenna_decay);
-        history.push(best_cost.sqrt());
+        best.record();
     }
-    SearchResult {
-        best,
-        best_cost,
-        history,
-    }
+    best.finish()
 }
 
 #[cfg(test)]
@@ -179,5 +149,49 @@ mod tests {
         assert!(parabola_vertex(0.0, 1.0, 2.0, 0.0, 1.0, 0.0, 1e-12).is_none());
         // Coincident points give no vertex.
         assert!(parabola_vertex(1.0, 1.0, 1.0, 1.0, 2.0, 3.0, 1e-12).is_none());
+    }
+
+    #[test]
+    fn bas_and_qibas_descend_a_quadratic_bowl() {
+        use crate::calib::solve::problem::testing::Bowl;
+        let bowl = Bowl::new(vec![0.8, -0.5, 0.3, 0.1, -0.2, 0.6]);
+        let start = bowl.distance(&[0.0; 6]);
+        let bas = beetle_search(
+            &bowl,
+            &BasOptions {
+                iterations: 3000,
+                ..BasOptions::default()
+            },
+            false,
+        );
+        let qibas = beetle_search(&bowl, &BasOptions::default(), true);
+        assert!(
+            bowl.distance(&bas.best) < 0.05 * start,
+            "BAS ended at {:?}",
+            bas.best
+        );
+        assert!(
+            bowl.distance(&qibas.best) < 1e-3 * start,
+            "QIBAS ended at {:?}",
+            qibas.best
+        );
+        assert!(
+            qibas.history.windows(2).all(|w| w[1] <= w[0]),
+            "best-so-far never rises"
+        );
+    }
+
+    #[test]
+    fn bounds_are_respected() {
+        use crate::calib::solve::problem::testing::Bowl;
+        let mut bowl = Bowl::new(vec![2.0, -2.0, 0.5]);
+        bowl.bound = Some(1.0);
+        let res = beetle_search(&bowl, &BasOptions::default(), true);
+        assert!(res.best.iter().all(|v| v.abs() <= 1.0));
+        assert!(
+            (res.best[0] - 1.0).abs() < 1e-3 && (res.best[1] + 1.0).abs() < 1e-3,
+            "{:?}",
+            res.best
+        );
     }
 }

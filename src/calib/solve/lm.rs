@@ -113,6 +113,7 @@ pub fn levenberg_marquardt(
             x,
             iterations: 0,
             history,
+            correction: None,
         };
     }
     problem.evaluate(&x, &mut r, &mut jac);
@@ -184,5 +185,6 @@ pub fn levenberg_marquardt(
         x,
         iterations,
         history,
+        correction: None,
     }
 }

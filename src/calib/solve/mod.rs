@@ -2,10 +2,17 @@
 //! free parameters (chosen by the identifiability analysis) and reports its training RMSE
 //! after every iteration, so that convergence is comparable across methods.
 
+pub mod anneal;
 pub mod bas;
 pub mod ekf;
+pub mod evolution;
 pub mod lm;
+pub mod particle;
+pub mod problem;
+pub mod rbf;
 pub mod space;
+pub mod swarm;
+pub mod ukf;
 
 use super::params::Layout;
 
@@ -18,6 +25,8 @@ pub struct Fit {
     pub iterations: usize,
     /// Training RMSE (mm) at the start and after each iteration.
     pub history: Vec<f64>,
+    /// A learned position-error model on top of the kinematics (the RBF method only).
+    pub correction: Option<rbf::RbfNet>,
 }
 
 impl Fit {
@@ -35,6 +44,27 @@ impl Fit {
         k
     }
 }
+
+/// Implements `with_seed` for option structs that carry a `seed` field.
+macro_rules! seeded {
+    ($($t:ty),*) => {$(
+        impl $t {
+            /// The same settings with another seed.
+            pub fn with_seed(self, seed: u64) -> Self {
+                Self { seed, ..self }
+            }
+        }
+    )*};
+}
+
+seeded!(
+    bas::BasOptions,
+    swarm::PsoOptions,
+    evolution::DeOptions,
+    evolution::GaOptions,
+    anneal::SaOptions,
+    particle::PfOptions
+);
 
 /// Solver units of each free parameter: 1 mm for lengths, 1 mrad for angles, 100 ppm for
 /// the cable gain, so the
@@ -72,12 +102,14 @@ mod tests {
             x: vec![],
             iterations: 5,
             history: vec![10.0, 5.0, 1.02, 1.005, 1.0, 1.0],
+            correction: None,
         };
         assert_eq!(fit.iterations_to_converge(), 3);
         let flat = Fit {
             x: vec![],
             iterations: 0,
             history: vec![1.0],
+            correction: None,
         };
         assert_eq!(flat.iterations_to_converge(), 0);
     }

@@ -1,0 +1,96 @@
+//! The LM prior toward the nominal robot, and LM run under it.
+
+use super::params::{Group, Layout};
+use super::residual::CableModel;
+use super::solve::Fit;
+use super::solve::lm::{LmOptions, Prior, levenberg_marquardt};
+
+/// A Gaussian prior toward the nominal DH table and tool point: standard deviations of
+/// lengths and angles, and the expected cable noise that weighs them against the data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PriorSettings {
+    pub sigma_mm: f64,
+    pub sigma_deg: f64,
+    pub noise_mm: f64,
+}
+
+impl Default for PriorSettings {
+    /// 50 mm and 5 degrees: far wider than any manufacturing error, so a well-excited
+    /// calibration is not biased, yet narrow enough that a poorly excited one cannot wander
+    /// metres along directions the data barely sees. Weighed against 0.25 mm of cable error
+    /// at first, then against the fit's own residual level.
+    fn default() -> Self {
+        PriorSettings {
+            sigma_mm: 50.0,
+            sigma_deg: 5.0,
+            noise_mm: 0.25,
+        }
+    }
+}
+
+impl PriorSettings {
+    /// The LM prior over `cols`: DH and tool parameters pulled toward `nominal`; the anchor
+    /// and the offsets are left free of any prior.
+    pub fn prior(&self, layout: &Layout, nominal: &[f64], cols: &[usize]) -> Prior {
+        let weight = cols
+            .iter()
+            .map(|&c| {
+                let info = &layout.params[c];
+                match info.group {
+                    Group::P0 | Group::Offsets | Group::Gain => 0.0,
+                    _ if info.is_angle => self.noise_mm / (self.sigma_deg.to_radians() / 1e-3),
+                    _ => self.noise_mm / self.sigma_mm,
+                }
+            })
+            .collect();
+        Prior {
+            centre: nominal.to_vec(),
+            weight,
+        }
+    }
+}
+
+/// LM with the prior, weighed against the fit's own residual level: the prior's noise
+/// figure starts at the configured value and is replaced by the training RMSE until the
+/// two agree within 10%, so exact data are fitted exactly and noisy data keep the prior.
+pub fn lm_with_prior(
+    model: &CableModel<'_>,
+    nominal: &[f64],
+    x0: &[f64],
+    cols: &[usize],
+    scale: &[f64],
+    opts: &LmOptions,
+    mut prior: PriorSettings,
+) -> Fit {
+    let layout = model.layout;
+    let mut fit = levenberg_marquardt(
+        model,
+        x0,
+        cols,
+        scale,
+        opts,
+        Some(&prior.prior(layout, nominal, cols)),
+    );
+    for _ in 0..PRIOR_REWEIGHTS {
+        let rmse = fit.history.last().copied().unwrap_or(0.0);
+        if (rmse - prior.noise_mm).abs() <= 0.1 * prior.noise_mm {
+            break;
+        }
+        prior.noise_mm = rmse.max(1e-12);
+        let next = levenberg_marquardt(
+            model,
+            &fit.x,
+            cols,
+            scale,
+            opts,
+            Some(&prior.prior(layout, nominal, cols)),
+        );
+        fit.history.extend_from_slice(&next.history[1..]);
+        fit.iterations += next.iterations;
+        fit.x = next.x;
+    }
+    fit
+}
+
+/// Re-weightings of the LM prior against the residual level.
+const PRIOR_REWEIGHTS: usize = 4;
