@@ -2,6 +2,7 @@
 
 mod common;
 
+mod acquire_cli;
 mod calibrate_cli;
 mod paper_data;
 mod recovery;

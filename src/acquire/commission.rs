@@ -1,0 +1,147 @@
+//! Commissioning commands a technician runs first at the cell: read the indicator N times
+//! (or tare it), and run the simulated indicator standalone.
+
+use drawstring::reading::rfc3339;
+use drawstring::sim::{SimIndicator, SimOptions, ValueSource};
+use drawstring::{FaultCounts, Indicator, IndicatorConfig};
+use std::future::Future;
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// What a commissioning run achieved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IndicatorSummary {
+    pub readings: u64,
+    pub polls: u64,
+    pub seconds: f64,
+    pub faults: FaultCounts,
+}
+
+impl IndicatorSummary {
+    pub fn rate_hz(&self) -> f64 {
+        if self.seconds > 0.0 {
+            self.readings as f64 / self.seconds
+        } else {
+            0.0
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        let f = &self.faults;
+        format!(
+            "{} readings from {} polls in {:.3} s ({:.1} Hz); faults: timeouts {}, bad CRC {}, exceptions {}, invalid status {}, port lost {}, reopens {}, garbage {} bytes in {} replies, resyncs {}",
+            self.readings,
+            self.polls,
+            self.seconds,
+            self.rate_hz(),
+            f.timeouts,
+            f.bad_crc,
+            f.exceptions,
+            f.invalid_status,
+            f.port_lost,
+            f.reopens,
+            f.garbage_bytes,
+            f.garbage_events,
+            f.resyncs
+        )
+    }
+}
+
+/// One reading as a JSON line: `{"t_wall", "t_mono_ns", "value", "unit", "rtt_ms"}`; the
+/// times are the sample time (midpoint of request and reply).
+pub fn reading_json(r: &drawstring::Reading, unit: &str) -> String {
+    let s = r.sample();
+    serde_json::json!({
+        "t_wall": rfc3339(s.wall_ns),
+        "t_mono_ns": s.mono_ns,
+        "value": r.value,
+        "unit": unit,
+        "rtt_ms": r.rtt_ns() as f64 / 1e6,
+    })
+    .to_string()
+}
+
+/// Polls the indicator `count` times at the configured rate, printing each reading to
+/// `out`, until done or `shutdown` resolves.
+pub async fn read_indicator(
+    cfg: IndicatorConfig,
+    count: u64,
+    json: bool,
+    out: &mut (dyn Write + Send),
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<IndicatorSummary> {
+    let unit = cfg.unit.clone();
+    let period = Duration::from_secs_f64(1.0 / cfg.poll_hz);
+    let mut ind = Indicator::open(cfg)?;
+    let mut ticker = tokio::time::interval(period);
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let start = Instant::now();
+    let mut readings = 0;
+    let mut polls = 0;
+    tokio::pin!(shutdown);
+    while polls < count {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            _ = ticker.tick() => {}
+        }
+        polls += 1;
+        match ind.read().await {
+            Ok(r) => {
+                readings += 1;
+                if json {
+                    writeln!(out, "{}", reading_json(&r, &unit))?;
+                } else {
+                    let s = r.sample();
+                    writeln!(
+                        out,
+                        "{}  {:>12.4} {unit}  rtt {:.2} ms",
+                        rfc3339(s.wall_ns),
+                        r.value,
+                        r.rtt_ns() as f64 / 1e6
+                    )?;
+                }
+            }
+            Err(fault) => {
+                if !json {
+                    writeln!(out, "fault: {fault}")?;
+                }
+            }
+        }
+    }
+    Ok(IndicatorSummary {
+        readings,
+        polls,
+        seconds: start.elapsed().as_secs_f64(),
+        faults: ind.faults(),
+    })
+}
+
+/// Sends the configured tare command.
+pub async fn tare_indicator(cfg: IndicatorConfig) -> anyhow::Result<()> {
+    if cfg.tare.is_none() {
+        anyhow::bail!("no tare command configured (tare_register, tare_value in [indicator])");
+    }
+    let mut ind = Indicator::open(cfg)?;
+    ind.tare().await?;
+    Ok(())
+}
+
+/// Runs the simulated indicator until `shutdown` resolves; `ready` gets its port path.
+/// The value is a slow oscillation around 500 mm, so that every poll sees a new value.
+pub async fn run_sim_indicator(
+    cfg: IndicatorConfig,
+    dir: &Path,
+    ready: impl FnOnce(&Path),
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<()> {
+    let source = ValueSource::Function(Arc::new(|_, t: Duration| {
+        500.0 + 50.0 * (0.5 * t.as_secs_f64()).sin()
+    }));
+    let sim = SimIndicator::start(dir, "ttySIM0", cfg, SimOptions::default(), source)?;
+    ready(sim.path());
+    shutdown.await;
+    sim.stop();
+    Ok(())
+}

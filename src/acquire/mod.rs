@@ -1,0 +1,4 @@
+//! The acquisition side: the daemon's configuration file and the commissioning commands.
+
+pub mod commission;
+pub mod config;

@@ -1,0 +1,141 @@
+//! The `acquire` commissioning commands against the standalone simulated indicator, as a
+//! technician would run them.
+
+use crate::common::stderr;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn acquire(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(args)
+        .output()
+        .expect("acquire runs")
+}
+
+struct Sim(Child);
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `acquire sim-indicator` and returns it with the port path it printed.
+fn start_sim() -> (Sim, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .arg("sim-indicator")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("sim starts");
+    let stdout = child.stdout.take().expect("stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = BufReader::new(stdout).read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    let line = rx
+        .recv_timeout(Duration::from_secs(10))
+        .expect("the simulator prints its port");
+    (Sim(child), line.trim().to_string())
+}
+
+#[test]
+fn indicator_command_prints_json_lines_from_the_simulator() {
+    let (_sim, port) = start_sim();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("acquire.toml");
+    std::fs::write(&cfg, format!("[indicator]\nport = \"{port}\"\ntype = \"i32\"\nscale = 0.01\nbaud = 115200\npoll_hz = 50\n")).unwrap();
+    let start = Instant::now();
+    let out = acquire(&[
+        "indicator",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--count",
+        "20",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout.clone()).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 20);
+    let mut last_mono = 0;
+    for l in &lines {
+        assert!(l["t_wall"].as_str().unwrap().ends_with('Z'));
+        let mono = l["t_mono_ns"].as_u64().unwrap();
+        assert!(mono > last_mono, "monotonic stamps increase");
+        last_mono = mono;
+        let v = l["value"].as_f64().unwrap();
+        assert!((449.0..=551.0).contains(&v), "{v}");
+        assert_eq!(l["unit"], "mm");
+        assert!(l["rtt_ms"].as_f64().unwrap() > 0.0);
+    }
+    assert!(
+        stderr(&out).contains("20 readings from 20 polls"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(start.elapsed() < Duration::from_secs(30));
+}
+
+#[test]
+fn bad_configuration_is_refused_before_any_poll() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, key) in [
+        (
+            "[indicator]\nport = \"/dev/null\"\ntype = \"u64\"\n",
+            "type",
+        ),
+        (
+            "[indicator]\nport = \"/dev/null\"\ntype = \"u16\"\ncount = 2\n",
+            "count",
+        ),
+        ("[indicator]\nport = \"/dev/null\"\nbaud = 0\n", "baud"),
+        ("[indicator]\nbaud = 9600\n", "port"),
+        ("[indicator]\nport = \"/dev/null\"\nspeed = 9600\n", "speed"),
+    ] {
+        let cfg = dir.path().join("bad.toml");
+        std::fs::write(&cfg, text).unwrap();
+        let out = acquire(&[
+            "indicator",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--count",
+            "1",
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{text}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains(key) && stderr(&out).contains("bad.toml"),
+            "{}",
+            stderr(&out)
+        );
+        assert!(out.stdout.is_empty(), "nothing polled");
+    }
+    let cfg = dir.path().join("missing-device.toml");
+    std::fs::write(
+        &cfg,
+        "[indicator]\nport = \"/dev/serial/by-id/usb-absent\"\n",
+    )
+    .unwrap();
+    let out = acquire(&["indicator", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("/dev/serial/by-id/usb-absent"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn print_default_config_is_the_documented_example() {
+    let out = acquire(&["--print-default-config"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("[indicator]") && text.contains("word_order"));
+}
