@@ -139,3 +139,53 @@ fn print_default_config_is_the_documented_example() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("[indicator]") && text.contains("word_order"));
 }
+
+#[test]
+fn robot_command_reads_the_simulated_egm_stream() {
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("acquire.toml");
+    std::fs::write(
+        &cfg,
+        format!("[robot]\negm_bind = \"127.0.0.1:{port}\"\ncontroller = \"127.0.0.1\"\n"),
+    )
+    .unwrap();
+    let sim = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(["sim-robot", "--egm-target", &format!("127.0.0.1:{port}")])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("sim-robot starts");
+    let _sim = Sim(sim);
+    let out = acquire(&[
+        "robot",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--count",
+        "50",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout.clone()).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 50);
+    let mut last = 0;
+    for l in &lines {
+        assert_eq!(l["joints_deg"].as_array().unwrap().len(), 6);
+        let seq = l["seq"].as_u64().unwrap();
+        assert!(seq > last);
+        last = seq;
+        assert!(l["robot_time_s"].as_f64().unwrap() > 1.6e9);
+        assert!(
+            l["t_mono_ns"].as_u64().unwrap() > 0 && l["t_wall"].as_str().unwrap().ends_with('Z')
+        );
+    }
+    assert!(stderr(&out).contains("50 EGM messages"), "{}", stderr(&out));
+}

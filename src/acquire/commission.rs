@@ -145,3 +145,121 @@ pub async fn run_sim_indicator(
     sim.stop();
     Ok(())
 }
+
+/// What `acquire robot` saw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotSummary {
+    pub messages: u64,
+    pub seconds: f64,
+    pub stats: abb_egm::RecvStats,
+}
+
+impl RobotSummary {
+    pub fn describe(&self) -> String {
+        let s = &self.stats;
+        format!(
+            "{} EGM messages in {:.3} s ({:.1} Hz); sequence: {} lost in {} gaps, {} restarts; refused: {} from other addresses, {} malformed, {} oversized, {} repeated",
+            self.messages,
+            self.seconds,
+            if self.seconds > 0.0 {
+                self.messages as f64 / self.seconds
+            } else {
+                0.0
+            },
+            s.seq.lost,
+            s.seq.gaps,
+            s.seq.resets,
+            s.wrong_source,
+            s.malformed,
+            s.oversized,
+            s.stale
+        )
+    }
+}
+
+/// One EGM message as a JSON line: `{"t_wall", "t_mono_ns", "seq", "joints_deg", "robot_time_s"}`.
+pub fn egm_json(r: &abb_egm::Received) -> String {
+    serde_json::json!({
+        "t_wall": rfc3339(r.received.wall_ns),
+        "t_mono_ns": r.received.mono_ns,
+        "seq": r.sample.seqno,
+        "joints_deg": r.sample.joints_deg,
+        "robot_time_s": r.sample.robot_time_s,
+    })
+    .to_string()
+}
+
+/// Listens to the EGM stream and prints `count` messages.
+pub async fn read_robot(
+    cfg: &super::config::RobotConfig,
+    count: u64,
+    json: bool,
+    out: &mut (dyn Write + Send),
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<RobotSummary> {
+    let mut rx = abb_egm::EgmReceiver::bind(cfg.egm_bind, cfg.controller)
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot listen for EGM on {}: {e}", cfg.egm_bind))?;
+    let start = Instant::now();
+    let mut messages = 0;
+    tokio::pin!(shutdown);
+    while messages < count {
+        let r = tokio::select! {
+            _ = &mut shutdown => break,
+            r = tokio::time::timeout(Duration::from_secs(5), rx.recv()) => r,
+        };
+        let r = match r {
+            Ok(r) => r?,
+            Err(_) => anyhow::bail!(
+                "no EGM message from {} on {} within 5 s (is the stream started, and the UDP device pointed here?)",
+                cfg.controller,
+                cfg.egm_bind
+            ),
+        };
+        messages += 1;
+        if json {
+            writeln!(out, "{}", egm_json(&r))?;
+        } else {
+            let q: Vec<String> = r
+                .sample
+                .joints_deg
+                .iter()
+                .map(|v| format!("{v:9.4}"))
+                .collect();
+            writeln!(
+                out,
+                "{}  seq {:>8}  [{}] deg",
+                rfc3339(r.received.wall_ns),
+                r.sample.seqno,
+                q.join(" ")
+            )?;
+        }
+    }
+    Ok(RobotSummary {
+        messages,
+        seconds: start.elapsed().as_secs_f64(),
+        stats: rx.stats(),
+    })
+}
+
+/// Streams simulated EGM feedback to `target` until `shutdown`: the joints move slowly
+/// through the IRB 120's range so that every message differs.
+pub async fn run_sim_robot(
+    target: std::net::SocketAddr,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<()> {
+    let joints: abb_egm::sim::JointSource = Arc::new(|t: Duration| {
+        let a = t.as_secs_f64();
+        let q: Vec<f64> = [30.0, 20.0, 15.0, 40.0, 30.0, 60.0]
+            .iter()
+            .enumerate()
+            .map(|(k, amp)| amp * (0.2 * a + k as f64).sin())
+            .collect();
+        (q.clone(), q)
+    });
+    let stream =
+        abb_egm::sim::EgmStream::start(target, abb_egm::sim::StreamOptions::default(), joints)?;
+    shutdown.await;
+    stream.stop();
+    Ok(())
+}

@@ -3,6 +3,7 @@
 
 use drawstring::{IndicatorConfig, IndicatorFile};
 use serde::Deserialize;
+use std::net::{IpAddr, SocketAddr};
 use std::path::Path;
 
 /// The built-in example configuration (`config/acquire.example.toml`).
@@ -16,6 +17,62 @@ pub const DEFAULT_PATH: &str = "/etc/acquire/acquire.toml";
 #[serde(deny_unknown_fields)]
 pub struct AcquireFile {
     pub indicator: Option<IndicatorFile>,
+    pub robot: Option<RobotTable>,
+}
+
+/// The `[robot]` table as written (contract keys).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotTable {
+    pub egm_bind: Option<String>,
+    pub controller: Option<String>,
+    pub rws_url: Option<String>,
+    pub rws_version: Option<u8>,
+    pub rws_user: Option<String>,
+    pub rws_password_file: Option<String>,
+    pub rws_password_env: Option<String>,
+}
+
+/// The validated robot connection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotConfig {
+    /// Where the daemon listens for the EGM stream.
+    pub egm_bind: SocketAddr,
+    /// The only address whose datagrams are accepted.
+    pub controller: IpAddr,
+    pub rws_url: Option<String>,
+    pub rws_version: u8,
+}
+
+impl RobotTable {
+    /// Checks every key; an error names it.
+    pub fn validate(&self) -> Result<RobotConfig, String> {
+        let bind = self.egm_bind.as_deref().unwrap_or("0.0.0.0:6510");
+        let egm_bind: SocketAddr = bind
+            .parse()
+            .map_err(|_| format!("[robot] egm_bind: {bind:?} is not HOST:PORT"))?;
+        let controller = self
+            .controller
+            .as_deref()
+            .ok_or("[robot] controller: missing (the controller's IP address)")?;
+        let controller: IpAddr = controller
+            .parse()
+            .or_else(|_| controller.parse::<SocketAddr>().map(|s| s.ip()))
+            .map_err(|_| format!("[robot] controller: {controller:?} is not an IP address"))?;
+        let rws_version = self.rws_version.unwrap_or(1);
+        if !matches!(rws_version, 1 | 2) {
+            return Err(format!("[robot] rws_version: {rws_version} (1 or 2)"));
+        }
+        if self.rws_password_file.is_some() && self.rws_password_env.is_some() {
+            return Err("[robot] rws_password_file: give it or rws_password_env, not both".into());
+        }
+        Ok(RobotConfig {
+            egm_bind,
+            controller,
+            rws_url: self.rws_url.clone(),
+            rws_version,
+        })
+    }
 }
 
 /// A configuration problem: names the file and the key.
@@ -57,6 +114,20 @@ impl AcquireFile {
     }
 }
 
+impl AcquireFile {
+    /// The validated `[robot]` table.
+    pub fn robot(&self, origin: &str) -> Result<RobotConfig, ConfigFileError> {
+        let table = self.robot.as_ref().ok_or_else(|| ConfigFileError {
+            file: origin.to_string(),
+            message: "no [robot] table".into(),
+        })?;
+        table.validate().map_err(|message| ConfigFileError {
+            file: origin.to_string(),
+            message,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -80,5 +151,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("b.toml") && e.contains("indicatr"), "{e}");
+        let e = AcquireFile::parse(
+            "[robot]\negm_bind = \"6510\"\ncontroller = \"127.0.0.1\"\n",
+            "c.toml",
+        )
+        .unwrap()
+        .robot("c.toml")
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("egm_bind"), "{e}");
+        let r = AcquireFile::parse(EXAMPLE, "example")
+            .unwrap()
+            .robot("example")
+            .unwrap();
+        assert_eq!(r.egm_bind.port(), 6510);
     }
 }

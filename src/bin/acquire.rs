@@ -2,7 +2,9 @@
 //! commissioning commands; the measurement run itself (`--points`) is not built yet.
 
 use anyhow::Result;
-use cablecal::acquire::commission::{read_indicator, run_sim_indicator, tare_indicator};
+use cablecal::acquire::commission::{
+    read_indicator, read_robot, run_sim_indicator, run_sim_robot, tare_indicator,
+};
 use cablecal::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -33,6 +35,27 @@ enum Command {
         #[arg(long)]
         tare: bool,
     },
+    /// Listen to the robot's EGM stream and print joint readings, then a summary.
+    Robot {
+        #[arg(long, default_value = DEFAULT_PATH)]
+        config: PathBuf,
+        #[arg(long, default_value_t = 250)]
+        count: u64,
+        /// Print readings as JSON lines (the summary goes to standard error).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the simulated robot controller (its EGM stream) standalone on loopback.
+    SimRobot {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Where to send the EGM stream (default: the config's egm_bind on loopback, or 127.0.0.1:6510).
+        #[arg(long)]
+        egm_target: Option<String>,
+        /// Where the simulated RWS server listens (not built yet).
+        #[arg(long)]
+        rws_listen: Option<String>,
+    },
     /// Run the simulated indicator standalone and print its serial port's path.
     SimIndicator {
         /// Configuration whose [indicator] table sets the register map (default: built in).
@@ -52,6 +75,15 @@ fn load_indicator(path: &std::path::Path) -> Result<drawstring::IndicatorConfig>
     Ok(file
         .indicator(&origin)
         .map_err(|e| BadInput(e.to_string()))?)
+}
+
+/// The closing summary: on standard error when standard output carries JSON lines.
+fn print_summary(json: bool, text: &str) {
+    if json {
+        eprintln!("{text}");
+    } else {
+        println!("{text}");
+    }
 }
 
 async fn shutdown_signal() {
@@ -93,12 +125,58 @@ async fn run(cli: Cli) -> Result<()> {
             }
             let mut out = std::io::stdout();
             let summary = read_indicator(cfg, count, json, &mut out, shutdown_signal()).await?;
-            if json {
-                eprintln!("{}", summary.describe());
-            } else {
-                println!("{}", summary.describe());
-            }
+            print_summary(json, &summary.describe());
             Ok(())
+        }
+        Some(Command::Robot {
+            config,
+            count,
+            json,
+        }) => {
+            let origin = config.display().to_string();
+            let file = AcquireFile::load(&config).map_err(|e| BadInput(e.to_string()))?;
+            let cfg = file.robot(&origin).map_err(|e| BadInput(e.to_string()))?;
+            if cfg.rws_url.is_some() {
+                eprintln!("acquire: note: the RWS client is not built yet; reading EGM only");
+            }
+            let mut out = std::io::stdout();
+            let summary = read_robot(&cfg, count, json, &mut out, shutdown_signal()).await?;
+            print_summary(json, &summary.describe());
+            Ok(())
+        }
+        Some(Command::SimRobot {
+            config,
+            egm_target,
+            rws_listen,
+        }) => {
+            if rws_listen.is_some() {
+                return Err(BadInput(
+                    "--rws-listen: the simulated RWS server is not built yet".into(),
+                )
+                .into());
+            }
+            let target: std::net::SocketAddr = match (egm_target, &config) {
+                (Some(t), _) => t
+                    .parse()
+                    .map_err(|_| BadInput(format!("--egm-target {t:?} is not HOST:PORT")))?,
+                (None, Some(p)) => {
+                    let file = AcquireFile::load(p).map_err(|e| BadInput(e.to_string()))?;
+                    let r = file
+                        .robot(&p.display().to_string())
+                        .map_err(|e| BadInput(e.to_string()))?;
+                    let ip = if r.egm_bind.ip().is_unspecified() {
+                        "127.0.0.1".parse()?
+                    } else {
+                        r.egm_bind.ip()
+                    };
+                    std::net::SocketAddr::new(ip, r.egm_bind.port())
+                }
+                (None, None) => "127.0.0.1:6510".parse()?,
+            };
+            println!("EGM target: {target}");
+            println!("RWS: not built yet");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+            run_sim_robot(target, shutdown_signal()).await
         }
         Some(Command::SimIndicator { config }) => {
             let cfg = match &config {

@@ -293,7 +293,17 @@ impl Indicator {
     /// it, and the fault is counted.
     pub async fn read(&mut self) -> Result<Reading, Fault> {
         let fc = self.cfg.table.function();
-        let Block { start, count } = self.block;
+        let Block { start, mut count } = self.block;
+        // Cycle the reply length over three values: a late reply to either of the two
+        // previous requests cannot parse as the answer to this one.
+        let extra = if self.cfg.stale_guard {
+            (self.seq % 3) as u16
+        } else {
+            0
+        };
+        if start.checked_add(count + extra).is_some() {
+            count += extra;
+        }
         let request = read_request(self.cfg.slave_id, fc, start, count);
         let expect = Expect::Registers {
             slave: self.cfg.slave_id,

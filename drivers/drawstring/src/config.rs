@@ -89,6 +89,7 @@ pub struct IndicatorFile {
     pub poll_hz: Option<f64>,
     pub resync_quiet_ms: Option<u64>,
     pub reopen_after_errors: Option<u32>,
+    pub stale_guard: Option<bool>,
 }
 
 /// A validated indicator configuration.
@@ -119,6 +120,9 @@ pub struct IndicatorConfig {
     pub poll_hz: f64,
     pub resync_quiet_ms: u64,
     pub reopen_after_errors: u32,
+    /// Read zero, one or two more registers (those after the block) in turn, so that the
+    /// reply to a timed-out request, arriving late, has the wrong length for the next two.
+    pub stale_guard: bool,
 }
 
 /// A configuration error naming the key.
@@ -325,6 +329,7 @@ impl IndicatorFile {
             poll_hz,
             resync_quiet_ms: self.resync_quiet_ms.unwrap_or(timeout_ms.max(20)),
             reopen_after_errors: self.reopen_after_errors.unwrap_or(5),
+            stale_guard: self.stale_guard.unwrap_or(true),
         })
     }
 }

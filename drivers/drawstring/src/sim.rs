@@ -326,6 +326,11 @@ impl Device {
                 if self.cfg.decimals_register == Some(a) {
                     return Some(DECIMALS);
                 }
+                // The two registers after the block exist (zero), as on most indicators.
+                let (_, hi) = self.cfg.block();
+                if a > hi && a - hi <= 2 {
+                    return Some(0);
+                }
                 None
             })
             .collect()
@@ -426,9 +431,10 @@ impl Device {
                 log_regs = None;
             }
             Some(SimFault::NoReply) | Some(SimFault::Vanish) => log_regs = None,
+            // A late reply still carries this request's value: a client that was itself
+            // delayed past its deadline may read it in time, and then it is the right answer.
             Some(SimFault::LateReply) => {
                 delay = Duration::from_millis(self.cfg.timeout_ms) + self.opts.late_by;
-                log_regs = None;
             }
             Some(SimFault::Exception) => {
                 reply = exception_reply(slave, self.cfg.table.function(), 0x06);

@@ -1,0 +1,18 @@
+//! ABB Externally Guided Motion (EGM) position stream.
+//!
+//! # Layout
+//! - [`messages`]: the EGM protobuf messages, written by hand (field 9 left undeclared).
+//! - [`codec`]: pure decode of `EgmRobot` and encode of `EgmRobot`/`EgmSensor`.
+//! - [`seq`]: sequence-number tracking (gaps, repeats, session restarts).
+//! - [`udp`]: the receiver socket loop, accepting the configured controller only.
+//! - [`sim`]: a simulated controller-side sender with jitter and loss.
+
+pub mod codec;
+pub mod messages;
+pub mod seq;
+pub mod sim;
+pub mod udp;
+
+pub use codec::{DecodeError, RobotSample, decode_robot, encode_robot, encode_sensor};
+pub use seq::{SeqEvent, SeqStats, SeqTracker};
+pub use udp::{EgmReceiver, Received, RecvStats};

@@ -1,0 +1,110 @@
+//! The EGM receiver: a UDP socket the controller streams to. Only datagrams from the
+//! configured controller address are accepted; every datagram is stamped on receipt and
+//! everything refused is counted by reason.
+
+use crate::codec::{DecodeError, MAX_DATAGRAM, RobotSample, decode_robot};
+use crate::seq::{SeqEvent, SeqStats, SeqTracker};
+use hostclock::Stamp;
+use std::net::{IpAddr, SocketAddr};
+use tokio::net::UdpSocket;
+
+/// One accepted feedback message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received {
+    pub sample: RobotSample,
+    /// Host time when the datagram was read.
+    pub received: Stamp,
+    pub event: SeqEvent,
+    pub from: SocketAddr,
+}
+
+/// Counts of the receiver.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RecvStats {
+    pub seq: SeqStats,
+    /// Datagrams from an address other than the controller's.
+    pub wrong_source: u64,
+    pub malformed: u64,
+    pub oversized: u64,
+    /// Repeated or out-of-order sequence numbers (dropped).
+    pub stale: u64,
+}
+
+/// Why a datagram was not accepted.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    Accept(RobotSample),
+    WrongSource,
+    Refused(DecodeError),
+}
+
+/// Pure classification of one datagram from `from`, given the expected controller.
+pub fn classify(bytes: &[u8], from: SocketAddr, controller: IpAddr) -> Verdict {
+    if from.ip() != controller {
+        return Verdict::WrongSource;
+    }
+    match decode_robot(bytes) {
+        Ok(s) => Verdict::Accept(s),
+        Err(e) => Verdict::Refused(e),
+    }
+}
+
+/// Listens for the controller's EGM stream.
+#[derive(Debug)]
+pub struct EgmReceiver {
+    socket: UdpSocket,
+    controller: IpAddr,
+    tracker: SeqTracker,
+    stats: RecvStats,
+    buf: Vec<u8>,
+}
+
+impl EgmReceiver {
+    /// Binds `bind` (HOST:PORT) and accepts datagrams from `controller` only.
+    pub async fn bind(bind: SocketAddr, controller: IpAddr) -> std::io::Result<EgmReceiver> {
+        Ok(EgmReceiver {
+            socket: UdpSocket::bind(bind).await?,
+            controller,
+            tracker: SeqTracker::default(),
+            stats: RecvStats::default(),
+            // Larger than any datagram we accept, so an oversized one is seen as such.
+            buf: vec![0u8; MAX_DATAGRAM + 1024],
+        })
+    }
+
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.socket.local_addr()
+    }
+
+    pub fn stats(&self) -> RecvStats {
+        let mut s = self.stats;
+        s.seq = self.tracker.stats;
+        s
+    }
+
+    /// The next accepted message; refused datagrams are counted and skipped.
+    pub async fn recv(&mut self) -> std::io::Result<Received> {
+        loop {
+            let (n, from) = self.socket.recv_from(&mut self.buf).await?;
+            let received = Stamp::now();
+            match classify(&self.buf[..n], from, self.controller) {
+                Verdict::WrongSource => self.stats.wrong_source += 1,
+                Verdict::Refused(DecodeError::Oversized(_)) => self.stats.oversized += 1,
+                Verdict::Refused(_) => self.stats.malformed += 1,
+                Verdict::Accept(sample) => {
+                    let event = self.tracker.observe(sample.seqno);
+                    if event == SeqEvent::Stale {
+                        self.stats.stale += 1;
+                        continue;
+                    }
+                    return Ok(Received {
+                        sample,
+                        received,
+                        event,
+                        from,
+                    });
+                }
+            }
+        }
+    }
+}
