@@ -5,9 +5,11 @@
 //! - [`calib`]: the model, its analytic Jacobian, identifiability, the methods (EKF, BAS,
 //!   QIBAS, EKF-QIBAS, Levenberg–Marquardt) and the train/test pipeline.
 //! - [`report`]: terminal tables, JSON and SVG plots of a calibration.
+//! - [`cell`]: joint-space motion profiles and standstill detection (pure).
 //! - [`acquire`]: the acquisition daemon's configuration and commissioning commands.
 
 pub mod acquire;
 pub mod calib;
+pub mod cell;
 pub mod input;
 pub mod report;
