@@ -13,6 +13,7 @@ pub mod residual;
 pub mod rng;
 pub mod robot;
 pub mod run;
+pub mod selection;
 pub mod solve;
 pub mod split;
 pub mod synth;
