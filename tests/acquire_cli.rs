@@ -189,3 +189,72 @@ fn robot_command_reads_the_simulated_egm_stream() {
     }
     assert!(stderr(&out).contains("50 EGM messages"), "{}", stderr(&out));
 }
+
+#[test]
+fn robot_command_reads_the_joint_target_over_rws_when_configured() {
+    let egm = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args([
+            "sim-robot",
+            "--egm-target",
+            &format!("127.0.0.1:{egm}"),
+            "--rws-listen",
+            "127.0.0.1:0",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("sim-robot starts");
+    let stdout = sim.stdout.take().unwrap();
+    let _sim = Sim(sim);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let rws = loop {
+        let line = rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("sim-robot prints its addresses");
+        if let Some(rest) = line.strip_prefix("RWS 1.0: ") {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let pw = dir.path().join("rws-password");
+    std::fs::write(&pw, "robotics\n").unwrap();
+    let cfg = dir.path().join("acquire.toml");
+    std::fs::write(
+        &cfg,
+        format!("[robot]\negm_bind = \"127.0.0.1:{egm}\"\ncontroller = \"127.0.0.1\"\nrws_url = \"{rws}\"\nrws_password_file = \"{}\"\n", pw.display()),
+    )
+    .unwrap();
+    let out = acquire(&["robot", "--config", cfg.to_str().unwrap(), "--count", "5"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("RWS joint target: ["), "{text}");
+    assert!(
+        !text.contains("robotics") && !stderr(&out).contains("robotics"),
+        "the password is never printed"
+    );
+    let missing = dir.path().join("missing.toml");
+    std::fs::write(&missing, format!("[robot]\ncontroller = \"127.0.0.1\"\nrws_url = \"{rws}\"\nrws_password_env = \"ACQUIRE_TEST_UNSET_VARIABLE\"\n")).unwrap();
+    let out = acquire(&[
+        "robot",
+        "--config",
+        missing.to_str().unwrap(),
+        "--count",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("rws_password_env"),
+        "{}",
+        stderr(&out)
+    );
+}

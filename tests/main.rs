@@ -5,4 +5,5 @@ mod common;
 mod acquire_cli;
 mod calibrate_cli;
 mod paper_data;
+mod pose_stepping;
 mod recovery;

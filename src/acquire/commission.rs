@@ -242,64 +242,23 @@ pub async fn read_robot(
     })
 }
 
-/// A demonstration plan for the standalone simulated robot: random poses within 80% of the
-/// IRB 120's joint ranges (wrist within one turn), each reached by a synchronised
-/// trapezoidal move (50 deg/s, 200 deg/s^2) and held for one second, then back to the
-/// start and repeated.
-fn demo_plan(seed: u64) -> Vec<(f64, crate::cell::motion::Move)> {
-    use crate::calib::rng::Rng;
-    use crate::calib::robot::{IRB120_NOMINAL, RobotFile};
-    use crate::cell::motion::{JointLimits, Move};
-    let robot = RobotFile::parse(IRB120_NOMINAL, "built-in irb120")
-        .expect("the built-in robot file parses");
-    let mut rng = Rng::new(seed);
-    let limits = [JointLimits {
-        speed: 50.0,
-        accel: 200.0,
-    }];
-    let mut pose = vec![0.0; robot.joints.len()];
-    let mut start = 0.0;
-    let mut plan = Vec::new();
-    for _ in 0..20 {
-        let next: Vec<f64> = robot
-            .joints
-            .iter()
-            .map(|j| {
-                let (lo, hi) = (j.min_deg.max(-180.0), j.max_deg.min(180.0));
-                let mid = 0.5 * (lo + hi);
-                rng.range(mid - 0.4 * (hi - lo), mid + 0.4 * (hi - lo))
-            })
-            .collect();
-        let m = Move::plan(&pose, &next, &limits);
-        let d = m.duration();
-        plan.push((start, m));
-        start += d + 1.0;
-        pose = next;
+/// Reads the joint target once over RWS 1.0 and logs out.
+pub async fn read_rws_joints(
+    cfg: &super::config::RobotConfig,
+    password: &str,
+) -> anyhow::Result<[f64; 6]> {
+    let url = cfg
+        .rws_url
+        .as_deref()
+        .ok_or_else(|| anyhow::anyhow!("no rws_url"))?;
+    if cfg.rws_version != 1 {
+        anyhow::bail!(
+            "[robot] rws_version = 2: the RWS 2.0 client (HTTPS, basic authentication) is not built yet"
+        );
     }
-    // Back to the first pose, so that the plan repeats without a jump.
-    let home = vec![0.0; pose.len()];
-    plan.push((start, Move::plan(&pose, &home, &limits)));
-    plan
-}
-
-/// Streams simulated EGM feedback to `target` until `shutdown`, the joints following the
-/// demonstration plan (see `demo_plan`).
-pub async fn run_sim_robot(
-    target: std::net::SocketAddr,
-    shutdown: impl Future<Output = ()>,
-) -> anyhow::Result<()> {
-    let plan = Arc::new(demo_plan(1));
-    let period = plan.last().map_or(1.0, |(s, m)| s + m.duration() + 1.0);
-    let joints: abb_egm::sim::JointSource = Arc::new(move |t: Duration| {
-        let t = t.as_secs_f64() % period;
-        let idx = plan.iter().rposition(|(s, _)| *s <= t).unwrap_or(0);
-        let (s, m) = &plan[idx];
-        let (q, _) = m.at(t - s);
-        (q.clone(), q)
-    });
-    let stream =
-        abb_egm::sim::EgmStream::start(target, abb_egm::sim::StreamOptions::default(), joints)?;
-    shutdown.await;
-    stream.stop();
-    Ok(())
+    let opts = abb_rws::client::RwsOptions::new(url, &cfg.rws_user, password);
+    let mut client = abb_rws::client::RwsClient::new(opts)?;
+    let q = client.joint_target().await;
+    let _ = client.logout().await;
+    Ok(q?)
 }

@@ -42,6 +42,33 @@ pub struct RobotConfig {
     pub controller: IpAddr,
     pub rws_url: Option<String>,
     pub rws_version: u8,
+    pub rws_user: String,
+    /// Where the RWS password comes from (never the command line).
+    pub rws_password: PasswordSource,
+}
+
+/// Where the RWS password is read from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PasswordSource {
+    None,
+    File(String),
+    Env(String),
+}
+
+impl PasswordSource {
+    /// Reads the password; errors name the key and the file or variable, never the value.
+    pub fn read(&self) -> Result<String, String> {
+        match self {
+            PasswordSource::None => {
+                Err("[robot] rws_password_file or rws_password_env is needed with rws_url".into())
+            }
+            PasswordSource::File(p) => std::fs::read_to_string(p)
+                .map(|s| s.trim_end_matches(['\r', '\n']).to_string())
+                .map_err(|e| format!("[robot] rws_password_file: cannot read {p}: {e}")),
+            PasswordSource::Env(v) => std::env::var(v)
+                .map_err(|_| format!("[robot] rws_password_env: variable {v} is not set")),
+        }
+    }
 }
 
 impl RobotTable {
@@ -66,11 +93,29 @@ impl RobotTable {
         if self.rws_password_file.is_some() && self.rws_password_env.is_some() {
             return Err("[robot] rws_password_file: give it or rws_password_env, not both".into());
         }
+        if let Some(url) = &self.rws_url
+            && !url.starts_with("http://")
+            && !url.starts_with("https://")
+        {
+            return Err(format!(
+                "[robot] rws_url: {url:?} is not an http:// or https:// URL"
+            ));
+        }
+        let rws_password = match (&self.rws_password_file, &self.rws_password_env) {
+            (Some(f), _) => PasswordSource::File(f.clone()),
+            (None, Some(e)) => PasswordSource::Env(e.clone()),
+            (None, None) => PasswordSource::None,
+        };
         Ok(RobotConfig {
             egm_bind,
             controller,
             rws_url: self.rws_url.clone(),
             rws_version,
+            rws_user: self
+                .rws_user
+                .clone()
+                .unwrap_or_else(|| "Default User".into()),
+            rws_password,
         })
     }
 }

@@ -2,3 +2,4 @@
 
 pub mod commission;
 pub mod config;
+pub mod sim_robot;

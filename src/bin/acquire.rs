@@ -3,9 +3,10 @@
 
 use anyhow::Result;
 use cablecal::acquire::commission::{
-    read_indicator, read_robot, run_sim_indicator, run_sim_robot, tare_indicator,
+    read_indicator, read_robot, read_rws_joints, run_sim_indicator, tare_indicator,
 };
 use cablecal::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
+use cablecal::acquire::sim_robot::run_sim_robot;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -52,7 +53,7 @@ enum Command {
         /// Where to send the EGM stream (default: the config's egm_bind on loopback, or 127.0.0.1:6510).
         #[arg(long)]
         egm_target: Option<String>,
-        /// Where the simulated RWS server listens (not built yet).
+        /// Where the simulated RWS 1.0 server listens (default: a free loopback port).
         #[arg(long)]
         rws_listen: Option<String>,
     },
@@ -137,7 +138,16 @@ async fn run(cli: Cli) -> Result<()> {
             let file = AcquireFile::load(&config).map_err(|e| BadInput(e.to_string()))?;
             let cfg = file.robot(&origin).map_err(|e| BadInput(e.to_string()))?;
             if cfg.rws_url.is_some() {
-                eprintln!("acquire: note: the RWS client is not built yet; reading EGM only");
+                let password = cfg.rws_password.read().map_err(BadInput)?;
+                let q = read_rws_joints(&cfg, &password).await?;
+                let text = format!(
+                    "RWS joint target: [{}] deg",
+                    q.iter()
+                        .map(|v| format!("{v:.4}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                print_summary(json, &text);
             }
             let mut out = std::io::stdout();
             let summary = read_robot(&cfg, count, json, &mut out, shutdown_signal()).await?;
@@ -149,12 +159,16 @@ async fn run(cli: Cli) -> Result<()> {
             egm_target,
             rws_listen,
         }) => {
-            if rws_listen.is_some() {
-                return Err(BadInput(
-                    "--rws-listen: the simulated RWS server is not built yet".into(),
-                )
-                .into());
-            }
+            let rws: std::net::SocketAddr =
+                match rws_listen.as_deref().unwrap_or("127.0.0.1:0").parse() {
+                    Ok(a) => a,
+                    Err(_) => {
+                        return Err(BadInput(format!(
+                            "--rws-listen {rws_listen:?} is not HOST:PORT"
+                        ))
+                        .into());
+                    }
+                };
             let target: std::net::SocketAddr = match (egm_target, &config) {
                 (Some(t), _) => t
                     .parse()
@@ -173,10 +187,21 @@ async fn run(cli: Cli) -> Result<()> {
                 }
                 (None, None) => "127.0.0.1:6510".parse()?,
             };
-            println!("EGM target: {target}");
-            println!("RWS: not built yet");
-            let _ = std::io::Write::flush(&mut std::io::stdout());
-            run_sim_robot(target, shutdown_signal()).await
+            run_sim_robot(
+                target,
+                Some(rws),
+                |addr| {
+                    println!("EGM target: {target}");
+                    if let Some(a) = addr {
+                        println!(
+                            "RWS 1.0: http://{a} (user \"Default User\", password \"robotics\")"
+                        );
+                    }
+                    let _ = std::io::Write::flush(&mut std::io::stdout());
+                },
+                shutdown_signal(),
+            )
+            .await
         }
         Some(Command::SimIndicator { config }) => {
             let cfg = match &config {

@@ -1,0 +1,333 @@
+//! A client for RWS 1.0 that behaves well toward the controller: one session (digest once,
+//! then the session cookies), at most one request per `min_interval`, a new digest
+//! handshake when the session has expired (401), a short back-off and retry on 503, and a
+//! logout at the end. The password is held only in memory and never printed.
+
+use crate::digest::{Answer, Challenge};
+use crate::resource::{self, ParseError};
+use std::time::Duration;
+use tokio::time::Instant;
+
+/// The RAPID module that steps through poses (`config/rapid/CalibStep.mod`).
+pub const STEP_MODULE: &str = "CalibStep";
+
+/// Settings of the client.
+#[derive(Clone)]
+pub struct RwsOptions {
+    /// e.g. `http://192.168.125.1`
+    pub base_url: String,
+    pub user: String,
+    pub password: String,
+    /// Least time between two requests (the controller answers 503 beyond ~20 per second).
+    pub min_interval: Duration,
+    pub timeout: Duration,
+    /// Retries after a 503, each after a longer back-off.
+    pub busy_retries: u32,
+    pub busy_backoff: Duration,
+}
+
+impl std::fmt::Debug for RwsOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RwsOptions")
+            .field("base_url", &self.base_url)
+            .field("user", &self.user)
+            .field("password", &"<hidden>")
+            .finish()
+    }
+}
+
+impl RwsOptions {
+    pub fn new(base_url: &str, user: &str, password: &str) -> Self {
+        RwsOptions {
+            base_url: base_url.trim_end_matches('/').to_string(),
+            user: user.to_string(),
+            password: password.to_string(),
+            min_interval: Duration::from_millis(55),
+            timeout: Duration::from_secs(3),
+            busy_retries: 3,
+            busy_backoff: Duration::from_millis(200),
+        }
+    }
+}
+
+/// Failures of an RWS call.
+#[derive(Debug, thiserror::Error)]
+pub enum RwsError {
+    #[error("RWS request to {url} failed: {message}")]
+    Transport { url: String, message: String },
+    #[error("RWS refused the credentials of user {user:?}")]
+    Unauthorized { user: String },
+    #[error("RWS stayed busy (503) after {retries} retries")]
+    Busy { retries: u32 },
+    #[error("RWS answered {status} to {path}")]
+    Status { status: u16, path: String },
+    #[error(transparent)]
+    Parse(#[from] ParseError),
+}
+
+/// What the client has done, for the logs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RwsCounts {
+    pub requests: u64,
+    pub handshakes: u64,
+    pub reauthentications: u64,
+    pub busy_backoffs: u64,
+}
+
+/// An RWS 1.0 session.
+#[derive(Debug)]
+pub struct RwsClient {
+    opts: RwsOptions,
+    http: reqwest::Client,
+    cookies: Vec<(String, String)>,
+    challenge: Option<Challenge>,
+    nc: u32,
+    last: Option<Instant>,
+    counts: RwsCounts,
+}
+
+impl RwsClient {
+    pub fn new(opts: RwsOptions) -> Result<RwsClient, RwsError> {
+        let http = reqwest::Client::builder()
+            .timeout(opts.timeout)
+            .build()
+            .map_err(|e| RwsError::Transport {
+                url: opts.base_url.clone(),
+                message: e.to_string(),
+            })?;
+        Ok(RwsClient {
+            opts,
+            http,
+            cookies: Vec::new(),
+            challenge: None,
+            nc: 0,
+            last: None,
+            counts: RwsCounts::default(),
+        })
+    }
+
+    pub fn counts(&self) -> RwsCounts {
+        self.counts
+    }
+
+    async fn pace(&mut self) {
+        if let Some(last) = self.last {
+            tokio::time::sleep_until(last + self.opts.min_interval).await;
+        }
+        self.last = Some(Instant::now());
+    }
+
+    fn remember_cookies(&mut self, resp: &reqwest::Response) {
+        for v in resp.headers().get_all(reqwest::header::SET_COOKIE) {
+            let Ok(text) = v.to_str() else { continue };
+            let Some((name, value)) = text.split(';').next().and_then(|p| p.split_once('=')) else {
+                continue;
+            };
+            let (name, value) = (name.trim().to_string(), value.trim().to_string());
+            self.cookies.retain(|(n, _)| *n != name);
+            self.cookies.push((name, value));
+        }
+    }
+
+    /// Sends one request; `path` includes the query. Returns the body of a 2xx reply.
+    pub async fn request(
+        &mut self,
+        method: reqwest::Method,
+        path: &str,
+        form: Option<&str>,
+    ) -> Result<String, RwsError> {
+        let url = format!("{}{}", self.opts.base_url, path);
+        let mut busy = 0;
+        let mut fresh_challenge = false;
+        loop {
+            self.pace().await;
+            let mut req = self.http.request(method.clone(), &url);
+            if !self.cookies.is_empty() {
+                let c: Vec<String> = self
+                    .cookies
+                    .iter()
+                    .map(|(n, v)| format!("{n}={v}"))
+                    .collect();
+                req = req.header(reqwest::header::COOKIE, c.join("; "));
+            } else if let Some(ch) = &self.challenge {
+                self.nc += 1;
+                let cnonce = format!(
+                    "{:016x}",
+                    u64::from(self.nc).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                );
+                let auth = Answer {
+                    user: &self.opts.user,
+                    password: &self.opts.password,
+                    method: method.as_str(),
+                    uri: path,
+                    nc: self.nc,
+                    cnonce: &cnonce,
+                }
+                .header(ch);
+                req = req.header(reqwest::header::AUTHORIZATION, auth);
+            }
+            if let Some(body) = form {
+                req = req
+                    .header(
+                        reqwest::header::CONTENT_TYPE,
+                        "application/x-www-form-urlencoded",
+                    )
+                    .body(body.to_string());
+            }
+            self.counts.requests += 1;
+            let resp = req.send().await.map_err(|e| RwsError::Transport {
+                url: url.clone(),
+                message: e.to_string(),
+            })?;
+            let status = resp.status().as_u16();
+            match status {
+                401 => {
+                    // The session expired or was never made: answer the new challenge once.
+                    if fresh_challenge {
+                        return Err(RwsError::Unauthorized {
+                            user: self.opts.user.clone(),
+                        });
+                    }
+                    let had_session = !self.cookies.is_empty();
+                    self.cookies.clear();
+                    let header = resp
+                        .headers()
+                        .get(reqwest::header::WWW_AUTHENTICATE)
+                        .and_then(|v| v.to_str().ok())
+                        .and_then(Challenge::parse);
+                    let Some(ch) = header else {
+                        return Err(RwsError::Unauthorized {
+                            user: self.opts.user.clone(),
+                        });
+                    };
+                    self.challenge = Some(ch);
+                    self.nc = 0;
+                    fresh_challenge = true;
+                    if had_session {
+                        self.counts.reauthentications += 1;
+                    }
+                    continue;
+                }
+                503 => {
+                    if busy >= self.opts.busy_retries {
+                        return Err(RwsError::Busy { retries: busy });
+                    }
+                    busy += 1;
+                    self.counts.busy_backoffs += 1;
+                    tokio::time::sleep(self.opts.busy_backoff * busy).await;
+                    continue;
+                }
+                _ => {}
+            }
+            if fresh_challenge {
+                self.counts.handshakes += 1;
+            }
+            self.remember_cookies(&resp);
+            let body = resp.text().await.map_err(|e| RwsError::Transport {
+                url: url.clone(),
+                message: e.to_string(),
+            })?;
+            if !(200..300).contains(&status) {
+                return Err(RwsError::Status {
+                    status,
+                    path: path.to_string(),
+                });
+            }
+            return Ok(body);
+        }
+    }
+
+    /// Robot axes of the joint target, degrees.
+    pub async fn joint_target(&mut self) -> Result<[f64; 6], RwsError> {
+        let body = self
+            .request(reqwest::Method::GET, resource::JOINT_TARGET, None)
+            .await?;
+        Ok(resource::joint_target(&body)?)
+    }
+
+    /// RAPID execution state (`running` / `stopped`).
+    pub async fn execution_state(&mut self) -> Result<String, RwsError> {
+        let body = self
+            .request(reqwest::Method::GET, resource::EXECUTION, None)
+            .await?;
+        Ok(resource::execution_state(&body)?)
+    }
+
+    /// Controller state (`motoron`, …).
+    pub async fn ctrl_state(&mut self) -> Result<String, RwsError> {
+        let body = self
+            .request(reqwest::Method::GET, resource::CTRL_STATE, None)
+            .await?;
+        Ok(resource::ctrl_state(&body)?)
+    }
+
+    /// Reads a RAPID variable of T_ROB1 as a literal.
+    pub async fn read_symbol(&mut self, module: &str, name: &str) -> Result<String, RwsError> {
+        let path = format!("{}?json=1", resource::symbol(module, name));
+        let body = self.request(reqwest::Method::GET, &path, None).await?;
+        Ok(resource::symbol_value(&body)?)
+    }
+
+    /// Writes a RAPID variable of T_ROB1 from a literal.
+    pub async fn write_symbol(
+        &mut self,
+        module: &str,
+        name: &str,
+        literal: &str,
+    ) -> Result<(), RwsError> {
+        let path = format!("{}?action=set", resource::symbol(module, name));
+        let form = format!("value={}", resource::form_encode(literal));
+        self.request(reqwest::Method::POST, &path, Some(&form))
+            .await
+            .map(|_| ())
+    }
+
+    /// Pose stepping with `config/rapid/CalibStep.mod`: writes the target, increments the
+    /// command counter and polls (at the client's request pace, at most 10 Hz) until RAPID
+    /// reports the same counter as done, bounded by `timeout`. Returns the command number.
+    pub async fn move_to(&mut self, joints: &[f64; 6], timeout: Duration) -> Result<u64, RwsError> {
+        let parse = |s: &str| {
+            s.trim()
+                .parse::<f64>()
+                .map(|v| v as u64)
+                .map_err(|_| ParseError::Field("command".into()))
+        };
+        let current = parse(&self.read_symbol(STEP_MODULE, "command").await?)?;
+        let next = current + 1;
+        self.write_symbol(
+            STEP_MODULE,
+            "target",
+            &resource::jointtarget_literal(joints),
+        )
+        .await?;
+        self.write_symbol(STEP_MODULE, "command", &next.to_string())
+            .await?;
+        let deadline = Instant::now() + timeout;
+        loop {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            let done = parse(&self.read_symbol(STEP_MODULE, "done").await?)?;
+            if done == next {
+                return Ok(next);
+            }
+            if Instant::now() >= deadline {
+                return Err(RwsError::Status {
+                    status: 408,
+                    path: format!("{STEP_MODULE}/done after {timeout:?}"),
+                });
+            }
+        }
+    }
+
+    /// Ends the session, freeing its slot on the controller.
+    pub async fn logout(&mut self) -> Result<(), RwsError> {
+        if self.cookies.is_empty() {
+            return Ok(());
+        }
+        let r = self
+            .request(reqwest::Method::GET, resource::LOGOUT, None)
+            .await
+            .map(|_| ());
+        self.cookies.clear();
+        r
+    }
+}

@@ -1,0 +1,185 @@
+//! RWS 1.0 resource paths and the parsing of their JSON bodies (`?json=1`), pure.
+
+use serde_json::Value;
+
+/// Joint target of the robot's mechanical unit.
+pub const JOINT_TARGET: &str = "/rw/motionsystem/mechunits/ROB_1/jointtarget?json=1";
+/// RAPID execution state.
+pub const EXECUTION: &str = "/rw/rapid/execution?json=1";
+/// Controller (motor) state.
+pub const CTRL_STATE: &str = "/rw/panel/ctrlstate?json=1";
+/// Ends the session and frees its slot.
+pub const LOGOUT: &str = "/logout";
+
+/// Path of a RAPID variable in task T_ROB1.
+pub fn symbol(module: &str, name: &str) -> String {
+    format!("/rw/rapid/symbol/data/RAPID/T_ROB1/{module}/{name}")
+}
+
+/// Errors in a response body.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ParseError {
+    #[error("response is not JSON: {0}")]
+    NotJson(String),
+    #[error("response has no state object of type {0}")]
+    NoState(String),
+    #[error("field {0} missing or not a number")]
+    Field(String),
+}
+
+/// The first `_embedded._state` object (RWS 1.0) or `state` object (RWS 2.0) of `type_`.
+pub fn state_object(body: &str, type_: &str) -> Result<serde_json::Map<String, Value>, ParseError> {
+    let v: Value = serde_json::from_str(body).map_err(|e| ParseError::NotJson(e.to_string()))?;
+    let list = v
+        .pointer("/_embedded/_state")
+        .or_else(|| v.get("state"))
+        .and_then(Value::as_array)
+        .ok_or_else(|| ParseError::NoState(type_.into()))?;
+    list.iter()
+        .filter_map(Value::as_object)
+        .find(|o| o.get("_type").and_then(Value::as_str) == Some(type_))
+        .cloned()
+        .ok_or_else(|| ParseError::NoState(type_.into()))
+}
+
+fn string_field(o: &serde_json::Map<String, Value>, key: &str) -> Result<String, ParseError> {
+    o.get(key)
+        .and_then(Value::as_str)
+        .map(str::to_string)
+        .ok_or_else(|| ParseError::Field(key.into()))
+}
+
+/// Robot axes of a joint target, degrees (`rax_1` … `rax_6`, sent as strings).
+pub fn joint_target(body: &str) -> Result<[f64; 6], ParseError> {
+    let o = state_object(body, "ms-jointtarget")?;
+    let mut q = [0.0f64; 6];
+    for (k, v) in q.iter_mut().enumerate() {
+        let key = format!("rax_{}", k + 1);
+        *v = string_field(&o, &key)?
+            .trim()
+            .parse()
+            .map_err(|_| ParseError::Field(key.clone()))?;
+        if !(*v).is_finite() {
+            return Err(ParseError::Field(key));
+        }
+    }
+    Ok(q)
+}
+
+/// RAPID execution state (`running` / `stopped`).
+pub fn execution_state(body: &str) -> Result<String, ParseError> {
+    string_field(&state_object(body, "rap-execution")?, "ctrlexecstate")
+}
+
+/// Controller state (`motoron`, `motoroff`, …).
+pub fn ctrl_state(body: &str) -> Result<String, ParseError> {
+    string_field(&state_object(body, "pnl-ctrlstate")?, "ctrlstate")
+}
+
+/// Value of a RAPID variable, as a RAPID literal.
+pub fn symbol_value(body: &str) -> Result<String, ParseError> {
+    string_field(&state_object(body, "rap-data")?, "value")
+}
+
+/// A RAPID `jointtarget` literal for six robot axes (external axes unused).
+pub fn jointtarget_literal(q: &[f64; 6]) -> String {
+    let axes: Vec<String> = q.iter().map(|v| format!("{v:.6}")).collect();
+    format!("[[{}],[9E9,9E9,9E9,9E9,9E9,9E9]]", axes.join(","))
+}
+
+/// The six robot axes of a RAPID `jointtarget` literal (`[[j1,...,j6],[e1,...]]`).
+pub fn parse_jointtarget_literal(s: &str) -> Option<[f64; 6]> {
+    let inner = s.trim().strip_prefix("[[")?;
+    let axes = &inner[..inner.find(']')?];
+    let values: Vec<f64> = axes
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .ok()?;
+    let q: [f64; 6] = values.try_into().ok()?;
+    q.iter().all(|v| v.is_finite()).then_some(q)
+}
+
+/// Percent-encodes a form value.
+pub fn form_encode(s: &str) -> String {
+    let mut out = String::new();
+    for b in s.bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => {
+                out.push(b as char)
+            }
+            b' ' => out.push('+'),
+            _ => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}
+
+/// Decodes a form value (`+` and `%XX`; a malformed escape is kept as it is).
+pub fn form_decode(s: &str) -> String {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let escaped = (bytes[i] == b'%' && i + 3 <= bytes.len())
+            .then(|| {
+                std::str::from_utf8(&bytes[i + 1..i + 3])
+                    .ok()
+                    .and_then(|h| u8::from_str_radix(h, 16).ok())
+            })
+            .flatten();
+        match (bytes[i], escaped) {
+            (_, Some(v)) => {
+                out.push(v);
+                i += 3;
+            }
+            (b'+', None) => {
+                out.push(b' ');
+                i += 1;
+            }
+            (b, None) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_a_controller_joint_target() {
+        let body = r#"{"_links":{"base":{"href":"http://127.0.0.1/rw/"}},"_embedded":{"_state":[{"_type":"ms-jointtarget","_title":"ROB_1","rax_1":"10.500000","rax_2":"-0.000000","rax_3":"30","rax_4":"0","rax_5":"45.25","rax_6":"-90","eax_a":"8999999488"}]}}"#;
+        assert_eq!(
+            joint_target(body).unwrap(),
+            [10.5, 0.0, 30.0, 0.0, 45.25, -90.0]
+        );
+        assert!(joint_target("{}").is_err());
+        assert!(joint_target("not json").is_err());
+        let hal = r#"{"state":[{"_type":"ms-jointtarget","rax_1":"1","rax_2":"2","rax_3":"3","rax_4":"4","rax_5":"5","rax_6":"6"}]}"#;
+        assert_eq!(joint_target(hal).unwrap()[5], 6.0);
+        let bad = r#"{"_embedded":{"_state":[{"_type":"ms-jointtarget","rax_1":"x"}]}}"#;
+        assert_eq!(joint_target(bad), Err(ParseError::Field("rax_1".into())));
+    }
+
+    #[test]
+    fn literals_and_forms() {
+        assert_eq!(
+            jointtarget_literal(&[0.0, -30.0, 30.0, 0.0, 60.0, 0.0]),
+            "[[0.000000,-30.000000,30.000000,0.000000,60.000000,0.000000],[9E9,9E9,9E9,9E9,9E9,9E9]]"
+        );
+        let lit = jointtarget_literal(&[1.0, -2.5, 3.0, 0.0, 45.0, -90.0]);
+        assert_eq!(
+            parse_jointtarget_literal(&lit),
+            Some([1.0, -2.5, 3.0, 0.0, 45.0, -90.0])
+        );
+        assert_eq!(parse_jointtarget_literal("[[1,2,3]]"), None);
+        assert_eq!(parse_jointtarget_literal("garbage"), None);
+        let v = "[[1,2],[9E9]] x";
+        assert_eq!(form_decode(&form_encode(v)), v);
+        assert_eq!(form_decode("a%2"), "a%2");
+    }
+}
