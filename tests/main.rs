@@ -4,6 +4,7 @@ mod common;
 
 mod acquire_cli;
 mod calibrate_cli;
+mod independent;
 mod paper_data;
 mod pose_stepping;
 mod recovery;

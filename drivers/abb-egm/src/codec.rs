@@ -269,3 +269,25 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod random_input {
+    use super::decode_robot;
+
+    /// A deterministic stand-in for the fuzz target in `drivers/fuzz` (which needs a
+    /// nightly toolchain): many random datagrams, each decoded or refused without a panic.
+    #[test]
+    fn random_datagrams_never_panic() {
+        let mut state = 0x1234_5678_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 33) as u8
+        };
+        for len in 0..2000usize {
+            let bytes: Vec<u8> = (0..len % 300).map(|_| next()).collect();
+            let _ = decode_robot(&bytes);
+        }
+    }
+}

@@ -90,8 +90,10 @@ async fn wrong_source_malformed_truncated_and_oversized_datagrams_are_counted() 
     controller.send_to(&[0xFF, 0x00, 0x13], target).unwrap();
     controller.send_to(&good[..good.len() / 2], target).unwrap();
     controller.send_to(&vec![0u8; 5000], target).unwrap();
-    if let Ok(other) = UdpSocket::bind("127.0.0.2:0") {
-        other.send_to(&good, target).unwrap();
+    // Another host on the loopback network (127.0.0.2) is not the controller.
+    let other = UdpSocket::bind("127.0.0.2:0").ok();
+    if let Some(o) = &other {
+        o.send_to(&good, target).unwrap();
     }
     controller.send_to(&good, target).unwrap();
     let r = tokio::time::timeout(Duration::from_secs(5), rx.recv())
@@ -101,5 +103,5 @@ async fn wrong_source_malformed_truncated_and_oversized_datagrams_are_counted() 
     assert_eq!(r.sample.seqno, 3);
     let s = rx.stats();
     assert_eq!((s.malformed, s.oversized), (2, 1), "{s:?}");
-    assert!(s.wrong_source <= 1);
+    assert_eq!(s.wrong_source, u64::from(other.is_some()), "{s:?}");
 }

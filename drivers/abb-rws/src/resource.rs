@@ -183,3 +183,36 @@ mod tests {
         assert_eq!(form_decode("a%2"), "a%2");
     }
 }
+
+#[cfg(test)]
+mod random_input {
+    use super::*;
+    use crate::digest::Challenge;
+
+    /// A deterministic stand-in for the fuzz target in `drivers/fuzz`: random and truncated
+    /// bodies and headers are parsed or refused without a panic.
+    #[test]
+    fn random_bodies_never_panic() {
+        let sample = r#"{"_embedded":{"_state":[{"_type":"ms-jointtarget","rax_1":"1","rax_2":"2","rax_3":"3","rax_4":"4","rax_5":"5","rax_6":"6"}]}}"#;
+        for cut in 0..sample.len() {
+            let _ = joint_target(&sample[..cut]);
+        }
+        let mut state = 7u64;
+        let alphabet = b"{}[]\":,_abcdefgrstx0123456789.-=% Digest\\";
+        for len in 0..3000usize {
+            let text: String = (0..len % 200)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6_364_136_223_846_793_005)
+                        .wrapping_add(1);
+                    alphabet[(state >> 33) as usize % alphabet.len()] as char
+                })
+                .collect();
+            let _ = joint_target(&text);
+            let _ = symbol_value(&text);
+            let _ = parse_jointtarget_literal(&text);
+            let _ = Challenge::parse(&text);
+            let _ = form_decode(&text);
+        }
+    }
+}

@@ -344,3 +344,49 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod random_input {
+    use super::*;
+
+    /// A deterministic stand-in for the fuzz target in `drivers/fuzz`: random bytes on the
+    /// line are parsed as a reply, an exception, noise or "need more", never a panic, and
+    /// never consume more than they were given.
+    #[test]
+    fn random_line_bytes_never_panic() {
+        let mut state = 99u64;
+        for len in 0..3000usize {
+            let bytes: Vec<u8> = (0..len % 64)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6_364_136_223_846_793_005)
+                        .wrapping_add(1);
+                    (state >> 33) as u8 & 0x0F
+                })
+                .collect();
+            for exp in [
+                Expect::Registers {
+                    slave: 1,
+                    function: 3,
+                    count: 2,
+                },
+                Expect::Echo {
+                    slave: 1,
+                    address: 8,
+                    value: 1,
+                },
+            ] {
+                match parse_reply(&bytes, &exp) {
+                    Parsed::Incomplete { skipped } => assert!(skipped <= bytes.len()),
+                    Parsed::Registers { used, .. }
+                    | Parsed::Exception { used, .. }
+                    | Parsed::BadCrc { used, .. } => {
+                        assert!(used <= bytes.len())
+                    }
+                }
+            }
+            let (_, used) = parse_request(&bytes);
+            assert!(used <= bytes.len());
+        }
+    }
+}
