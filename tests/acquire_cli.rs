@@ -192,39 +192,8 @@ fn robot_command_reads_the_simulated_egm_stream() {
 
 #[test]
 fn robot_command_reads_the_joint_target_over_rws_when_configured() {
-    let egm = std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_acquire"))
-        .args([
-            "sim-robot",
-            "--egm-target",
-            &format!("127.0.0.1:{egm}"),
-            "--rws-listen",
-            "127.0.0.1:0",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("sim-robot starts");
-    let stdout = sim.stdout.take().unwrap();
-    let _sim = Sim(sim);
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let rws = loop {
-        let line = rx
-            .recv_timeout(Duration::from_secs(10))
-            .expect("sim-robot prints its addresses");
-        if let Some(rest) = line.strip_prefix("RWS 1.0: ") {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
+    let egm = crate::common::free_udp_port();
+    let (_sim, rws) = crate::common::start_sim_robot(egm);
     let dir = tempfile::tempdir().unwrap();
     let pw = dir.path().join("rws-password");
     std::fs::write(&pw, "robotics\n").unwrap();

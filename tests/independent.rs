@@ -4,8 +4,7 @@
 //! project's EGM receiver. Python and the package are installed by the README's test
 //! command (`tests/independent/requirements.txt`).
 
-use crate::common::stderr;
-use std::io::{BufRead, BufReader};
+use crate::common::{free_udp_port, start_sim_robot, stderr};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -14,54 +13,10 @@ fn script() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/abb_robot_client_check.py")
 }
 
-fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-struct Child(std::process::Child);
-
-impl Drop for Child {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[test]
 fn abb_robot_client_reads_the_simulator_over_egm_and_rws() {
     let egm = free_udp_port();
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_acquire"))
-        .args([
-            "sim-robot",
-            "--egm-target",
-            &format!("127.0.0.1:{egm}"),
-            "--rws-listen",
-            "127.0.0.1:0",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("sim-robot starts");
-    let stdout = sim.stdout.take().unwrap();
-    let _sim = Child(sim);
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let rws = loop {
-        let line = rx
-            .recv_timeout(Duration::from_secs(10))
-            .expect("sim-robot prints its addresses");
-        if let Some(rest) = line.strip_prefix("RWS 1.0: ") {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
+    let (_sim, rws) = start_sim_robot(egm);
     let out = Command::new("python3")
         .arg(script())
         .args(["client", &egm.to_string(), &rws])

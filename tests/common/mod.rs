@@ -27,3 +27,62 @@ pub fn calibrate(args: &[&str]) -> Output {
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
+
+/// A child process killed when dropped.
+pub struct Killed(pub std::process::Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A free UDP port on loopback.
+pub fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Starts `acquire sim-robot` streaming EGM to `egm_port` with RWS on a free port; returns
+/// the process and the RWS base URL it printed.
+pub fn start_sim_robot(egm_port: u16) -> (Killed, String) {
+    use std::io::{BufRead, BufReader};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args([
+            "sim-robot",
+            "--egm-target",
+            &format!("127.0.0.1:{egm_port}"),
+            "--rws-listen",
+            "127.0.0.1:0",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("sim-robot starts");
+    let stdout = child.stdout.take().expect("stdout");
+    let guard = Killed(child);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    loop {
+        let line = rx
+            .recv_timeout(std::time::Duration::from_secs(10))
+            .expect("sim-robot prints its addresses");
+        if let Some(rest) = line.strip_prefix("RWS 1.0: ") {
+            return (
+                guard,
+                rest.split_whitespace()
+                    .next()
+                    .unwrap_or_default()
+                    .to_string(),
+            );
+        }
+    }
+}
