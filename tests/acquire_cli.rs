@@ -1,9 +1,9 @@
 //! The `acquire` commissioning commands against the standalone simulated indicator, as a
 //! technician would run them.
 
-use crate::common::stderr;
+use crate::common::{Killed, free_udp_port, stderr};
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn acquire(args: &[&str]) -> std::process::Output {
@@ -13,17 +13,8 @@ fn acquire(args: &[&str]) -> std::process::Output {
         .expect("acquire runs")
 }
 
-struct Sim(Child);
-
-impl Drop for Sim {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// Starts `acquire sim-indicator` and returns it with the port path it printed.
-fn start_sim() -> (Sim, String) {
+fn start_sim() -> (Killed, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
         .arg("sim-indicator")
         .stdout(Stdio::piped())
@@ -40,7 +31,7 @@ fn start_sim() -> (Sim, String) {
     let line = rx
         .recv_timeout(Duration::from_secs(10))
         .expect("the simulator prints its port");
-    (Sim(child), line.trim().to_string())
+    (Killed(child), line.trim().to_string())
 }
 
 #[test]
@@ -142,11 +133,7 @@ fn print_default_config_is_the_documented_example() {
 
 #[test]
 fn robot_command_reads_the_simulated_egm_stream() {
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = free_udp_port();
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("acquire.toml");
     std::fs::write(
@@ -160,7 +147,7 @@ fn robot_command_reads_the_simulated_egm_stream() {
         .stderr(Stdio::null())
         .spawn()
         .expect("sim-robot starts");
-    let _sim = Sim(sim);
+    let _sim = Killed(sim);
     let out = acquire(&[
         "robot",
         "--config",

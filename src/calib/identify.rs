@@ -210,16 +210,11 @@ fn pinned_equivalents(
     chosen: &[usize],
     names: &[String],
 ) -> Vec<PinnedParameter> {
-    let basis = DMatrix::from_fn(jac.nrows(), chosen.len(), |i, j| jac[(i, chosen[j])]);
-    let svd = basis.clone().svd(true, true);
+    let span = Span::of(jac, chosen);
     (0..jac.ncols())
         .filter(|c| !chosen.contains(c))
         .map(|c| {
-            let col = jac.column(c).into_owned();
-            let coef = svd
-                .solve(&col, 1e-12)
-                .unwrap_or_else(|_| nalgebra::DVector::zeros(chosen.len()));
-            let residual = (&basis * &coef - &col).norm();
+            let (coef, residual) = span.express(jac, c);
             let mut terms: Vec<(String, f64)> = coef
                 .iter()
                 .zip(chosen)
@@ -229,11 +224,43 @@ fn pinned_equivalents(
             terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
             PinnedParameter {
                 parameter: names[c].clone(),
-                equivalent_to: if col.norm() == 0.0 { Vec::new() } else { terms },
+                equivalent_to: if jac.column(c).norm() == 0.0 {
+                    Vec::new()
+                } else {
+                    terms
+                },
                 residual,
             }
         })
         .collect()
+}
+
+/// The span of some columns of a matrix, for expressing other columns in it.
+pub struct Span {
+    basis: DMatrix<f64>,
+    svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+}
+
+impl Span {
+    /// The span of the columns `cols` of `jac`.
+    pub fn of(jac: &DMatrix<f64>, cols: &[usize]) -> Span {
+        let basis = DMatrix::from_fn(jac.nrows(), cols.len(), |i, j| jac[(i, cols[j])]);
+        let svd = basis.clone().svd(true, true);
+        Span { basis, svd }
+    }
+
+    /// Least-squares coefficients of column `c` of `jac` in the span, and the norm of what
+    /// the span leaves of it (the whole column when it cannot be solved).
+    pub fn express(&self, jac: &DMatrix<f64>, c: usize) -> (nalgebra::DVector<f64>, f64) {
+        let col = jac.column(c).into_owned();
+        match self.svd.solve(&col, 1e-12) {
+            Ok(coef) => {
+                let residual = (&self.basis * &coef - &col).norm();
+                (coef, residual)
+            }
+            Err(_) => (nalgebra::DVector::zeros(self.basis.ncols()), col.norm()),
+        }
+    }
 }
 
 /// Drops only columns that are dependent to rounding precision (a session with no

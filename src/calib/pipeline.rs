@@ -9,7 +9,7 @@ use super::params::{Group, Layout, ModelKind, links_of};
 use super::residual::CableModel;
 use super::robot::RobotFile;
 use super::run::run_method;
-use super::selection::{data_identifiable, seen_by_data};
+use super::selection::{data_identifiable, refined};
 use super::solve::lm::levenberg_marquardt;
 use super::solve::solver_scale;
 use super::split::{Split, folds};
@@ -226,6 +226,11 @@ pub fn calibrate(
         settings.seed,
         settings.repeats,
     );
+    let anchor_and_offsets: Vec<usize> = free
+        .iter()
+        .copied()
+        .filter(|&j| matches!(layout.params[j].group, Group::P0 | Group::Offsets))
+        .collect();
     let mut results = Vec::with_capacity(fold_list.len());
     for (r, fold) in fold_list.iter().enumerate() {
         let train = data.subset(&fold.train);
@@ -233,13 +238,14 @@ pub fn calibrate(
         let train_model = model_for(&layout, &train.points, &links, settings.anchor_xyz);
         let test_model = model_for(&layout, &test.points, &links, settings.anchor_xyz);
 
+        if train.points.len() < free.len() {
+            return Err(CalibError::TooFewPoints {
+                points: train.points.len(),
+                params: free.len(),
+            });
+        }
         // "Before": the nominal robot with only the anchor and the offsets fitted.
-        let before_cols: Vec<usize> = free
-            .iter()
-            .copied()
-            .filter(|&j| matches!(layout.params[j].group, Group::P0 | Group::Offsets))
-            .collect();
-        let before_cols = data_identifiable(&train_model, &x_nom, &before_cols);
+        let before_cols = data_identifiable(&train_model, &x_nom, &anchor_and_offsets);
         let scale = solver_scale(&layout, &before_cols);
         let before_fit = levenberg_marquardt(
             &train_model,
@@ -251,12 +257,6 @@ pub fn calibrate(
         );
         let before_x = before_fit.x;
 
-        if train.points.len() < free.len() {
-            return Err(CalibError::TooFewPoints {
-                points: train.points.len(),
-                params: free.len(),
-            });
-        }
         // What these training points can carry of the structurally free set.
         let fold_free = data_identifiable(&train_model, &before_x, &free);
         let names: Vec<String> = fold_free
@@ -289,11 +289,12 @@ pub fn calibrate(
             // Directions that vanish at the nominal geometry (intersecting or parallel axes)
             // can become identifiable away from it: re-select at the estimate and continue.
             let mut fit_free = fold_free.clone();
-            for _ in 0..if method.is_kinematic() {
+            let rounds = if method.is_kinematic() {
                 REFINEMENTS
             } else {
                 0
-            } {
+            };
+            for _ in 0..rounds {
                 let (_, again) = identify::structural(
                     &layout,
                     &fit.x,
@@ -302,8 +303,7 @@ pub fn calibrate(
                     &fit_free,
                     settings.seed,
                 );
-                let again = data_identifiable(&train_model, &fit.x, &again);
-                let again = seen_by_data(&train_model, &fit.x, &fit_free, &again);
+                let again = refined(&train_model, &fit.x, &fit_free, &again);
                 if again.len() <= fit_free.len() || train.points.len() < again.len() {
                     break;
                 }

@@ -8,35 +8,6 @@ use super::residual::CableModel;
 /// span of the parameters already free, for the data to tell it apart from them.
 const NEW_PARAMETER_VISIBILITY: f64 = 3e-3;
 
-/// `candidates` without the parameters beyond `free` that the training data cannot tell
-/// apart from `free`.
-pub fn seen_by_data(
-    model: &CableModel<'_>,
-    x: &[f64],
-    free: &[usize],
-    candidates: &[usize],
-) -> Vec<usize> {
-    let jac = identify::normalised_jacobian(model, x, candidates);
-    let old: Vec<usize> = (0..candidates.len())
-        .filter(|&k| free.contains(&candidates[k]))
-        .collect();
-    let basis = nalgebra::DMatrix::from_fn(jac.nrows(), old.len(), |i, j| jac[(i, old[j])]);
-    let svd = basis.clone().svd(true, true);
-    candidates
-        .iter()
-        .enumerate()
-        .filter(|&(k, c)| {
-            if free.contains(c) {
-                return true;
-            }
-            let col = jac.column(k).into_owned();
-            let fit = svd.solve(&col, 1e-12).map(|b| &basis * b);
-            fit.is_ok_and(|f| (col - f).norm() >= NEW_PARAMETER_VISIBILITY)
-        })
-        .map(|(_, &c)| c)
-        .collect()
-}
-
 /// The subset of `cols` that the points of `model` can identify at `x`.
 pub fn data_identifiable(model: &CableModel<'_>, x: &[f64], cols: &[usize]) -> Vec<usize> {
     if cols.is_empty() || model.is_empty() {
@@ -46,5 +17,32 @@ pub fn data_identifiable(model: &CableModel<'_>, x: &[f64], cols: &[usize]) -> V
     identify::exactly_independent_columns(&jac)
         .into_iter()
         .map(|c| cols[c])
+        .collect()
+}
+
+/// Of `candidates` (a re-selection at `x` that keeps `free` first), those the training data
+/// can identify and, beyond `free`, tell apart from `free`.
+pub fn refined(
+    model: &CableModel<'_>,
+    x: &[f64],
+    free: &[usize],
+    candidates: &[usize],
+) -> Vec<usize> {
+    if candidates.is_empty() || model.is_empty() {
+        return candidates.to_vec();
+    }
+    let jac = identify::normalised_jacobian(model, x, candidates);
+    let kept = identify::exactly_independent_columns(&jac);
+    let old: Vec<usize> = kept
+        .iter()
+        .copied()
+        .filter(|&k| free.contains(&candidates[k]))
+        .collect();
+    let span = identify::Span::of(&jac, &old);
+    kept.into_iter()
+        .filter(|&k| {
+            free.contains(&candidates[k]) || span.express(&jac, k).1 >= NEW_PARAMETER_VISIBILITY
+        })
+        .map(|k| candidates[k])
         .collect()
 }

@@ -335,12 +335,10 @@ impl Indicator {
         let raw =
             raw_value(&value_regs, self.cfg.data_type, self.cfg.word_order).ok_or(Fault::BadCrc)?;
         let decimals = self.cfg.decimals_register.and_then(at);
-        let mut valid = true;
-        if let Some((status, (_, mask, ok))) = self.cfg.status.and_then(|s| at(s.0).map(|v| (v, s)))
-        {
-            valid = status & mask == ok;
-            if !valid {
-                return Err(Fault::InvalidStatus { status });
+        if let Some((reg, mask, ok)) = self.cfg.status {
+            match at(reg) {
+                Some(status) if status & mask != ok => return Err(Fault::InvalidStatus { status }),
+                _ => {}
             }
         }
         Ok(Reading {
@@ -349,7 +347,6 @@ impl Indicator {
             registers: value_regs,
             sent,
             received,
-            valid,
         })
     }
 

@@ -15,8 +15,6 @@ pub struct Reading {
     pub sent: Stamp,
     /// When the reply's last byte was read.
     pub received: Stamp,
-    /// False when the status register says the value is not valid.
-    pub valid: bool,
 }
 
 impl Reading {
@@ -104,7 +102,6 @@ mod tests {
                 mono_ns: 300,
                 wall_ns: 1200,
             },
-            valid: true,
         };
         assert_eq!(
             r.sample(),

@@ -34,7 +34,7 @@ async fn reads_scaled_values_with_stamps_and_tares() {
             "{} at {k}",
             r.value
         );
-        assert!(r.received.mono_ns > r.sent.mono_ns && r.valid);
+        assert!(r.received.mono_ns > r.sent.mono_ns);
         assert_eq!(r.uncertainty_ns(), r.rtt_ns() / 2);
     }
     ind.tare().await.unwrap();

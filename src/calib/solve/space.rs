@@ -92,25 +92,6 @@ impl<'a> SearchSpace<'a> {
         }
         (&self.from_z * z).iter().copied().collect()
     }
-
-    /// Rough size of the bounded region in `w` units along each axis (for initial spreads).
-    pub fn extent(&self) -> Vec<f64> {
-        (0..self.dim())
-            .map(|j| {
-                let col = self.from_z.row(j);
-                col.iter()
-                    .zip(self.lo.iter().zip(&self.hi))
-                    .map(|(a, (l, h))| (a * (h - l)).abs())
-                    .sum::<f64>()
-                    .max(1e-12)
-            })
-            .collect()
-    }
-
-    /// Number of training points behind the objective.
-    pub fn points(&self) -> usize {
-        self.model.len()
-    }
 }
 
 /// Least RMSE change (mm) per solver unit that whitening assumes for any direction.
