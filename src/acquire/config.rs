@@ -9,6 +9,9 @@ use std::path::Path;
 /// The built-in example configuration (`config/acquire.example.toml`).
 pub const EXAMPLE: &str = include_str!("../../config/acquire.example.toml");
 
+/// The simulated cell's configuration (`config/sim.toml`), used by `acquire --sim`.
+pub const SIM: &str = include_str!("../../config/sim.toml");
+
 /// Default path of the configuration file.
 pub const DEFAULT_PATH: &str = "/etc/acquire/acquire.toml";
 
@@ -18,6 +21,9 @@ pub const DEFAULT_PATH: &str = "/etc/acquire/acquire.toml";
 pub struct AcquireFile {
     pub indicator: Option<IndicatorFile>,
     pub robot: Option<RobotTable>,
+    pub acquire: Option<super::settings::AcquireTable>,
+    pub plan: Option<super::settings::PlanTable>,
+    pub sim: Option<crate::sim::options::SimTable>,
 }
 
 /// The `[robot]` table as written (contract keys).
@@ -173,6 +179,33 @@ impl AcquireFile {
     }
 }
 
+impl AcquireFile {
+    /// The `[acquire]`, `[plan]` and `[sim]` tables (defaults where absent), validated.
+    pub fn run_tables(
+        &self,
+        origin: &str,
+    ) -> Result<
+        (
+            super::settings::AcquireTable,
+            super::settings::PlanTable,
+            crate::sim::options::SimTable,
+        ),
+        ConfigFileError,
+    > {
+        let a = self.acquire.clone().unwrap_or_default();
+        let p = self.plan.clone().unwrap_or_default();
+        let s = self.sim.clone().unwrap_or_default();
+        a.validate()
+            .and_then(|_| p.validate())
+            .and_then(|_| s.validate())
+            .map_err(|message| ConfigFileError {
+                file: origin.to_string(),
+                message,
+            })?;
+        Ok((a, p, s))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,6 +215,20 @@ mod tests {
         let f = AcquireFile::parse(EXAMPLE, "example").unwrap();
         let c = f.indicator("example").unwrap();
         assert_eq!((c.baud, c.slave_id, c.scale), (9600, 1, 0.01));
+    }
+
+    #[test]
+    fn the_sim_file_parses_and_validates() {
+        let f = AcquireFile::parse(SIM, "sim").unwrap();
+        f.indicator("sim").unwrap();
+        f.robot("sim").unwrap();
+        f.run_tables("sim").unwrap();
+        let e = AcquireFile::parse("[acquire]\nwindow_ms = -1\n", "d.toml")
+            .unwrap()
+            .run_tables("d.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("d.toml") && e.contains("window_ms"), "{e}");
     }
 
     #[test]

@@ -1,12 +1,13 @@
-//! `acquire`: the acquisition daemon's command line. This build has the indicator's
-//! commissioning commands; the measurement run itself (`--points`) is not built yet.
+//! `acquire`: the acquisition daemon's command line: the measurement run (`--points N`,
+//! `--sim`, `--resume FILE`) and the commissioning commands.
 
 use anyhow::Result;
 use cablecal::acquire::commission::{
     read_indicator, read_robot, read_rws_joints, run_sim_indicator, tare_indicator,
 };
 use cablecal::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
-use cablecal::acquire::sim_robot::run_sim_robot;
+use cablecal::acquire::start::{RunArgs, StartError, acquire};
+use cablecal::sim::robot::run_sim_robot;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -17,6 +18,29 @@ struct Cli {
     /// Print the documented default configuration and exit.
     #[arg(long)]
     print_default_config: bool,
+    /// Configuration file (default /etc/acquire/acquire.toml; with --sim, the built-in
+    /// simulated cell's).
+    #[arg(short, long, env = "ACQUIRE_CONFIG")]
+    config: Option<PathBuf>,
+    /// Measure N points (a generated plan of N poses, or the first N of --poses).
+    #[arg(short = 'n', long)]
+    points: Option<usize>,
+    /// Run the whole simulated cell (robot controller and indicator) on loopback.
+    #[arg(long)]
+    sim: bool,
+    /// Poses to measure from a CSV file (joint angles in degrees, one pose per line).
+    #[arg(long)]
+    poses: Option<PathBuf>,
+    /// Output file (default: acq-TIME.mcap in [acquire] output_dir, $STATE_DIRECTORY or ./recordings).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Continue an interrupted run's plan after its last stored point, in a new file of
+    /// the same session.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// No progress bar on a terminal.
+    #[arg(long)]
+    no_progress: bool,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -65,6 +89,11 @@ enum Command {
     },
 }
 
+/// The run finished but some poses could not be measured (exit code 3).
+#[derive(Debug, thiserror::Error)]
+#[error("{0} poses could not be measured (see the log's /robot/step given_up events)")]
+struct PosesFailed(usize);
+
 /// Bad configuration or usage (exit code 2), as opposed to a device or runtime failure (1).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -108,10 +137,39 @@ async fn run(cli: Cli) -> Result<()> {
         return Ok(());
     }
     match cli.command {
-        None => Err(BadInput(
-            "the measurement run (--points) is not built yet; use a subcommand (see --help)".into(),
-        )
-        .into()),
+        None => {
+            let args = RunArgs {
+                config: cli.config,
+                sim: cli.sim,
+                points: cli.points,
+                poses: cli.poses,
+                output: cli.output,
+                resume: cli.resume,
+                progress: !cli.no_progress,
+            };
+            let summary = acquire(args, shutdown_signal()).await?;
+            let files: Vec<String> = summary
+                .files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect();
+            eprintln!(
+                "acquire: {} points stored, {} windows measured again, {} poses given up{}; log: {}",
+                summary.points,
+                summary.remeasured,
+                summary.poses_failed,
+                if summary.interrupted {
+                    " (stopped before the end of the plan)"
+                } else {
+                    ""
+                },
+                files.join(", ")
+            );
+            if summary.poses_failed > 0 {
+                return Err(PosesFailed(summary.poses_failed).into());
+            }
+            Ok(())
+        }
         Some(Command::Indicator {
             config,
             count,
@@ -231,10 +289,31 @@ async fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Logs go to journald when systemd connected standard error to the journal, else to the
+/// terminal; `RUST_LOG` sets the level (default info).
+fn init_logging() {
+    use tracing_subscriber::prelude::*;
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let journald = std::env::var_os("JOURNAL_STREAM").and_then(|_| tracing_journald::layer().ok());
+    let fmt = journald.is_none().then(|| {
+        tracing_subscriber::fmt::layer()
+            .with_writer(std::io::stderr)
+            .with_target(false)
+    });
+    let _ = tracing_subscriber::registry()
+        .with(filter)
+        .with(journald)
+        .with(fmt)
+        .try_init();
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let rt = match tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
+    init_logging();
+    // One thread carries all of the daemon's I/O (a few hundred events per second); the
+    // simulators' timing-critical parts have their own threads.
+    let rt = match tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
     {
@@ -250,6 +329,10 @@ fn main() -> ExitCode {
             eprintln!("acquire: error: {e:#}");
             if e.downcast_ref::<BadInput>().is_some() {
                 ExitCode::from(2)
+            } else if let Some(s) = e.downcast_ref::<StartError>() {
+                ExitCode::from(s.exit_code())
+            } else if e.downcast_ref::<PosesFailed>().is_some() {
+                ExitCode::from(3)
             } else {
                 ExitCode::from(1)
             }

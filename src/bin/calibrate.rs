@@ -9,7 +9,7 @@ use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use cablecal::calib::solve::space::Coordinates;
 use cablecal::calib::split::Split;
 use cablecal::calib::synth::{SynthSpec, synthesize, to_csv};
-use cablecal::input::{Dataset, load_inputs};
+use cablecal::input::{Dataset, load_inputs_with};
 use cablecal::report;
 use clap::Parser;
 use std::path::PathBuf;
@@ -19,7 +19,8 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(version, about, long_about = None)]
 struct Args {
-    /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm).
+    /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm) or MCAP logs of
+    /// `acquire` (also cut-off .mcap.active files); sessions are matched by their ids.
     #[arg(required_unless_present = "synthetic")]
     inputs: Vec<String>,
     /// Methods: ekf, bas, ukf, pso, rbf, lm, de, qibas, ga, sa, pf, ekf-qibas (the paper's
@@ -87,6 +88,10 @@ struct Args {
     /// Joint-angle noise of --synthetic, degrees (standard deviation).
     #[arg(long, default_value_t = 0.001)]
     joint_noise_deg: f64,
+    /// With MCAP logs: re-derive the points from the raw EGM and indicator streams with
+    /// the daemon's settle and window logic, instead of reading the stored points.
+    #[arg(long)]
+    rederive: bool,
     /// Also save the --synthetic points as CSV.
     #[arg(long)]
     write_data: Option<PathBuf>,
@@ -198,7 +203,11 @@ fn load(args: &Args, robot: &RobotFile) -> Result<(Dataset, Vec<String>)> {
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
     let joints = robot.joints.len();
-    let data = load_inputs(&args.inputs, joints).map_err(|e| bad(e.to_string()))?;
+    let (data, notes) =
+        load_inputs_with(&args.inputs, joints, args.rederive).map_err(|e| bad(e.to_string()))?;
+    for n in notes {
+        eprintln!("calibrate: warning: {n}");
+    }
     Ok((data, args.inputs.clone()))
 }
 

@@ -2,6 +2,7 @@
 //! format (RobotCali CSV today, MCAP logs from the acquisition daemon) delivers them.
 
 mod csv;
+pub mod mcap_log;
 
 pub use csv::parse_csv;
 
@@ -84,7 +85,18 @@ impl Dataset {
 /// Loads every input and merges them. `joints` is the robot's joint count. A CSV without a
 /// `session` column forms one session per file.
 pub fn load_inputs(paths: &[String], joints: usize) -> Result<Dataset, InputError> {
+    load_inputs_with(paths, joints, false).map(|(d, _)| d)
+}
+
+/// As [`load_inputs`]; MCAP logs give their stored points, or with `rederive` points
+/// re-derived from their raw streams. Also returns notes for the user (a cut-off file).
+pub fn load_inputs_with(
+    paths: &[String],
+    joints: usize,
+    rederive: bool,
+) -> Result<(Dataset, Vec<String>), InputError> {
     let mut all = Dataset::default();
+    let mut notes = Vec::new();
     for (k, path) in paths.iter().enumerate() {
         let ext = Path::new(path)
             .extension()
@@ -97,20 +109,25 @@ pub fn load_inputs(paths: &[String], joints: usize) -> Result<Dataset, InputErro
                     .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
                 parse_csv(&text, path, joints, &format!("file{}", k + 1))?
             }
-            "mcap" => {
-                return Err(InputError::file(
-                    path,
-                    "MCAP input is not supported by this build yet (CSV only)",
-                ));
+            "mcap" | "active" => {
+                let (data, mut n) = mcap_log::load(path, rederive)?;
+                notes.append(&mut n);
+                if let Some(p) = data.points.iter().find(|p| p.q.len() != joints) {
+                    return Err(InputError::file(
+                        path,
+                        format!("points have {} joints, the robot {joints}", p.q.len()),
+                    ));
+                }
+                data
             }
             _ => {
                 return Err(InputError::file(
                     path,
-                    "unknown input format (expected a .csv file)",
+                    "unknown input format (expected .csv or .mcap)",
                 ));
             }
         };
         all.extend(data);
     }
-    Ok(all)
+    Ok((all, notes))
 }

@@ -235,6 +235,8 @@ impl RwsSim {
     }
 
     fn handle(&self, req: &Request) -> Vec<u8> {
+        // Read before taking the state lock: the joints' owner may itself read symbols.
+        let joints = (self.opts.joints)();
         let Ok(mut s) = self.state.lock() else {
             return response(500, "Internal Server Error", &[], "");
         };
@@ -291,7 +293,6 @@ impl RwsSim {
             }
         }
         let (path, query) = req.target.split_once('?').unwrap_or((&req.target, ""));
-        let joints = (self.opts.joints)();
         match (req.method.as_str(), path) {
             ("GET", "/logout") => {
                 if let Some(id) = req.cookie("-http-session-") {

@@ -154,13 +154,13 @@ impl Indicator {
         f
     }
 
-    /// Waits until the line has been quiet for t3.5 since the last byte. The last stretch
-    /// below a millisecond is a cooperative spin, because the runtime's timer has that
-    /// granularity and the gap at high baud rates is shorter than one tick.
+    /// Waits until the line has been quiet for t3.5 since the last byte. The runtime's
+    /// timer has millisecond granularity, so the wait may end up to a millisecond late;
+    /// only a last stretch under 50 us is a cooperative spin. (Spinning the whole gap gets
+    /// closer to the wire limit but costs a large share of a core at high baud rates.)
     async fn wait_gap(&self) {
-        let now = Instant::now();
-        if self.next_send > now + Duration::from_millis(2) {
-            sleep_until(self.next_send - Duration::from_millis(1)).await;
+        if self.next_send > Instant::now() + Duration::from_micros(50) {
+            sleep_until(self.next_send).await;
         }
         while Instant::now() < self.next_send {
             tokio::task::yield_now().await;

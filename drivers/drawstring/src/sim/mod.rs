@@ -108,6 +108,24 @@ pub(crate) struct Shared {
     pub(crate) tares: AtomicU64,
 }
 
+/// Makes a running simulated indicator's port vanish (see [`SimIndicator::vanish`]).
+#[derive(Clone)]
+pub struct VanishHandle(Arc<Shared>);
+
+impl std::fmt::Debug for VanishHandle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("VanishHandle")
+    }
+}
+
+impl VanishHandle {
+    pub fn vanish(&self, duration: Duration) {
+        self.0
+            .vanish_request_ms
+            .store(duration.as_millis().max(1) as u64, Ordering::SeqCst);
+    }
+}
+
 /// A running simulated indicator.
 pub struct SimIndicator {
     path: PathBuf,
@@ -209,6 +227,11 @@ impl SimIndicator {
         self.shared
             .vanish_request_ms
             .store(duration.as_millis().max(1) as u64, Ordering::SeqCst);
+    }
+
+    /// A handle that makes the port vanish from elsewhere (another task or thread).
+    pub fn vanish_handle(&self) -> VanishHandle {
+        VanishHandle(self.shared.clone())
     }
 
     /// When the port came back after each vanishing.

@@ -1,0 +1,174 @@
+//! Reading the acquisition daemon's MCAP logs: the stored measurement points (default), or
+//! points re-derived from the raw streams by the daemon's own window logic. A file cut off
+//! by a crash is read up to its last complete chunk, and says so.
+
+use super::{Dataset, InputError, Point};
+use crate::acquire::records::{EgmMsg, FaultMsg, LengthMsg, PointMsg, RunMsg, StepMsg, Topic};
+use crate::acquire::window::{EgmSample, LengthSample, Measured, Measurer, Outcome};
+use mcap::read::Options;
+
+/// One raw message that the window logic consumes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawEvent {
+    Egm(EgmMsg),
+    Length(LengthMsg),
+    Fault(FaultMsg),
+    Step(StepMsg),
+}
+
+/// What one log file holds.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LogContents {
+    pub run: Option<RunMsg>,
+    pub points: Vec<PointMsg>,
+    /// The raw streams in file order (only when asked for).
+    pub raw: Vec<RawEvent>,
+    /// Messages per topic.
+    pub counts: std::collections::BTreeMap<String, u64>,
+    /// Why reading stopped early (a file cut off by a crash), if it did.
+    pub cut_off: Option<String>,
+}
+
+fn parse<T: serde::de::DeserializeOwned>(
+    data: &[u8],
+    origin: &str,
+    topic: &str,
+) -> Result<T, InputError> {
+    serde_json::from_slice(data)
+        .map_err(|e| InputError::file(origin, format!("bad {topic} message: {e}")))
+}
+
+/// Reads a log from its bytes; `raw` keeps the raw streams for re-deriving.
+pub fn read_log(bytes: &[u8], origin: &str, raw: bool) -> Result<LogContents, InputError> {
+    let stream = mcap::MessageStream::new_with_options(
+        bytes,
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
+    .map_err(|e| InputError::file(origin, format!("not an MCAP file: {e}")))?;
+    let mut out = LogContents::default();
+    for m in stream {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                out.cut_off = Some(e.to_string());
+                break;
+            }
+        };
+        let topic = m.channel.topic.as_str();
+        *out.counts.entry(topic.to_string()).or_default() += 1;
+        match Topic::from_name(topic) {
+            Some(Topic::Run) if out.run.is_none() => out.run = Some(parse(&m.data, origin, topic)?),
+            Some(Topic::Point) => out.points.push(parse(&m.data, origin, topic)?),
+            Some(Topic::Egm) if raw => out.raw.push(RawEvent::Egm(parse(&m.data, origin, topic)?)),
+            Some(Topic::Length) if raw => out
+                .raw
+                .push(RawEvent::Length(parse(&m.data, origin, topic)?)),
+            Some(Topic::Fault) if raw => out
+                .raw
+                .push(RawEvent::Fault(parse(&m.data, origin, topic)?)),
+            Some(Topic::Step) if raw => {
+                out.raw.push(RawEvent::Step(parse(&m.data, origin, topic)?))
+            }
+            _ => {}
+        }
+    }
+    if out.run.is_none() {
+        return Err(InputError::file(
+            origin,
+            "no /run message: not a log of the acquisition daemon, or cut off before its first flush",
+        ));
+    }
+    Ok(out)
+}
+
+/// Re-derives the points of a log from its raw streams with the window logic the daemon
+/// ran (its settings are in the log's `/run` message): (pose index, measurement).
+pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
+    let Some(run) = &log.run else {
+        return Vec::new();
+    };
+    let mut m = Measurer::new(run.window);
+    let mut pose = None;
+    let mut out = Vec::new();
+    for ev in &log.raw {
+        let now = match ev {
+            RawEvent::Step(s) => {
+                match s.event.as_str() {
+                    "done" => {
+                        pose = Some(s.pose_index);
+                        m.begin(s.t_mono_ns);
+                    }
+                    "given_up" => m.cancel(),
+                    _ => {}
+                }
+                s.t_mono_ns
+            }
+            RawEvent::Egm(e) => {
+                m.push_egm(EgmSample {
+                    mono_ns: e.t_mono_ns,
+                    seq: e.seq,
+                    gap_before: e.gap_before,
+                    joints_deg: e.joints_deg.clone(),
+                    robot_time_s: e.robot_time_s,
+                });
+                e.t_mono_ns
+            }
+            RawEvent::Length(l) => {
+                m.push_length(LengthSample {
+                    mono_ns: l.sample_mono_ns,
+                    value: l.value,
+                });
+                l.received_mono_ns
+            }
+            RawEvent::Fault(f) => {
+                m.push_fault(f.from_mono_ns, f.to_mono_ns, f.kind.clone());
+                f.to_mono_ns
+            }
+        };
+        if let (Some(Outcome::Point(p)), Some(k)) = (m.poll(now), pose) {
+            out.push((k, p));
+        }
+    }
+    out
+}
+
+/// The points of a log file as a dataset; notes (a cut-off file) are returned beside it.
+pub fn load(path: &str, rederived: bool) -> Result<(Dataset, Vec<String>), InputError> {
+    let bytes =
+        std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+    let log = read_log(&bytes, path, rederived)?;
+    let mut notes = Vec::new();
+    if let Some(why) = &log.cut_off {
+        notes.push(format!(
+            "{path}: the file ends early ({why}); using its {} complete points",
+            log.points.len()
+        ));
+    }
+    let session = log
+        .run
+        .as_ref()
+        .map(|r| r.session.clone())
+        .unwrap_or_default();
+    let mut data = Dataset::default();
+    let measured: Vec<(String, Measured)> = if rederived {
+        rederive(&log)
+            .into_iter()
+            .map(|(_, m)| (session.clone(), m))
+            .collect()
+    } else {
+        log.points
+            .into_iter()
+            .map(|p| (p.session, p.measured))
+            .collect()
+    };
+    for (label, m) in measured {
+        let session = data.session_index(&label);
+        data.points.push(Point {
+            q: m.joints_deg.iter().map(|v| v.to_radians()).collect(),
+            length: m.length,
+            session,
+            xyz: None,
+        });
+    }
+    Ok((data, notes))
+}
