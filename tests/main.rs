@@ -3,6 +3,7 @@
 mod common;
 
 mod acquire_cli;
+mod acquire_run;
 mod calibrate_cli;
 mod independent;
 mod paper_data;

@@ -153,8 +153,8 @@ pub async fn acquire(
 ) -> Result<RunSummary, StartError> {
     let (file, origin, text) = match (&args.config, args.sim) {
         (None, true) => (
-            AcquireFile::parse(SIM, "built-in sim.toml").map_err(bad)?,
-            "built-in sim.toml".to_string(),
+            AcquireFile::parse(SIM, "sim.toml (built in)").map_err(bad)?,
+            "sim.toml".to_string(),
             SIM.to_string(),
         ),
         (path, _) => {

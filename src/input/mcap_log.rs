@@ -25,6 +25,8 @@ pub struct LogContents {
     pub raw: Vec<RawEvent>,
     /// Messages per topic.
     pub counts: std::collections::BTreeMap<String, u64>,
+    /// The last `/diagnostics` message (fault and sequence counts).
+    pub diagnostics: Option<serde_json::Value>,
     /// Why reading stopped early (a file cut off by a crash), if it did.
     pub cut_off: Option<String>,
 }
@@ -59,6 +61,7 @@ pub fn read_log(bytes: &[u8], origin: &str, raw: bool) -> Result<LogContents, In
         match Topic::from_name(topic) {
             Some(Topic::Run) if out.run.is_none() => out.run = Some(parse(&m.data, origin, topic)?),
             Some(Topic::Point) => out.points.push(parse(&m.data, origin, topic)?),
+            Some(Topic::Diagnostics) => out.diagnostics = Some(parse(&m.data, origin, topic)?),
             Some(Topic::Egm) if raw => out.raw.push(RawEvent::Egm(parse(&m.data, origin, topic)?)),
             Some(Topic::Length) if raw => out
                 .raw
