@@ -355,6 +355,65 @@ fn injected_faults_never_reach_a_stored_point() {
 }
 
 #[test]
+fn a_pose_file_run_split_by_duration_gives_self_describing_files_of_one_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let poses = dir.path().join("poses.csv");
+    let mut text = String::from("q1,q2,q3,q4,q5,q6\n");
+    for k in 0..40 {
+        let k = k as f64;
+        text.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            -60.0 + 3.0 * k,
+            -20.0 + k,
+            10.0 - 0.5 * k,
+            -30.0 + 1.5 * k,
+            40.0 + 0.5 * k,
+            20.0 - k
+        ));
+    }
+    std::fs::write(&poses, text).unwrap();
+    let cfg = sim_config(dir.path(), &[("split_duration_s", "0.8")]);
+    let first = dir.path().join("split.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--poses",
+        poses.to_str().unwrap(),
+        "--points",
+        "40",
+        "--output",
+        first.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let mut files = vec![first.clone()];
+    for i in 1.. {
+        let f = dir.path().join(format!("split-{i:03}.mcap"));
+        if !f.exists() {
+            break;
+        }
+        files.push(f);
+    }
+    assert!(files.len() >= 2, "split by duration: {files:?}");
+    let mut poses_seen = Vec::new();
+    let mut sessions = BTreeSet::new();
+    for (i, f) in files.iter().enumerate() {
+        let l = log(f, false);
+        let run = l.run.as_ref().unwrap();
+        assert_eq!(run.file_index as usize, i);
+        assert_eq!(run.poses_deg.len(), 40);
+        assert_eq!(run.poses_deg[7][0], -60.0 + 21.0);
+        sessions.insert(run.session.clone());
+        poses_seen.extend(l.points.iter().map(|p| p.pose_index));
+        let py = python_check(&[f.to_str().unwrap()]);
+        assert!(py["metadata"].as_array().unwrap().len() >= 3, "{py}");
+        assert_eq!(py["problems"].as_array().unwrap().len(), 0, "{py}");
+    }
+    assert_eq!(sessions.len(), 1);
+    assert_eq!(poses_seen, (0..40).collect::<Vec<_>>());
+}
+
+#[test]
 fn bad_configuration_and_missing_devices_have_their_own_exit_codes() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");

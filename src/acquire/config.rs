@@ -214,6 +214,7 @@ mod tests {
     fn the_example_file_parses_and_validates() {
         let f = AcquireFile::parse(EXAMPLE, "example").unwrap();
         let c = f.indicator("example").unwrap();
+        f.run_tables("example").unwrap();
         assert_eq!((c.baud, c.slave_id, c.scale), (9600, 1, 0.01));
     }
 

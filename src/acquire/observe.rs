@@ -42,11 +42,9 @@ impl Console {
         }
         self.last_draw = Some(Instant::now());
         let width = 30;
-        let filled = if p.total > 0 {
-            width * p.done.min(p.total) / p.total
-        } else {
-            width
-        };
+        let filled = (width * p.done.min(p.total))
+            .checked_div(p.total)
+            .unwrap_or(width);
         let eta = p.eta_s.map_or("--".to_string(), |s| {
             format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
         });

@@ -185,6 +185,14 @@ pub async fn acquire(
     };
     let planned = plan_run(&args, &file, &origin, &robot)?;
     let output = output_path(&args, acq.output_dir.as_deref());
+    for p in [output.clone(), super::recorder::active_path(&output)] {
+        if p.exists() {
+            return Err(bad(format!(
+                "{}: exists already; give another --output (logs are never overwritten)",
+                p.display()
+            )));
+        }
+    }
 
     // Devices: the simulated cell on loopback, or the real ones.
     let bind = if args.sim {
@@ -299,7 +307,8 @@ pub async fn acquire(
         recorder: RecorderOptions {
             compression,
             flush_interval: Duration::from_millis(acq.flush_interval_ms),
-            split_bytes: (acq.split_size_mb > 0.0).then(|| (acq.split_size_mb * 1048576.0) as u64),
+            split_bytes: (acq.split_size_mb > 0.0)
+                .then_some((acq.split_size_mb * 1048576.0) as u64),
             split_after: (acq.split_duration_s > 0.0)
                 .then(|| Duration::from_secs_f64(acq.split_duration_s)),
         },

@@ -249,7 +249,7 @@ impl Measurer {
         let egm_past = self.egm.last().is_some_and(|e| e.mono_ns >= end);
         let indicator_past = self.indicator_until >= end;
         let overdue = now_ns >= end + self.opts.max_stream_gap_ns;
-        if !(egm_past && indicator_past) && !overdue {
+        if !(overdue || egm_past && indicator_past) {
             return None;
         }
         let outcome = self.evaluate(start, end);
@@ -320,7 +320,8 @@ impl Measurer {
             let (lo, hi) = values
                 .clone()
                 .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
-            if !(hi - lo <= o.settle_spread_deg) {
+            // NaN (a short joint vector) counts as motion.
+            if (hi - lo).is_nan() || hi - lo > o.settle_spread_deg {
                 return Outcome::Disturbed(Disturbance::Motion {
                     joint: j + 1,
                     spread_deg: hi - lo,
@@ -331,7 +332,7 @@ impl Measurer {
             std.push(s);
         }
         let (length, length_std) = mean_std(lengths.iter().map(|l| l.value));
-        if !(length_std <= o.max_length_std_mm) {
+        if length_std.is_nan() || length_std > o.max_length_std_mm {
             return Outcome::Disturbed(Disturbance::LengthSpread { std_mm: length_std });
         }
         let times: Vec<f64> = egm.iter().filter_map(|e| e.robot_time_s).collect();

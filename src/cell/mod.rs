@@ -1,5 +1,4 @@
-//! The robot cell's motion logic, shared by the simulated controller and the acquisition
-//! daemon: joint-space motion profiles and standstill detection. Pure; no I/O.
+//! The robot cell's motion logic: joint-space motion profiles as a controller executes
+//! them (used by the simulated controller). Pure; no I/O.
 
 pub mod motion;
-pub mod settle;
