@@ -456,3 +456,41 @@ fn bad_configuration_and_missing_devices_have_their_own_exit_codes() {
     assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
     assert!(stderr(&out).contains("no-such-adapter"), "{}", stderr(&out));
 }
+
+#[test]
+fn the_systemd_unit_runs_the_daemon_as_a_notify_service_with_flags_it_accepts() {
+    let unit = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/acquire.service"),
+    )
+    .unwrap();
+    for line in [
+        "Type=notify",
+        "Restart=on-failure",
+        "RestartPreventExitStatus=2 3",
+        "SupplementaryGroups=dialout",
+        "StateDirectory=acquire",
+        "User=acquire",
+    ] {
+        assert!(unit.lines().any(|l| l == line), "{line} missing");
+    }
+    assert!(unit.lines().any(|l| l.starts_with("WatchdogSec=")));
+    let exec = unit
+        .lines()
+        .find_map(|l| l.strip_prefix("ExecStart=/usr/bin/acquire "))
+        .unwrap();
+    // The unit's flags parse; only the configuration file is missing here (exit 2).
+    let args: Vec<String> = exec
+        .split_whitespace()
+        .map(|a| a.replace("/etc/acquire/acquire.toml", "/nonexistent/acquire.toml"))
+        .collect();
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("/nonexistent/acquire.toml"),
+        "{}",
+        stderr(&out)
+    );
+}

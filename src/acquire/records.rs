@@ -208,6 +208,12 @@ pub struct RunMsg {
     pub window: super::window::WindowOptions,
     pub resumed_from: Option<String>,
     pub robot_toml: String,
+    /// The configured guesses of the cable attachment point (flange frame) and anchor
+    /// (base frame), mm: starting values for the calibration.
+    #[serde(default)]
+    pub tool_mm: Option<[f64; 3]>,
+    #[serde(default)]
+    pub anchor_mm: Option<[f64; 3]>,
 }
 
 /// `/robot/egm`: one feedback message.

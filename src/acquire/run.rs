@@ -37,6 +37,9 @@ pub struct RunSetup {
     pub head: FileHead,
     pub robot_toml: String,
     pub unit: String,
+    /// Guesses of the cable attachment point and anchor (recorded for the calibration).
+    pub tool_mm: [f64; 3],
+    pub anchor_mm: [f64; 3],
 }
 
 /// The connected devices, with names for error messages.
@@ -101,22 +104,29 @@ struct Run<'a> {
     readings: u64,
 }
 
+/// The `/run` message at the head of file `file_index`, whose first pose is `first_pose`.
+fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> RunMsg {
+    RunMsg {
+        session: setup.session.clone(),
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        file_index,
+        first_pose,
+        poses_deg: setup.poses.clone(),
+        window: setup.window,
+        resumed_from: setup.resumed_from.clone(),
+        robot_toml: setup.robot_toml.clone(),
+        tool_mm: Some(setup.tool_mm),
+        anchor_mm: Some(setup.anchor_mm),
+    }
+}
+
 fn target_of(q: &[f64]) -> [f64; 6] {
     std::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0))
 }
 
 impl Run<'_> {
     fn run_msg(&self) -> RunMsg {
-        RunMsg {
-            session: self.setup.session.clone(),
-            software_version: env!("CARGO_PKG_VERSION").into(),
-            file_index: self.file_index,
-            first_pose: self.pose,
-            poses_deg: self.setup.poses.clone(),
-            window: self.setup.window,
-            resumed_from: self.setup.resumed_from.clone(),
-            robot_toml: self.setup.robot_toml.clone(),
-        }
+        run_msg(self.setup, self.file_index, self.pose)
     }
 
     fn open(setup: &RunSetup, index: u32, run: &RunMsg) -> Result<Recorder, RecordError> {
@@ -414,16 +424,7 @@ pub async fn run(
         setup.move_timeout,
         counters.clone(),
     );
-    let first = RunMsg {
-        session: setup.session.clone(),
-        software_version: env!("CARGO_PKG_VERSION").into(),
-        file_index: 0,
-        first_pose: setup.first_pose,
-        poses_deg: setup.poses.clone(),
-        window: setup.window,
-        resumed_from: setup.resumed_from.clone(),
-        robot_toml: setup.robot_toml.clone(),
-    };
+    let first = run_msg(setup, 0, setup.first_pose);
     let rec = Run::open(setup, 0, &first)?;
     let mut run = Run {
         setup,

@@ -321,6 +321,8 @@ pub async fn acquire(
         },
         robot_toml,
         unit,
+        tool_mm: acq.tool_mm,
+        anchor_mm: acq.anchor_mm,
     };
     if setup.first_pose >= setup.poses.len() {
         return Err(bad("the resumed run's plan is already complete"));

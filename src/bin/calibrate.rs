@@ -181,7 +181,7 @@ fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
     }
 }
 
-fn load(args: &Args, robot: &RobotFile) -> Result<(Dataset, Vec<String>)> {
+fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
     if let Some(n) = args.synthetic {
         if !args.inputs.is_empty() {
             return Err(bad("give either inputs or --synthetic, not both"));
@@ -203,22 +203,29 @@ fn load(args: &Args, robot: &RobotFile) -> Result<(Dataset, Vec<String>)> {
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
     let joints = robot.joints.len();
-    let (data, notes) =
+    let loaded =
         load_inputs_with(&args.inputs, joints, args.rederive).map_err(|e| bad(e.to_string()))?;
-    for n in notes {
+    for n in loaded.notes {
         eprintln!("calibrate: warning: {n}");
     }
-    Ok((data, args.inputs.clone()))
+    // A log carries the cell's guess of the cable attachment point; a robot file without
+    // one takes it as the starting value.
+    if let Some(tool) = loaded.tool_mm
+        && robot.cable.tool_mm == [0.0; 3]
+    {
+        robot.cable.tool_mm = tool;
+    }
+    Ok((loaded.data, args.inputs.clone()))
 }
 
 fn run(args: &Args) -> Result<()> {
     let settings = settings(args)?;
-    let robot = match &args.robot {
+    let mut robot = match &args.robot {
         Some(p) => RobotFile::load(p).map_err(|e| bad(e.to_string()))?,
         None => RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")
             .map_err(|e| bad(e.to_string()))?,
     };
-    let (data, inputs) = load(args, &robot)?;
+    let (data, inputs) = load(args, &mut robot)?;
     let cal = calibrate(&robot, &data, &settings).map_err(|e| bad(e.to_string()))?;
     let summary = report::summarise(&cal);
     for w in report::warnings(&cal) {

@@ -135,8 +135,12 @@ pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
     out
 }
 
-/// The points of a log file as a dataset; notes (a cut-off file) are returned beside it.
-pub fn load(path: &str, rederived: bool) -> Result<(Dataset, Vec<String>), InputError> {
+/// The points of a log file as a dataset; notes (a cut-off file) and the log's guess of the
+/// cable attachment point are returned beside it.
+pub fn load(
+    path: &str,
+    rederived: bool,
+) -> Result<(Dataset, Vec<String>, Option<[f64; 3]>), InputError> {
     let bytes =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
     let log = read_log(&bytes, path, rederived)?;
@@ -152,6 +156,7 @@ pub fn load(path: &str, rederived: bool) -> Result<(Dataset, Vec<String>), Input
         .as_ref()
         .map(|r| r.session.clone())
         .unwrap_or_default();
+    let tool = log.run.as_ref().and_then(|r| r.tool_mm);
     let mut data = Dataset::default();
     let measured: Vec<(String, Measured)> = if rederived {
         rederive(&log)
@@ -173,5 +178,5 @@ pub fn load(path: &str, rederived: bool) -> Result<(Dataset, Vec<String>), Input
             xyz: None,
         });
     }
-    Ok((data, notes))
+    Ok((data, notes, tool))
 }

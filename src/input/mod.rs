@@ -85,7 +85,17 @@ impl Dataset {
 /// Loads every input and merges them. `joints` is the robot's joint count. A CSV without a
 /// `session` column forms one session per file.
 pub fn load_inputs(paths: &[String], joints: usize) -> Result<Dataset, InputError> {
-    load_inputs_with(paths, joints, false).map(|(d, _)| d)
+    load_inputs_with(paths, joints, false).map(|l| l.data)
+}
+
+/// What the inputs gave.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Loaded {
+    pub data: Dataset,
+    /// For the user: e.g. a log that was cut off.
+    pub notes: Vec<String>,
+    /// The cable attachment point guess recorded in the first MCAP log that has one, mm.
+    pub tool_mm: Option<[f64; 3]>,
 }
 
 /// As [`load_inputs`]; MCAP logs give their stored points, or with `rederive` points
@@ -94,9 +104,10 @@ pub fn load_inputs_with(
     paths: &[String],
     joints: usize,
     rederive: bool,
-) -> Result<(Dataset, Vec<String>), InputError> {
+) -> Result<Loaded, InputError> {
     let mut all = Dataset::default();
     let mut notes = Vec::new();
+    let mut tool_mm = None;
     for (k, path) in paths.iter().enumerate() {
         let ext = Path::new(path)
             .extension()
@@ -110,8 +121,9 @@ pub fn load_inputs_with(
                 parse_csv(&text, path, joints, &format!("file{}", k + 1))?
             }
             "mcap" | "active" => {
-                let (data, mut n) = mcap_log::load(path, rederive)?;
+                let (data, mut n, tool) = mcap_log::load(path, rederive)?;
                 notes.append(&mut n);
+                tool_mm = tool_mm.or(tool);
                 if let Some(p) = data.points.iter().find(|p| p.q.len() != joints) {
                     return Err(InputError::file(
                         path,
@@ -129,5 +141,9 @@ pub fn load_inputs_with(
         };
         all.extend(data);
     }
-    Ok((all, notes))
+    Ok(Loaded {
+        data: all,
+        notes,
+        tool_mm,
+    })
 }
