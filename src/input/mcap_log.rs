@@ -140,7 +140,7 @@ pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
 pub fn load(
     path: &str,
     rederived: bool,
-) -> Result<(Dataset, Vec<String>, Option<[f64; 3]>), InputError> {
+) -> Result<super::Loaded, InputError> {
     let bytes =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
     let log = read_log(&bytes, path, rederived)?;
@@ -178,5 +178,9 @@ pub fn load(
             xyz: None,
         });
     }
-    Ok((data, notes, tool))
+    Ok(super::Loaded {
+        data,
+        notes,
+        tool_mm: tool,
+    })
 }

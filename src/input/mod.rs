@@ -121,9 +121,10 @@ pub fn load_inputs_with(
                 parse_csv(&text, path, joints, &format!("file{}", k + 1))?
             }
             "mcap" | "active" => {
-                let (data, mut n, tool) = mcap_log::load(path, rederive)?;
-                notes.append(&mut n);
-                tool_mm = tool_mm.or(tool);
+                let mut log = mcap_log::load(path, rederive)?;
+                notes.append(&mut log.notes);
+                tool_mm = tool_mm.or(log.tool_mm);
+                let data = log.data;
                 if let Some(p) = data.points.iter().find(|p| p.q.len() != joints) {
                     return Err(InputError::file(
                         path,

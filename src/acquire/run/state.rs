@@ -1,111 +1,43 @@
-//! The measurement run: command each pose, wait for RAPID's done, let the window logic
-//! measure it (again, while disturbed), store the point, and log every raw message on the
-//! way. The loop owns all decisions; the devices are event sources (`streams`). It stops
-//! when the plan is done or, after `shutdown` resolves, once the current pose is finished.
+//! The run loop's state and what it does with each event: log it, feed the window logic,
+//! follow the pose stepper, store points and give poses up.
 
-use super::clock::ClockSync;
-use super::recorder::{FileHead, RecordError, Recorder, RecorderOptions, split_path};
-use super::records::{
+use super::{RunObserver, RunSetup};
+use crate::acquire::clock::ClockSync;
+use crate::acquire::recorder::{RecordError, Recorder, split_path};
+use crate::acquire::records::{
     DisturbanceMsg, EgmMsg, FaultMsg, LengthMsg, PointMsg, ProgressMsg, RunMsg, StepMsg, Topic,
 };
-use super::streams::{Counters, Event, StepEvent, spawn_egm, spawn_indicator, spawn_stepper};
-use super::window::{EgmSample, LengthSample, Measurer, Outcome, WindowOptions};
-use abb_egm::{EgmReceiver, SeqEvent};
-use abb_rws::client::RwsClient;
-use drawstring::{Indicator, Stamp};
-use std::future::Future;
-use std::path::{Path, PathBuf};
+use crate::acquire::streams::{Counters, Event, StepEvent};
+use crate::acquire::window::{EgmSample, LengthSample, Measurer, Outcome};
+use abb_egm::SeqEvent;
+use drawstring::Stamp;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
-/// Everything the run needs besides the devices.
-#[derive(Debug, Clone)]
-pub struct RunSetup {
-    pub session: String,
-    pub poses: Vec<Vec<f64>>,
-    /// Index of the first pose to measure (after a resume).
-    pub first_pose: usize,
-    pub resumed_from: Option<String>,
-    pub window: WindowOptions,
-    pub move_timeout: Duration,
-    pub pose_timeout: Duration,
-    /// How long to wait for the first EGM message and indicator reading.
-    pub startup_timeout: Duration,
-    pub output: PathBuf,
-    pub recorder: RecorderOptions,
-    pub head: FileHead,
-    pub robot_toml: String,
-    pub unit: String,
-    /// Guesses of the cable attachment point and anchor (recorded for the calibration).
-    pub tool_mm: [f64; 3],
-    pub anchor_mm: [f64; 3],
-}
-
-/// The connected devices, with names for error messages.
-pub struct Devices {
-    pub egm: EgmReceiver,
-    pub egm_name: String,
-    pub indicator: Indicator,
-    pub indicator_name: String,
-    pub rws: RwsClient,
-}
-
-/// How a run ended.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunSummary {
-    pub points: usize,
-    pub poses_failed: usize,
-    pub remeasured: u64,
-    pub files: Vec<PathBuf>,
-    /// Stopped by the shutdown signal before the plan was done.
-    pub interrupted: bool,
-}
-
-/// Why a run could not go on.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// A device is missing or silent (not a transient fault).
-    #[error("{0}")]
-    Device(String),
-    #[error(transparent)]
-    Record(#[from] RecordError),
-}
-
-/// Hooks for the terminal, the journal and systemd.
-pub trait RunObserver {
-    fn ready(&mut self, _file: &Path) {}
-    fn point(&mut self, _point: &PointMsg, _wall_ns: u64, _progress: &ProgressMsg) {}
-    fn progress(&mut self, _progress: &ProgressMsg) {}
-    /// Every acquisition loop made progress since the last call (for the watchdog).
-    fn alive(&mut self) {}
-    fn stopping(&mut self) {}
-    fn file_finished(&mut self, _path: &Path) {}
-}
-
 /// The loop's own state.
-struct Run<'a> {
-    setup: &'a RunSetup,
-    rec: Recorder,
-    file_index: u32,
-    measurer: Measurer,
-    clock: ClockSync,
-    counters: Arc<Counters>,
-    commands: mpsc::UnboundedSender<(usize, [f64; 6])>,
-    pose: usize,
-    attempt: u32,
-    pose_started: Instant,
-    retry_at: Option<Instant>,
-    points: usize,
-    poses_failed: usize,
-    remeasured: u64,
-    started: Instant,
-    events_seen: (u64, u64),
-    readings: u64,
+pub(super) struct Run<'a> {
+    pub(super) setup: &'a RunSetup,
+    pub(super) rec: Recorder,
+    pub(super) file_index: u32,
+    pub(super) measurer: Measurer,
+    pub(super) clock: ClockSync,
+    pub(super) counters: Arc<Counters>,
+    pub(super) commands: mpsc::UnboundedSender<(usize, [f64; 6])>,
+    pub(super) pose: usize,
+    pub(super) attempt: u32,
+    pub(super) pose_started: Instant,
+    pub(super) retry_at: Option<Instant>,
+    pub(super) points: usize,
+    pub(super) poses_failed: usize,
+    pub(super) remeasured: u64,
+    pub(super) started: Instant,
+    pub(super) events_seen: (u64, u64),
+    pub(super) readings: u64,
 }
 
 /// The `/run` message at the head of file `file_index`, whose first pose is `first_pose`.
-fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> RunMsg {
+pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> RunMsg {
     RunMsg {
         session: setup.session.clone(),
         software_version: env!("CARGO_PKG_VERSION").into(),
@@ -125,11 +57,15 @@ fn target_of(q: &[f64]) -> [f64; 6] {
 }
 
 impl Run<'_> {
-    fn run_msg(&self) -> RunMsg {
+    pub(super) fn run_msg(&self) -> RunMsg {
         run_msg(self.setup, self.file_index, self.pose)
     }
 
-    fn open(setup: &RunSetup, index: u32, run: &RunMsg) -> Result<Recorder, RecordError> {
+    pub(super) fn open(
+        setup: &RunSetup,
+        index: u32,
+        run: &RunMsg,
+    ) -> Result<Recorder, RecordError> {
         let mut rec = Recorder::create(
             &split_path(&setup.output, index),
             setup.recorder.clone(),
@@ -141,17 +77,17 @@ impl Run<'_> {
         Ok(rec)
     }
 
-    fn command(&mut self) {
+    pub(super) fn command(&mut self) {
         let q = target_of(&self.setup.poses[self.pose]);
         let _ = self.commands.send((self.pose, q));
         self.retry_at = None;
     }
 
-    fn total(&self) -> usize {
+    pub(super) fn total(&self) -> usize {
         self.setup.poses.len() - self.setup.first_pose
     }
 
-    fn progress(&self) -> ProgressMsg {
+    pub(super) fn progress(&self) -> ProgressMsg {
         let done = self.points + self.poses_failed;
         let secs = self.started.elapsed().as_secs_f64();
         let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
@@ -164,7 +100,7 @@ impl Run<'_> {
         }
     }
 
-    fn log<T: serde::Serialize>(
+    pub(super) fn log<T: serde::Serialize>(
         &mut self,
         topic: Topic,
         at: Stamp,
@@ -173,7 +109,7 @@ impl Run<'_> {
         self.rec.write(topic, at.wall_ns, at.wall_ns, msg)
     }
 
-    fn step_msg(
+    pub(super) fn step_msg(
         &mut self,
         pose: usize,
         command: u64,
@@ -193,7 +129,7 @@ impl Run<'_> {
     }
 
     /// The current pose is finished (stored or given up): on to the next.
-    fn next_pose(&mut self) {
+    pub(super) fn next_pose(&mut self) {
         self.pose += 1;
         self.attempt = 0;
         self.pose_started = Instant::now();
@@ -202,7 +138,7 @@ impl Run<'_> {
         }
     }
 
-    fn give_up(&mut self, why: &str) -> Result<(), RecordError> {
+    pub(super) fn give_up(&mut self, why: &str) -> Result<(), RecordError> {
         tracing::warn!(pose = self.pose, reason = why, "pose given up");
         self.step_msg(self.pose, 0, "given_up", Stamp::now(), Some(why.into()))?;
         self.poses_failed += 1;
@@ -211,7 +147,7 @@ impl Run<'_> {
         Ok(())
     }
 
-    fn on_event(&mut self, ev: Event) -> Result<(), RecordError> {
+    pub(super) fn on_event(&mut self, ev: Event) -> Result<(), RecordError> {
         match ev {
             Event::Egm(r) => {
                 self.events_seen.0 += 1;
@@ -289,7 +225,7 @@ impl Run<'_> {
         Ok(())
     }
 
-    fn on_step(&mut self, step: StepEvent) -> Result<(), RecordError> {
+    pub(super) fn on_step(&mut self, step: StepEvent) -> Result<(), RecordError> {
         match step {
             StepEvent::Commanded { pose, command, at } => {
                 self.step_msg(pose, command, "commanded", at, None)?;
@@ -317,7 +253,11 @@ impl Run<'_> {
         Ok(())
     }
 
-    fn on_outcome(&mut self, o: Outcome, obs: &mut dyn RunObserver) -> Result<(), RecordError> {
+    pub(super) fn on_outcome(
+        &mut self,
+        o: Outcome,
+        obs: &mut dyn RunObserver,
+    ) -> Result<(), RecordError> {
         let now = Stamp::now();
         match o {
             Outcome::Point(measured) => {
@@ -353,7 +293,7 @@ impl Run<'_> {
         Ok(())
     }
 
-    fn diagnostics(&mut self) -> Result<(), RecordError> {
+    pub(super) fn diagnostics(&mut self) -> Result<(), RecordError> {
         let egm = self.counters.egm.lock().map(|c| *c).unwrap_or_default();
         let ind = self
             .counters
@@ -389,7 +329,7 @@ impl Run<'_> {
         Ok(())
     }
 
-    fn split(&mut self, obs: &mut dyn RunObserver) -> Result<(), RecordError> {
+    pub(super) fn split(&mut self, obs: &mut dyn RunObserver) -> Result<(), RecordError> {
         self.diagnostics()?;
         let done = self.rec.finish()?;
         obs.file_finished(&done);
@@ -400,180 +340,4 @@ impl Run<'_> {
         self.rec.finished = finished;
         Ok(())
     }
-}
-
-/// Runs the plan from `setup.first_pose` to the end, or until `shutdown` and the current
-/// pose are done.
-pub async fn run(
-    setup: &RunSetup,
-    devices: Devices,
-    shutdown: impl Future<Output = ()>,
-    obs: &mut dyn RunObserver,
-) -> Result<RunSummary, RunError> {
-    let (tx, mut rx) = mpsc::unbounded_channel();
-    let counters = Arc::new(Counters::default());
-    let (cmd_tx, cmd_rx) = mpsc::unbounded_channel();
-    let tasks = [
-        spawn_egm(devices.egm, tx.clone(), counters.clone()),
-        spawn_indicator(devices.indicator, tx.clone(), counters.clone()),
-    ];
-    let stepper = spawn_stepper(
-        devices.rws,
-        cmd_rx,
-        tx,
-        setup.move_timeout,
-        counters.clone(),
-    );
-    let first = run_msg(setup, 0, setup.first_pose);
-    let rec = Run::open(setup, 0, &first)?;
-    let mut run = Run {
-        setup,
-        rec,
-        file_index: 0,
-        measurer: Measurer::new(setup.window),
-        clock: ClockSync::default(),
-        counters,
-        commands: cmd_tx,
-        pose: setup.first_pose,
-        attempt: 0,
-        pose_started: Instant::now(),
-        retry_at: None,
-        points: 0,
-        poses_failed: 0,
-        remeasured: 0,
-        started: Instant::now(),
-        events_seen: (0, 0),
-        readings: 0,
-    };
-    let result = drive(
-        &mut run,
-        &mut rx,
-        devices.egm_name,
-        devices.indicator_name,
-        shutdown,
-        obs,
-    )
-    .await;
-    for t in tasks {
-        t.abort();
-    }
-    let interrupted = match result {
-        Ok(i) => i,
-        Err(e) => {
-            let _ = run.rec.finish();
-            return Err(e);
-        }
-    };
-    run.diagnostics()?;
-    let last = run.rec.finish()?;
-    obs.file_finished(&last);
-    let files = run.rec.finished.clone();
-    let summary = RunSummary {
-        points: run.points,
-        poses_failed: run.poses_failed,
-        remeasured: run.remeasured,
-        files,
-        interrupted,
-    };
-    // Dropping the run closes the command channel: the stepper logs out and ends.
-    drop(run);
-    let _ = tokio::time::timeout(Duration::from_secs(2), stepper).await;
-    Ok(summary)
-}
-
-/// The event loop proper; returns whether it was interrupted.
-async fn drive(
-    run: &mut Run<'_>,
-    rx: &mut mpsc::UnboundedReceiver<Event>,
-    egm_name: String,
-    indicator_name: String,
-    shutdown: impl Future<Output = ()>,
-    obs: &mut dyn RunObserver,
-) -> Result<bool, RunError> {
-    // Startup: both streams must speak before the first pose is commanded.
-    let deadline = tokio::time::Instant::now() + run.setup.startup_timeout;
-    let mut last_fault = String::from("none");
-    while run.events_seen.0 == 0 || run.readings == 0 {
-        let ev = match tokio::time::timeout_at(deadline, rx.recv()).await {
-            Ok(Some(ev)) => ev,
-            Ok(None) => return Err(RunError::Device("device tasks ended".into())),
-            Err(_) if run.events_seen.0 == 0 => {
-                return Err(RunError::Device(format!(
-                    "no EGM message from the controller on {egm_name} within {:?}",
-                    run.setup.startup_timeout
-                )));
-            }
-            Err(_) => {
-                return Err(RunError::Device(format!(
-                    "the indicator on {indicator_name} gave no reading within {:?} (last fault: {last_fault})",
-                    run.setup.startup_timeout
-                )));
-            }
-        };
-        if let Event::Fault { fault, .. } = &ev {
-            last_fault = fault.to_string();
-        }
-        run.on_event(ev)?;
-    }
-    obs.ready(run.rec.target());
-    run.started = Instant::now();
-    run.pose_started = Instant::now();
-    if run.pose < run.setup.poses.len() {
-        run.command();
-    }
-    let mut tick = tokio::time::interval(Duration::from_millis(50));
-    let mut last_report = Instant::now();
-    let mut seen = run.events_seen;
-    let mut stopping: Option<Instant> = None;
-    tokio::pin!(shutdown);
-    while run.pose < run.setup.poses.len() {
-        tokio::select! {
-            _ = &mut shutdown, if stopping.is_none() => {
-                tracing::info!("stop requested; finishing the current pose");
-                obs.stopping();
-                stopping = Some(Instant::now());
-            }
-            ev = rx.recv() => match ev {
-                Some(ev) => run.on_event(ev)?,
-                None => return Err(RunError::Device("device tasks ended".into())),
-            },
-            _ = tick.tick() => {
-                run.rec.maybe_flush()?;
-                if run.retry_at.is_some_and(|t| Instant::now() >= t) {
-                    run.command();
-                }
-                if run.pose_started.elapsed() > run.setup.pose_timeout {
-                    run.give_up("pose_timeout_s passed")?;
-                }
-                if last_report.elapsed() >= Duration::from_secs(1) {
-                    last_report = Instant::now();
-                    run.diagnostics()?;
-                    let p = run.progress();
-                    run.log(Topic::Progress, Stamp::now(), &p)?;
-                    obs.progress(&p);
-                    if run.events_seen.0 > seen.0 && run.events_seen.1 > seen.1 {
-                        obs.alive();
-                    }
-                    seen = run.events_seen;
-                }
-                if run.rec.should_split() {
-                    run.split(obs)?;
-                }
-            }
-        }
-        let before = run.pose;
-        if let Some(o) = run.measurer.poll(Stamp::now().mono_ns) {
-            run.on_outcome(o, obs)?;
-        }
-        if let Some(since) = stopping {
-            // After the stop request: end once the pose in hand is finished, or after a
-            // bound (systemd's stop timeout must leave time to finish the file).
-            let waited = since.elapsed();
-            let idle = !run.measurer.busy() && waited > Duration::from_secs(5);
-            if run.pose != before || idle || waited > Duration::from_secs(10) {
-                return Ok(true);
-            }
-        }
-    }
-    Ok(false)
 }
