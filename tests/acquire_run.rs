@@ -494,3 +494,69 @@ fn the_systemd_unit_runs_the_daemon_as_a_notify_service_with_flags_it_accepts() 
         stderr(&out)
     );
 }
+
+#[test]
+fn sigterm_finishes_the_file_and_systemd_hears_ready_status_watchdog_and_stopping() {
+    use std::os::unix::net::UnixDatagram;
+    let dir = tempfile::tempdir().unwrap();
+    let sock_path = dir.path().join("notify.sock");
+    let sock = UnixDatagram::bind(&sock_path).unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let file = dir.path().join("term.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args([
+            "--sim",
+            "--points",
+            "1000",
+            "--output",
+            file.to_str().unwrap(),
+        ])
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "20000000")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let pid = child.id();
+    let mut child = Killed(child);
+    let mut lines = BufReader::new(stdout).lines();
+    // Let a few points and two progress reports pass, then stop as systemd does.
+    let mut progress = 0;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while progress < 2 {
+        assert!(Instant::now() < deadline);
+        let line = lines.next().expect("the run goes on").unwrap();
+        if line.contains("\"event\":\"progress\"") {
+            progress += 1;
+        }
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.0.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(err.contains("stopped before the end of the plan"), "{err}");
+    // The file was finished: renamed, with a summary the official reader accepts.
+    assert!(file.exists() && !dir.path().join("term.mcap.active").exists());
+    let py = python_check(&[file.to_str().unwrap()]);
+    let points = py["counts"]["/sync/point"].as_u64().unwrap();
+    assert!(points > 5 && points < 1000, "{points}");
+    let mut heard = Vec::new();
+    let mut buf = [0u8; 4096];
+    while let Ok(n) = sock.recv(&mut buf) {
+        heard.push(String::from_utf8_lossy(&buf[..n]).into_owned());
+    }
+    let all = heard.join("\n");
+    for state in ["READY=1", "STATUS=", "WATCHDOG=1", "STOPPING=1"] {
+        assert!(all.contains(state), "{state} not sent: {all}");
+    }
+    let ready = heard.iter().position(|m| m.contains("READY=1")).unwrap();
+    let stopping = heard.iter().position(|m| m.contains("STOPPING=1")).unwrap();
+    assert!(ready < stopping);
+}

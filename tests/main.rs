@@ -9,3 +9,4 @@ mod independent;
 mod paper_data;
 mod pose_stepping;
 mod recovery;
+mod rws2;

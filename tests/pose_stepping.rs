@@ -20,6 +20,7 @@ async fn move_to_returns_when_the_robot_stands_at_the_target() {
         run_sim_robot(
             target,
             Some("127.0.0.1:0".parse().unwrap()),
+            abb_rws::version::Version::V1,
             move |a| {
                 let _ = addr_tx.send(a);
             },
@@ -29,13 +30,8 @@ async fn move_to_returns_when_the_robot_stands_at_the_target() {
         )
         .await
     });
-    let rws = addr_rx.await.unwrap().expect("RWS address");
-    let mut client = RwsClient::new(RwsOptions::new(
-        &format!("http://{rws}"),
-        "Default User",
-        "robotics",
-    ))
-    .unwrap();
+    let (rws, _) = addr_rx.await.unwrap().expect("RWS address");
+    let mut client = RwsClient::new(RwsOptions::new(&rws, "Default User", "robotics")).unwrap();
     let goal = [20.0, -15.0, 10.0, 30.0, 40.0, -50.0];
     let n = tokio::time::timeout(
         Duration::from_secs(30),

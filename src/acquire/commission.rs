@@ -242,7 +242,7 @@ pub async fn read_robot(
     })
 }
 
-/// Reads the joint target once over RWS 1.0 and logs out.
+/// Reads the joint target once over RWS (1.0 or 2.0, as configured) and logs out.
 pub async fn read_rws_joints(
     cfg: &super::config::RobotConfig,
     password: &str,
@@ -251,12 +251,7 @@ pub async fn read_rws_joints(
         .rws_url
         .as_deref()
         .ok_or_else(|| anyhow::anyhow!("no rws_url"))?;
-    if cfg.rws_version != 1 {
-        anyhow::bail!(
-            "[robot] rws_version = 2: the RWS 2.0 client (HTTPS, basic authentication) is not built yet"
-        );
-    }
-    let opts = abb_rws::client::RwsOptions::new(url, &cfg.rws_user, password);
+    let opts = cfg.rws_options(url, password).map_err(anyhow::Error::msg)?;
     let mut client = abb_rws::client::RwsClient::new(opts)?;
     let q = client.joint_target().await;
     let _ = client.logout().await;

@@ -37,6 +37,8 @@ pub struct RobotTable {
     pub rws_user: Option<String>,
     pub rws_password_file: Option<String>,
     pub rws_password_env: Option<String>,
+    pub rws_ca_file: Option<String>,
+    pub rws_accept_invalid_certs: Option<bool>,
 }
 
 /// The validated robot connection.
@@ -51,6 +53,30 @@ pub struct RobotConfig {
     pub rws_user: String,
     /// Where the RWS password comes from (never the command line).
     pub rws_password: PasswordSource,
+    /// RWS 2.0 over HTTPS: the controller's certificate (PEM file) to trust, or trust any.
+    pub rws_ca_file: Option<String>,
+    pub rws_accept_invalid_certs: bool,
+}
+
+impl RobotConfig {
+    /// Client settings for RWS at `url` with `password`; errors name the key.
+    pub fn rws_options(
+        &self,
+        url: &str,
+        password: &str,
+    ) -> Result<abb_rws::client::RwsOptions, String> {
+        let mut o = abb_rws::client::RwsOptions::new(url, &self.rws_user, password);
+        o.version = abb_rws::version::Version::from_number(self.rws_version)
+            .ok_or_else(|| format!("[robot] rws_version: {} (1 or 2)", self.rws_version))?;
+        if let Some(path) = &self.rws_ca_file {
+            o.ca_pem = Some(
+                std::fs::read(path)
+                    .map_err(|e| format!("[robot] rws_ca_file: cannot read {path}: {e}"))?,
+            );
+        }
+        o.accept_invalid_certs = self.rws_accept_invalid_certs;
+        Ok(o)
+    }
 }
 
 /// Where the RWS password is read from.
@@ -107,6 +133,19 @@ impl RobotTable {
                 "[robot] rws_url: {url:?} is not an http:// or https:// URL"
             ));
         }
+        let accept_any = self.rws_accept_invalid_certs.unwrap_or(false);
+        if let Some(url) = &self.rws_url {
+            if rws_version == 2 && !url.starts_with("https://") {
+                return Err(format!(
+                    "[robot] rws_url: {url:?}: RWS 2.0 (rws_version = 2) is served over https://"
+                ));
+            }
+            if url.starts_with("https://") && self.rws_ca_file.is_none() && !accept_any {
+                return Err(format!(
+                    "[robot] rws_ca_file: needed for {url:?} (the controller's self-signed certificate, PEM), or set rws_accept_invalid_certs = true"
+                ));
+            }
+        }
         let rws_password = match (&self.rws_password_file, &self.rws_password_env) {
             (Some(f), _) => PasswordSource::File(f.clone()),
             (None, Some(e)) => PasswordSource::Env(e.clone()),
@@ -122,6 +161,8 @@ impl RobotTable {
                 .clone()
                 .unwrap_or_else(|| "Default User".into()),
             rws_password,
+            rws_ca_file: self.rws_ca_file.clone(),
+            rws_accept_invalid_certs: accept_any,
         })
     }
 }

@@ -86,7 +86,7 @@ impl RunObserver for Console {
 
     fn point(&mut self, point: &PointMsg, wall_ns: u64, p: &ProgressMsg) {
         if self.bar {
-            self.draw(p, false);
+            self.draw(p, p.done == p.total);
         } else {
             self.line(serde_json::json!({
                 "event": "point",

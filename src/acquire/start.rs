@@ -210,12 +210,14 @@ pub async fn acquire(
         .map_err(|e| StartError::Device(format!("[robot] egm_bind {bind}: cannot listen: {e}")))?;
     let egm_addr = egm.local_addr().map_err(anyhow::Error::from)?;
     let mut cell = None;
+    let mut sim_cert = None;
     let (rws_url, password) = if args.sim {
         let c = SimCell::start(&sim, egm_addr, &indicator_cfg)
             .await
             .map_err(|e| bad(format!("{origin}: [sim]: {e:#}")))?;
         indicator_cfg.port = c.indicator_path().display().to_string();
-        let url = c.rws_url();
+        let (url, cert) = c.rws_url();
+        sim_cert = cert;
         cell = Some(c);
         (url, "robotics".to_string())
     } else {
@@ -224,12 +226,6 @@ pub async fn acquire(
                 "{origin}: [robot] rws_url: needed to command the poses"
             ))
         })?;
-        if robot_cfg.rws_version != 1 {
-            return Err(bad(format!(
-                "{origin}: [robot] rws_version = {}: only RWS 1.0 (IRC5) is built",
-                robot_cfg.rws_version
-            )));
-        }
         let password = robot_cfg
             .rws_password
             .read()
@@ -240,7 +236,16 @@ pub async fn acquire(
     let unit = indicator_cfg.unit.clone();
     let indicator = Indicator::open(indicator_cfg)
         .map_err(|e| StartError::Device(format!("[indicator] port {e}")))?;
-    let mut opts = RwsOptions::new(&rws_url, &robot_cfg.rws_user, &password);
+    let mut opts = if args.sim {
+        let mut o = RwsOptions::new(&rws_url, &robot_cfg.rws_user, &password);
+        o.version = abb_rws::version::Version::from_number(sim.rws_version).unwrap_or_default();
+        o.ca_pem = sim_cert.map(String::into_bytes);
+        o
+    } else {
+        robot_cfg
+            .rws_options(&rws_url, &password)
+            .map_err(|e| bad(format!("{origin}: {e}")))?
+    };
     opts.min_interval = Duration::from_secs_f64(acq.rws_min_interval_ms / 1e3);
     let rws = RwsClient::new(opts).map_err(|e| bad(format!("{origin}: [robot] rws_url: {e}")))?;
 

@@ -195,3 +195,17 @@ fn joint_motion_inside_the_window_is_refused() {
     );
     assert!(!out.iter().any(|o| matches!(o, Outcome::Point(_))));
 }
+
+#[test]
+fn standstill_before_done_counts_but_the_window_starts_after_done() {
+    let mut f = Feed::new();
+    // Still since t = 0; RAPID reports done at 100 ms.
+    f.run(0, 100, |_| 3.0, |_| Some(9.0), |_| false);
+    f.m.begin(100 * MS);
+    let out = f.run(100, 200, |_| 3.0, |_| Some(9.0), |_| false);
+    let Outcome::Point(p) = &out[0] else {
+        panic!("{out:?}")
+    };
+    // No fresh 20 ms settle wait: the first EGM sample after done opens the window.
+    assert_eq!(p.start_mono_ns, 100 * MS);
+}

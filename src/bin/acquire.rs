@@ -77,9 +77,16 @@ enum Command {
         /// Where to send the EGM stream (default: the config's egm_bind on loopback, or 127.0.0.1:6510).
         #[arg(long)]
         egm_target: Option<String>,
-        /// Where the simulated RWS 1.0 server listens (default: a free loopback port).
+        /// Where the simulated RWS server listens (default: a free loopback port).
         #[arg(long)]
         rws_listen: Option<String>,
+        /// RWS 1 (HTTP, digest) or 2 (HTTPS with a self-signed certificate, basic auth).
+        #[arg(long, default_value_t = 1)]
+        rws_version: u8,
+        /// With --rws-version 2: where to write the server's certificate (PEM), for clients
+        /// to pin (default: a file in the temporary directory).
+        #[arg(long)]
+        rws_cert: Option<PathBuf>,
     },
     /// Run the simulated indicator standalone and print its serial port's path.
     SimIndicator {
@@ -216,7 +223,14 @@ async fn run(cli: Cli) -> Result<()> {
             config,
             egm_target,
             rws_listen,
+            rws_version,
+            rws_cert,
         }) => {
+            let version = abb_rws::version::Version::from_number(rws_version)
+                .ok_or_else(|| BadInput(format!("--rws-version {rws_version}: 1 or 2")))?;
+            let cert_path = rws_cert.unwrap_or_else(|| {
+                std::env::temp_dir().join(format!("acquire-sim-rws-{}.pem", std::process::id()))
+            });
             let rws: std::net::SocketAddr =
                 match rws_listen.as_deref().unwrap_or("127.0.0.1:0").parse() {
                     Ok(a) => a,
@@ -248,12 +262,24 @@ async fn run(cli: Cli) -> Result<()> {
             run_sim_robot(
                 target,
                 Some(rws),
-                |addr| {
+                version,
+                |rws| {
                     println!("EGM target: {target}");
-                    if let Some(a) = addr {
-                        println!(
-                            "RWS 1.0: http://{a} (user \"Default User\", password \"robotics\")"
-                        );
+                    match rws {
+                        Some((url, None)) => println!(
+                            "RWS 1.0: {url} (user \"Default User\", password \"robotics\")"
+                        ),
+                        Some((url, Some(pem))) => match std::fs::write(&cert_path, pem) {
+                            Ok(()) => println!(
+                                "RWS 2.0: {url} (user \"Default User\", password \"robotics\", certificate {})",
+                                cert_path.display()
+                            ),
+                            Err(e) => eprintln!(
+                                "acquire: error: cannot write {}: {e}",
+                                cert_path.display()
+                            ),
+                        },
+                        None => {}
                     }
                     let _ = std::io::Write::flush(&mut std::io::stdout());
                 },

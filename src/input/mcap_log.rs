@@ -137,10 +137,7 @@ pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
 
 /// The points of a log file as a dataset; notes (a cut-off file) and the log's guess of the
 /// cable attachment point are returned beside it.
-pub fn load(
-    path: &str,
-    rederived: bool,
-) -> Result<super::Loaded, InputError> {
+pub fn load(path: &str, rederived: bool) -> Result<super::Loaded, InputError> {
     let bytes =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
     let log = read_log(&bytes, path, rederived)?;

@@ -62,6 +62,8 @@ impl SimCell {
             settle_s: sim.settle_ms / 1e3,
             joint_noise_deg: sim.joint_noise_deg,
             seed: sim.seed,
+            rws_version: abb_rws::version::Version::from_number(sim.rws_version)
+                .unwrap_or_default(),
         };
         let loopback: SocketAddr = "127.0.0.1:0".parse().expect("address");
         let robot = SimRobot::start(egm_target, Some(loopback), opts).await?;
@@ -121,13 +123,9 @@ impl SimCell {
         self.indicator.path().to_path_buf()
     }
 
-    pub fn rws_url(&self) -> String {
-        format!(
-            "http://{}",
-            self.robot
-                .rws_addr()
-                .expect("the simulated cell serves RWS")
-        )
+    /// The RWS base URL and, for RWS 2.0, the certificate to pin (PEM).
+    pub fn rws_url(&self) -> (String, Option<String>) {
+        self.robot.rws_url().expect("the simulated cell serves RWS")
     }
 
     pub fn stop(self) {

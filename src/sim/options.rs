@@ -38,6 +38,9 @@ pub struct SimTable {
     /// Every this many seconds (0 = never) the RWS server answers the next requests with 503.
     pub rws_busy_every_s: f64,
     pub rws_busy_replies: u32,
+    /// The simulated controller's RWS: 1 (IRC5: HTTP, digest) or 2 (OmniCore: HTTPS with a
+    /// self-signed certificate, basic authentication, edit mastership).
+    pub rws_version: u8,
     pub seed: u64,
 }
 
@@ -62,6 +65,7 @@ impl Default for SimTable {
             indicator_vanish_for_s: 5.0,
             rws_busy_every_s: 0.0,
             rws_busy_replies: 2,
+            rws_version: 1,
             seed: 1,
         }
     }
@@ -93,6 +97,9 @@ impl SimTable {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("[sim] {k}: {v} must be zero or positive"));
             }
+        }
+        if !matches!(self.rws_version, 1 | 2) {
+            return Err(format!("[sim] rws_version: {} (1 or 2)", self.rws_version));
         }
         if !(0.0..1.0).contains(&self.egm_loss) {
             return Err(format!("[sim] egm_loss: {} (0 to below 1)", self.egm_loss));

@@ -23,6 +23,8 @@ pub struct SimRobotOptions {
     /// Standard deviation of the encoder noise on reported joints, degrees.
     pub joint_noise_deg: f64,
     pub seed: u64,
+    /// RWS 1.0 (HTTP, digest) or 2.0 (HTTPS with a self-signed certificate, basic).
+    pub rws_version: abb_rws::version::Version,
 }
 
 impl Default for SimRobotOptions {
@@ -37,6 +39,7 @@ impl Default for SimRobotOptions {
             settle_s: 0.2,
             joint_noise_deg: 0.0,
             seed: 1,
+            rws_version: abb_rws::version::Version::V1,
         }
     }
 }
@@ -206,6 +209,7 @@ impl SimRobot {
                 });
                 let opts = abb_rws::sim::RwsSimOptions {
                     joints,
+                    version: opts.rws_version,
                     ..Default::default()
                 };
                 let sim = abb_rws::sim::RwsSim::start(addr, opts)
@@ -252,6 +256,13 @@ impl SimRobot {
         self.rws.as_ref().map(|s| s.addr())
     }
 
+    /// RWS base URL (`http://` or `https://`) and, for HTTPS, the certificate to trust.
+    pub fn rws_url(&self) -> Option<(String, Option<String>)> {
+        self.rws
+            .as_ref()
+            .map(|s| (s.url(), s.cert_pem().map(str::to_string)))
+    }
+
     pub fn rws(&self) -> Option<&abb_rws::sim::RwsSim> {
         self.rws.as_ref()
     }
@@ -272,15 +283,20 @@ impl SimRobot {
 }
 
 /// `acquire sim-robot`: runs the simulated controller (real-time motion, no noise) until
-/// `shutdown`; `ready` gets the RWS address.
+/// `shutdown`; `ready` gets the RWS URL and, for RWS 2.0, its certificate (PEM).
 pub async fn run_sim_robot(
     target: SocketAddr,
     rws: Option<SocketAddr>,
-    ready: impl FnOnce(Option<SocketAddr>),
+    rws_version: abb_rws::version::Version,
+    ready: impl FnOnce(Option<(String, Option<String>)>),
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
-    let robot = SimRobot::start(target, rws, SimRobotOptions::default()).await?;
-    ready(robot.rws_addr());
+    let opts = SimRobotOptions {
+        rws_version,
+        ..SimRobotOptions::default()
+    };
+    let robot = SimRobot::start(target, rws, opts).await?;
+    ready(robot.rws_url());
     shutdown.await;
     robot.stop();
     Ok(())

@@ -5,6 +5,7 @@
 
 use crate::digest::{Answer, Challenge};
 use crate::resource::{self, ParseError};
+use crate::version::{Version, basic_auth};
 use std::time::Duration;
 use tokio::time::Instant;
 
@@ -24,6 +25,12 @@ pub struct RwsOptions {
     /// Retries after a 503, each after a longer back-off.
     pub busy_retries: u32,
     pub busy_backoff: Duration,
+    pub version: Version,
+    /// The controller's own certificate (PEM), trusted for HTTPS (RWS 2.0). Without it, and
+    /// without `accept_invalid_certs`, an HTTPS controller is refused.
+    pub ca_pem: Option<Vec<u8>>,
+    /// Accept any certificate (only when the configuration says so).
+    pub accept_invalid_certs: bool,
 }
 
 impl std::fmt::Debug for RwsOptions {
@@ -46,6 +53,9 @@ impl RwsOptions {
             timeout: Duration::from_secs(3),
             busy_retries: 3,
             busy_backoff: Duration::from_millis(200),
+            version: Version::V1,
+            ca_pem: None,
+            accept_invalid_certs: false,
         }
     }
 }
@@ -88,13 +98,19 @@ pub struct RwsClient {
 
 impl RwsClient {
     pub fn new(opts: RwsOptions) -> Result<RwsClient, RwsError> {
-        let http = reqwest::Client::builder()
+        let fail = |message: String| RwsError::Transport {
+            url: opts.base_url.clone(),
+            message,
+        };
+        let mut builder = reqwest::Client::builder()
             .timeout(opts.timeout)
-            .build()
-            .map_err(|e| RwsError::Transport {
-                url: opts.base_url.clone(),
-                message: e.to_string(),
-            })?;
+            .danger_accept_invalid_certs(opts.accept_invalid_certs);
+        if let Some(pem) = &opts.ca_pem {
+            let cert = reqwest::Certificate::from_pem(pem)
+                .map_err(|e| fail(format!("the controller certificate is not PEM: {e}")))?;
+            builder = builder.add_root_certificate(cert);
+        }
+        let http = builder.build().map_err(|e| fail(e.to_string()))?;
         Ok(RwsClient {
             opts,
             http,
@@ -139,9 +155,14 @@ impl RwsClient {
         let url = format!("{}{}", self.opts.base_url, path);
         let mut busy = 0;
         let mut fresh_challenge = false;
+        let version = self.opts.version;
         loop {
             self.pace().await;
             let mut req = self.http.request(method.clone(), &url);
+            if let Some(accept) = version.accept() {
+                req = req.header(reqwest::header::ACCEPT, accept);
+            }
+            let mut credentials = false;
             if !self.cookies.is_empty() {
                 let c: Vec<String> = self
                     .cookies
@@ -149,7 +170,12 @@ impl RwsClient {
                     .map(|(n, v)| format!("{n}={v}"))
                     .collect();
                 req = req.header(reqwest::header::COOKIE, c.join("; "));
+            } else if version == Version::V2 {
+                let auth = basic_auth(&self.opts.user, &self.opts.password);
+                req = req.header(reqwest::header::AUTHORIZATION, auth);
+                credentials = true;
             } else if let Some(ch) = &self.challenge {
+                credentials = true;
                 self.nc += 1;
                 let cnonce = format!(
                     "{:016x}",
@@ -168,10 +194,7 @@ impl RwsClient {
             }
             if let Some(body) = form {
                 req = req
-                    .header(
-                        reqwest::header::CONTENT_TYPE,
-                        "application/x-www-form-urlencoded",
-                    )
+                    .header(reqwest::header::CONTENT_TYPE, version.form_type())
                     .body(body.to_string());
             }
             self.counts.requests += 1;
@@ -190,6 +213,19 @@ impl RwsClient {
                     }
                     let had_session = !self.cookies.is_empty();
                     self.cookies.clear();
+                    if version == Version::V2 {
+                        // Basic: the credentials go with the next attempt as they are.
+                        if credentials {
+                            return Err(RwsError::Unauthorized {
+                                user: self.opts.user.clone(),
+                            });
+                        }
+                        fresh_challenge = true;
+                        if had_session {
+                            self.counts.reauthentications += 1;
+                        }
+                        continue;
+                    }
                     let header = resp
                         .headers()
                         .get(reqwest::header::WWW_AUTHENTICATE)
@@ -219,7 +255,7 @@ impl RwsClient {
                 }
                 _ => {}
             }
-            if fresh_challenge {
+            if credentials {
                 self.counts.handshakes += 1;
             }
             self.remember_cookies(&resp);
@@ -240,7 +276,7 @@ impl RwsClient {
     /// Robot axes of the joint target, degrees.
     pub async fn joint_target(&mut self) -> Result<[f64; 6], RwsError> {
         let body = self
-            .request(reqwest::Method::GET, resource::JOINT_TARGET, None)
+            .request(reqwest::Method::GET, self.opts.version.joint_target(), None)
             .await?;
         Ok(resource::joint_target(&body)?)
     }
@@ -248,7 +284,7 @@ impl RwsClient {
     /// RAPID execution state (`running` / `stopped`).
     pub async fn execution_state(&mut self) -> Result<String, RwsError> {
         let body = self
-            .request(reqwest::Method::GET, resource::EXECUTION, None)
+            .request(reqwest::Method::GET, self.opts.version.execution(), None)
             .await?;
         Ok(resource::execution_state(&body)?)
     }
@@ -256,30 +292,44 @@ impl RwsClient {
     /// Controller state (`motoron`, …).
     pub async fn ctrl_state(&mut self) -> Result<String, RwsError> {
         let body = self
-            .request(reqwest::Method::GET, resource::CTRL_STATE, None)
+            .request(reqwest::Method::GET, self.opts.version.ctrl_state(), None)
             .await?;
         Ok(resource::ctrl_state(&body)?)
     }
 
     /// Reads a RAPID variable of T_ROB1 as a literal.
     pub async fn read_symbol(&mut self, module: &str, name: &str) -> Result<String, RwsError> {
-        let path = format!("{}?json=1", resource::symbol(module, name));
+        let path = self.opts.version.symbol_read(module, name);
         let body = self.request(reqwest::Method::GET, &path, None).await?;
         Ok(resource::symbol_value(&body)?)
     }
 
-    /// Writes a RAPID variable of T_ROB1 from a literal.
+    /// Writes a RAPID variable of T_ROB1 from a literal; on RWS 2.0 under edit mastership,
+    /// held only for the write and released even when the write fails.
     pub async fn write_symbol(
         &mut self,
         module: &str,
         name: &str,
         literal: &str,
     ) -> Result<(), RwsError> {
-        let path = format!("{}?action=set", resource::symbol(module, name));
+        let path = self.opts.version.symbol_write(module, name);
         let form = format!("value={}", resource::form_encode(literal));
-        self.request(reqwest::Method::POST, &path, Some(&form))
+        let mastership = self.opts.version.mastership();
+        if let Some((request, _)) = mastership {
+            self.request(reqwest::Method::POST, request, Some(""))
+                .await?;
+        }
+        let written = self
+            .request(reqwest::Method::POST, &path, Some(&form))
             .await
-            .map(|_| ())
+            .map(|_| ());
+        if let Some((_, release)) = mastership {
+            let released = self.request(reqwest::Method::POST, release, Some("")).await;
+            if written.is_ok() {
+                released?;
+            }
+        }
+        written
     }
 
     /// Pose stepping with `config/rapid/CalibStep.mod`: writes the target, increments the

@@ -11,3 +11,4 @@ pub mod client;
 pub mod digest;
 pub mod resource;
 pub mod sim;
+pub mod version;

@@ -1,20 +1,10 @@
-//! RWS 1.0 resource paths and the parsing of their JSON bodies (`?json=1`), pure.
+//! The parsing of RWS JSON bodies (1.0's `?json=1` and 2.0's HAL JSON), RAPID literals and
+//! form encoding; pure. Paths per version are in `version`.
 
 use serde_json::Value;
 
-/// Joint target of the robot's mechanical unit.
-pub const JOINT_TARGET: &str = "/rw/motionsystem/mechunits/ROB_1/jointtarget?json=1";
-/// RAPID execution state.
-pub const EXECUTION: &str = "/rw/rapid/execution?json=1";
-/// Controller (motor) state.
-pub const CTRL_STATE: &str = "/rw/panel/ctrlstate?json=1";
 /// Ends the session and frees its slot.
 pub const LOGOUT: &str = "/logout";
-
-/// Path of a RAPID variable in task T_ROB1.
-pub fn symbol(module: &str, name: &str) -> String {
-    format!("/rw/rapid/symbol/data/RAPID/T_ROB1/{module}/{name}")
-}
 
 /// Errors in a response body.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
