@@ -23,8 +23,20 @@ pub fn warnings(cal: &Calibration) -> Vec<String> {
         ));
     }
     let layout = &cal.layout;
+    // A held tool or anchor coordinate that a single free DH parameter stands in for.
+    let stands_in = |dh: &str| -> Option<String> {
+        cal.structural
+            .pinned
+            .iter()
+            .find(|p| {
+                (p.parameter.starts_with("tool_") || p.parameter.starts_with("p0_"))
+                    && p.equivalent_to.len() == 1
+                    && p.equivalent_to[0].0 == dh
+            })
+            .map(|p| p.parameter.clone())
+    };
     for run in &fold.runs {
-        let far: Vec<String> = run
+        let far: Vec<(String, Option<String>)> = run
             .free
             .iter()
             .filter(|&&j| layout.params[j].group == Group::Dh)
@@ -35,16 +47,35 @@ pub fn warnings(cal: &Calibration) -> Vec<String> {
                 } else {
                     PLAUSIBLE_MM
                 };
-                (d.abs() > limit)
-                    .then(|| format!("{} {d:+.2} {}", layout.params[j].name, layout.unit(j)))
+                let name = &layout.params[j].name;
+                (d.abs() > limit).then(|| {
+                    (
+                        format!("{name} {d:+.2} {}", layout.unit(j)),
+                        stands_in(name),
+                    )
+                })
             })
             .collect();
-        if !far.is_empty() {
+        if far.is_empty() {
+            continue;
+        }
+        let list: Vec<&str> = far.iter().map(|(t, _)| t.as_str()).collect();
+        let held: Vec<&str> = far.iter().filter_map(|(_, h)| h.as_deref()).collect();
+        if held.len() == far.len() {
+            out.push(format!(
+                "{}: DH parameters moved beyond {PLAUSIBLE_MM} mm / {PLAUSIBLE_DEG} deg from nominal ({}), \
+                 standing in for the held {} (one cable length cannot tell them apart); \
+                 give the cable attachment point in the robot file ([cable] tool_mm) to keep them nominal",
+                run.method.name(),
+                list.join(", "),
+                held.join(", ")
+            ));
+        } else {
             out.push(format!(
                 "{}: DH parameters moved beyond {PLAUSIBLE_MM} mm / {PLAUSIBLE_DEG} deg from nominal ({}); \
                  they absorb effects the model lacks rather than describe the arm",
                 run.method.name(),
-                far.join(", ")
+                list.join(", ")
             ));
         }
     }

@@ -312,11 +312,7 @@ impl RwsSim {
     /// A live session cookie, or valid credentials (digest for 1.0, basic for 2.0) that
     /// open a new session. Gives the session id and the headers that set its cookies, or
     /// the 401 reply with the version's challenge.
-    fn authenticate(
-        &self,
-        s: &mut State,
-        req: &Request,
-    ) -> Result<(String, Headers), Vec<u8>> {
+    fn authenticate(&self, s: &mut State, req: &Request) -> Result<(String, Headers), Vec<u8>> {
         let now = Instant::now();
         let ttl = self.opts.session_ttl;
         let live = req.cookie("-http-session-").filter(|id| {

@@ -1,0 +1,90 @@
+//! Bad configuration and missing devices get their own exit codes; the systemd unit runs
+//! the daemon with flags it accepts.
+
+use super::acquire;
+use crate::common::stderr;
+use cablecal::acquire::config::SIM;
+use std::path::Path;
+use std::process::Command;
+
+#[test]
+fn bad_configuration_and_missing_devices_have_their_own_exit_codes() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[acquire]\nwindow_mss = 3\n").unwrap();
+    let out = acquire(&["--config", bad.to_str().unwrap(), "--points", "5"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("window_mss") && stderr(&out).contains("bad.toml"));
+
+    let out = acquire(&["--sim"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--points"), "{}", stderr(&out));
+
+    let out = acquire(&["--sim", "--points", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+
+    // A device that is not there: exit 4, naming it.
+    let missing = dir.path().join("missing.toml");
+    let text = SIM
+        .replace(
+            "port = \"simulated\"",
+            "port = \"/dev/serial/by-id/no-such-adapter\"",
+        )
+        .replace(
+            "rws_user = \"Default User\"",
+            "rws_user = \"Default User\"\nrws_password_env = \"ACQUIRE_TEST_PASSWORD\"",
+        );
+    std::fs::write(&missing, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args([
+            "--config",
+            missing.to_str().unwrap(),
+            "--points",
+            "5",
+            "--output",
+        ])
+        .arg(dir.path().join("x.mcap"))
+        .env("ACQUIRE_TEST_PASSWORD", "robotics")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+    assert!(stderr(&out).contains("no-such-adapter"), "{}", stderr(&out));
+}
+
+#[test]
+fn the_systemd_unit_runs_the_daemon_as_a_notify_service_with_flags_it_accepts() {
+    let unit = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/acquire.service"),
+    )
+    .unwrap();
+    for line in [
+        "Type=notify",
+        "Restart=on-failure",
+        "RestartPreventExitStatus=2 3",
+        "SupplementaryGroups=dialout",
+        "StateDirectory=acquire",
+        "User=acquire",
+    ] {
+        assert!(unit.lines().any(|l| l == line), "{line} missing");
+    }
+    assert!(unit.lines().any(|l| l.starts_with("WatchdogSec=")));
+    let exec = unit
+        .lines()
+        .find_map(|l| l.strip_prefix("ExecStart=/usr/bin/acquire "))
+        .unwrap();
+    // The unit's flags parse; only the configuration file is missing here (exit 2).
+    let args: Vec<String> = exec
+        .split_whitespace()
+        .map(|a| a.replace("/etc/acquire/acquire.toml", "/nonexistent/acquire.toml"))
+        .collect();
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("/nonexistent/acquire.toml"),
+        "{}",
+        stderr(&out)
+    );
+}

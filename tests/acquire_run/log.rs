@@ -1,0 +1,86 @@
+//! A simulated run read by `calibrate` (stored and re-derived points) and by the official
+//! MCAP Python library.
+
+use super::{acquire, log, python_check, test_rmse};
+use crate::common::stderr;
+
+#[test]
+fn a_simulated_run_is_read_by_calibrate_and_by_an_independent_mcap_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cell.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "120",
+        "--output",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(file.exists() && !dir.path().join("cell.mcap.active").exists());
+    // One JSON line per stored point on standard output (not a terminal).
+    let lines = String::from_utf8_lossy(&out.stdout);
+    let stored = lines
+        .lines()
+        .filter(|l| l.contains("\"event\":\"point\""))
+        .count();
+    assert_eq!(stored, 120);
+
+    let py = python_check(&[file.to_str().unwrap()]);
+    assert_eq!(py["problems"].as_array().unwrap().len(), 0, "{py}");
+    assert_eq!(py["counts"]["/sync/point"], 120, "{py}");
+    let channels: Vec<&str> = py["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
+    for topic in [
+        "/run",
+        "/robot/egm",
+        "/indicator/length",
+        "/robot/step",
+        "/sync/point",
+        "/diagnostics",
+        "/robot/clock",
+        "/progress",
+    ] {
+        assert!(channels.contains(&topic), "{topic} missing: {py}");
+        assert!(
+            py["counts"][topic].as_u64().unwrap_or(0) > 0,
+            "{topic} empty: {py}"
+        );
+    }
+    assert_eq!(py["schemas"].as_array().unwrap().len(), channels.len());
+    for m in ["robot_model", "run", "session", "simulation"] {
+        assert!(
+            py["metadata"].as_array().unwrap().iter().any(|v| v == m),
+            "{py}"
+        );
+    }
+    assert_eq!(py["attachments"][0], "sim.toml");
+    let total: u64 = py["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(py["statistics_messages"].as_u64().unwrap(), total);
+
+    // Full-precision joints, and the calibration recovers the simulated robot to within
+    // 1.5x the sensor noise (0.01 mm).
+    let contents = log(&file, false);
+    assert_eq!(contents.points.len(), 120);
+    assert!(
+        contents
+            .points
+            .iter()
+            .any(|p| p.measured.joints_deg[0].fract() != 0.0)
+    );
+    let (rmse, doc) = test_rmse(&[file.to_str().unwrap()]);
+    assert!(rmse < 0.015, "test RMSE {rmse} mm");
+    assert_eq!(doc["points"], 120);
+    // Re-derived from the raw streams by the same window logic.
+    let (rmse, doc) = test_rmse(&[file.to_str().unwrap(), "--rederive"]);
+    assert!(rmse < 0.015, "re-derived test RMSE {rmse} mm");
+    assert!(doc["points"].as_u64().unwrap() >= 114, "{}", doc["points"]);
+}
