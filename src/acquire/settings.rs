@@ -18,7 +18,8 @@ pub struct AcquireTable {
     pub split_duration_s: f64,
     /// Chunk compression: zstd | lz4 | none.
     pub compression: String,
-    /// Finish the current chunk and flush the file at least this often.
+    /// Finish the current chunk and sync the file at least this often (checked every 50 ms):
+    /// the default 500 ms keeps what a crash can lose under one second.
     pub flush_interval_ms: u64,
     /// Robot model file (TOML); default: the built-in IRB 120 nominal model.
     pub robot_file: Option<String>,
@@ -55,7 +56,7 @@ impl Default for AcquireTable {
             split_size_mb: 0.0,
             split_duration_s: 0.0,
             compression: "zstd".into(),
-            flush_interval_ms: 1000,
+            flush_interval_ms: 500,
             robot_file: None,
             tool_mm: [0.0, 0.0, 0.0],
             anchor_mm: [400.0, -400.0, 0.0],
