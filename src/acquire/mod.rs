@@ -3,6 +3,7 @@
 pub mod clock;
 pub mod commission;
 pub mod config;
+pub mod log_writer;
 pub mod observe;
 pub mod plan;
 pub mod recorder;

@@ -1,7 +1,7 @@
-//! The MCAP writer of one run: files are written as NAME.mcap.active and renamed to
-//! NAME.mcap once finished, chunks are closed and flushed at least once per flush interval
-//! (a crash loses at most that much), and a run may be split into several files by size
-//! or duration, each self-describing (its own `/run` message, metadata and attachment).
+//! The MCAP writer of one file: written as NAME.mcap.active and renamed to NAME.mcap once
+//! finished, chunks closed and synced at least once per flush interval (a crash loses at
+//! most that much), each file self-describing (schemas, metadata and the configuration
+//! attached). `log_writer` runs it on its own thread and splits a run into files.
 
 use super::records::Topic;
 use mcap::records::{MessageHeader, Metadata};
@@ -50,11 +50,7 @@ pub struct Recorder {
     sequence: HashMap<Topic, u32>,
     active: PathBuf,
     target: PathBuf,
-    opened: Instant,
     last_flush: Instant,
-    bytes: u64,
-    /// Files finished so far.
-    pub finished: Vec<PathBuf>,
 }
 
 impl std::fmt::Debug for Recorder {
@@ -143,7 +139,6 @@ impl Recorder {
                 data: std::borrow::Cow::Borrowed(head.config_toml.as_bytes()),
             })
             .map_err(|e| err(&active, e))?;
-        let now = Instant::now();
         Ok(Recorder {
             opts,
             writer: Some(writer),
@@ -152,10 +147,7 @@ impl Recorder {
             sequence: HashMap::new(),
             active,
             target: target.to_path_buf(),
-            opened: now,
-            last_flush: now,
-            bytes: 0,
-            finished: Vec::new(),
+            last_flush: Instant::now(),
         })
     }
 
@@ -173,6 +165,17 @@ impl Recorder {
         msg: &T,
     ) -> Result<(), RecordError> {
         let data = serde_json::to_vec(msg).map_err(|e| err(&self.active, e))?;
+        self.write_raw(topic, log_ns, publish_ns, &data)
+    }
+
+    /// Writes one message already serialised as JSON.
+    pub fn write_raw(
+        &mut self,
+        topic: Topic,
+        log_ns: u64,
+        publish_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
         let seq = self.sequence.entry(topic).or_insert(0);
         *seq = seq.wrapping_add(1);
         let header = MessageHeader {
@@ -181,18 +184,24 @@ impl Recorder {
             log_time: log_ns,
             publish_time: publish_ns,
         };
-        self.bytes += data.len() as u64 + 31;
         let w = self
             .writer
             .as_mut()
             .ok_or_else(|| err(&self.active, "already finished"))?;
-        w.write_to_known_channel(&header, &data)
+        w.write_to_known_channel(&header, data)
             .map_err(|e| err(&self.active, e))
+    }
+
+    /// Time until the next flush is due.
+    pub fn until_flush(&self) -> Duration {
+        self.opts
+            .flush_interval
+            .saturating_sub(self.last_flush.elapsed())
     }
 
     /// Closes the chunk and pushes it to the disk if the flush interval has passed.
     pub fn maybe_flush(&mut self) -> Result<(), RecordError> {
-        if self.last_flush.elapsed() >= self.opts.flush_interval {
+        if self.until_flush().is_zero() {
             self.flush()?;
         }
         Ok(())
@@ -210,15 +219,6 @@ impl Recorder {
         Ok(())
     }
 
-    /// Whether the file has reached its size or duration limit.
-    pub fn should_split(&self) -> bool {
-        self.opts.split_bytes.is_some_and(|b| self.bytes >= b)
-            || self
-                .opts
-                .split_after
-                .is_some_and(|d| self.opened.elapsed() >= d)
-    }
-
     /// Writes the summary and footer, then renames NAME.mcap.active to NAME.mcap.
     pub fn finish(&mut self) -> Result<PathBuf, RecordError> {
         let Some(mut w) = self.writer.take() else {
@@ -229,7 +229,6 @@ impl Recorder {
         std::io::Write::flush(&mut inner).map_err(|e| err(&self.active, e))?;
         self.sync.sync_all().map_err(|e| err(&self.active, e))?;
         std::fs::rename(&self.active, &self.target).map_err(|e| err(&self.target, e))?;
-        self.finished.push(self.target.clone());
         Ok(self.target.clone())
     }
 }

@@ -67,15 +67,21 @@ struct Planned {
     resumed_from: Option<String>,
 }
 
-fn session_id() -> String {
-    let now = hostclock::Stamp::now();
-    let t = hostclock::rfc3339(now.wall_ns);
-    // 2026-12-15T06:15:15.123456Z -> s20261215T061515Z
-    let compact: String = t[..19]
+/// A UTC time as 20261215T061515 (for file names and session ids).
+fn compact_utc(wall_ns: u64) -> String {
+    hostclock::rfc3339(wall_ns)[..19]
         .chars()
         .filter(|c| c.is_ascii_digit() || *c == 'T')
-        .collect();
-    format!("s{compact}Z-{:04x}", (now.mono_ns >> 10) & 0xffff)
+        .collect()
+}
+
+fn session_id() -> String {
+    let now = hostclock::Stamp::now();
+    format!(
+        "s{}Z-{:04x}",
+        compact_utc(now.wall_ns),
+        (now.mono_ns >> 10) & 0xffff
+    )
 }
 
 fn plan_run(
@@ -138,11 +144,7 @@ fn output_path(args: &RunArgs, dir: Option<&str>) -> PathBuf {
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("STATE_DIRECTORY").map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("recordings"));
-    let t = hostclock::rfc3339(hostclock::Stamp::now().wall_ns);
-    let stamp: String = t[..19]
-        .chars()
-        .filter(|c| c.is_ascii_digit() || *c == 'T')
-        .collect();
+    let stamp = compact_utc(hostclock::Stamp::now().wall_ns);
     dir.join(format!("acq-{stamp}Z.mcap"))
 }
 

@@ -4,7 +4,8 @@
 //! when the plan is done or, after `shutdown` resolves, once the current pose is finished.
 
 use super::clock::ClockSync;
-use super::recorder::{FileHead, RecordError, RecorderOptions};
+use super::log_writer::LogWriter;
+use super::recorder::{FileHead, RecordError, RecorderOptions, split_path};
 use super::records::{PointMsg, ProgressMsg, Topic};
 use super::streams::{Counters, Event, spawn_egm, spawn_indicator, spawn_stepper};
 use super::window::{Measurer, WindowOptions};
@@ -108,7 +109,12 @@ pub async fn run(
         counters.clone(),
     );
     let first = run_msg(setup, 0, setup.first_pose);
-    let rec = Run::open(setup, 0, &first)?;
+    let rec = LogWriter::start(
+        &split_path(&setup.output, 0),
+        setup.recorder.clone(),
+        setup.head.clone(),
+        &first,
+    )?;
     let mut run = Run {
         setup,
         rec,
@@ -148,9 +154,10 @@ pub async fn run(
         }
     };
     run.diagnostics()?;
-    let last = run.rec.finish()?;
-    obs.file_finished(&last);
-    let files = run.rec.finished.clone();
+    let files = run.rec.finish()?;
+    for f in &files {
+        obs.file_finished(f);
+    }
     let summary = RunSummary {
         points: run.points,
         poses_failed: run.poses_failed,
@@ -221,7 +228,6 @@ async fn drive(
                 None => return Err(RunError::Device("device tasks ended".into())),
             },
             _ = tick.tick() => {
-                run.rec.maybe_flush()?;
                 if run.retry_at.is_some_and(|t| Instant::now() >= t) {
                     run.command();
                 }
@@ -240,7 +246,7 @@ async fn drive(
                     seen = run.events_seen;
                 }
                 if run.rec.should_split() {
-                    run.split(obs)?;
+                    run.split()?;
                 }
             }
         }

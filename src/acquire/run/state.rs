@@ -3,7 +3,8 @@
 
 use super::{RunObserver, RunSetup};
 use crate::acquire::clock::ClockSync;
-use crate::acquire::recorder::{RecordError, Recorder, split_path};
+use crate::acquire::log_writer::LogWriter;
+use crate::acquire::recorder::{RecordError, split_path};
 use crate::acquire::records::{
     DisturbanceMsg, EgmMsg, FaultMsg, LengthMsg, PointMsg, ProgressMsg, RunMsg, StepMsg, Topic,
 };
@@ -18,7 +19,7 @@ use tokio::sync::mpsc;
 /// The loop's own state.
 pub(super) struct Run<'a> {
     pub(super) setup: &'a RunSetup,
-    pub(super) rec: Recorder,
+    pub(super) rec: LogWriter,
     pub(super) file_index: u32,
     pub(super) measurer: Measurer,
     pub(super) clock: ClockSync,
@@ -59,22 +60,6 @@ fn target_of(q: &[f64]) -> [f64; 6] {
 impl Run<'_> {
     pub(super) fn run_msg(&self) -> RunMsg {
         run_msg(self.setup, self.file_index, self.pose)
-    }
-
-    pub(super) fn open(
-        setup: &RunSetup,
-        index: u32,
-        run: &RunMsg,
-    ) -> Result<Recorder, RecordError> {
-        let mut rec = Recorder::create(
-            &split_path(&setup.output, index),
-            setup.recorder.clone(),
-            &setup.head,
-        )?;
-        let now = Stamp::now().wall_ns;
-        rec.write(Topic::Run, now, now, run)?;
-        rec.flush()?;
-        Ok(rec)
     }
 
     pub(super) fn command(&mut self) {
@@ -329,15 +314,12 @@ impl Run<'_> {
         Ok(())
     }
 
-    pub(super) fn split(&mut self, obs: &mut dyn RunObserver) -> Result<(), RecordError> {
+    /// Continues in the next file of the run (the writer finishes the current one).
+    pub(super) fn split(&mut self) -> Result<(), RecordError> {
         self.diagnostics()?;
-        let done = self.rec.finish()?;
-        obs.file_finished(&done);
-        let mut finished = std::mem::take(&mut self.rec.finished);
         self.file_index += 1;
-        self.rec = Self::open(self.setup, self.file_index, &self.run_msg())?;
-        finished.append(&mut self.rec.finished);
-        self.rec.finished = finished;
+        let next = split_path(&self.setup.output, self.file_index);
+        self.rec.split(&next, &self.run_msg())?;
         Ok(())
     }
 }

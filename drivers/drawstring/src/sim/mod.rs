@@ -224,9 +224,7 @@ impl SimIndicator {
 
     /// Makes the port vanish now for `duration` (as if the USB adapter were unplugged).
     pub fn vanish(&self, duration: Duration) {
-        self.shared
-            .vanish_request_ms
-            .store(duration.as_millis().max(1) as u64, Ordering::SeqCst);
+        self.vanish_handle().vanish(duration);
     }
 
     /// A handle that makes the port vanish from elsewhere (another task or thread).
