@@ -1,8 +1,10 @@
 //! The log's writer thread. The run loop serialises each message and hands it over; chunk
 //! compression, file writes and the periodic sync happen on this thread, so that a slow
 //! disk never delays the loop that receives, stamps and sorts the cell's datagrams and
-//! readings. The loop decides when to split; this thread finishes one file and opens the
-//! next, each with its own `/run` message.
+//! readings. Messages are handed over in batches (at the loop's 50 ms tick, or every 1024
+//! messages), so that the thread wakes a few times a second rather than once per message.
+//! The loop decides when to split; this thread finishes one file and opens the next, each
+//! with its own `/run` message.
 
 use super::recorder::{FileHead, RecordError, Recorder, RecorderOptions};
 use super::records::{RunMsg, Topic};
@@ -12,15 +14,25 @@ use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Instant;
 
+/// One serialised message.
+#[derive(Debug)]
+struct Msg {
+    topic: Topic,
+    log_ns: u64,
+    publish_ns: u64,
+    data: Vec<u8>,
+}
+
+/// Messages handed over at once.
+const BATCH: usize = 1024;
+
 enum Cmd {
-    Write {
-        topic: Topic,
-        log_ns: u64,
-        publish_ns: u64,
-        data: Vec<u8>,
-    },
+    Write(Vec<Msg>),
     /// Finish the current file and continue in `target`, starting with `run`.
-    Split { target: PathBuf, run: Vec<u8> },
+    Split {
+        target: PathBuf,
+        run: Vec<u8>,
+    },
 }
 
 /// Finished files, or the first write error.
@@ -35,6 +47,7 @@ pub struct LogWriter {
     target: PathBuf,
     bytes: u64,
     opened: Instant,
+    pending: Vec<Msg>,
 }
 
 fn json<T: Serialize>(target: &Path, msg: &T) -> Result<Vec<u8>, RecordError> {
@@ -67,12 +80,11 @@ fn serve(
     let mut files = Vec::new();
     loop {
         match rx.recv_timeout(rec.until_flush()) {
-            Ok(Cmd::Write {
-                topic,
-                log_ns,
-                publish_ns,
-                data,
-            }) => rec.write_raw(topic, log_ns, publish_ns, &data)?,
+            Ok(Cmd::Write(batch)) => {
+                for m in batch {
+                    rec.write_raw(m.topic, m.log_ns, m.publish_ns, &m.data)?;
+                }
+            }
             Ok(Cmd::Split { target, run }) => {
                 files.push(rec.finish()?);
                 rec = open(&target, &opts, &head, &run)?;
@@ -113,6 +125,7 @@ impl LogWriter {
             target: target.to_path_buf(),
             bytes: 0,
             opened: Instant::now(),
+            pending: Vec::with_capacity(BATCH),
         })
     }
 
@@ -122,7 +135,8 @@ impl LogWriter {
     }
 
     /// Queues one message; `log_ns` is the host wall clock at receipt, `publish_ns` the
-    /// source's own time where known (else the same). A failed writer gives its error.
+    /// source's own time where known (else the same). A failed writer gives its error (at
+    /// the next hand-over).
     pub fn write<T: Serialize>(
         &mut self,
         topic: Topic,
@@ -133,12 +147,25 @@ impl LogWriter {
         let data = json(&self.target, msg)?;
         // Record header plus message header, as the file will hold them.
         self.bytes += data.len() as u64 + 31;
-        self.send(Cmd::Write {
+        self.pending.push(Msg {
             topic,
             log_ns,
             publish_ns,
             data,
-        })
+        });
+        if self.pending.len() >= BATCH {
+            self.hand_over()?;
+        }
+        Ok(())
+    }
+
+    /// Hands the queued messages to the writer thread (the loop calls this every tick).
+    pub fn hand_over(&mut self) -> Result<(), RecordError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+        self.send(Cmd::Write(batch))
     }
 
     /// Whether the current file has reached its size or duration limit.
@@ -152,6 +179,7 @@ impl LogWriter {
 
     /// Ends the current file and continues in `target`, headed by `run`.
     pub fn split(&mut self, target: &Path, run: &RunMsg) -> Result<(), RecordError> {
+        self.hand_over()?;
         let run = json(target, run)?;
         self.send(Cmd::Split {
             target: target.to_path_buf(),
@@ -175,6 +203,10 @@ impl LogWriter {
 
     /// Finishes the last file and waits for the thread; gives every finished file.
     pub fn finish(&mut self) -> Outcome {
+        if let (false, Some(tx)) = (self.pending.is_empty(), self.tx.as_ref()) {
+            let batch = std::mem::take(&mut self.pending);
+            let _ = tx.send(Cmd::Write(batch));
+        }
         self.tx = None;
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(outcome)) => outcome,

@@ -204,6 +204,8 @@ async fn drive(
             last_fault = fault.to_string();
         }
         run.on_event(ev)?;
+        // Few events before both devices speak: hand each over at once.
+        run.rec.hand_over()?;
     }
     obs.ready(run.rec.target());
     run.started = Instant::now();
@@ -228,6 +230,7 @@ async fn drive(
                 None => return Err(RunError::Device("device tasks ended".into())),
             },
             _ = tick.tick() => {
+                run.rec.hand_over()?;
                 if run.retry_at.is_some_and(|t| Instant::now() >= t) {
                     run.command();
                 }
