@@ -14,7 +14,7 @@ const D1: &str = include_str!("../fixtures/robotcali/RobotCali_Sheet1_120pts.csv
 
 fn bench(c: &mut Criterion) {
     let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
-    let d1 = parse_csv(D1, "D1", 6, "1").unwrap();
+    let d1 = parse_csv(D1, "D1", &[(-400.0, 400.0); 6], "1").unwrap();
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(20);
     for method in [

@@ -5,6 +5,7 @@ mod common;
 mod acquire_cli;
 mod acquire_run;
 mod calibrate_cli;
+mod generalisation;
 mod independent;
 mod paper_data;
 mod pose_stepping;

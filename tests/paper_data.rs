@@ -1,6 +1,7 @@
 //! The paper's own public data (RobotCali D1, 120 points): each of the twelve methods beats
 //! the nominal model, and LM and EKF-QIBAS reach the accuracy the project promises, as means over 20
-//! seeded random 80/20 splits.
+//! seeded random 80/20 splits, with the wide prior (50 mm, 5°) these targets were set for
+//! (the default's prior is chosen for unseen pose groups instead; see tests/generalisation.rs).
 
 use crate::common::{calibrate, d1, stderr};
 use serde_json::Value;
@@ -14,6 +15,10 @@ fn d1_every_method_beats_before_and_meets_the_targets() {
         "all",
         "--repeats",
         "20",
+        "--prior",
+        "50,5",
+        "--model",
+        "dh",
         "--json",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));

@@ -3,8 +3,9 @@
 
 use anyhow::{Context, Result};
 use cablecal::calib::method::{Method, PriorSettings};
+use cablecal::calib::model_selection::Terms;
 use cablecal::calib::params::{Group, ModelKind};
-use cablecal::calib::pipeline::{Settings, calibrate};
+use cablecal::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
 use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use cablecal::calib::solve::space::Coordinates;
 use cablecal::calib::split::Split;
@@ -27,9 +28,10 @@ struct Args {
     /// M1-M12), a comma-separated list, or all.
     #[arg(long, default_value = "lm")]
     method: String,
-    /// random, sequential, kfold:K or none.
-    #[arg(long, default_value = "random")]
-    split: String,
+    /// random, sequential, kfold:K, blocks (leave one pose group out), groups:K (K folds
+    /// of whole pose groups) or none. Default: random, or none with --validate.
+    #[arg(long)]
+    split: Option<String>,
     /// Fraction of points used for training (random and sequential splits).
     #[arg(long, default_value_t = 0.8)]
     train_fraction: f64,
@@ -45,12 +47,20 @@ struct Args {
     /// Nominal robot file (TOML); default: the built-in ABB IRB 120 of the paper's Table I.
     #[arg(long)]
     robot: Option<PathBuf>,
-    /// Kinematic model: dh (standard DH) or hayati (extra beta on parallel axes).
-    #[arg(long, default_value = "dh")]
-    model: String,
-    /// LM prior toward the nominal DH and tool: "SIGMA_MM,SIGMA_DEG" or "none".
-    #[arg(long, default_value = "50,5")]
+    /// Kinematic model: dh (standard DH) or hayati (extra beta on parallel axes), with
+    /// optional parts +compliance (joint deflection under gravity) and +harmonic
+    /// (first-harmonic joint errors), e.g. dh+compliance. Default: dh, with compliance
+    /// on or off as the model selection chooses.
+    #[arg(long)]
+    model: Option<String>,
+    /// LM prior toward the nominal DH and tool: "auto" (chosen by cross-validation over
+    /// pose groups of the training points), "SIGMA_MM,SIGMA_DEG" or "none".
+    #[arg(long, default_value = "auto")]
     prior: String,
+    /// A separate recording to validate the calibration on: the robot is held, only the
+    /// cable anchor and the zeros of sessions not in the inputs are refitted there.
+    #[arg(long, num_args = 1.., value_name = "FILE")]
+    validate: Vec<String>,
     /// Also identify a gain error of the cable sensor (structurally tied to the robot's
     /// overall scale: useful with --fix dh or with the prior).
     #[arg(long)]
@@ -107,9 +117,14 @@ fn bad(msg: impl Into<String>) -> anyhow::Error {
 }
 
 fn settings(args: &Args) -> Result<Settings> {
+    let split = match (&args.split, args.validate.is_empty()) {
+        (Some(s), _) => Split::parse(s).map_err(bad)?,
+        (None, true) => Split::Random,
+        (None, false) => Split::None,
+    };
     let mut s = Settings {
         methods: Method::parse_list(&args.method).map_err(bad)?,
-        split: Split::parse(&args.split).map_err(bad)?,
+        split,
         train_fraction: args.train_fraction,
         seed: args.seed,
         repeats: args.repeats,
@@ -125,11 +140,11 @@ fn settings(args: &Args) -> Result<Settings> {
     if args.repeats == 0 {
         return Err(bad("--repeats must be at least 1"));
     }
-    s.model = match args.model.as_str() {
-        "dh" => ModelKind::Dh,
-        "hayati" => ModelKind::Hayati,
-        m => return Err(bad(format!("unknown --model {m:?} (dh or hayati)"))),
-    };
+    if let Some(m) = &args.model {
+        let (base, terms) = parse_model(m)?;
+        s.model = base;
+        s.terms = Some(terms);
+    }
     s.method.coordinates = match args.coordinates.as_str() {
         "whitened" => Coordinates::Whitened,
         "raw" => Coordinates::Raw,
@@ -145,7 +160,10 @@ fn settings(args: &Args) -> Result<Settings> {
         s.fixed.push(group);
     }
     s.cable_gain = args.cable_gain;
-    s.method.prior = parse_prior(&args.prior)?;
+    s.prior = match args.prior.as_str() {
+        "auto" => PriorChoice::Auto,
+        text => PriorChoice::Given(parse_prior(text)?),
+    };
     if let Some(p) = args.ekf_passes {
         s.method.ekf.passes = p;
     }
@@ -156,6 +174,33 @@ fn settings(args: &Args) -> Result<Settings> {
         s.method.bas.iterations = t;
     }
     Ok(s)
+}
+
+/// `dh`, `hayati`, each with optional `+compliance` and `+harmonic`.
+fn parse_model(text: &str) -> Result<(ModelKind, Terms)> {
+    let mut parts = text.split('+').map(str::trim);
+    let base = match parts.next() {
+        Some("dh") => ModelKind::Dh,
+        Some("hayati") => ModelKind::Hayati,
+        _ => {
+            return Err(bad(format!(
+                "unknown --model {text:?} (dh or hayati, with +compliance, +harmonic)"
+            )));
+        }
+    };
+    let mut terms = Terms::default();
+    for p in parts {
+        match p {
+            "compliance" => terms.compliance = true,
+            "harmonic" => terms.harmonic = true,
+            _ => {
+                return Err(bad(format!(
+                    "--model {text:?}: unknown part {p:?} (compliance or harmonic)"
+                )));
+            }
+        }
+    }
+    Ok((base, terms))
 }
 
 fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
@@ -172,13 +217,22 @@ fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
                 ..PriorSettings::default()
             })),
             _ => Err(bad(format!(
-                "--prior {text:?}: expected two positive numbers or none"
+                "--prior {text:?}: expected two positive numbers, auto or none"
             ))),
         },
         _ => Err(bad(format!(
-            "--prior {text:?}: expected SIGMA_MM,SIGMA_DEG or none"
+            "--prior {text:?}: expected SIGMA_MM,SIGMA_DEG, auto or none"
         ))),
     }
+}
+
+/// The robot's joint limits, degrees.
+fn limits_of(robot: &RobotFile) -> Vec<(f64, f64)> {
+    robot
+        .joints
+        .iter()
+        .map(|j| (j.min_deg, j.max_deg))
+        .collect()
 }
 
 fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
@@ -202,9 +256,8 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
         }
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
-    let joints = robot.joints.len();
-    let loaded =
-        load_inputs_with(&args.inputs, joints, args.rederive).map_err(|e| bad(e.to_string()))?;
+    let loaded = load_inputs_with(&args.inputs, &limits_of(robot), args.rederive)
+        .map_err(|e| bad(e.to_string()))?;
     for n in loaded.notes {
         eprintln!("calibrate: warning: {n}");
     }
@@ -226,13 +279,24 @@ fn run(args: &Args) -> Result<()> {
             .map_err(|e| bad(e.to_string()))?,
     };
     let (data, inputs) = load(args, &mut robot)?;
-    let cal = calibrate(&robot, &data, &settings).map_err(|e| bad(e.to_string()))?;
+    let validation = if args.validate.is_empty() {
+        None
+    } else {
+        let loaded = load_inputs_with(&args.validate, &limits_of(&robot), args.rederive)
+            .map_err(|e| bad(e.to_string()))?;
+        for n in loaded.notes {
+            eprintln!("calibrate: warning: {n}");
+        }
+        Some(loaded.data)
+    };
+    let cal = calibrate_and_validate(&robot, &data, validation.as_ref(), &settings)
+        .map_err(|e| bad(e.to_string()))?;
     let summary = report::summarise(&cal);
     for w in report::warnings(&cal) {
         eprintln!("calibrate: warning: {w}");
     }
     if args.json {
-        let doc = report::to_json(&cal, &inputs, &data.sessions, &args.split);
+        let doc = report::to_json(&cal, &inputs, &settings.split.name());
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         let first = &cal.folds[0];
@@ -246,11 +310,18 @@ fn run(args: &Args) -> Result<()> {
             "{}",
             report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
         );
+        print!("{}", report::selection_text(first, cal.layout.model));
         print!("{}", report::metrics_table(&summary, cal.folds.len()));
+        print!("{}", report::pooled_text(&summary, cal.folds.len()));
+        print!("{}", report::validation_text(first));
         print!("{}", report::timing_table(&summary));
         for run in &first.runs {
             let title = format!("Calibrated parameters, {} (first fold)", run.method.name());
             print!("{}", report::dh_table(&cal.layout, &run.x, &title));
+            print!(
+                "{}",
+                report::uncertainty_table(&cal.layout, &cal.nominal, run)
+            );
         }
     }
     if let Some(path) = &args.output {
@@ -263,13 +334,26 @@ fn run(args: &Args) -> Result<()> {
         }
         let name = format!("{} calibrated by {}", robot.name, run.method.name());
         let file = cal.layout.robot_file(&run.x, &robot, &name);
-        let comment = format!(
-            "Calibrated robot written by calibrate {} from {}\nmethod {}, {} points",
+        let mut comment = format!(
+            "Calibrated robot written by calibrate {} from {}\nmethod {}, model {}, {} points",
             env!("CARGO_PKG_VERSION"),
             inputs.join(", "),
             run.method.name(),
+            cal.folds[0].candidate.describe(cal.layout.model),
             cal.folds[0].train.len()
         );
+        if let Some(u) = &run.uncertainty {
+            comment.push_str("\nStandard deviations (1 sigma) of the identified parameters:");
+            for (&j, &sd) in u.free.iter().zip(&u.sigma) {
+                comment.push_str(&format!(
+                    "\n  {} = {:.6} +- {:.6} {}",
+                    cal.layout.params[j].name,
+                    cal.layout.display_value(j, &run.x),
+                    sd * cal.layout.display_scale(j),
+                    cal.layout.unit(j)
+                ));
+            }
+        }
         std::fs::write(path, file.to_toml(&comment))
             .with_context(|| format!("{}: cannot write", path.display()))?;
     }

@@ -174,6 +174,8 @@ fn priority(g: Group) -> usize {
         Group::Dh => 2,
         Group::Tool => 3,
         Group::Gain => 4,
+        Group::Compliance => 5,
+        Group::Harmonic => 6,
     }
 }
 
@@ -317,6 +319,7 @@ pub fn random_poses(limits: &[(f64, f64)], sessions: usize, count: usize, seed: 
             length: 0.0,
             session: i % sessions.max(1),
             xyz: None,
+            group: 0,
         })
         .collect()
 }

@@ -218,6 +218,21 @@ pub fn tool_point_with_derivatives_trig(
     (p, pose)
 }
 
+/// Axis and origin of every joint (the z axis and origin of frame i-1 for joint i), then
+/// the origin of every frame after it (frame i for link i), in the base frame at `q`.
+pub fn joint_frames(links: &[Link], q: &[f64]) -> Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>)> {
+    let mut f = Frame::identity();
+    links
+        .iter()
+        .zip(joint_trig(q))
+        .map(|(l, jq)| {
+            let (axis, origin) = (f.z, f.o);
+            f.apply(&LinkTrig::of(l), jq);
+            (axis, origin, f.o)
+        })
+        .collect()
+}
+
 /// Longest chain the derivative pass supports.
 pub const MAX_LINKS: usize = 16;
 

@@ -2,9 +2,11 @@
 //! maps to and from a robot file.
 //!
 //! Order: for each link alpha, a, d, theta (and beta for Hayati links); then the cable
-//! anchor P0 (x, y, z), the tool point (x, y, z) and one cable offset per session.
-//! Internal units: millimetres and radians.
+//! anchor P0 (x, y, z), the tool point (x, y, z), one cable offset per session, the cable
+//! gain, a gravity compliance per compliant joint and a sine and cosine harmonic per joint.
+//! Internal units: millimetres and radians (compliance: radians per metre of lever arm).
 
+use super::joint_error::{JointErrors, compliant_joints};
 use super::kinematics::{LINK_PARAMS, Link};
 use super::robot::{CableSpec, JointSpec, RobotFile};
 use nalgebra::Vector3;
@@ -28,6 +30,10 @@ pub enum Group {
     Offsets,
     /// The cable sensor's gain error (measured = (1 + gain) * true + offset).
     Gain,
+    /// Joint deflection under gravity (`--model ...+compliance`).
+    Compliance,
+    /// First-harmonic joint angle errors (`--model ...+harmonic`).
+    Harmonic,
 }
 
 impl Group {
@@ -38,6 +44,8 @@ impl Group {
             "tool" => Some(Group::Tool),
             "offsets" => Some(Group::Offsets),
             "gain" => Some(Group::Gain),
+            "compliance" => Some(Group::Compliance),
+            "harmonic" => Some(Group::Harmonic),
             _ => None,
         }
     }
@@ -49,6 +57,8 @@ impl Group {
             Group::Tool => "tool",
             Group::Offsets => "offsets",
             Group::Gain => "gain",
+            Group::Compliance => "compliance",
+            Group::Harmonic => "harmonic",
         }
     }
 }
@@ -62,6 +72,10 @@ pub enum Kind {
     Tool(usize),
     Offset(usize),
     Gain,
+    /// Gravity compliance of a joint (0-based).
+    Compliance(usize),
+    /// Harmonic error of a joint (0-based): 0 for the sine, 1 for the cosine term.
+    Harmonic(usize, usize),
 }
 
 /// Description of one parameter.
@@ -88,6 +102,11 @@ pub struct Layout {
     tool0: usize,
     offset0: usize,
     gain: usize,
+    /// Joints that carry a gravity torque, with the index of their compliance parameter.
+    compliance: Vec<(usize, usize)>,
+    harmonic0: usize,
+    /// The nominal links the joint-error regressors are computed from.
+    nominal: Vec<Link>,
 }
 
 const LINK_NAMES: [&str; LINK_PARAMS] = ["alpha", "a", "d", "theta", "beta"];
@@ -154,6 +173,31 @@ impl Layout {
             name: "cable_gain".into(),
             modelled: true,
         });
+        let compliance = compliant_joints(nominal)
+            .into_iter()
+            .map(|j| {
+                params.push(ParamInfo {
+                    kind: Kind::Compliance(j),
+                    group: Group::Compliance,
+                    is_angle: false,
+                    name: format!("compliance{}", j + 1),
+                    modelled: true,
+                });
+                (j, params.len() - 1)
+            })
+            .collect();
+        let harmonic0 = params.len();
+        for i in 0..n {
+            for (k, name) in ["sin", "cos"].iter().enumerate() {
+                params.push(ParamInfo {
+                    kind: Kind::Harmonic(i, k),
+                    group: Group::Harmonic,
+                    is_angle: true,
+                    name: format!("q{}_{name}", i + 1),
+                    modelled: true,
+                });
+            }
+        }
         Layout {
             model,
             links: n,
@@ -164,6 +208,42 @@ impl Layout {
             tool0,
             offset0,
             gain,
+            compliance,
+            harmonic0,
+            nominal: nominal.to_vec(),
+        }
+    }
+
+    /// The compliant joints (0-based) and the index of each one's compliance parameter.
+    pub fn compliance(&self) -> &[(usize, usize)] {
+        &self.compliance
+    }
+
+    /// Index of the sine (`k` = 0) or cosine (`k` = 1) harmonic of joint `i` (0-based).
+    pub fn harmonic_index(&self, i: usize, k: usize) -> usize {
+        self.harmonic0 + 2 * i + k
+    }
+
+    /// The nominal links the layout was built from.
+    pub fn nominal_links(&self) -> &[Link] {
+        &self.nominal
+    }
+
+    /// Whether any joint-error parameter of `x` is non-zero.
+    pub fn has_joint_errors(&self, x: &[f64]) -> bool {
+        self.compliance.iter().any(|&(_, c)| x[c] != 0.0)
+            || x[self.harmonic0..self.harmonic0 + 2 * self.links]
+                .iter()
+                .any(|&v| v != 0.0)
+    }
+
+    /// The joint errors described by `x`.
+    pub fn joint_errors(&self, x: &[f64]) -> JointErrors {
+        JointErrors {
+            compliance: self.compliance.iter().map(|&(j, c)| (j, x[c])).collect(),
+            harmonic: (0..self.links)
+                .map(|i| [x[self.harmonic_index(i, 0)], x[self.harmonic_index(i, 1)]])
+                .collect(),
         }
     }
 
@@ -243,6 +323,13 @@ impl Layout {
         for s in 0..self.sessions {
             x[self.offset0 + s] = offsets.get(s).copied().unwrap_or(0.0);
         }
+        for &(j, c) in &self.compliance {
+            x[c] = robot.joints[j].compliance_mdeg_per_m / self.display_scale(c);
+        }
+        for (i, j) in robot.joints.iter().enumerate() {
+            x[self.harmonic_index(i, 0)] = j.harmonic_sin_deg.to_radians();
+            x[self.harmonic_index(i, 1)] = j.harmonic_cos_deg.to_radians();
+        }
         x
     }
 
@@ -260,6 +347,13 @@ impl Layout {
                 beta_deg: x[self.link_param(i, 4)].to_degrees(),
                 min_deg: j.min_deg,
                 max_deg: j.max_deg,
+                compliance_mdeg_per_m: self
+                    .compliance
+                    .iter()
+                    .find(|c| c.0 == i)
+                    .map_or(0.0, |&(_, c)| self.display_value(c, x)),
+                harmonic_sin_deg: x[self.harmonic_index(i, 0)].to_degrees(),
+                harmonic_cos_deg: x[self.harmonic_index(i, 1)].to_degrees(),
             })
             .collect();
         let a = self.anchor(x);
@@ -275,14 +369,21 @@ impl Layout {
         }
     }
 
-    /// Value of parameter `j` in display units (degrees or millimetres).
+    /// Value of parameter `j` in display units (degrees, millimetres, ppm, mdeg/m).
     pub fn display_value(&self, j: usize, x: &[f64]) -> f64 {
+        self.display_scale(j) * x[j]
+    }
+
+    /// Display units per internal unit of parameter `j`.
+    pub fn display_scale(&self, j: usize) -> f64 {
         if self.params[j].is_angle {
-            x[j].to_degrees()
-        } else if self.params[j].group == Group::Gain {
-            x[j] * 1e6
+            1f64.to_degrees()
         } else {
-            x[j]
+            match self.params[j].group {
+                Group::Gain => 1e6,
+                Group::Compliance => 1e3 * 1f64.to_degrees(),
+                _ => 1.0,
+            }
         }
     }
 
@@ -290,10 +391,12 @@ impl Layout {
     pub fn unit(&self, j: usize) -> &'static str {
         if self.params[j].is_angle {
             "deg"
-        } else if self.params[j].group == Group::Gain {
-            "ppm"
         } else {
-            "mm"
+            match self.params[j].group {
+                Group::Gain => "ppm",
+                Group::Compliance => "mdeg_per_m",
+                _ => "mm",
+            }
         }
     }
 }

@@ -71,6 +71,7 @@ pub fn lm_with_prior(
         opts,
         Some(&prior.prior(layout, nominal, cols)),
     );
+    let mut used = prior;
     for _ in 0..PRIOR_REWEIGHTS {
         let rmse = fit.history.last().copied().unwrap_or(0.0);
         if (rmse - prior.noise_mm).abs() <= 0.1 * prior.noise_mm {
@@ -88,7 +89,9 @@ pub fn lm_with_prior(
         fit.history.extend_from_slice(&next.history[1..]);
         fit.iterations += next.iterations;
         fit.x = next.x;
+        used = prior;
     }
+    fit.prior = Some(used.prior(layout, nominal, cols));
     fit
 }
 

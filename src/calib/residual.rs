@@ -1,10 +1,15 @@
 //! The cable-length measurement model and its analytic Jacobian.
 //!
-//! For point i in session s: `r_i = (1 + g) |T(q_i) * tool + a_i - P0| + c_s - L_i`, where `a_i` is
-//! zero except in the xyz-anchored variant, g the sensor's gain error (held at zero unless
-//! freed), where it is the controller's flange position
-//! minus the nominal model's (so the model becomes "controller FK + correction").
+//! For point i in session s: `r_i = (1 + g) |T(q_i + Δq_i) * tool + a_i - P0| + c_s - L_i`,
+//! where g is the sensor's gain error (held at zero unless freed), `Δq_i` the joint errors
+//! of [`super::joint_error`] (zero unless their parameters are freed), and `a_i` is zero
+//! except in the xyz-anchored variant, where it is the controller's flange position minus
+//! the nominal model's (so the model becomes "controller FK + correction").
+//!
+//! A joint error enters only through its joint's angle, so its Jacobian column is the θ
+//! column of that joint times the error's regressor (lever arm, sin q or cos q).
 
+use super::joint_error::gravity_lever;
 use super::kinematics::{
     JointTrig, LINK_PARAMS, Link, LinkTrig, MAX_LINKS, flange_pose, flange_pose_trig,
     tool_point_with_derivatives_trig,
@@ -23,6 +28,8 @@ pub struct CableModel<'a> {
     /// Cosine and sine of every joint angle, `joints` per point.
     trig: Vec<JointTrig>,
     joints: usize,
+    /// Gravity lever arm (m) of every compliant joint, `layout.compliance().len()` per point.
+    levers: Vec<f64>,
 }
 
 /// Link trigonometry, anchor, tool and gain of one parameter vector.
@@ -32,6 +39,9 @@ struct Evaluator {
     anchor: Vector3<f64>,
     tool: Vector3<f64>,
     gain: f64,
+    /// The joint errors' parameters, when any is non-zero: compliance per compliant joint,
+    /// then (sine, cosine) per joint.
+    joint_errors: Option<(Vec<f64>, Vec<[f64; 2]>)>,
 }
 
 fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
@@ -43,6 +53,19 @@ fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
     (trig, joints)
 }
 
+fn levers_of(layout: &Layout, points: &[Point]) -> Vec<f64> {
+    let nominal = layout.nominal_links();
+    points
+        .iter()
+        .flat_map(|p| {
+            layout
+                .compliance()
+                .iter()
+                .map(|&(j, _)| gravity_lever(nominal, &p.q, j))
+        })
+        .collect()
+}
+
 impl<'a> CableModel<'a> {
     pub fn new(layout: &'a Layout, points: &'a [Point]) -> Self {
         let (trig, joints) = joint_trig_of(points);
@@ -52,6 +75,7 @@ impl<'a> CableModel<'a> {
             anchoring: Vec::new(),
             trig,
             joints,
+            levers: levers_of(layout, points),
         }
     }
 
@@ -73,6 +97,7 @@ impl<'a> CableModel<'a> {
             anchoring,
             trig,
             joints,
+            levers: levers_of(layout, points),
         }
     }
 
@@ -93,6 +118,45 @@ impl<'a> CableModel<'a> {
 
     fn point_trig(&self, i: usize) -> &[JointTrig] {
         &self.trig[i * self.joints..(i + 1) * self.joints]
+    }
+
+    fn point_levers(&self, i: usize) -> &[f64] {
+        let n = self.layout.compliance().len();
+        &self.levers[i * n..(i + 1) * n]
+    }
+
+    /// Trigonometry of the link angles of point `i`: the recorded joints plus the joint
+    /// errors of `errors`, if any.
+    fn link_angle_trig(
+        &self,
+        errors: &Option<(Vec<f64>, Vec<[f64; 2]>)>,
+        i: usize,
+    ) -> [JointTrig; MAX_LINKS] {
+        let mut out = [(1.0, 0.0); MAX_LINKS];
+        let recorded = self.point_trig(i);
+        let n = recorded.len().min(MAX_LINKS);
+        out[..n].copy_from_slice(&recorded[..n]);
+        let Some((compliance, harmonic)) = errors else {
+            return out;
+        };
+        let mut dq = [0.0; MAX_LINKS];
+        for ((&(j, _), c), lever) in self
+            .layout
+            .compliance()
+            .iter()
+            .zip(compliance)
+            .zip(self.point_levers(i))
+        {
+            dq[j] += c * lever;
+        }
+        for (k, (h, &(cq, sq))) in harmonic.iter().zip(recorded).enumerate().take(n) {
+            dq[k] += h[0] * sq + h[1] * cq;
+        }
+        for k in 0..n {
+            let (s, c) = (self.points[i].q[k] + dq[k]).sin_cos();
+            out[k] = (c, s);
+        }
+        out
     }
 
     fn link_trig(&self, x: &[f64]) -> ([LinkTrig; MAX_LINKS], usize) {
@@ -121,12 +185,23 @@ impl<'a> CableModel<'a> {
             anchor: self.layout.anchor(x),
             tool: self.layout.tool(x),
             gain: 1.0 + x[self.layout.gain_index()],
+            joint_errors: self.joint_error_params(x),
         }
+    }
+
+    fn joint_error_params(&self, x: &[f64]) -> Option<(Vec<f64>, Vec<[f64; 2]>)> {
+        let layout = self.layout;
+        if !layout.has_joint_errors(x) {
+            return None;
+        }
+        let e = layout.joint_errors(x);
+        Some((e.compliance.iter().map(|c| c.1).collect(), e.harmonic))
     }
 
     /// Cable vector (attachment minus anchor) of point `i`, with an extra position offset.
     fn cable(&self, e: &Evaluator, i: usize, extra: Vector3<f64>) -> Vector3<f64> {
-        flange_pose_trig(&e.links[..e.n_links], self.point_trig(i)).transform(&e.tool)
+        let trig = self.link_angle_trig(&e.joint_errors, i);
+        flange_pose_trig(&e.links[..e.n_links], &trig[..e.n_links]).transform(&e.tool)
             + self.correction(i)
             + extra
             - e.anchor
@@ -234,8 +309,9 @@ impl<'a> CableModel<'a> {
         }
         let mut row = vec![0.0; self.layout.len()];
         let (links, n_links) = self.link_trig(x);
+        let errors = self.joint_error_params(x);
         for i in 0..n {
-            residuals[i] = self.gradient_with(&links[..n_links], x, i, &mut row);
+            residuals[i] = self.gradient_with(&links[..n_links], &errors, x, i, &mut row);
             for (k, &c) in cols.iter().enumerate() {
                 jac[(i, k)] = row[c] * scale[k];
             }
@@ -245,17 +321,25 @@ impl<'a> CableModel<'a> {
     /// Residual of point `i` and its gradient with respect to every parameter.
     pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
         let (links, n_links) = self.link_trig(x);
-        self.gradient_with(&links[..n_links], x, i, grad)
+        self.gradient_with(&links[..n_links], &self.joint_error_params(x), x, i, grad)
     }
 
-    fn gradient_with(&self, links: &[LinkTrig], x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+    fn gradient_with(
+        &self,
+        links: &[LinkTrig],
+        errors: &Option<(Vec<f64>, Vec<[f64; 2]>)>,
+        x: &[f64],
+        i: usize,
+        grad: &mut [f64],
+    ) -> f64 {
         let layout = self.layout;
         let n_links = links.len();
         let p = &self.points[i];
         let tool = layout.tool(x);
         let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
+        let trig = self.link_angle_trig(errors, i);
         let (pos, pose) =
-            tool_point_with_derivatives_trig(links, self.point_trig(i), &tool, &mut d_point);
+            tool_point_with_derivatives_trig(links, &trig[..n_links], &tool, &mut d_point);
         let diff = pos + self.correction(i) - layout.anchor(x);
         let dist = diff.norm();
         let gain = 1.0 + x[layout.gain_index()];
@@ -280,7 +364,60 @@ impl<'a> CableModel<'a> {
         let oi = layout.offset_index(p.session);
         grad[oi] = 1.0;
         grad[layout.gain_index()] = dist;
+        self.joint_error_gradient(i, grad);
         gain * dist + x[oi] - p.length
+    }
+
+    /// The cable attachment point of point `i` (base frame, mm) and its derivative with
+    /// respect to the parameters `cols`, each column times `scale[k]` (3 x cols.len()).
+    /// The anchor, the offsets and the gain do not move the point: their columns are zero.
+    pub fn position_jacobian(
+        &self,
+        x: &[f64],
+        i: usize,
+        cols: &[usize],
+        scale: &[f64],
+    ) -> (Vector3<f64>, DMatrix<f64>) {
+        let layout = self.layout;
+        let (links, n_links) = self.link_trig(x);
+        let trig = self.link_angle_trig(&self.joint_error_params(x), i);
+        let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
+        let (pos, pose) = tool_point_with_derivatives_trig(
+            &links[..n_links],
+            &trig[..n_links],
+            &layout.tool(x),
+            &mut d_point,
+        );
+        let mut out = DMatrix::zeros(3, cols.len());
+        for axis in 0..3 {
+            let mut grad = vec![0.0; layout.len()];
+            for l in 0..n_links {
+                for k in 0..LINK_PARAMS {
+                    grad[layout.link_param(l, k)] = d_point[LINK_PARAMS * l + k][axis];
+                }
+            }
+            for k in 0..3 {
+                grad[layout.tool_index() + k] = pose.rotation[(axis, k)];
+            }
+            self.joint_error_gradient(i, &mut grad);
+            for (c, (&j, &s)) in cols.iter().zip(scale).enumerate() {
+                out[(axis, c)] = grad[j] * s;
+            }
+        }
+        (pos + self.correction(i), out)
+    }
+
+    /// The joint-error columns from the θ columns already in `grad`.
+    fn joint_error_gradient(&self, i: usize, grad: &mut [f64]) {
+        let layout = self.layout;
+        for (&(j, c), lever) in layout.compliance().iter().zip(self.point_levers(i)) {
+            grad[c] = grad[layout.link_param(j, 3)] * lever;
+        }
+        for (k, &(cq, sq)) in self.point_trig(i).iter().enumerate().take(layout.links) {
+            let d_theta = grad[layout.link_param(k, 3)];
+            grad[layout.harmonic_index(k, 0)] = d_theta * sq;
+            grad[layout.harmonic_index(k, 1)] = d_theta * cq;
+        }
     }
 }
 
@@ -299,9 +436,50 @@ mod tests {
                     length: 500.0 + t,
                     session: i % 2,
                     xyz: None,
+                    group: 0,
                 }
             })
             .collect()
+    }
+
+    #[test]
+    fn position_jacobian_matches_finite_differences() {
+        let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+        let layout = Layout::new(ModelKind::Dh, &links_of(&robot), 2);
+        let mut x = layout.vector_from(&robot, Vector3::new(240.0, -450.0, 20.0), &[3.0, -2.0]);
+        for (j, v) in x.iter_mut().enumerate() {
+            *v += 1e-3 * ((j as f64) * 1.3).cos();
+        }
+        let pts = points();
+        let m = CableModel::new(&layout, &pts);
+        let cols: Vec<usize> = (0..layout.len()).collect();
+        let scale = vec![1.0; cols.len()];
+        for i in [0, 5] {
+            let (p, jac) = m.position_jacobian(&x, i, &cols, &scale);
+            for &c in &cols {
+                let h = 1e-6;
+                let mut xp = x.clone();
+                let mut xm = x.clone();
+                xp[c] += h;
+                xm[c] -= h;
+                let fd = (m.position_jacobian(&xp, i, &[], &[]).0
+                    - m.position_jacobian(&xm, i, &[], &[]).0)
+                    / (2.0 * h);
+                let err = (fd - jac.column(c)).norm();
+                assert!(
+                    err < 1e-4 * (1.0 + fd.norm()),
+                    "{}: {fd} {}",
+                    layout.params[c].name,
+                    jac.column(c)
+                );
+            }
+            // The cable length is the distance of that point from the anchor.
+            let r = m.residual_at(&x, i);
+            let offset = x[layout.offset_index(pts[i].session)];
+            let gain = 1.0 + x[layout.gain_index()];
+            let len = gain * (p - layout.anchor(&x)).norm() + offset - pts[i].length;
+            assert!((r - len).abs() < 1e-9);
+        }
     }
 
     #[test]

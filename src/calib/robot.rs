@@ -17,6 +17,16 @@ pub struct JointSpec {
     pub beta_deg: f64,
     pub min_deg: f64,
     pub max_deg: f64,
+    /// Deflection under gravity, millidegrees per metre of lever arm (the compliance term
+    /// of `--model ...+compliance`; only joints whose axis stays horizontal have one).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub compliance_mdeg_per_m: f64,
+    /// First-harmonic angle error `s sin q + c cos q`: the sine amplitude, degrees.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub harmonic_sin_deg: f64,
+    /// The cosine amplitude, degrees.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub harmonic_cos_deg: f64,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -109,6 +119,9 @@ impl RobotFile {
                 ("beta_deg", j.beta_deg),
                 ("min_deg", j.min_deg),
                 ("max_deg", j.max_deg),
+                ("compliance_mdeg_per_m", j.compliance_mdeg_per_m),
+                ("harmonic_sin_deg", j.harmonic_sin_deg),
+                ("harmonic_cos_deg", j.harmonic_cos_deg),
             ];
             for (key, v) in values {
                 if !v.is_finite() {
@@ -127,7 +140,38 @@ impl RobotFile {
                 });
             }
         }
-        Ok(())
+        self.validate_cable(origin)
+    }
+
+    /// Every value of `[cable]` must be a finite number.
+    fn validate_cable(&self, origin: &str) -> Result<(), RobotFileError> {
+        let c = &self.cable;
+        let mut values: Vec<(String, f64)> = c
+            .tool_mm
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| (format!("tool_mm[{k}]"), v))
+            .collect();
+        if let Some(a) = c.anchor_mm {
+            values.extend(
+                a.iter()
+                    .enumerate()
+                    .map(|(k, &v)| (format!("anchor_mm[{k}]"), v)),
+            );
+        }
+        values.extend(
+            c.offsets_mm
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| (format!("offsets_mm[{k}]"), v)),
+        );
+        match values.into_iter().find(|(_, v)| !v.is_finite()) {
+            Some((key, v)) => Err(RobotFileError::Parse {
+                path: origin.to_string(),
+                message: format!("[cable] {key} = {v} is not a finite number"),
+            }),
+            None => Ok(()),
+        }
     }
 
     /// Serialises the robot file as TOML with a provenance comment.
@@ -163,6 +207,22 @@ mod tests {
         let text = IRB120_NOMINAL.replace("a_mm = 270.0", "a_mm = 270.0\nlength = 3");
         let err = RobotFile::parse(&text, "x.toml").unwrap_err().to_string();
         assert!(err.contains("x.toml") && err.contains("length"), "{err}");
+    }
+
+    #[test]
+    fn non_finite_cable_values_are_refused_with_their_key() {
+        let text = format!("{IRB120_NOMINAL}anchor_mm = [nan, 1.0, 2.0]\n");
+        let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+        assert!(
+            err.contains("n.toml") && err.contains("anchor_mm[0]"),
+            "{err}"
+        );
+        let text = IRB120_NOMINAL.replace("tool_mm = [0.0, 0.0, 0.0]", "tool_mm = [0.0, inf, 0.0]");
+        let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+        assert!(err.contains("tool_mm[1]"), "{err}");
+        let text = IRB120_NOMINAL.replace("d_mm = 290.0", "d_mm = 290.0\nharmonic_sin_deg = nan");
+        let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+        assert!(err.contains("harmonic_sin_deg"), "{err}");
     }
 
     #[test]

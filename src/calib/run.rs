@@ -20,7 +20,8 @@ use super::solve::{Fit, solver_scale};
 
 /// Box bounds of the free parameters (solver units, relative to `x0`): DH lengths within
 /// 10 mm and DH angles within 2 degrees of `nominal`, the tool within 50 mm of `nominal`,
-/// the anchor and the offsets within 200 mm of `x0`, the gain within 1%.
+/// the anchor and the offsets within 200 mm of `x0`, the gain within 1%, joint harmonics
+/// within 2 degrees and compliances within 2 degrees per metre of lever arm.
 pub fn bounds(
     layout: &Layout,
     nominal: &[f64],
@@ -38,6 +39,7 @@ pub fn bounds(
             Group::Tool => (nominal[c], 50.0),
             Group::P0 | Group::Offsets => (x0[c], 200.0),
             Group::Gain => (nominal[c], 0.01),
+            Group::Compliance | Group::Harmonic => (nominal[c], 2f64.to_radians()),
         };
         lo.push(((centre - half - x0[c]) / s).min(0.0));
         hi.push(((centre + half - x0[c]) / s).max(0.0));
@@ -51,6 +53,7 @@ fn from_search(space: &SearchSpace<'_>, res: SearchResult, iterations: usize) ->
         iterations,
         history: res.history,
         correction: None,
+        prior: None,
     }
 }
 
@@ -117,6 +120,7 @@ pub fn run_method(
                 iterations: s.pf.passes,
                 history,
                 correction: None,
+                prior: None,
             }
         }
         Method::EkfQibas => {
@@ -134,6 +138,7 @@ pub fn run_method(
                 iterations: first.iterations + second.iterations,
                 history,
                 correction: None,
+                prior: None,
             }
         }
     }

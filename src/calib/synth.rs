@@ -2,6 +2,7 @@
 //! exact cable lengths from the true kinematics, anchor, tool and offsets, plus optional
 //! Gaussian noise on the lengths and on the recorded joint angles.
 
+use super::cluster::wrist_groups;
 use super::kinematics::flange_pose;
 use super::params::links_of;
 use super::rng::Rng;
@@ -53,7 +54,9 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
     let mut data = Dataset {
         points: Vec::with_capacity(spec.points),
         sessions: (0..sessions).map(|s| s.to_string()).collect(),
+        groups: Vec::new(),
     };
+    let mut true_q = Vec::with_capacity(spec.points);
     for i in 0..spec.points {
         let q: Vec<f64> = truth
             .joints
@@ -81,8 +84,22 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
             length,
             session,
             xyz: Some([xyz.x, xyz.y, xyz.z]),
+            group: 0,
         });
+        true_q.push(q);
     }
+    let spans: Vec<f64> = truth
+        .joints
+        .iter()
+        .map(|j| (j.max_deg.min(180.0) - j.min_deg.max(-180.0)).to_radians())
+        .collect();
+    let groups = wrist_groups(&true_q, &spans, spec.seed);
+    for (p, g) in data.points.iter_mut().zip(groups) {
+        p.group = g;
+    }
+    data.groups = (0..=data.points.iter().map(|p| p.group).max().unwrap_or(0))
+        .map(|g| format!("synthetic:g{g}"))
+        .collect();
     data
 }
 
@@ -93,14 +110,19 @@ pub fn to_csv(data: &Dataset) -> String {
     for j in 1..=joints {
         out.push_str(&format!(",q{j}"));
     }
-    out.push_str(",L,session\n");
+    out.push_str(",L,session,group\n");
     for p in &data.points {
         let xyz = p.xyz.unwrap_or([0.0; 3]);
         out.push_str(&format!("{},{},{}", xyz[0], xyz[1], xyz[2]));
         for q in &p.q {
             out.push_str(&format!(",{}", q.to_degrees()));
         }
-        out.push_str(&format!(",{},{}\n", p.length, data.sessions[p.session]));
+        let group = data.groups.get(p.group).map_or("0", String::as_str);
+        let group = group.rsplit(':').next().unwrap_or(group);
+        out.push_str(&format!(
+            ",{},{},{group}\n",
+            p.length, data.sessions[p.session]
+        ));
     }
     out
 }

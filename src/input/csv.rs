@@ -1,16 +1,23 @@
 //! The RobotCali CSV format: header `x,y,z,q1,...,qN,L` (degrees and mm), an optional
-//! integer `session` column; x, y, z are optional. Other columns are ignored.
+//! integer `session` column and an optional `group` column (any label: the pose group the
+//! row belongs to); x, y, z are optional. Other columns are ignored. Without a `group`
+//! column, a run of consecutive rows with equal last three joints forms a group.
 
 use super::{Dataset, InputError, Point};
 
-/// Parses CSV text. `origin` names the file in errors; `default_session` labels the points
-/// when there is no `session` column.
+/// A cable that changes by less than this over a whole file is a stuck sensor, mm.
+pub const STUCK_SENSOR_MM: f64 = 0.5;
+
+/// Parses CSV text. `origin` names the file in errors; `limits_deg` are the robot's joint
+/// limits (one per joint, degrees), and a value outside them is refused; `default_session`
+/// labels the points when there is no `session` column.
 pub fn parse_csv(
     text: &str,
     origin: &str,
-    joints: usize,
+    limits_deg: &[(f64, f64)],
     default_session: &str,
 ) -> Result<Dataset, InputError> {
+    let joints = limits_deg.len();
     let err = |line: usize, column: Option<&str>, message: String| InputError {
         file: origin.to_string(),
         line: Some(line),
@@ -47,8 +54,10 @@ pub fn parse_csv(
         _ => None,
     };
     let session_col = find("session");
+    let group_col = find("group");
 
     let mut data = Dataset::default();
+    let mut lines_of_points = Vec::new();
     for (idx, line) in lines {
         let lineno = idx + 1;
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -75,10 +84,18 @@ pub fn parse_csv(
                 )),
             }
         };
-        let q = q_cols
-            .iter()
-            .map(|&c| number(c).map(f64::to_radians))
-            .collect::<Result<Vec<_>, _>>()?;
+        let mut q = Vec::with_capacity(joints);
+        for (j, (&c, &(lo, hi))) in q_cols.iter().zip(limits_deg).enumerate() {
+            let v = number(c)?;
+            if v < lo || v > hi {
+                return Err(err(
+                    lineno,
+                    Some(&names[c]),
+                    format!("{v} deg is outside joint {}'s limits {lo}..{hi} deg", j + 1),
+                ));
+            }
+            q.push(v.to_radians());
+        }
         let length = number(l_col)?;
         let xyz = match xyz_cols {
             Some([x, y, z]) => Some([number(x)?, number(y)?, number(z)?]),
@@ -99,15 +116,46 @@ pub fn parse_csv(
             None => default_session.to_string(),
         };
         let session = data.session_index(&label);
+        let group = match group_col {
+            Some(c) if cells[c].is_empty() => {
+                return Err(err(lineno, Some("group"), "empty group label".into()));
+            }
+            Some(c) => data.group_index(&format!("{default_session}:{}", cells[c])),
+            None => 0,
+        };
         data.points.push(Point {
             q,
             length,
             session,
             xyz,
+            group,
         });
+        lines_of_points.push(lineno);
     }
     if data.points.is_empty() {
         return Err(InputError::file(origin, "no data rows"));
+    }
+    let (lo, hi) = data
+        .points
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            (lo.min(p.length), hi.max(p.length))
+        });
+    if data.points.len() >= 3 && hi - lo < STUCK_SENSOR_MM {
+        return Err(err(
+            lines_of_points[0],
+            Some("L"),
+            format!(
+                "the cable length stays within {:.4} mm over all {} rows (lines {}-{}): a stuck sensor, not a calibration",
+                hi - lo,
+                data.points.len(),
+                lines_of_points[0],
+                lines_of_points[lines_of_points.len() - 1]
+            ),
+        ));
+    }
+    if group_col.is_none() {
+        data.group_by_wrist_runs(default_session);
     }
     Ok(data)
 }
@@ -117,11 +165,24 @@ mod tests {
     use super::*;
 
     const HEAD: &str = "x,y,z,q1,q2,q3,q4,q5,q6,L\n";
+    const LIMITS: [(f64, f64); 6] = [(-170.0, 170.0); 6];
+
+    #[test]
+    fn refuses_joints_outside_the_limits_and_a_stuck_sensor() {
+        let text = format!("{HEAD}0,0,0,1,2,3,4,5,6,500\n0,0,0,1,2,3,4,175,6,501\n");
+        let e = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("q5")));
+        assert!(e.to_string().contains("outside joint 5's limits"), "{e}");
+        let text = format!("{HEAD}0,0,0,1,2,3,4,5,6,0\n0,0,0,2,2,3,4,5,6,0\n0,0,0,3,2,3,4,5,6,0\n");
+        let e = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(2), Some("L")));
+        assert!(e.to_string().contains("stuck sensor"), "{e}");
+    }
 
     #[test]
     fn reads_robotcali_rows_in_radians() {
         let text = format!("{HEAD}106.2,-451.9,498.9,-74.5,33.9,-30.8,-15.1,80.5,-59.7,509.19\n");
-        let d = parse_csv(&text, "a.csv", 6, "s").unwrap();
+        let d = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap();
         assert_eq!(d.points.len(), 1);
         assert!((d.points[0].q[0] - (-74.5f64).to_radians()).abs() < 1e-15);
         assert_eq!(d.points[0].length, 509.19);
@@ -130,31 +191,47 @@ mod tests {
     }
 
     #[test]
+    fn groups_are_wrist_runs_or_the_group_column() {
+        let text = format!(
+            "{HEAD}0,0,0,1,2,3,4,5,6,500\n0,0,0,2,3,4,4,5,6,501\n0,0,0,1,2,3,4,5,7,502\n0,0,0,1,2,3,4,5,6,503\n"
+        );
+        let d = parse_csv(&text, "a.csv", &LIMITS, "f").unwrap();
+        let g: Vec<usize> = d.points.iter().map(|p| p.group).collect();
+        assert_eq!(g, vec![0, 0, 1, 2]);
+        assert_eq!(d.groups.len(), 3);
+        let text = "q1,q2,q3,q4,q5,q6,L,group\n0,0,0,0,0,0,1,a\n0,0,0,0,0,0,2,b\n0,0,0,0,0,0,3,a\n";
+        let d = parse_csv(text, "c.csv", &LIMITS, "f").unwrap();
+        let g: Vec<usize> = d.points.iter().map(|p| p.group).collect();
+        assert_eq!(g, vec![0, 1, 0]);
+        assert_eq!(d.groups, vec!["f:a".to_string(), "f:b".to_string()]);
+    }
+
+    #[test]
     fn names_line_and_column_of_bad_cells() {
         let text = format!("{HEAD}1,2,3,4,5,6,7,8,9,10\n1,2,3,4,5,abc,7,8,9,10\n");
-        let e = parse_csv(&text, "a.csv", 6, "s").unwrap_err();
+        let e = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("q3")));
         let text = format!("{HEAD}1,2,3,4,5,6,7,8,9,NaN\n");
-        let e = parse_csv(&text, "a.csv", 6, "s").unwrap_err();
+        let e = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(2), Some("L")));
         assert!(e.to_string().starts_with("a.csv:2 (column L)"), "{e}");
     }
 
     #[test]
     fn refuses_missing_and_duplicate_columns() {
-        let e = parse_csv("q1,q2,q3,q4,q5,L\n1,2,3,4,5,6\n", "b.csv", 6, "s").unwrap_err();
+        let e = parse_csv("q1,q2,q3,q4,q5,L\n1,2,3,4,5,6\n", "b.csv", &LIMITS, "s").unwrap_err();
         assert_eq!(e.column.as_deref(), Some("q6"));
-        let e = parse_csv("q1,q1,q2,q3,q4,q5,q6,L\n", "b.csv", 6, "s").unwrap_err();
+        let e = parse_csv("q1,q1,q2,q3,q4,q5,q6,L\n", "b.csv", &LIMITS, "s").unwrap_err();
         assert!(e.message.contains("duplicate"), "{e}");
-        let e = parse_csv("q1,q2,q3,q4,q5,q6\n", "b.csv", 6, "s").unwrap_err();
+        let e = parse_csv("q1,q2,q3,q4,q5,q6\n", "b.csv", &LIMITS, "s").unwrap_err();
         assert_eq!(e.column.as_deref(), Some("L"));
     }
 
     #[test]
     fn session_column_makes_sessions() {
         let text =
-            "q1,q2,q3,q4,q5,q6,L,session\n0,0,0,0,0,0,1,3\n0,0,0,0,0,0,1,5\n0,0,0,0,0,0,1,3\n";
-        let d = parse_csv(text, "c.csv", 6, "s").unwrap();
+            "q1,q2,q3,q4,q5,q6,L,session\n0,0,0,0,0,0,1,3\n0,0,0,0,0,0,2,5\n0,0,0,0,0,0,3,3\n";
+        let d = parse_csv(text, "c.csv", &LIMITS, "s").unwrap();
         assert_eq!(d.sessions, vec!["3".to_string(), "5".to_string()]);
         assert_eq!(
             d.points.iter().map(|p| p.session).collect::<Vec<_>>(),
@@ -163,7 +240,7 @@ mod tests {
         let e = parse_csv(
             "q1,q2,q3,q4,q5,q6,L,session\n0,0,0,0,0,0,1,2.5\n",
             "c.csv",
-            6,
+            &LIMITS,
             "s",
         )
         .unwrap_err();

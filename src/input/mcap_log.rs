@@ -173,6 +173,7 @@ pub fn load(path: &str, rederived: bool) -> Result<super::Loaded, InputError> {
             length: m.length,
             session,
             xyz: None,
+            group: 0,
         });
     }
     Ok(super::Loaded {

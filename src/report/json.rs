@@ -5,8 +5,11 @@
 
 use super::summary::summarise;
 use crate::calib::metrics::Metrics;
+use crate::calib::model_selection::{Candidate, Selection};
 use crate::calib::params::{Layout, ModelKind};
-use crate::calib::pipeline::{Calibration, SplitMetrics};
+use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
+use crate::calib::plausible::{Implausible, implausible};
+use crate::calib::uncertainty::Uncertainty;
 use serde_json::{Map, Value, json};
 
 fn metrics(m: Option<Metrics>) -> Value {
@@ -67,12 +70,8 @@ pub fn parameters(
 }
 
 /// The whole JSON document for `calibrate --json`.
-pub fn to_json(
-    cal: &Calibration,
-    input: &[String],
-    sessions: &[String],
-    split_name: &str,
-) -> Value {
+pub fn to_json(cal: &Calibration, input: &[String], split_name: &str) -> Value {
+    let sessions = &cal.sessions;
     let summary = summarise(cal);
     let folds = cal.folds.len();
     let first = &cal.folds[0];
@@ -96,7 +95,43 @@ pub fn to_json(
             json!({"train": metrics(Some(m.train)), "test": metrics(m.test)}),
         );
         obj.insert("test_rmse_spread".into(), json!(m.rmse_spread));
+        obj.insert(
+            "pooled".into(),
+            json!({
+                "before": metrics(summary.before.pooled_test),
+                "after": metrics(m.pooled_test),
+                "folds": folds,
+                "folds_worse_than_before": m.folds_worse_than_before,
+            }),
+        );
         let mut params = parameters(&cal.layout, &cal.nominal, &run0.x, &run0.free, sessions);
+        if let Some(u) = &run0.uncertainty {
+            params["sigma"] = sigma(&cal.layout, u);
+            params["correlations"] = correlations(&cal.layout, u);
+        }
+        let far = implausible(
+            &cal.layout,
+            &cal.nominal,
+            &run0.x,
+            &run0.free,
+            &cal.structural.pinned,
+        );
+        obj.insert(
+            "implausible".into(),
+            json!(far.iter().map(|i| json!({"parameter": i.parameter, "deviation": i.deviation, "unit": i.unit})).collect::<Vec<_>>()),
+        );
+        obj.insert("prediction".into(), prediction(run0));
+        if let Some(v) = &run0.validation {
+            obj.insert(
+                "validation".into(),
+                json!({
+                    "points": v.points,
+                    "before": metrics(Some(v.before.metrics)),
+                    "after": metrics(Some(v.after.metrics)),
+                    "anchor_mm": v.after.anchor_mm,
+                }),
+            );
+        }
         if let Some(net) = &run0.correction {
             params["rbf"] = json!({"centres": net.centres.len(), "width_rad": net.width});
         }
@@ -110,6 +145,9 @@ pub fn to_json(
                     let r = &f.runs[k];
                     json!({
                         "seed": f.seed,
+                        "implausible": implausible(&cal.layout, &cal.nominal, &r.x, &r.free, &cal.structural.pinned)
+                            .iter().map(Implausible::describe).collect::<Vec<_>>(),
+                        "model": selection(f.selection.as_ref(), &f.candidate, cal.layout.model)["chosen"],
                         "seconds": r.seconds,
                         "iterations": r.iterations,
                         "iterations_to_converge": r.iterations_to_converge,
@@ -135,7 +173,7 @@ pub fn to_json(
     json!({
         "input": if input.len() == 1 { json!(input[0]) } else { json!(input) },
         "points": cal.points,
-        "model": match cal.layout.model { ModelKind::Dh => "dh", ModelKind::Hayati => "hayati" },
+        "model": first.candidate.terms.name(cal.layout.model),
         "position_model": if cal.anchor_xyz { "xyz-anchored" } else { "kinematic" },
         "split": {"kind": split_name, "folds": folds, "seeds": cal.folds.iter().map(|f| f.seed).collect::<Vec<_>>()},
         "identifiability": {
@@ -151,9 +189,73 @@ pub fn to_json(
                 "residual": p.residual,
             })).collect::<Vec<_>>(),
         },
+        "selection": selection(first.selection.as_ref(), &first.candidate, cal.layout.model),
         "results": results,
         "warnings": super::warnings(cal),
     })
+}
+
+/// `parameters.sigma`: the standard deviation of every free parameter, keyed and scaled
+/// like `deviation_from_nominal`.
+fn sigma(layout: &Layout, u: &Uncertainty) -> Value {
+    let mut out = Map::new();
+    for (&j, &s) in u.free.iter().zip(&u.sigma) {
+        out.insert(
+            format!("{}_{}", layout.params[j].name, layout.unit(j)),
+            json!(s * layout.display_scale(j)),
+        );
+    }
+    Value::Object(out)
+}
+
+/// Pairs of free parameters correlated beyond |r| = 0.9.
+fn correlations(layout: &Layout, u: &Uncertainty) -> Value {
+    json!(u
+        .correlations
+        .iter()
+        .map(|&(a, b, r)| json!({"a": layout.params[u.free[a]].name, "b": layout.params[u.free[b]].name, "r": r}))
+        .collect::<Vec<_>>())
+}
+
+/// `"prediction"`: what the parameter uncertainty predicts at new poses.
+fn prediction(run: &MethodRun) -> Value {
+    match (&run.prediction, &run.uncertainty) {
+        (Some(p), Some(u)) => json!({
+            "position_sigma_mm": p.position_sigma_mm,
+            "position_sigma_per_axis_mm": p.position_sigma_axis_mm,
+            "test_length_sigma_mm": run.test_length_sigma_mm,
+            "residual_sigma_mm": u.noise_mm,
+            "degrees_of_freedom": u.dof,
+        }),
+        _ => Value::Null,
+    }
+}
+
+fn candidate(c: &Candidate, base: ModelKind) -> Value {
+    json!({
+        "model": c.terms.name(base),
+        "prior": c.prior.map(|p| json!({"sigma_mm": p.sigma_mm, "sigma_deg": p.sigma_deg})),
+    })
+}
+
+/// `"selection"`: how the model was chosen (criterion, every candidate's inner score,
+/// the chosen one), or null when nothing was left to choose.
+pub fn selection(sel: Option<&Selection>, chosen: &Candidate, base: ModelKind) -> Value {
+    let Some(sel) = sel else {
+        return json!({"criterion": "none (the model was given)", "candidates": [], "chosen": candidate(chosen, base)});
+    };
+    let candidates: Vec<Value> = sel
+        .scored
+        .iter()
+        .map(|s| {
+            let mut v = candidate(&s.candidate, base);
+            v["rmse"] = json!(s.rmse);
+            v["standard_error"] = json!(s.standard_error);
+            v["implausible"] = json!(s.implausible);
+            v
+        })
+        .collect();
+    json!({"criterion": sel.criterion, "candidates": candidates, "chosen": candidate(chosen, base)})
 }
 
 fn finite(v: f64) -> Value {

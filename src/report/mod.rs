@@ -10,5 +10,8 @@ mod warnings;
 pub use json::to_json;
 pub use plots::write_report;
 pub use summary::{MethodSummary, Summary, summarise};
-pub use table::{dh_table, identifiability_text, metrics_table, timing_table};
+pub use table::{
+    dh_table, identifiability_text, metrics_table, pooled_text, selection_text, timing_table,
+    uncertainty_table, validation_text,
+};
 pub use warnings::warnings;

@@ -15,6 +15,10 @@ pub struct MethodSummary {
     pub seconds: f64,
     pub iterations: f64,
     pub iterations_to_converge: f64,
+    /// Metrics over every held-out point of every fold together.
+    pub pooled_test: Option<Metrics>,
+    /// Folds in which the test RMSE is worse than the nominal robot's ("before").
+    pub folds_worse_than_before: usize,
 }
 
 /// Summary of a calibration.
@@ -43,6 +47,10 @@ fn mean_of(all: &[SplitMetrics]) -> (Metrics, Option<Metrics>, f64) {
 pub fn summarise(cal: &Calibration) -> Summary {
     let befores: Vec<SplitMetrics> = cal.folds.iter().map(|f| f.before).collect();
     let (train, test, rmse_spread) = mean_of(&befores);
+    let pooled = |r: &mut dyn Iterator<Item = &Vec<f64>>| {
+        let all: Vec<f64> = r.flat_map(|v| v.iter().copied()).collect();
+        Metrics::of(&all)
+    };
     let before = MethodSummary {
         method: None,
         train,
@@ -51,6 +59,8 @@ pub fn summarise(cal: &Calibration) -> Summary {
         seconds: 0.0,
         iterations: 0.0,
         iterations_to_converge: 0.0,
+        pooled_test: pooled(&mut cal.folds.iter().map(|f| &f.before_test_residuals)),
+        folds_worse_than_before: 0,
     };
     let n_methods = cal.folds.first().map_or(0, |f| f.runs.len());
     let methods = (0..n_methods)
@@ -71,6 +81,15 @@ pub fn summarise(cal: &Calibration) -> Summary {
                     .map(|r| r.iterations_to_converge as f64)
                     .sum::<f64>()
                     / n,
+                pooled_test: pooled(&mut runs.iter().map(|r| &r.test_residuals)),
+                folds_worse_than_before: cal
+                    .folds
+                    .iter()
+                    .filter(|f| match (f.runs[k].after.test, f.before.test) {
+                        (Some(a), Some(b)) => a.rmse > b.rmse,
+                        _ => false,
+                    })
+                    .count(),
             }
         })
         .collect();

@@ -4,7 +4,8 @@
 use super::summary::Summary;
 use crate::calib::identify::Analysis;
 use crate::calib::metrics::Metrics;
-use crate::calib::params::Layout;
+use crate::calib::params::{Layout, ModelKind};
+use crate::calib::pipeline::{FoldResult, MethodRun};
 use std::fmt::Write;
 
 /// A table row: its label and how it reads a metric.
@@ -169,5 +170,134 @@ pub fn identifiability_text(
         }
     }
     out.push('\n');
+    out
+}
+
+/// The identified parameters with their standard deviations (the uncertainty of Table IV's
+/// values), the strong correlations, and what they predict at new poses.
+pub fn uncertainty_table(layout: &Layout, nominal: &[f64], run: &MethodRun) -> String {
+    let Some(u) = &run.uncertainty else {
+        return String::new();
+    };
+    let mut out = format!(
+        "Uncertainty of the identified parameters, {} (first fold; 1 sigma)\n",
+        run.method.name()
+    );
+    let _ = writeln!(
+        out,
+        "{:<14}{:>14}{:>14}{:>12}  unit",
+        "parameter", "value", "deviation", "sigma"
+    );
+    for (&j, &s) in u.free.iter().zip(&u.sigma) {
+        let _ = writeln!(
+            out,
+            "{:<14}{:>14.4}{:>14.4}{:>12.4}  {}",
+            layout.params[j].name,
+            layout.display_value(j, &run.x),
+            layout.display_value(j, &run.x) - layout.display_value(j, nominal),
+            s * layout.display_scale(j),
+            layout.unit(j)
+        );
+    }
+    for &(a, b, r) in u.correlations.iter().take(8) {
+        let _ = writeln!(
+            out,
+            "correlated: {} and {} (r = {r:+.3})",
+            layout.params[u.free[a]].name, layout.params[u.free[b]].name
+        );
+    }
+    if let Some(p) = &run.prediction {
+        let _ = writeln!(
+            out,
+            "predicted position uncertainty of the cable point at random poses within the limits: {:.4} mm (3-D RMS), {:.4} mm per axis",
+            p.position_sigma_mm, p.position_sigma_axis_mm
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// How the model was chosen.
+pub fn selection_text(fold: &FoldResult, base: ModelKind) -> String {
+    let chosen = fold.candidate.describe(base);
+    let Some(sel) = &fold.selection else {
+        return format!("Model: {chosen} (given)\n\n");
+    };
+    let mut out = format!("Model selection (first fold): {}\n", sel.criterion);
+    for (k, s) in sel.scored.iter().enumerate() {
+        let mark = if k == sel.chosen { "*" } else { " " };
+        let _ = writeln!(
+            out,
+            "{mark} {:<40} inner RMSE {:.4} ± {:.4} mm{}",
+            s.candidate.describe(base),
+            s.rmse,
+            s.standard_error,
+            if s.implausible > 0 {
+                format!(", {} implausible", s.implausible)
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(out, "chosen: {chosen}\n");
+    out
+}
+
+/// Pooled test metrics over every fold, for splits with several folds.
+pub fn pooled_text(summary: &Summary, folds: usize) -> String {
+    if folds < 2 || summary.before.pooled_test.is_none() {
+        return String::new();
+    }
+    let mut out = format!("Pooled over the held-out points of all {folds} folds (mm)\n");
+    let _ = writeln!(
+        out,
+        "{:<12}{:>10}{:>10}{:>22}",
+        "", "RMSE", "MAX", "folds worse than before"
+    );
+    for m in std::iter::once(&summary.before).chain(&summary.methods) {
+        if let Some(p) = m.pooled_test {
+            let _ = writeln!(
+                out,
+                "{:<12}{:>10.4}{:>10.4}{:>22}",
+                m.method.map_or("before", |x| x.name()),
+                p.rmse,
+                p.max,
+                if m.method.is_some() {
+                    m.folds_worse_than_before.to_string()
+                } else {
+                    "-".into()
+                }
+            );
+        }
+    }
+    out.push('\n');
+    out
+}
+
+/// The result on a separate recording (`--validate`).
+pub fn validation_text(fold: &FoldResult) -> String {
+    let mut out = String::new();
+    for run in &fold.runs {
+        if let Some(v) = &run.validation {
+            if out.is_empty() {
+                out = format!(
+                    "Validation on the separate recording ({} points; robot held, anchor and new sessions' zeros refitted)\n",
+                    v.points
+                );
+            }
+            let _ = writeln!(
+                out,
+                "{:<12} RMSE {:.4} mm (MAX {:.4}); nominal robot: {:.4} mm (MAX {:.4})",
+                run.method.name(),
+                v.after.metrics.rmse,
+                v.after.metrics.max,
+                v.before.metrics.rmse,
+                v.before.metrics.max
+            );
+        }
+    }
+    if !out.is_empty() {
+        out.push('\n');
+    }
     out
 }

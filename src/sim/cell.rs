@@ -43,10 +43,13 @@ impl SimCell {
         indicator: &IndicatorConfig,
     ) -> anyhow::Result<SimCell> {
         sim.validate().map_err(anyhow::Error::msg)?;
-        let truth = Arc::new(
-            TrueRobot::load(&sim.true_robot, sim.true_anchor_mm, sim.true_tool_mm)
-                .map_err(anyhow::Error::msg)?,
-        );
+        let loaded = TrueRobot::load(&sim.true_robot, sim.true_anchor_mm, sim.true_tool_mm)
+            .map_err(anyhow::Error::msg)?;
+        let truth = Arc::new(TrueRobot::of(
+            sim.with_joint_errors(loaded.robot),
+            sim.true_anchor_mm,
+            sim.true_tool_mm,
+        ));
         let opts = SimRobotOptions {
             egm: abb_egm::sim::StreamOptions {
                 cycle: Duration::from_secs_f64(sim.egm_cycle_ms / 1e3),

@@ -13,6 +13,12 @@ pub struct SimTable {
     /// True cable anchor (base frame) and attachment point (flange frame), mm.
     pub true_anchor_mm: [f64; 3],
     pub true_tool_mm: [f64; 3],
+    /// True gravity compliance per joint, millidegrees per metre of lever arm (joints whose
+    /// axis is not always horizontal ignore theirs); empty: the true robot file's values.
+    pub true_compliance_mdeg_per_m: Vec<f64>,
+    /// True first-harmonic joint errors per joint, [sine, cosine] amplitudes in degrees;
+    /// empty: the true robot file's values.
+    pub true_harmonic_deg: Vec<[f64; 2]>,
     /// The indicator reads the anchor-to-tool distance minus this, mm.
     pub cable_zero_mm: f64,
     /// Standard deviation of each indicator reading's noise, mm.
@@ -50,6 +56,8 @@ impl Default for SimTable {
             true_robot: "table4".into(),
             true_anchor_mm: [420.0, -380.0, 12.0],
             true_tool_mm: [1.5, -2.0, 35.0],
+            true_compliance_mdeg_per_m: Vec::new(),
+            true_harmonic_deg: Vec::new(),
             cable_zero_mm: 150.0,
             cable_noise_mm: 0.01,
             joint_noise_deg: 0.001,
@@ -98,6 +106,18 @@ impl SimTable {
                 return Err(format!("[sim] {k}: {v} must be zero or positive"));
             }
         }
+        let errors = self
+            .true_compliance_mdeg_per_m
+            .iter()
+            .chain(self.true_harmonic_deg.iter().flatten());
+        if let Some(v) = errors.clone().find(|v| !v.is_finite()) {
+            return Err(format!("[sim] true joint errors: {v} is not finite"));
+        }
+        if let Some(v) = errors.into_iter().find(|v| v.abs() > 1000.0) {
+            return Err(format!(
+                "[sim] true joint errors: {v} is beyond 1000 (mdeg/m or deg)"
+            ));
+        }
         if !matches!(self.rws_version, 1 | 2) {
             return Err(format!("[sim] rws_version: {} (1 or 2)", self.rws_version));
         }
@@ -105,5 +125,26 @@ impl SimTable {
             return Err(format!("[sim] egm_loss: {} (0 to below 1)", self.egm_loss));
         }
         Ok(())
+    }
+}
+
+impl SimTable {
+    /// The true robot file with the table's joint errors applied over the file's own.
+    pub fn with_joint_errors(
+        &self,
+        mut robot: crate::calib::robot::RobotFile,
+    ) -> crate::calib::robot::RobotFile {
+        for (j, &c) in robot
+            .joints
+            .iter_mut()
+            .zip(&self.true_compliance_mdeg_per_m)
+        {
+            j.compliance_mdeg_per_m = c;
+        }
+        for (j, h) in robot.joints.iter_mut().zip(&self.true_harmonic_deg) {
+            j.harmonic_sin_deg = h[0];
+            j.harmonic_cos_deg = h[1];
+        }
+        robot
     }
 }

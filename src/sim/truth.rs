@@ -2,6 +2,7 @@
 //! paper's Table IV, while its controller believes the nominal Table I), the true cable
 //! anchor and attachment point, and so the true cable length at any joint angles.
 
+use crate::calib::joint_error::{JointErrors, compliant_joints};
 use crate::calib::kinematics::{Link, flange_pose};
 use crate::calib::params::links_of;
 use crate::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
@@ -12,8 +13,36 @@ use nalgebra::Vector3;
 pub struct TrueRobot {
     pub robot: RobotFile,
     links: Vec<Link>,
+    /// Joint errors (gravity compliance, harmonics) from the robot file's joint entries.
+    errors: JointErrors,
     pub anchor: Vector3<f64>,
     pub tool: Vector3<f64>,
+}
+
+/// The joint errors a robot file describes.
+pub fn joint_errors_of(robot: &RobotFile) -> JointErrors {
+    let links = links_of(robot);
+    JointErrors {
+        compliance: compliant_joints(&links)
+            .into_iter()
+            .map(|j| {
+                (
+                    j,
+                    (robot.joints[j].compliance_mdeg_per_m * 1e-3).to_radians(),
+                )
+            })
+            .collect(),
+        harmonic: robot
+            .joints
+            .iter()
+            .map(|j| {
+                [
+                    j.harmonic_sin_deg.to_radians(),
+                    j.harmonic_cos_deg.to_radians(),
+                ]
+            })
+            .collect(),
+    }
 }
 
 impl TrueRobot {
@@ -25,24 +54,38 @@ impl TrueRobot {
             path => RobotFile::load(std::path::Path::new(path)),
         }
         .map_err(|e| format!("[sim] true_robot: {e}"))?;
-        Ok(TrueRobot {
+        Ok(Self::of(robot, anchor, tool))
+    }
+
+    /// The true robot `robot` (with any joint errors its file gives).
+    pub fn of(robot: RobotFile, anchor: [f64; 3], tool: [f64; 3]) -> TrueRobot {
+        TrueRobot {
             links: links_of(&robot),
+            errors: joint_errors_of(&robot),
             robot,
             anchor: Vector3::from(anchor),
             tool: Vector3::from(tool),
-        })
+        }
+    }
+
+    /// The link angles (radians) of the arm when its encoders read `q_deg`.
+    fn link_angles(&self, q_deg: &[f64]) -> Vec<f64> {
+        let q: Vec<f64> = q_deg.iter().map(|v| v.to_radians()).collect();
+        if self.errors.is_empty() {
+            q
+        } else {
+            self.errors.apply(&self.links, &q)
+        }
     }
 
     /// The true cable attachment point (base frame, mm) at joint angles in degrees.
     pub fn tool_point(&self, q_deg: &[f64]) -> Vector3<f64> {
-        let q: Vec<f64> = q_deg.iter().map(|v| v.to_radians()).collect();
-        flange_pose(&self.links, &q).transform(&self.tool)
+        flange_pose(&self.links, &self.link_angles(q_deg)).transform(&self.tool)
     }
 
     /// The true flange origin (base frame, mm) at joint angles in degrees.
     pub fn flange(&self, q_deg: &[f64]) -> Vector3<f64> {
-        let q: Vec<f64> = q_deg.iter().map(|v| v.to_radians()).collect();
-        flange_pose(&self.links, &q).origin
+        flange_pose(&self.links, &self.link_angles(q_deg)).origin
     }
 
     /// The true anchor-to-attachment distance, mm.

@@ -119,6 +119,7 @@ pub fn filter_fit(
         iterations: opts.passes,
         history,
         correction: None,
+        prior: None,
     }
 }
 

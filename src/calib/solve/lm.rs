@@ -114,6 +114,7 @@ pub fn levenberg_marquardt(
             iterations: 0,
             history,
             correction: None,
+            prior: None,
         };
     }
     problem.evaluate(&x, &mut r, &mut jac);
@@ -186,5 +187,6 @@ pub fn levenberg_marquardt(
         iterations,
         history,
         correction: None,
+        prior: None,
     }
 }

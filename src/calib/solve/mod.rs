@@ -27,6 +27,9 @@ pub struct Fit {
     pub history: Vec<f64>,
     /// A learned position-error model on top of the kinematics (the RBF method only).
     pub correction: Option<rbf::RbfNet>,
+    /// The Gaussian prior the final iterations minimised under (LM with a prior only): the
+    /// uncertainty of the estimate is taken from the same normal equations.
+    pub prior: Option<lm::Prior>,
 }
 
 impl Fit {
@@ -67,18 +70,16 @@ seeded!(
 );
 
 /// Solver units of each free parameter: 1 mm for lengths, 1 mrad for angles, 100 ppm for
-/// the cable gain, so the
-/// columns of the scaled Jacobian have comparable size.
+/// the cable gain, 1 mrad per metre of lever arm for a compliance, so the columns of the
+/// scaled Jacobian have comparable size.
 pub fn solver_scale(layout: &Layout, cols: &[usize]) -> Vec<f64> {
+    use super::params::Group;
     cols.iter()
-        .map(|&j| {
-            if layout.params[j].is_angle {
-                1e-3
-            } else if layout.params[j].group == super::params::Group::Gain {
-                1e-4
-            } else {
-                1.0
-            }
+        .map(|&j| match layout.params[j].group {
+            _ if layout.params[j].is_angle => 1e-3,
+            Group::Gain => 1e-4,
+            Group::Compliance => 1e-3,
+            _ => 1.0,
         })
         .collect()
 }
@@ -103,6 +104,7 @@ mod tests {
             iterations: 5,
             history: vec![10.0, 5.0, 1.02, 1.005, 1.0, 1.0],
             correction: None,
+            prior: None,
         };
         assert_eq!(fit.iterations_to_converge(), 3);
         let flat = Fit {
@@ -110,6 +112,7 @@ mod tests {
             iterations: 0,
             history: vec![1.0],
             correction: None,
+            prior: None,
         };
         assert_eq!(flat.iterations_to_converge(), 0);
     }

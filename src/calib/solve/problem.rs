@@ -66,12 +66,13 @@ pub struct CableSequence<'a> {
     si: Vec<f64>,
 }
 
-/// Internal units per SI unit of each parameter (1000 mm per metre, 1 rad per rad).
+/// Internal units per SI unit of each parameter (1000 mm per metre, 1 rad per rad; the
+/// compliance is in rad/m already).
 pub fn si_scale(layout: &Layout, cols: &[usize]) -> Vec<f64> {
     cols.iter()
         .map(|&j| {
             let info = &layout.params[j];
-            if info.is_angle || info.group == Group::Gain {
+            if info.is_angle || matches!(info.group, Group::Gain | Group::Compliance) {
                 1.0
             } else {
                 1000.0

@@ -7,7 +7,6 @@
 
 use super::Fit;
 use crate::calib::residual::CableModel;
-use crate::calib::rng::Rng;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Settings of the RBF network.
@@ -60,52 +59,6 @@ impl RbfNet {
     }
 }
 
-/// k-means++ seeding followed by Lloyd iterations, on the joint vectors.
-fn centres_of(points: &[Vec<f64>], k: usize, seed: u64) -> Vec<Vec<f64>> {
-    let mut rng = Rng::new(seed);
-    let dist2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
-    let mut centres = vec![points[rng.below(points.len())].clone()];
-    while centres.len() < k {
-        let d: Vec<f64> = points
-            .iter()
-            .map(|p| centres.iter().map(|c| dist2(p, c)).fold(f64::MAX, f64::min))
-            .collect();
-        let total: f64 = d.iter().sum();
-        if total <= 0.0 {
-            break;
-        }
-        let mut pick = rng.uniform() * total;
-        let mut chosen = points.len() - 1;
-        for (i, di) in d.iter().enumerate() {
-            pick -= di;
-            if pick <= 0.0 {
-                chosen = i;
-                break;
-            }
-        }
-        centres.push(points[chosen].clone());
-    }
-    for _ in 0..10 {
-        let mut sums = vec![vec![0.0; points[0].len()]; centres.len()];
-        let mut counts = vec![0usize; centres.len()];
-        for p in points {
-            let (best, _) = centres
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (i, dist2(p, c)))
-                .fold((0, f64::MAX), |a, b| if b.1 < a.1 { b } else { a });
-            counts[best] += 1;
-            sums[best].iter_mut().zip(p).for_each(|(s, v)| *s += v);
-        }
-        for ((c, s), &n) in centres.iter_mut().zip(&sums).zip(&counts) {
-            if n > 0 {
-                *c = s.iter().map(|v| v / n as f64).collect();
-            }
-        }
-    }
-    centres
-}
-
 /// Width of the Gaussians: the mean distance from each centre to its nearest neighbour.
 fn width_of(centres: &[Vec<f64>]) -> f64 {
     if centres.len() < 2 {
@@ -145,7 +98,7 @@ pub fn rbf(model: &CableModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
     let centres = if joints.is_empty() {
         Vec::new()
     } else {
-        centres_of(&joints, k, opts.seed)
+        crate::calib::cluster::kmeans(&joints, k, opts.seed)
     };
     let width = width_of(&centres);
     let mut net = RbfNet {
@@ -189,6 +142,7 @@ pub fn rbf(model: &CableModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
         iterations: opts.iterations,
         history,
         correction: Some(net),
+        prior: None,
     }
 }
 

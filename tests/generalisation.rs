@@ -1,0 +1,233 @@
+//! Calibrations judged at poses they never saw: grouped splits, the model selection, the
+//! parameter uncertainty, validation on a separate recording, and the refusal of inputs
+//! that would make any of it meaningless.
+
+use crate::common::{calibrate, d1, stderr};
+use cablecal::calib::model_selection::Terms;
+use cablecal::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
+use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
+use cablecal::calib::split::Split;
+use cablecal::calib::synth::{SynthSpec, synthesize};
+use serde_json::Value;
+use std::fs;
+
+fn json_of(args: &[&str]) -> Value {
+    let out = calibrate(args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+fn refused(args: &[&str], needle: &str) {
+    let out = calibrate(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(needle), "expected {needle:?} in: {err}");
+}
+
+#[test]
+fn blocks_hold_out_each_wrist_cluster_and_report_pooled_figures() {
+    let path = d1();
+    let doc = json_of(&[path.to_str().unwrap(), "--split", "blocks", "--json"]);
+    assert_eq!(doc["split"]["folds"], 8, "D1 has 8 wrist blocks");
+    let r = &doc["results"][0];
+    let pooled = &r["pooled"];
+    assert_eq!(pooled["folds"], 8);
+    let after = pooled["after"]["rmse"].as_f64().unwrap();
+    let before = pooled["before"]["rmse"].as_f64().unwrap();
+    assert!(after > 0.0 && after < before, "{after} vs {before}");
+    assert!(pooled["folds_worse_than_before"].as_u64().unwrap() <= 8);
+    for rep in r["repeats"].as_array().unwrap() {
+        assert!(rep["implausible"].is_array());
+        assert!(rep["model"]["model"].is_string());
+    }
+}
+
+#[test]
+fn the_selection_and_the_uncertainty_are_in_the_json() {
+    let path = d1();
+    let doc = json_of(&[path.to_str().unwrap(), "--json"]);
+    let sel = &doc["selection"];
+    assert!(sel["criterion"].as_str().unwrap().contains("pose groups"));
+    let cands = sel["candidates"].as_array().unwrap();
+    assert!(cands.len() >= 6);
+    for c in cands {
+        assert!(c["rmse"].as_f64().unwrap() > 0.0);
+        assert!(c["standard_error"].as_f64().unwrap() >= 0.0);
+    }
+    assert!(
+        cands
+            .iter()
+            .any(|c| c["model"] == sel["chosen"]["model"] && c["prior"] == sel["chosen"]["prior"])
+    );
+    let r = &doc["results"][0];
+    let dev = r["parameters"]["deviation_from_nominal"]
+        .as_object()
+        .unwrap();
+    let sigma = r["parameters"]["sigma"].as_object().unwrap();
+    let mut a: Vec<&String> = dev.keys().collect();
+    let mut b: Vec<&String> = sigma.keys().collect();
+    a.sort();
+    b.sort();
+    assert_eq!(a, b, "sigma has the keys of deviation_from_nominal");
+    assert!(sigma.values().all(|v| v.as_f64().unwrap() > 0.0));
+    let p = r["prediction"]["position_sigma_mm"].as_f64().unwrap();
+    assert!(p.is_finite() && p > 0.0);
+    assert!(r["implausible"].is_array());
+}
+
+#[test]
+fn an_explicit_prior_and_model_override_the_selection() {
+    let path = d1();
+    let doc = json_of(&[
+        path.to_str().unwrap(),
+        "--prior",
+        "10,1",
+        "--model",
+        "dh+compliance",
+        "--json",
+    ]);
+    assert_eq!(doc["selection"]["candidates"].as_array().unwrap().len(), 0);
+    assert_eq!(doc["selection"]["chosen"]["model"], "dh+compliance");
+    assert_eq!(doc["selection"]["chosen"]["prior"]["sigma_mm"], 10.0);
+    let free = doc["results"][0]["parameters"]["free"].as_array().unwrap();
+    assert!(free.iter().any(|f| f == "compliance2"), "{free:?}");
+}
+
+fn robots() -> (RobotFile, RobotFile) {
+    (
+        RobotFile::parse(IRB120_NOMINAL, "nominal").unwrap(),
+        RobotFile::parse(IRB120_TABLE4, "table4").unwrap(),
+    )
+}
+
+#[test]
+fn a_separate_recording_with_a_moved_anchor_and_a_new_zero_validates_at_the_noise() {
+    let (nominal, truth) = robots();
+    let noise = 0.01;
+    for seed in [3u64, 4, 5] {
+        let train = synthesize(
+            &truth,
+            &nominal,
+            &SynthSpec {
+                points: 300,
+                length_noise_mm: noise,
+                seed,
+                ..SynthSpec::default()
+            },
+        );
+        let mut other = synthesize(
+            &truth,
+            &nominal,
+            &SynthSpec {
+                points: 200,
+                length_noise_mm: noise,
+                anchor: [380.0, -300.0, 40.0],
+                offsets: vec![-120.0],
+                seed: seed + 100,
+                ..SynthSpec::default()
+            },
+        );
+        other.sessions = vec!["recorded-later".into()];
+        let settings = Settings {
+            split: Split::None,
+            prior: PriorChoice::Given(None),
+            terms: Some(Terms::default()),
+            ..Settings::default()
+        };
+        let cal = calibrate_and_validate(&nominal, &train, Some(&other), &settings).unwrap();
+        let v = cal.folds[0].runs[0].validation.as_ref().unwrap();
+        assert_eq!(v.points, 200);
+        assert!(
+            v.after.metrics.rmse < 1.5 * noise,
+            "seed {seed}: validation RMSE {} mm",
+            v.after.metrics.rmse
+        );
+        assert!(v.before.metrics.rmse > 10.0 * v.after.metrics.rmse);
+    }
+}
+
+#[test]
+fn validate_on_the_command_line_gives_its_own_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    let b = dir.path().join("b.csv");
+    let synth = |path: &std::path::Path, seed: &str| {
+        let out = calibrate(&[
+            "--synthetic",
+            "150",
+            "--seed",
+            seed,
+            "--write-data",
+            path.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+    };
+    synth(&a, "1");
+    synth(&b, "2");
+    let doc = json_of(&[
+        a.to_str().unwrap(),
+        "--validate",
+        b.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(doc["split"]["kind"], "none");
+    let v = &doc["results"][0]["validation"];
+    assert_eq!(v["points"], 150);
+    let after = v["after"]["rmse"].as_f64().unwrap();
+    assert!(after < 0.05, "{after}");
+    assert!(v["before"]["rmse"].as_f64().unwrap() > after);
+}
+
+#[test]
+fn inputs_that_cannot_calibrate_are_refused_naming_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let stuck = dir.path().join("stuck.csv");
+    let mut text = String::from("q1,q2,q3,q4,q5,q6,L\n");
+    for i in 0..20 {
+        text.push_str(&format!("{},10,-10,0,30,0,0\n", i * 3));
+    }
+    fs::write(&stuck, &text).unwrap();
+    refused(&[stuck.to_str().unwrap()], "stuck sensor");
+    refused(&[stuck.to_str().unwrap()], "stuck.csv:2 (column L)");
+
+    let outside = dir.path().join("outside.csv");
+    fs::write(
+        &outside,
+        "q1,q2,q3,q4,q5,q6,L\n0,0,0,0,0,0,500\n0,120,0,0,0,0,510\n",
+    )
+    .unwrap();
+    refused(&[outside.to_str().unwrap()], "outside.csv:3 (column q2)");
+
+    let robot = dir.path().join("nan.toml");
+    fs::write(
+        &robot,
+        format!("{IRB120_NOMINAL}anchor_mm = [nan, 1.0, 2.0]\n"),
+    )
+    .unwrap();
+    let path = d1();
+    refused(
+        &[path.to_str().unwrap(), "--robot", robot.to_str().unwrap()],
+        "anchor_mm[0]",
+    );
+    refused(
+        &[path.to_str().unwrap(), "--split", "kfold:500"],
+        "kfold:500 needs at least 500 points",
+    );
+    refused(
+        &[path.to_str().unwrap(), "--split", "groups:9"],
+        "groups:9 needs at least 9 pose groups",
+    );
+    refused(&[path.to_str().unwrap(), "--model", "dh+wobble"], "wobble");
+}
+
+#[test]
+fn repeated_inputs_and_points_are_counted_once_with_a_warning() {
+    let path = d1();
+    let p = path.to_str().unwrap();
+    let out = calibrate(&[p, p, "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("given more than once"));
+    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["points"], 120);
+}
