@@ -166,7 +166,7 @@ fn inner_split(train: &Dataset) -> (Split, String) {
     groups.sort_unstable();
     groups.dedup();
     match groups.len() {
-        g if g >= 3 && g <= 10 => (
+        g if (3..=10).contains(&g) => (
             Split::Blocks,
             format!("leave-one-group-out over the {g} pose groups of the training points"),
         ),
