@@ -60,26 +60,25 @@ pub fn lm_fit(
     }
 }
 
-/// `x` with the cable offset of every session of `model` that `seen` does not mark
-/// refitted to `model`'s points (the mean residual removed): a session with no training
-/// points has no fitted zero, and a held-out point must not be charged for that.
-pub fn with_unseen_offsets(model: &CableModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
-    let layout = model.layout;
-    let r = model.residual_vec(x);
-    let mut sums = vec![(0.0, 0usize); layout.sessions];
-    for (p, v) in model.points.iter().zip(&r) {
+/// Removes from `residuals` (one per point of `points`) the mean residual of every
+/// session that `seen` does not mark: a session with no training points has no fitted
+/// cable zero, so its zero is taken from its own points (the offset enters additively, so
+/// this equals refitting that session's offset) and a held-out point is not charged for it.
+pub fn remove_unseen_zeros(points: &[Point], residuals: &mut [f64], seen: &[bool]) {
+    let sessions = points.iter().map(|p| p.session + 1).max().unwrap_or(0);
+    let mut sums = vec![(0.0, 0usize); sessions];
+    for (p, v) in points.iter().zip(residuals.iter()) {
         if !seen.get(p.session).copied().unwrap_or(false) {
             sums[p.session].0 += v;
             sums[p.session].1 += 1;
         }
     }
-    let mut out = x.to_vec();
-    for (s, &(sum, n)) in sums.iter().enumerate() {
+    for (p, v) in points.iter().zip(residuals.iter_mut()) {
+        let (sum, n) = sums[p.session];
         if n > 0 {
-            out[layout.offset_index(s)] -= sum / n as f64;
+            *v -= sum / n as f64;
         }
     }
-    out
 }
 
 /// Which sessions have points in `points`.
@@ -92,10 +91,35 @@ pub fn sessions_seen(points: &[Point], sessions: usize) -> Vec<bool> {
 }
 
 /// Residuals at held-out points of the estimate `x` fitted to points from the sessions
-/// `seen`.
+/// `seen` (see [`remove_unseen_zeros`]).
 pub fn held_out_residuals(model: &CableModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
-    if model.points.iter().all(|p| seen[p.session]) {
-        return model.residual_vec(x);
+    let mut r = model.residual_vec(x);
+    remove_unseen_zeros(model.points, &mut r, seen);
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(session: usize) -> Point {
+        Point {
+            q: vec![0.0; 6],
+            length: 0.0,
+            session,
+            xyz: None,
+            group: 0,
+        }
     }
-    model.residual_vec(&with_unseen_offsets(model, x, seen))
+
+    #[test]
+    fn only_sessions_without_training_points_lose_their_mean() {
+        let points = [point(0), point(1), point(1), point(0)];
+        let mut r = [1.0, 5.0, 7.0, -1.0];
+        remove_unseen_zeros(&points, &mut r, &[true, false]);
+        assert_eq!(r, [1.0, -1.0, 1.0, -1.0]);
+        let mut all_seen = [1.0, 5.0, 7.0, -1.0];
+        remove_unseen_zeros(&points, &mut all_seen, &[true, true]);
+        assert_eq!(all_seen, [1.0, 5.0, 7.0, -1.0]);
+    }
 }

@@ -196,24 +196,28 @@ pub fn select(ctx: &Context<'_>, train: &Dataset, candidates: &[Candidate]) -> O
         let held_model = ctx.spec.build(&held.points);
         let seen = sessions_seen(&fit_set.points, train.sessions.len());
         let before = before_fit(&fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
-        let mut warm: Vec<(Terms, Vec<f64>)> = Vec::new();
+        // Per term set: the columns these points identify (they do not depend on the prior)
+        // and the last fit, the warm start of the next (weaker) prior.
+        let mut by_terms: Vec<(Terms, Vec<usize>, Vec<f64>)> = Vec::new();
         for (c, cand) in candidates.iter().enumerate() {
-            let cols = data_identifiable(&fit_model, &before, &(ctx.free_of)(cand.terms));
+            let k = match by_terms.iter().position(|w| w.0 == cand.terms) {
+                Some(k) => k,
+                None => {
+                    let cols = data_identifiable(&fit_model, &before, &(ctx.free_of)(cand.terms));
+                    by_terms.push((cand.terms, cols, before.clone()));
+                    by_terms.len() - 1
+                }
+            };
+            let (_, cols, start) = &by_terms[k];
             if fit_set.points.len() <= cols.len() {
                 return None;
             }
-            // Warm start from the previous candidate of the same terms (a stronger prior).
-            let start = warm
-                .iter()
-                .rev()
-                .find(|w| w.0 == cand.terms)
-                .map_or(before.clone(), |w| w.1.clone());
-            let x = lm_fit(&fit_model, ctx.x_nom, &start, &cols, cand.prior, &ctx.lm).x;
+            let x = lm_fit(&fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
             let r = held_out_residuals(&held_model, &x, &seen);
             sq[c].push((r.iter().map(|v| v * v).sum::<f64>(), r.len()));
-            let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, &cols, ctx.pinned).len();
+            let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
             implausible_max[c] = implausible_max[c].max(bad);
-            warm.push((cand.terms, x));
+            by_terms[k].2 = x;
         }
     }
     let scored: Vec<Scored> = candidates

@@ -5,7 +5,9 @@
 //! points; last, evaluate on a separate recording if one is given.
 
 use super::anchor::trilaterate;
-use super::fitting::{ModelSpec, before_fit, held_out_residuals, sessions_seen};
+use super::fitting::{
+    ModelSpec, before_fit, held_out_residuals, remove_unseen_zeros, sessions_seen,
+};
 use super::identify::{self, Analysis};
 use super::kinematics::Link;
 use super::method::{Method, MethodSettings, PriorSettings};
@@ -169,13 +171,15 @@ fn metrics_of(model: &CableModel<'_>, x: &[f64]) -> (Option<Metrics>, Vec<f64>) 
     (Metrics::of(&r), r)
 }
 
-/// Metrics of a fit, with its learned error model when it has one.
+/// Residuals of a fit at the points of `model` (fitted to the sessions `seen`), with its
+/// learned error model when it has one.
 fn residuals_with(model: &CableModel<'_>, fit: &super::solve::Fit, seen: &[bool]) -> Vec<f64> {
     match &fit.correction {
         None => held_out_residuals(model, &fit.x, seen),
         Some(net) => {
             let mut r = vec![0.0; model.len()];
             model.residuals_with(&fit.x, &|q| net.correction(q), &mut r);
+            remove_unseen_zeros(model.points, &mut r, seen);
             r
         }
     }
@@ -360,10 +364,9 @@ pub fn calibrate_and_validate(
     for (r, fold) in fold_list.iter().enumerate() {
         results.push(run_fold(&setup, &train_all, fold, r)?);
     }
-    if let Some(v) = validation {
+    if validation.is_some() {
         let held = all.subset(&(data.points.len()..all.points.len()).collect::<Vec<_>>());
         validate_runs(&setup, &train_all, &held, &mut results[0]);
-        debug_assert_eq!(held.points.len(), v.points.len());
     }
     let (structural, free) = setup.structural(results[0].candidate.terms);
     Ok(Calibration {
@@ -411,13 +414,13 @@ fn choose_model(
         return (cands[0], None);
     }
     let free_of = |t: Terms| setup.structural(t).1;
-    let (pinned, _) = setup.structural(Terms::default());
+    let (base, _) = setup.structural(Terms::default());
     let ctx = Context {
         spec: setup.spec(),
         x_nom: &setup.x_nom,
         setup: setup_cols,
         free_of: &free_of,
-        pinned: &pinned.pinned,
+        pinned: &base.pinned,
         lm: setup.settings.method.lm,
         seed: setup.settings.seed,
     };
