@@ -1,12 +1,12 @@
 //! Speed of whole calibrations (identifiability, the "before" fit and the method), one
 //! core, release build: `cargo bench --bench calibration`.
 
-use cablecal::calib::method::Method;
-use cablecal::calib::pipeline::{Settings, calibrate};
-use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
-use cablecal::calib::split::Split;
-use cablecal::calib::synth::{SynthSpec, synthesize};
-use cablecal::input::parse_csv;
+use cablecal_core::calib::method::Method;
+use cablecal_core::calib::pipeline::{Settings, calibrate};
+use cablecal_core::calib::split::Split;
+use cablecal_core::calib::synth::{SynthSpec, synthesize};
+use cablecal_core::input::parse_csv;
+use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 

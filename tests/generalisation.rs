@@ -3,11 +3,11 @@
 //! that would make any of it meaningless.
 
 use crate::common::{calibrate, d1, stderr};
-use cablecal::calib::model_selection::Terms;
-use cablecal::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
-use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
-use cablecal::calib::split::Split;
-use cablecal::calib::synth::{SynthSpec, synthesize};
+use cablecal_core::calib::model_selection::Terms;
+use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
+use cablecal_core::calib::split::Split;
+use cablecal_core::calib::synth::{SynthSpec, synthesize};
+use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use serde_json::Value;
 use std::fs;
 

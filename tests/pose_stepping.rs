@@ -4,7 +4,7 @@
 
 use abb_egm::udp::EgmReceiver;
 use abb_rws::client::{RwsClient, RwsOptions};
-use cablecal::sim::robot::run_sim_robot;
+use cablecal_daemon::sim::robot::run_sim_robot;
 use std::time::Duration;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -1,13 +1,13 @@
 //! Synthetic recovery: a "true" robot with the paper's Table IV parameters, cable lengths
 //! from wide random poses and a known anchor, calibrated from the Table I nominal.
 
-use cablecal::calib::kinematics::flange_pose;
-use cablecal::calib::method::Method;
-use cablecal::calib::params::links_of;
-use cablecal::calib::pipeline::{Calibration, Settings, calibrate};
-use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
-use cablecal::calib::synth::{SynthSpec, synthesize};
-use cablecal::input::Dataset;
+use cablecal_core::calib::method::Method;
+use cablecal_core::calib::pipeline::{Calibration, Settings, calibrate};
+use cablecal_core::calib::synth::{SynthSpec, synthesize};
+use cablecal_model::kinematics::flange_pose;
+use cablecal_model::kinematics::links_of;
+use cablecal_model::point::Dataset;
+use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use nalgebra::Vector3;
 
 fn robots() -> (RobotFile, RobotFile) {

@@ -3,7 +3,7 @@
 //! controller speaks RWS 2.0 runs the measurement plan; configuration mistakes are named.
 
 use crate::common::{Killed, free_udp_port, stderr};
-use cablecal::acquire::config::{AcquireFile, SIM};
+use cablecal_daemon::acquire::config::{AcquireFile, SIM};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -88,9 +88,9 @@ fn a_simulated_cell_with_an_rws_2_controller_runs_the_plan() {
         .unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     let bytes = std::fs::read(&file).unwrap();
-    let log = cablecal::input::mcap_log::read_log(&bytes, "cell2.mcap", false).unwrap();
+    let log = cablecal_log::reader::read_log(&bytes, false).unwrap();
     assert_eq!(log.points.len(), 30);
-    let d = log.diagnostics.unwrap();
+    let d = serde_json::to_value(log.diagnostics.unwrap()).unwrap();
     assert_eq!(d["rws"]["handshakes"], 1, "{d}");
     assert!(
         d["rws"]["requests"].as_u64().unwrap() > 30 * 6,

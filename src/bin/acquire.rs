@@ -2,12 +2,12 @@
 //! `--sim`, `--resume FILE`) and the commissioning commands.
 
 use anyhow::Result;
-use cablecal::acquire::commission::{
+use cablecal_daemon::acquire::commission::{
     read_indicator, read_robot, read_rws_joints, run_sim_indicator, tare_indicator,
 };
-use cablecal::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
-use cablecal::acquire::start::{RunArgs, StartError, acquire};
-use cablecal::sim::robot::run_sim_robot;
+use cablecal_daemon::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
+use cablecal_daemon::acquire::start::{RunArgs, StartError, acquire};
+use cablecal_daemon::sim::robot::run_sim_robot;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;

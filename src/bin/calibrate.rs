@@ -2,16 +2,16 @@
 //! lengths, compare methods on held-out points, and write the calibrated robot.
 
 use anyhow::{Context, Result};
-use cablecal::calib::method::{Method, PriorSettings};
-use cablecal::calib::model_selection::Terms;
-use cablecal::calib::params::{Group, ModelKind};
-use cablecal::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
-use cablecal::calib::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
-use cablecal::calib::solve::space::Coordinates;
-use cablecal::calib::split::Split;
-use cablecal::calib::synth::{SynthSpec, synthesize, to_csv};
-use cablecal::input::{Dataset, load_inputs_with};
-use cablecal::report;
+use cablecal_core::calib::method::{Method, PriorSettings};
+use cablecal_core::calib::model_selection::Terms;
+use cablecal_core::calib::params::{Group, ModelKind};
+use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
+use cablecal_core::calib::solve::space::Coordinates;
+use cablecal_core::calib::split::Split;
+use cablecal_core::calib::synth::{SynthSpec, synthesize, to_csv};
+use cablecal_core::input::{Dataset, load_inputs_with};
+use cablecal_core::report;
+use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -3,7 +3,7 @@
 
 use super::acquire;
 use crate::common::stderr;
-use cablecal::acquire::config::SIM;
+use cablecal_daemon::acquire::config::SIM;
 use std::path::Path;
 use std::process::Command;
 

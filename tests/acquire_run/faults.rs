@@ -3,7 +3,7 @@
 
 use super::{acquire, log, python_check, sim_config, test_rmse};
 use crate::common::stderr;
-use cablecal::input::mcap_log::RawEvent;
+use cablecal_log::reader::RawEvent;
 use std::collections::BTreeSet;
 
 #[test]
@@ -83,7 +83,7 @@ fn injected_faults_never_reach_a_stored_point() {
         );
     }
     // Every fault was met, counted and survived.
-    let d = l.diagnostics.as_ref().expect("diagnostics");
+    let d = serde_json::to_value(l.diagnostics.as_ref().expect("diagnostics")).unwrap();
     assert!(d["indicator"]["port_lost"].as_u64().unwrap() > 0, "{d}");
     assert!(d["indicator"]["reopens"].as_u64().unwrap() >= 1, "{d}");
     assert!(d["egm"]["lost"].as_u64().unwrap() > 0, "{d}");

@@ -9,8 +9,8 @@ mod log;
 mod stop;
 
 use crate::common::calibrate;
-use cablecal::acquire::config::SIM;
-use cablecal::input::mcap_log::{LogContents, read_log};
+use cablecal_daemon::acquire::config::SIM;
+use cablecal_log::reader::{LogContents, read_log};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -35,7 +35,7 @@ pub fn python_check(args: &[&str]) -> Value {
 
 pub fn log(path: &Path, raw: bool) -> LogContents {
     let bytes = std::fs::read(path).unwrap();
-    read_log(&bytes, &path.display().to_string(), raw).unwrap()
+    read_log(&bytes, raw).unwrap()
 }
 
 pub fn test_rmse(inputs: &[&str]) -> (f64, Value) {

@@ -1,0 +1,125 @@
+//! The fitting steps every part of a calibration shares: building the model of a set of
+//! points, the "before" fit (nominal robot, only the cell's anchor and offsets fitted), the
+//! LM fit under a prior, and residuals at held-out points.
+
+use super::params::Layout;
+use super::prior::{PriorSettings, lm_with_prior};
+use super::residual::CableModel;
+use super::selection::data_identifiable;
+use super::solve::lm::{LmOptions, levenberg_marquardt};
+use super::solve::{Fit, solver_scale};
+use cablecal_model::kinematics::Link;
+use cablecal_model::point::Point;
+
+/// How the model of a set of points is built: the layout, the nominal links and whether
+/// positions are xyz-anchored.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelSpec<'a> {
+    pub layout: &'a Layout,
+    pub links: &'a [Link],
+    pub anchor_xyz: bool,
+}
+
+impl<'a> ModelSpec<'a> {
+    /// The model of `points`.
+    pub fn build(&self, points: &'a [Point]) -> CableModel<'a> {
+        if self.anchor_xyz {
+            CableModel::anchored(self.layout, points, self.links)
+        } else {
+            CableModel::new(self.layout, points)
+        }
+    }
+}
+
+/// The nominal robot with only `setup` (the anchor and the offsets, as far as these points
+/// can identify them) fitted, from `x_nom`.
+pub fn before_fit(
+    model: &CableModel<'_>,
+    x_nom: &[f64],
+    setup: &[usize],
+    opts: &LmOptions,
+) -> Vec<f64> {
+    let cols = data_identifiable(model, x_nom, setup);
+    let scale = solver_scale(model.layout, &cols);
+    levenberg_marquardt(model, x_nom, &cols, &scale, opts, None).x
+}
+
+/// LM over `cols` from `x0`, under `prior` toward `nominal` (or plain least squares).
+pub fn lm_fit(
+    model: &CableModel<'_>,
+    nominal: &[f64],
+    x0: &[f64],
+    cols: &[usize],
+    prior: Option<PriorSettings>,
+    opts: &LmOptions,
+) -> Fit {
+    let scale = solver_scale(model.layout, cols);
+    match prior {
+        None => levenberg_marquardt(model, x0, cols, &scale, opts, None),
+        Some(p) => lm_with_prior(model, nominal, x0, cols, &scale, opts, p),
+    }
+}
+
+/// Removes from `residuals` (one per point of `points`) the mean residual of every
+/// session that `seen` does not mark: a session with no training points has no fitted
+/// cable zero, so its zero is taken from its own points (the offset enters additively, so
+/// this equals refitting that session's offset) and a held-out point is not charged for it.
+pub fn remove_unseen_zeros(points: &[Point], residuals: &mut [f64], seen: &[bool]) {
+    let sessions = points.iter().map(|p| p.session + 1).max().unwrap_or(0);
+    let mut sums = vec![(0.0, 0usize); sessions];
+    for (p, v) in points.iter().zip(residuals.iter()) {
+        if !seen.get(p.session).copied().unwrap_or(false) {
+            sums[p.session].0 += v;
+            sums[p.session].1 += 1;
+        }
+    }
+    for (p, v) in points.iter().zip(residuals.iter_mut()) {
+        let (sum, n) = sums[p.session];
+        if n > 0 {
+            *v -= sum / n as f64;
+        }
+    }
+}
+
+/// Which sessions have points in `points`.
+pub fn sessions_seen(points: &[Point], sessions: usize) -> Vec<bool> {
+    let mut seen = vec![false; sessions];
+    for p in points {
+        seen[p.session] = true;
+    }
+    seen
+}
+
+/// Residuals at held-out points of the estimate `x` fitted to points from the sessions
+/// `seen` (see [`remove_unseen_zeros`]).
+pub fn held_out_residuals(model: &CableModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
+    let mut r = model.residual_vec(x);
+    remove_unseen_zeros(model.points, &mut r, seen);
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(session: usize) -> Point {
+        Point {
+            q: vec![0.0; 6],
+            length: 0.0,
+            session,
+            xyz: None,
+            group: 0,
+        }
+    }
+
+    #[test]
+    fn only_sessions_without_training_points_lose_their_mean() {
+        let points = [point(0), point(1), point(1), point(0)];
+        let mut r = [1.0, 5.0, 7.0, -1.0];
+        remove_unseen_zeros(&points, &mut r, &[true, false]);
+        assert_eq!(r, [1.0, -1.0, 1.0, -1.0]);
+        let mut all_seen = [1.0, 5.0, 7.0, -1.0];
+        remove_unseen_zeros(&points, &mut all_seen, &[true, true]);
+        assert_eq!(all_seen, [1.0, 5.0, 7.0, -1.0]);
+    }
+}

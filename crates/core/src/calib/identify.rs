@@ -1,0 +1,363 @@
+//! Identifiability: which parameter combinations a single cable length can see.
+//!
+//! Columns of the Jacobian are normalised to unit length (so millimetres and radians
+//! compare), then the SVD gives the rank, the condition number and the null-space
+//! combinations. The structural analysis uses wide random poses within the joint limits, so
+//! it reflects the model, not a particular data set; the free parameters are then chosen
+//! by a pivoted Gram–Schmidt in a fixed priority order (anchor, offsets, DH, tool), and
+//! everything else stays at its nominal or configured value: solvers never move along a
+//! direction the measurement cannot see.
+
+use super::params::{Group, Layout};
+use super::residual::CableModel;
+use cablecal_model::point::Point;
+use cablecal_model::rng::Rng;
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// Relative singular value (of unit-norm columns) below which a direction counts as not
+/// identifiable. A direction this weak amplifies measurement noise ten thousand times
+/// more than the best-seen one; the classic case is the d2/d3 split of standard DH on
+/// nearly parallel axes, which would otherwise run away to metres.
+pub const RANK_TOLERANCE: f64 = 1e-4;
+
+/// One combination of parameters the data cannot determine (unit vector in normalised
+/// column units; only the larger coefficients are listed).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NullCombination {
+    pub relative_singular_value: f64,
+    pub terms: Vec<(String, f64)>,
+}
+
+impl NullCombination {
+    pub fn describe(&self) -> String {
+        self.terms
+            .iter()
+            .map(|(n, c)| format!("{c:+.2}*{n}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
+/// A parameter held at its nominal value because the free ones already produce its effect:
+/// its (unit-norm) Jacobian column equals the listed combination of theirs, up to `residual`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PinnedParameter {
+    pub parameter: String,
+    pub equivalent_to: Vec<(String, f64)>,
+    pub residual: f64,
+}
+
+impl PinnedParameter {
+    pub fn describe(&self) -> String {
+        let terms: Vec<String> = self
+            .equivalent_to
+            .iter()
+            .map(|(n, c)| format!("{c:+.2}*{n}"))
+            .collect();
+        if terms.is_empty() {
+            format!("{} has no effect on the cable length", self.parameter)
+        } else {
+            format!("{} acts as {}", self.parameter, terms.join(" "))
+        }
+    }
+}
+
+/// Result of an SVD analysis of normalised Jacobian columns.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Analysis {
+    pub parameters: Vec<String>,
+    pub singular_values: Vec<f64>,
+    pub rank: usize,
+    pub condition_number: f64,
+    pub unidentifiable: Vec<NullCombination>,
+    /// Candidates left out of the free set, with what they are equivalent to.
+    pub pinned: Vec<PinnedParameter>,
+}
+
+/// Normalises the columns of `jac` to unit norm. Columns far below the largest one (a
+/// parameter the model does not depend on at this point, up to rounding) become zero.
+pub fn normalise_columns(jac: &mut DMatrix<f64>) {
+    let largest = jac.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
+    for mut c in jac.column_iter_mut() {
+        let n = c.norm();
+        if n > 1e-10 * largest {
+            c /= n;
+        } else {
+            c.fill(0.0);
+        }
+    }
+}
+
+/// SVD analysis of `jac` (columns already normalised) whose columns are `names`.
+pub fn analyse(jac: &DMatrix<f64>, names: &[String]) -> Analysis {
+    let k = jac.ncols();
+    if k == 0 || jac.nrows() == 0 {
+        return Analysis {
+            parameters: names.to_vec(),
+            singular_values: Vec::new(),
+            rank: 0,
+            condition_number: f64::INFINITY,
+            unidentifiable: Vec::new(),
+            pinned: Vec::new(),
+        };
+    }
+    // The SVD of the small normal matrix is enough here: the tolerance works on sigma^2.
+    let svd = jac.clone().svd(false, true);
+    let v_t = svd.v_t.expect("requested V");
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+    let smax = sv[0];
+    let mut sv_full = sv.clone();
+    sv_full.resize(k, 0.0);
+    let rank = sv_full
+        .iter()
+        .filter(|&&s| s > RANK_TOLERANCE * smax)
+        .count();
+    let mut unidentifiable = Vec::new();
+    for (pos, &i) in order.iter().enumerate() {
+        if sv[pos] > RANK_TOLERANCE * smax {
+            continue;
+        }
+        unidentifiable.push(combination(
+            v_t.row(i).iter().copied(),
+            names,
+            sv[pos] / smax,
+        ));
+    }
+    // Tall matrices with fewer rows than columns have fewer singular values than columns.
+    if sv.len() < k {
+        for _ in sv.len()..k {
+            unidentifiable.push(NullCombination {
+                relative_singular_value: 0.0,
+                terms: vec![("(fewer points than parameters)".into(), 1.0)],
+            });
+        }
+    }
+    let smin = sv_full[k - 1];
+    Analysis {
+        parameters: names.to_vec(),
+        singular_values: sv_full.iter().map(|s| s / smax).collect(),
+        rank,
+        condition_number: if smin > 0.0 {
+            smax / smin
+        } else {
+            f64::INFINITY
+        },
+        unidentifiable,
+        pinned: Vec::new(),
+    }
+}
+
+fn combination(v: impl Iterator<Item = f64>, names: &[String], rel: f64) -> NullCombination {
+    let mut terms: Vec<(String, f64)> = v
+        .zip(names)
+        .filter(|(c, _)| c.abs() >= 0.1)
+        .map(|(c, n)| (n.clone(), c))
+        .collect();
+    terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    if terms.first().is_some_and(|t| t.1 < 0.0) {
+        terms.iter_mut().for_each(|t| t.1 = -t.1);
+    }
+    NullCombination {
+        relative_singular_value: rel,
+        terms,
+    }
+}
+
+/// Priority of a group when choosing which of two redundant parameters stays free.
+fn priority(g: Group) -> usize {
+    match g {
+        Group::P0 => 0,
+        Group::Offsets => 1,
+        Group::Dh => 2,
+        Group::Tool => 3,
+        Group::Gain => 4,
+        Group::Compliance => 5,
+        Group::Harmonic => 6,
+    }
+}
+
+/// Picks a maximal subset of the (normalised) columns of `jac`, visiting them in order and
+/// keeping a column only if the smallest singular value of the kept set stays above
+/// `tolerance` times the largest singular value of the whole matrix. Returns positions.
+pub fn independent_columns(jac: &DMatrix<f64>, tolerance: f64) -> Vec<usize> {
+    let gram = jac.transpose() * jac;
+    let k = gram.nrows();
+    if k == 0 {
+        return Vec::new();
+    }
+    let top = gram.clone().symmetric_eigen().eigenvalues.max();
+    let floor = tolerance * tolerance * top;
+    let mut chosen: Vec<usize> = Vec::new();
+    for c in 0..k {
+        if gram[(c, c)] <= floor {
+            continue;
+        }
+        chosen.push(c);
+        let sub = DMatrix::from_fn(chosen.len(), chosen.len(), |i, j| {
+            gram[(chosen[i], chosen[j])]
+        });
+        if sub.symmetric_eigen().eigenvalues.min() < floor {
+            chosen.pop();
+        }
+    }
+    chosen
+}
+
+/// For every column not in `chosen`, its least-squares expression in the chosen columns.
+fn pinned_equivalents(
+    jac: &DMatrix<f64>,
+    chosen: &[usize],
+    names: &[String],
+) -> Vec<PinnedParameter> {
+    let span = Span::of(jac, chosen);
+    (0..jac.ncols())
+        .filter(|c| !chosen.contains(c))
+        .map(|c| {
+            let (coef, residual) = span.express(jac, c);
+            let mut terms: Vec<(String, f64)> = coef
+                .iter()
+                .zip(chosen)
+                .filter(|(v, _)| v.abs() >= 0.05)
+                .map(|(v, &k)| (names[k].clone(), *v))
+                .collect();
+            terms.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+            PinnedParameter {
+                parameter: names[c].clone(),
+                equivalent_to: if jac.column(c).norm() == 0.0 {
+                    Vec::new()
+                } else {
+                    terms
+                },
+                residual,
+            }
+        })
+        .collect()
+}
+
+/// The span of some columns of a matrix, for expressing other columns in it.
+pub struct Span {
+    basis: DMatrix<f64>,
+    svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+}
+
+impl Span {
+    /// The span of the columns `cols` of `jac`.
+    pub fn of(jac: &DMatrix<f64>, cols: &[usize]) -> Span {
+        let basis = DMatrix::from_fn(jac.nrows(), cols.len(), |i, j| jac[(i, cols[j])]);
+        let svd = basis.clone().svd(true, true);
+        Span { basis, svd }
+    }
+
+    /// Least-squares coefficients of column `c` of `jac` in the span, and the norm of what
+    /// the span leaves of it (the whole column when it cannot be solved).
+    pub fn express(&self, jac: &DMatrix<f64>, c: usize) -> (nalgebra::DVector<f64>, f64) {
+        let col = jac.column(c).into_owned();
+        match self.svd.solve(&col, 1e-12) {
+            Ok(coef) => {
+                let residual = (&self.basis * &coef - &col).norm();
+                (coef, residual)
+            }
+            Err(_) => (nalgebra::DVector::zeros(self.basis.ncols()), col.norm()),
+        }
+    }
+}
+
+/// Drops only columns that are dependent to rounding precision (a session with no
+/// training point, a parameter that cannot matter for these poses), using a Gram–Schmidt
+/// pass in column order with a relative residual tolerance of `1e-10`.
+pub fn exactly_independent_columns(jac: &DMatrix<f64>) -> Vec<usize> {
+    let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
+    let mut chosen = Vec::new();
+    for c in 0..jac.ncols() {
+        let mut v = jac.column(c).into_owned();
+        let norm0 = v.norm();
+        if norm0 == 0.0 {
+            continue;
+        }
+        for _ in 0..2 {
+            for b in &basis {
+                let p = b.dot(&v);
+                v.axpy(-p, b, 1.0);
+            }
+        }
+        let n = v.norm();
+        if n > 1e-10 * norm0 {
+            basis.push(v / n);
+            chosen.push(c);
+        }
+    }
+    chosen
+}
+
+/// Candidate parameters: those the model uses and whose group is not fixed, in the
+/// priority order used to choose between redundant ones.
+pub fn candidates(layout: &Layout, fixed: &[Group]) -> Vec<usize> {
+    let mut c: Vec<usize> = (0..layout.len())
+        .filter(|&j| layout.params[j].modelled && !fixed.contains(&layout.params[j].group))
+        .collect();
+    c.sort_by_key(|&j| (priority(layout.params[j].group), j));
+    c
+}
+
+/// Wide random poses within the joint limits (wrist limits clipped to one turn), spread
+/// over the layout's sessions; used for the structural analysis.
+pub fn random_poses(limits: &[(f64, f64)], sessions: usize, count: usize, seed: u64) -> Vec<Point> {
+    let mut rng = Rng::new(seed);
+    (0..count)
+        .map(|i| Point {
+            q: limits
+                .iter()
+                .map(|&(lo, hi)| {
+                    let lo = lo.max(-std::f64::consts::PI);
+                    let hi = hi.min(std::f64::consts::PI);
+                    rng.range(lo, hi)
+                })
+                .collect(),
+            length: 0.0,
+            session: i % sessions.max(1),
+            xyz: None,
+            group: 0,
+        })
+        .collect()
+}
+
+/// Normalised Jacobian of `model` at `x` over `cols`.
+pub fn normalised_jacobian(model: &CableModel<'_>, x: &[f64], cols: &[usize]) -> DMatrix<f64> {
+    let mut r = vec![0.0; model.len()];
+    let mut jac = DMatrix::zeros(model.len(), cols.len());
+    model.jacobian(x, cols, &vec![1.0; cols.len()], &mut r, &mut jac);
+    normalise_columns(&mut jac);
+    jac
+}
+
+/// Structural analysis at `x` with random poses: the analysis over all candidates (its
+/// condition number is that of the chosen set) and the chosen free parameters
+/// (full-vector indices, in candidate order). Parameters in `keep` are considered first.
+pub fn structural(
+    layout: &Layout,
+    x: &[f64],
+    limits: &[(f64, f64)],
+    fixed: &[Group],
+    keep: &[usize],
+    seed: u64,
+) -> (Analysis, Vec<usize>) {
+    let mut cand = candidates(layout, fixed);
+    // Parameters already free stay first, so a re-selection only ever adds to them.
+    cand.sort_by_key(|j| !keep.contains(j));
+    let poses = random_poses(limits, layout.sessions, 10 * cand.len().max(8), seed);
+    let model = CableModel::new(layout, &poses);
+    let jac = normalised_jacobian(&model, x, &cand);
+    let names: Vec<String> = cand
+        .iter()
+        .map(|&j| layout.params[j].name.clone())
+        .collect();
+    let mut analysis = analyse(&jac, &names);
+    let chosen = independent_columns(&jac, RANK_TOLERANCE);
+    let chosen_jac = DMatrix::from_fn(jac.nrows(), chosen.len(), |i, j| jac[(i, chosen[j])]);
+    analysis.condition_number = analyse(&chosen_jac, &[]).condition_number;
+    analysis.pinned = pinned_equivalents(&jac, &chosen, &names);
+    (analysis, chosen.iter().map(|&c| cand[c]).collect())
+}

@@ -1,0 +1,341 @@
+//! Automatic model selection: the prior strength of LM and the optional model terms
+//! (gravity compliance, joint harmonics) are chosen by cross-validation over whole pose
+//! groups of the training data only, so the choice is judged by how the calibrated robot
+//! does at poses it did not see, and the test points never influence it.
+//!
+//! Rule: every candidate is scored by the pooled RMSE over the inner held-out points, with
+//! a standard error from the spread of the inner folds' mean squared errors. Among the
+//! candidates whose score lies within one standard error of the best, the one with the
+//! fewest implausible DH values wins, then the one with fewer model terms (an extra term
+//! must earn its place by more than the noise of the score), then the best score.
+
+use super::fitting::{ModelSpec, before_fit, held_out_residuals, lm_fit, sessions_seen};
+use super::identify::PinnedParameter;
+use super::params::{Group, ModelKind};
+use super::plausible::implausible;
+use super::prior::PriorSettings;
+use super::selection::data_identifiable;
+use super::solve::lm::LmOptions;
+use super::split::{Split, folds};
+use cablecal_model::point::Dataset;
+
+/// The optional model parts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Terms {
+    pub compliance: bool,
+    pub harmonic: bool,
+}
+
+impl Terms {
+    /// The `--model` name: `dh`, `hayati+compliance`, ...
+    pub fn name(self, base: ModelKind) -> String {
+        let mut s = match base {
+            ModelKind::Dh => "dh".to_string(),
+            ModelKind::Hayati => "hayati".to_string(),
+        };
+        if self.compliance {
+            s.push_str("+compliance");
+        }
+        if self.harmonic {
+            s.push_str("+harmonic");
+        }
+        s
+    }
+
+    /// The groups these terms leave fixed.
+    pub fn fixed_groups(self) -> Vec<Group> {
+        let mut g = Vec::new();
+        if !self.compliance {
+            g.push(Group::Compliance);
+        }
+        if !self.harmonic {
+            g.push(Group::Harmonic);
+        }
+        g
+    }
+
+    fn complexity(self) -> usize {
+        usize::from(self.compliance) + 2 * usize::from(self.harmonic)
+    }
+}
+
+/// Prior standard deviations (mm) of the candidate grid; the angle's is a tenth of it in
+/// degrees (0.1° turns a 300 mm link by about half a millimetre). From far tighter than
+/// to far looser than any manufacturing error.
+pub const PRIOR_GRID_MM: [f64; 6] = [0.3, 1.0, 3.0, 10.0, 30.0, 100.0];
+
+/// One candidate model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    pub terms: Terms,
+    pub prior: Option<PriorSettings>,
+}
+
+impl Candidate {
+    /// `"dh+compliance, prior 10 mm / 1 deg"`.
+    pub fn describe(&self, base: ModelKind) -> String {
+        match self.prior {
+            Some(p) => format!(
+                "{}, prior {} mm / {} deg",
+                self.terms.name(base),
+                p.sigma_mm,
+                p.sigma_deg
+            ),
+            None => format!("{}, no prior", self.terms.name(base)),
+        }
+    }
+
+    /// How many optional model terms it has (harmonics count double: twelve parameters).
+    fn complexity(&self) -> usize {
+        self.terms.complexity()
+    }
+}
+
+/// The candidate grid: every term set of `terms` with every prior of `priors`.
+pub fn grid(terms: &[Terms], priors: &[Option<PriorSettings>]) -> Vec<Candidate> {
+    terms
+        .iter()
+        .flat_map(|&t| {
+            priors
+                .iter()
+                .map(move |&prior| Candidate { terms: t, prior })
+        })
+        .collect()
+}
+
+/// The priors of [`PRIOR_GRID_MM`], strongest first.
+pub fn prior_grid() -> Vec<Option<PriorSettings>> {
+    PRIOR_GRID_MM
+        .iter()
+        .map(|&mm| {
+            Some(PriorSettings {
+                sigma_mm: mm,
+                sigma_deg: mm / 10.0,
+                ..PriorSettings::default()
+            })
+        })
+        .collect()
+}
+
+/// One candidate's inner cross-validation score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    pub candidate: Candidate,
+    /// Pooled RMSE over every inner held-out point, mm.
+    pub rmse: f64,
+    /// Its standard error, mm.
+    pub standard_error: f64,
+    /// The most implausible DH values of any inner fold's fit.
+    pub implausible: usize,
+}
+
+/// The outcome of a selection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Selection {
+    /// How the candidates were scored, in words.
+    pub criterion: String,
+    pub scored: Vec<Scored>,
+    /// Index into `scored`.
+    pub chosen: usize,
+}
+
+impl Selection {
+    pub fn chosen(&self) -> Candidate {
+        self.scored[self.chosen].candidate
+    }
+}
+
+/// What the selection needs of the calibration around it.
+pub struct Context<'a> {
+    pub spec: ModelSpec<'a>,
+    /// The starting vector (nominal robot, first anchor guess).
+    pub x_nom: &'a [f64],
+    /// The anchor and offset parameters the "before" fit may move.
+    pub setup: &'a [usize],
+    /// The structurally free parameters of each term set.
+    pub free_of: &'a dyn Fn(Terms) -> Vec<usize>,
+    pub pinned: &'a [PinnedParameter],
+    pub lm: LmOptions,
+    pub seed: u64,
+}
+
+/// The inner split of `train`: leave-one-group-out with up to 10 groups, 5 folds of whole
+/// groups with more, and 5 random folds of points when there are fewer than 3 groups.
+fn inner_split(train: &Dataset) -> (Split, String) {
+    let mut groups: Vec<usize> = train.points.iter().map(|p| p.group).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    match groups.len() {
+        g if (3..=10).contains(&g) => (
+            Split::Blocks,
+            format!("leave-one-group-out over the {g} pose groups of the training points"),
+        ),
+        g if g > 10 => (
+            Split::Groups(5),
+            format!("5 folds of whole pose groups ({g} groups in the training points)"),
+        ),
+        _ => (
+            Split::KFold(5),
+            "5 random folds of the training points (fewer than 3 pose groups)".to_string(),
+        ),
+    }
+}
+
+/// Scores every candidate on `train` and chooses one. `None` when the training points are
+/// too few to cross-validate.
+pub fn select(ctx: &Context<'_>, train: &Dataset, candidates: &[Candidate]) -> Option<Selection> {
+    let (split, criterion) = inner_split(train);
+    let groups: Vec<usize> = train.points.iter().map(|p| p.group).collect();
+    let inner = folds(split, &groups, 0.8, ctx.seed, 1).ok()?;
+    let mut sq = vec![Vec::with_capacity(inner.len()); candidates.len()];
+    let mut implausible_max = vec![0usize; candidates.len()];
+    for fold in &inner {
+        let fit_set = train.subset(&fold.train);
+        let held = train.subset(&fold.test);
+        let fit_model = ctx.spec.build(&fit_set.points);
+        let held_model = ctx.spec.build(&held.points);
+        let seen = sessions_seen(&fit_set.points, train.sessions.len());
+        let before = before_fit(&fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
+        // Per term set: the columns these points identify (they do not depend on the prior)
+        // and the last fit, the warm start of the next (weaker) prior.
+        let mut by_terms: Vec<(Terms, Vec<usize>, Vec<f64>)> = Vec::new();
+        for (c, cand) in candidates.iter().enumerate() {
+            let k = match by_terms.iter().position(|w| w.0 == cand.terms) {
+                Some(k) => k,
+                None => {
+                    let cols = data_identifiable(&fit_model, &before, &(ctx.free_of)(cand.terms));
+                    by_terms.push((cand.terms, cols, before.clone()));
+                    by_terms.len() - 1
+                }
+            };
+            let (_, cols, start) = &by_terms[k];
+            if fit_set.points.len() <= cols.len() {
+                return None;
+            }
+            let x = lm_fit(&fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
+            let r = held_out_residuals(&held_model, &x, &seen);
+            sq[c].push((r.iter().map(|v| v * v).sum::<f64>(), r.len()));
+            let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
+            implausible_max[c] = implausible_max[c].max(bad);
+            by_terms[k].2 = x;
+        }
+    }
+    let scored: Vec<Scored> = candidates
+        .iter()
+        .zip(&sq)
+        .zip(&implausible_max)
+        .map(|((&candidate, folds), &implausible)| {
+            let (rmse, standard_error) = pooled_score(folds);
+            Scored {
+                candidate,
+                rmse,
+                standard_error,
+                implausible,
+            }
+        })
+        .collect();
+    let chosen = choose(&scored);
+    Some(Selection {
+        criterion,
+        scored,
+        chosen,
+    })
+}
+
+/// Pooled RMSE of per-fold (sum of squares, count), and its standard error from the spread
+/// of the folds' mean squared errors.
+fn pooled_score(folds: &[(f64, usize)]) -> (f64, f64) {
+    let total: f64 = folds.iter().map(|f| f.0).sum();
+    let count: usize = folds.iter().map(|f| f.1).sum();
+    let mse = total / count.max(1) as f64;
+    let rmse = mse.sqrt();
+    let means: Vec<f64> = folds
+        .iter()
+        .filter(|f| f.1 > 0)
+        .map(|f| f.0 / f.1 as f64)
+        .collect();
+    let se_mse = super::metrics::spread(&means) / (means.len().max(1) as f64).sqrt();
+    (rmse, se_mse / (2.0 * rmse.max(f64::MIN_POSITIVE)))
+}
+
+/// The rule of the module doc.
+fn choose(scored: &[Scored]) -> usize {
+    let best = (0..scored.len())
+        .min_by(|&a, &b| scored[a].rmse.total_cmp(&scored[b].rmse))
+        .unwrap_or(0);
+    let limit = scored[best].rmse + scored[best].standard_error;
+    (0..scored.len())
+        .filter(|&c| scored[c].rmse <= limit)
+        .min_by(|&a, &b| {
+            let (sa, sb) = (&scored[a], &scored[b]);
+            sa.implausible
+                .cmp(&sb.implausible)
+                .then(sa.candidate.complexity().cmp(&sb.candidate.complexity()))
+                .then(sa.rmse.total_cmp(&sb.rmse))
+        })
+        .unwrap_or(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scored(compliance: bool, mm: f64, rmse: f64, se: f64, implausible: usize) -> Scored {
+        Scored {
+            candidate: Candidate {
+                terms: Terms {
+                    compliance,
+                    harmonic: false,
+                },
+                prior: Some(PriorSettings {
+                    sigma_mm: mm,
+                    sigma_deg: mm / 10.0,
+                    ..PriorSettings::default()
+                }),
+            },
+            rmse,
+            standard_error: se,
+            implausible,
+        }
+    }
+
+    #[test]
+    fn fewer_terms_win_within_one_standard_error_then_the_score() {
+        let s = vec![
+            scored(false, 1.0, 0.50, 0.02, 0),
+            scored(false, 10.0, 0.45, 0.02, 0),
+            scored(false, 100.0, 0.44, 0.02, 0),
+            scored(true, 10.0, 0.43, 0.02, 0),
+        ];
+        // Best 0.43 + 0.02: without compliance, 100 mm scores best within reach.
+        assert_eq!(choose(&s), 2);
+        let s = vec![
+            scored(false, 10.0, 0.60, 0.02, 0),
+            scored(true, 10.0, 0.30, 0.02, 0),
+        ];
+        assert_eq!(choose(&s), 1);
+    }
+
+    #[test]
+    fn a_plausible_model_beats_an_implausible_one_of_equal_score() {
+        let s = vec![
+            scored(false, 100.0, 0.440, 0.02, 3),
+            scored(false, 30.0, 0.445, 0.02, 0),
+        ];
+        assert_eq!(choose(&s), 1);
+    }
+
+    #[test]
+    fn pooled_score_weights_points_not_folds() {
+        let (rmse, se) = pooled_score(&[(4.0, 1), (0.0, 3)]);
+        assert!((rmse - 1.0).abs() < 1e-12);
+        assert!(se > 0.0);
+        assert_eq!(Terms::default().name(ModelKind::Dh), "dh");
+        let t = Terms {
+            compliance: true,
+            harmonic: true,
+        };
+        assert_eq!(t.name(ModelKind::Hayati), "hayati+compliance+harmonic");
+        assert!(t.fixed_groups().is_empty());
+    }
+}

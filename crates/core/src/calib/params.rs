@@ -1,0 +1,392 @@
+//! The identified parameter vector: what each entry means, its group, its unit, and how it
+//! maps to and from a robot file.
+//!
+//! Order: for each link alpha, a, d, theta (and beta for Hayati links); then the cable
+//! anchor P0 (x, y, z), the tool point (x, y, z), one cable offset per session, the cable
+//! gain, a gravity compliance per compliant joint and a sine and cosine harmonic per joint.
+//! Internal units: millimetres and radians (compliance: radians per metre of lever arm).
+
+use cablecal_model::joint_error::{JointErrors, compliant_joints};
+use cablecal_model::kinematics::{LINK_PARAMS, Link};
+use cablecal_model::robot::{CableSpec, JointSpec, RobotFile};
+use nalgebra::Vector3;
+
+/// Which kinematic parametrisation is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// Standard DH, 4 parameters per link (paper, equation 1).
+    Dh,
+    /// Standard DH plus a Hayati beta (rotation about y) on every link whose nominal twist is
+    /// zero (parallel consecutive joint axes); that link's d is held at its nominal value.
+    Hayati,
+}
+
+/// Parameter groups that `--fix` can pin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Group {
+    Dh,
+    P0,
+    Tool,
+    Offsets,
+    /// The cable sensor's gain error (measured = (1 + gain) * true + offset).
+    Gain,
+    /// Joint deflection under gravity (`--model ...+compliance`).
+    Compliance,
+    /// First-harmonic joint angle errors (`--model ...+harmonic`).
+    Harmonic,
+}
+
+impl Group {
+    pub fn parse(s: &str) -> Option<Group> {
+        match s {
+            "dh" => Some(Group::Dh),
+            "p0" => Some(Group::P0),
+            "tool" => Some(Group::Tool),
+            "offsets" => Some(Group::Offsets),
+            "gain" => Some(Group::Gain),
+            "compliance" => Some(Group::Compliance),
+            "harmonic" => Some(Group::Harmonic),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Group::Dh => "dh",
+            Group::P0 => "p0",
+            Group::Tool => "tool",
+            Group::Offsets => "offsets",
+            Group::Gain => "gain",
+            Group::Compliance => "compliance",
+            Group::Harmonic => "harmonic",
+        }
+    }
+}
+
+/// What one entry of the parameter vector is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Link parameter: link index, and 0..5 for alpha, a, d, theta, beta.
+    Link(usize, usize),
+    Anchor(usize),
+    Tool(usize),
+    Offset(usize),
+    Gain,
+    /// Gravity compliance of a joint (0-based).
+    Compliance(usize),
+    /// Harmonic error of a joint (0-based): 0 for the sine, 1 for the cosine term.
+    Harmonic(usize, usize),
+}
+
+/// Description of one parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamInfo {
+    pub kind: Kind,
+    pub group: Group,
+    pub is_angle: bool,
+    pub name: String,
+    /// False when the model itself holds the parameter (a Hayati link's d, any beta in DH).
+    pub modelled: bool,
+}
+
+/// Layout of the full parameter vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    pub model: ModelKind,
+    pub links: usize,
+    pub sessions: usize,
+    pub params: Vec<ParamInfo>,
+    /// Index in `params` of each link parameter (`links * LINK_PARAMS`).
+    link_index: Vec<usize>,
+    anchor0: usize,
+    tool0: usize,
+    offset0: usize,
+    gain: usize,
+    /// Joints that carry a gravity torque, with the index of their compliance parameter.
+    compliance: Vec<(usize, usize)>,
+    harmonic0: usize,
+    /// The nominal links the joint-error regressors are computed from.
+    nominal: Vec<Link>,
+}
+
+const LINK_NAMES: [&str; LINK_PARAMS] = ["alpha", "a", "d", "theta", "beta"];
+
+/// The link parameters of every joint, in order: α, a, d, θ, β, with d or β not modelled
+/// (held) as the model kind says.
+fn link_params(model: ModelKind, nominal: &[Link]) -> Vec<ParamInfo> {
+    let n = nominal.len();
+    let mut params = Vec::with_capacity(n * LINK_PARAMS);
+    for (i, link) in nominal.iter().enumerate() {
+        let hayati = model == ModelKind::Hayati && i + 1 < n && link.alpha.abs() < 1e-9;
+        for (k, name) in LINK_NAMES.iter().enumerate() {
+            let modelled = match k {
+                2 => !hayati,
+                4 => hayati,
+                _ => true,
+            };
+            params.push(ParamInfo {
+                kind: Kind::Link(i, k),
+                group: Group::Dh,
+                is_angle: k == 0 || k >= 3,
+                name: format!("{name}{}", i + 1),
+                modelled,
+            });
+        }
+    }
+    params
+}
+
+impl Layout {
+    /// Builds the layout for a robot with nominal links `nominal` and `sessions` sessions.
+    pub fn new(model: ModelKind, nominal: &[Link], sessions: usize) -> Self {
+        let n = nominal.len();
+        let mut params = link_params(model, nominal);
+        let link_index = (0..params.len()).collect();
+        let plain = |kind, group, name: String| ParamInfo {
+            kind,
+            group,
+            is_angle: false,
+            name,
+            modelled: true,
+        };
+        let anchor0 = params.len();
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            params.push(plain(Kind::Anchor(k), Group::P0, format!("p0_{axis}")));
+        }
+        let tool0 = params.len();
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            params.push(plain(Kind::Tool(k), Group::Tool, format!("tool_{axis}")));
+        }
+        let offset0 = params.len();
+        for s in 0..sessions {
+            params.push(plain(
+                Kind::Offset(s),
+                Group::Offsets,
+                format!("offset_s{s}"),
+            ));
+        }
+        let gain = params.len();
+        params.push(plain(Kind::Gain, Group::Gain, "cable_gain".into()));
+        let compliance = compliant_joints(nominal)
+            .into_iter()
+            .map(|j| {
+                let name = format!("compliance{}", j + 1);
+                params.push(plain(Kind::Compliance(j), Group::Compliance, name));
+                (j, params.len() - 1)
+            })
+            .collect();
+        let harmonic0 = params.len();
+        for i in 0..n {
+            for (k, name) in ["sin", "cos"].iter().enumerate() {
+                params.push(ParamInfo {
+                    is_angle: true,
+                    ..plain(
+                        Kind::Harmonic(i, k),
+                        Group::Harmonic,
+                        format!("q{}_{name}", i + 1),
+                    )
+                });
+            }
+        }
+        Layout {
+            model,
+            links: n,
+            sessions,
+            params,
+            link_index,
+            anchor0,
+            tool0,
+            offset0,
+            gain,
+            compliance,
+            harmonic0,
+            nominal: nominal.to_vec(),
+        }
+    }
+
+    /// The compliant joints (0-based) and the index of each one's compliance parameter.
+    pub fn compliance(&self) -> &[(usize, usize)] {
+        &self.compliance
+    }
+
+    /// Index of the sine (`k` = 0) or cosine (`k` = 1) harmonic of joint `i` (0-based).
+    pub fn harmonic_index(&self, i: usize, k: usize) -> usize {
+        self.harmonic0 + 2 * i + k
+    }
+
+    /// The nominal links the layout was built from.
+    pub fn nominal_links(&self) -> &[Link] {
+        &self.nominal
+    }
+
+    /// Whether any joint-error parameter of `x` is non-zero.
+    pub fn has_joint_errors(&self, x: &[f64]) -> bool {
+        self.compliance.iter().any(|&(_, c)| x[c] != 0.0)
+            || x[self.harmonic0..self.harmonic0 + 2 * self.links]
+                .iter()
+                .any(|&v| v != 0.0)
+    }
+
+    /// The joint errors described by `x`.
+    pub fn joint_errors(&self, x: &[f64]) -> JointErrors {
+        JointErrors {
+            compliance: self.compliance.iter().map(|&(j, c)| (j, x[c])).collect(),
+            harmonic: (0..self.links)
+                .map(|i| [x[self.harmonic_index(i, 0)], x[self.harmonic_index(i, 1)]])
+                .collect(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.params.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.params.is_empty()
+    }
+
+    /// Index of link parameter `k` (alpha, a, d, theta, beta) of link `i`.
+    pub fn link_param(&self, i: usize, k: usize) -> usize {
+        self.link_index[LINK_PARAMS * i + k]
+    }
+
+    pub fn anchor_index(&self) -> usize {
+        self.anchor0
+    }
+
+    pub fn tool_index(&self) -> usize {
+        self.tool0
+    }
+
+    pub fn offset_index(&self, session: usize) -> usize {
+        self.offset0 + session
+    }
+
+    /// Index of the cable gain error (dimensionless).
+    pub fn gain_index(&self) -> usize {
+        self.gain
+    }
+
+    /// The links described by a full parameter vector.
+    pub fn links_from(&self, x: &[f64], out: &mut Vec<Link>) {
+        out.clear();
+        for i in 0..self.links {
+            let v = |k| x[self.link_param(i, k)];
+            out.push(Link {
+                alpha: v(0),
+                a: v(1),
+                d: v(2),
+                theta: v(3),
+                beta: v(4),
+            });
+        }
+    }
+
+    pub fn anchor(&self, x: &[f64]) -> Vector3<f64> {
+        Vector3::new(x[self.anchor0], x[self.anchor0 + 1], x[self.anchor0 + 2])
+    }
+
+    pub fn tool(&self, x: &[f64]) -> Vector3<f64> {
+        Vector3::new(x[self.tool0], x[self.tool0 + 1], x[self.tool0 + 2])
+    }
+
+    /// Full parameter vector from a robot file, an anchor and per-session offsets.
+    pub fn vector_from(
+        &self,
+        robot: &RobotFile,
+        anchor: Vector3<f64>,
+        offsets: &[f64],
+    ) -> Vec<f64> {
+        let mut x = vec![0.0; self.len()];
+        for (i, j) in robot.joints.iter().enumerate() {
+            let r = j.alpha_deg.to_radians();
+            x[self.link_param(i, 0)] = r;
+            x[self.link_param(i, 1)] = j.a_mm;
+            x[self.link_param(i, 2)] = j.d_mm;
+            x[self.link_param(i, 3)] = j.theta_deg.to_radians();
+            x[self.link_param(i, 4)] = j.beta_deg.to_radians();
+        }
+        for k in 0..3 {
+            x[self.anchor0 + k] = anchor[k];
+            x[self.tool0 + k] = robot.cable.tool_mm[k];
+        }
+        for s in 0..self.sessions {
+            x[self.offset0 + s] = offsets.get(s).copied().unwrap_or(0.0);
+        }
+        for &(j, c) in &self.compliance {
+            x[c] = robot.joints[j].compliance_mdeg_per_m / self.display_scale(c);
+        }
+        for (i, j) in robot.joints.iter().enumerate() {
+            x[self.harmonic_index(i, 0)] = j.harmonic_sin_deg.to_radians();
+            x[self.harmonic_index(i, 1)] = j.harmonic_cos_deg.to_radians();
+        }
+        x
+    }
+
+    /// Robot file carrying the parameters of `x` (joint limits and name from `template`).
+    pub fn robot_file(&self, x: &[f64], template: &RobotFile, name: &str) -> RobotFile {
+        let joints = template
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| JointSpec {
+                alpha_deg: x[self.link_param(i, 0)].to_degrees(),
+                a_mm: x[self.link_param(i, 1)],
+                d_mm: x[self.link_param(i, 2)],
+                theta_deg: x[self.link_param(i, 3)].to_degrees(),
+                beta_deg: x[self.link_param(i, 4)].to_degrees(),
+                min_deg: j.min_deg,
+                max_deg: j.max_deg,
+                compliance_mdeg_per_m: self
+                    .compliance
+                    .iter()
+                    .find(|c| c.0 == i)
+                    .map_or(0.0, |&(_, c)| self.display_value(c, x)),
+                harmonic_sin_deg: x[self.harmonic_index(i, 0)].to_degrees(),
+                harmonic_cos_deg: x[self.harmonic_index(i, 1)].to_degrees(),
+            })
+            .collect();
+        let a = self.anchor(x);
+        let t = self.tool(x);
+        RobotFile {
+            name: name.to_string(),
+            joints,
+            cable: CableSpec {
+                tool_mm: [t.x, t.y, t.z],
+                anchor_mm: Some([a.x, a.y, a.z]),
+                offsets_mm: (0..self.sessions).map(|s| x[self.offset0 + s]).collect(),
+            },
+        }
+    }
+
+    /// Value of parameter `j` in display units (degrees, millimetres, ppm, mdeg/m).
+    pub fn display_value(&self, j: usize, x: &[f64]) -> f64 {
+        self.display_scale(j) * x[j]
+    }
+
+    /// Display units per internal unit of parameter `j`.
+    pub fn display_scale(&self, j: usize) -> f64 {
+        if self.params[j].is_angle {
+            1f64.to_degrees()
+        } else {
+            match self.params[j].group {
+                Group::Gain => 1e6,
+                Group::Compliance => 1e3 * 1f64.to_degrees(),
+                _ => 1.0,
+            }
+        }
+    }
+
+    /// Display unit of parameter `j`.
+    pub fn unit(&self, j: usize) -> &'static str {
+        if self.params[j].is_angle {
+            "deg"
+        } else {
+            match self.params[j].group {
+                Group::Gain => "ppm",
+                Group::Compliance => "mdeg_per_m",
+                _ => "mm",
+            }
+        }
+    }
+}

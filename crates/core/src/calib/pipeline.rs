@@ -1,0 +1,656 @@
+//! One calibration run, in named steps: validate the inputs, guess the anchor, analyse
+//! identifiability, then for every fold fit "before" (nominal robot, anchor and offsets
+//! only), select the model by inner grouped cross-validation, run every requested method
+//! with re-selection of the free set at its estimate, and measure it on the held-out
+//! points; last, evaluate on a separate recording if one is given.
+
+use super::anchor::trilaterate;
+use super::fitting::{
+    ModelSpec, before_fit, held_out_residuals, remove_unseen_zeros, sessions_seen,
+};
+use super::identify::{self, Analysis};
+use super::method::{Method, MethodSettings, PriorSettings};
+use super::metrics::Metrics;
+use super::model_selection::{self, Candidate, Context, Selection, Terms};
+use super::params::{Group, Layout, ModelKind};
+use super::residual::CableModel;
+use super::run::run_method;
+use super::selection::{data_identifiable, refined};
+use super::solve::Fit;
+use super::split::{Split, SplitError, folds};
+use super::uncertainty::{self, Prediction, Uncertainty};
+use super::validation::{self, Validation};
+use cablecal_model::kinematics::Link;
+use cablecal_model::kinematics::links_of;
+use cablecal_model::point::{Dataset, Point};
+use cablecal_model::robot::RobotFile;
+use nalgebra::Vector3;
+use std::time::Instant;
+
+/// How LM's prior toward the nominal robot is set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PriorChoice {
+    /// Chosen per fold by inner grouped cross-validation (the default).
+    Auto,
+    /// As given (`None`: plain least squares).
+    Given(Option<PriorSettings>),
+}
+
+/// Everything that selects how a calibration is run.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub model: ModelKind,
+    /// The optional model terms; `None`: chosen with the prior (compliance on or off).
+    pub terms: Option<Terms>,
+    pub prior: PriorChoice,
+    pub fixed: Vec<Group>,
+    pub methods: Vec<Method>,
+    pub split: Split,
+    pub train_fraction: f64,
+    pub seed: u64,
+    pub repeats: usize,
+    /// The xyz-anchored variant (never the default).
+    pub anchor_xyz: bool,
+    /// Identify a gain error of the cable sensor as well (off by default).
+    pub cable_gain: bool,
+    pub method: MethodSettings,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            model: ModelKind::Dh,
+            terms: None,
+            prior: PriorChoice::Auto,
+            fixed: Vec::new(),
+            methods: vec![Method::Lm],
+            split: Split::Random,
+            train_fraction: 0.8,
+            seed: 42,
+            repeats: 1,
+            anchor_xyz: false,
+            cable_gain: false,
+            method: MethodSettings::default(),
+        }
+    }
+}
+
+/// How many times the free set is re-selected at a method's estimate.
+const REFINEMENTS: usize = 2;
+
+/// Errors that stop a calibration before any result exists.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibError {
+    #[error("{points} training points cannot identify {params} parameters")]
+    TooFewPoints { points: usize, params: usize },
+    #[error("the robot has {robot} joints but the data has {data}")]
+    JointCount { robot: usize, data: usize },
+    #[error("--anchor-xyz needs x, y, z columns in every input")]
+    MissingXyz,
+    #[error("the cable anchor cannot be estimated: the poses do not span space")]
+    NoAnchor,
+    #[error("no points to calibrate")]
+    NoPoints,
+    #[error(transparent)]
+    Split(#[from] SplitError),
+    #[error("invalid setting: {0}")]
+    Setting(String),
+}
+
+/// Train and test metrics of one parameter vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SplitMetrics {
+    pub train: Metrics,
+    pub test: Option<Metrics>,
+}
+
+/// One method on one fold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodRun {
+    pub method: Method,
+    pub seconds: f64,
+    pub iterations: usize,
+    pub iterations_to_converge: usize,
+    pub after: SplitMetrics,
+    pub x: Vec<f64>,
+    pub history: Vec<f64>,
+    pub test_residuals: Vec<f64>,
+    pub train_residuals: Vec<f64>,
+    /// The free parameters of the final fit (after re-selection at the estimate).
+    pub free: Vec<usize>,
+    /// The learned error model of the RBF method.
+    pub correction: Option<super::solve::rbf::RbfNet>,
+    /// The parameters' covariance at the estimate (kinematic methods).
+    pub uncertainty: Option<Uncertainty>,
+    /// What that covariance predicts at new poses.
+    pub prediction: Option<Prediction>,
+    /// Predicted cable-length sigma at the test points from the parameter uncertainty, mm.
+    pub test_length_sigma_mm: Option<f64>,
+    /// The result on the separate recording of `--validate`, if any.
+    pub validation: Option<Validation>,
+}
+
+/// One fold: its "before" fit and every method run on it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoldResult {
+    pub seed: Option<u64>,
+    pub train: Vec<usize>,
+    pub test: Vec<usize>,
+    pub free: Vec<usize>,
+    pub data: Analysis,
+    pub before_x: Vec<f64>,
+    pub before: SplitMetrics,
+    pub before_train_residuals: Vec<f64>,
+    pub before_test_residuals: Vec<f64>,
+    /// The model selection of this fold (when anything was left to choose).
+    pub selection: Option<Selection>,
+    /// The model every method of this fold used.
+    pub candidate: Candidate,
+    pub runs: Vec<MethodRun>,
+}
+
+/// The whole calibration.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    pub layout: Layout,
+    pub nominal: Vec<f64>,
+    /// The structural analysis of the first fold's model.
+    pub structural: Analysis,
+    pub free: Vec<usize>,
+    pub folds: Vec<FoldResult>,
+    pub points: usize,
+    /// Whether positions came from the inputs' x, y, z plus a DH correction.
+    pub anchor_xyz: bool,
+    /// Points of the separate recording (`--validate`), if any.
+    pub validation_points: usize,
+    /// Session labels, indexed like the layout's offsets (the inputs', then the
+    /// validation recording's new ones).
+    pub sessions: Vec<String>,
+}
+
+fn metrics_of(model: &CableModel<'_>, x: &[f64]) -> (Option<Metrics>, Vec<f64>) {
+    let r = model.residual_vec(x);
+    (Metrics::of(&r), r)
+}
+
+/// Residuals of a fit at the points of `model` (fitted to the sessions `seen`), with its
+/// learned error model when it has one.
+fn residuals_with(model: &CableModel<'_>, fit: &super::solve::Fit, seen: &[bool]) -> Vec<f64> {
+    match &fit.correction {
+        None => held_out_residuals(model, &fit.x, seen),
+        Some(net) => {
+            let mut r = vec![0.0; model.len()];
+            model.residuals_with(&fit.x, &|q| net.correction(q), &mut r);
+            remove_unseen_zeros(model.points, &mut r, seen);
+            r
+        }
+    }
+}
+
+/// The fixed parts of a calibration that every fold shares.
+struct Setup<'a> {
+    settings: &'a Settings,
+    layout: &'a Layout,
+    links: &'a [Link],
+    limits: Vec<(f64, f64)>,
+    x_nom: Vec<f64>,
+    /// The groups held whatever the terms.
+    fixed: Vec<Group>,
+    /// Structural analysis and free set of each term set, computed on first use.
+    structural: std::cell::RefCell<Vec<(Terms, Analysis, Vec<usize>)>>,
+}
+
+impl Setup<'_> {
+    fn spec(&self) -> ModelSpec<'_> {
+        ModelSpec {
+            layout: self.layout,
+            links: self.links,
+            anchor_xyz: self.settings.anchor_xyz,
+        }
+    }
+
+    fn fixed_for(&self, terms: Terms) -> Vec<Group> {
+        let mut f = self.fixed.clone();
+        f.extend(terms.fixed_groups());
+        f
+    }
+
+    fn structural(&self, terms: Terms) -> (Analysis, Vec<usize>) {
+        if let Some((_, a, f)) = self.structural.borrow().iter().find(|s| s.0 == terms) {
+            return (a.clone(), f.clone());
+        }
+        let (a, f) = identify::structural(
+            self.layout,
+            &self.x_nom,
+            &self.limits,
+            &self.fixed_for(terms),
+            &[],
+            self.settings.seed,
+        );
+        self.structural
+            .borrow_mut()
+            .push((terms, a.clone(), f.clone()));
+        (a, f)
+    }
+
+    /// The anchor and offset parameters of the base model.
+    fn setup_cols(&self) -> Vec<usize> {
+        let (_, free) = self.structural(Terms::default());
+        free.into_iter()
+            .filter(|&j| matches!(self.layout.params[j].group, Group::P0 | Group::Offsets))
+            .collect()
+    }
+}
+
+/// Checks the points against the robot and the settings.
+fn validate(robot: &RobotFile, data: &Dataset, settings: &Settings) -> Result<(), CalibError> {
+    if data.points.is_empty() {
+        return Err(CalibError::NoPoints);
+    }
+    if let Some(p) = data.points.iter().find(|p| p.q.len() != robot.joints.len()) {
+        return Err(CalibError::JointCount {
+            robot: robot.joints.len(),
+            data: p.q.len(),
+        });
+    }
+    if settings.anchor_xyz && data.points.iter().any(|p| p.xyz.is_none()) {
+        return Err(CalibError::MissingXyz);
+    }
+    if !(settings.train_fraction > 0.0 && settings.train_fraction <= 1.0) {
+        return Err(CalibError::Setting(format!(
+            "train fraction {} must be in (0, 1]",
+            settings.train_fraction
+        )));
+    }
+    Ok(())
+}
+
+/// The nominal vector with the anchor from the robot file, or guessed from the points.
+fn initial_vector(
+    robot: &RobotFile,
+    layout: &Layout,
+    links: &[Link],
+    points: &[Point],
+    anchor_xyz: bool,
+) -> Result<Vec<f64>, CalibError> {
+    let mut x = layout.vector_from(robot, Vector3::zeros(), &robot.cable.offsets_mm);
+    let anchor = match robot.cable.anchor_mm {
+        Some(a) => Vector3::from(a),
+        None => {
+            let tool = layout.tool(&x);
+            let pos: Vec<Vector3<f64>> = points
+                .iter()
+                .map(|p| {
+                    let pose = cablecal_model::kinematics::flange_pose(links, &p.q);
+                    let mut v = pose.transform(&tool);
+                    if let (true, Some(xyz)) = (anchor_xyz, p.xyz) {
+                        v += Vector3::from(xyz) - pose.origin;
+                    }
+                    v
+                })
+                .collect();
+            let lengths: Vec<f64> = points
+                .iter()
+                .map(|p| p.length - x[layout.offset_index(p.session)])
+                .collect();
+            trilaterate(&pos, &lengths).ok_or(CalibError::NoAnchor)?
+        }
+    };
+    let a0 = layout.anchor_index();
+    for k in 0..3 {
+        x[a0 + k] = anchor[k];
+    }
+    Ok(x)
+}
+
+/// Runs the calibration of `data` against the nominal `robot`.
+pub fn calibrate(
+    robot: &RobotFile,
+    data: &Dataset,
+    settings: &Settings,
+) -> Result<Calibration, CalibError> {
+    calibrate_and_validate(robot, data, None, settings)
+}
+
+/// As [`calibrate`]; the points of `validation` (a separate recording, sessions matched by
+/// label) are then predicted by every method's fit of the first fold with the robot held
+/// and only the setup refitted (see [`validation`]).
+pub fn calibrate_and_validate(
+    robot: &RobotFile,
+    data: &Dataset,
+    validation: Option<&Dataset>,
+    settings: &Settings,
+) -> Result<Calibration, CalibError> {
+    validate(robot, data, settings)?;
+    // One dataset, so that the layout has an offset for every session of either.
+    let mut all = data.clone();
+    if let Some(v) = validation {
+        validate(robot, v, settings)?;
+        all.extend(v.clone());
+    }
+    let train_all = all.subset(&(0..data.points.len()).collect::<Vec<_>>());
+    let links = links_of(robot);
+    let layout = Layout::new(settings.model, &links, all.sessions.len());
+    let mut fixed = settings.fixed.clone();
+    if !settings.cable_gain {
+        fixed.push(Group::Gain);
+    }
+    let setup = Setup {
+        settings,
+        layout: &layout,
+        links: &links,
+        limits: robot
+            .joints
+            .iter()
+            .map(|j| (j.min_deg.to_radians(), j.max_deg.to_radians()))
+            .collect(),
+        x_nom: initial_vector(
+            robot,
+            &layout,
+            &links,
+            &train_all.points,
+            settings.anchor_xyz,
+        )?,
+        fixed,
+        structural: std::cell::RefCell::new(Vec::new()),
+    };
+    let groups: Vec<usize> = train_all.points.iter().map(|p| p.group).collect();
+    let fold_list = folds(
+        settings.split,
+        &groups,
+        settings.train_fraction,
+        settings.seed,
+        settings.repeats,
+    )?;
+    let mut results = Vec::with_capacity(fold_list.len());
+    for (r, fold) in fold_list.iter().enumerate() {
+        results.push(run_fold(&setup, &train_all, fold, r)?);
+    }
+    if validation.is_some() {
+        let held = all.subset(&(data.points.len()..all.points.len()).collect::<Vec<_>>());
+        validate_runs(&setup, &train_all, &held, &mut results[0]);
+    }
+    let (structural, free) = setup.structural(results[0].candidate.terms);
+    Ok(Calibration {
+        layout: layout.clone(),
+        nominal: setup.x_nom.clone(),
+        structural,
+        free,
+        folds: results,
+        points: data.points.len(),
+        anchor_xyz: settings.anchor_xyz,
+        validation_points: validation.map_or(0, |v| v.points.len()),
+        sessions: all.sessions.clone(),
+    })
+}
+
+/// The candidates left to choose from by the settings (one when nothing is left).
+fn candidates(setup: &Setup<'_>) -> Vec<Candidate> {
+    let s = setup.settings;
+    let terms: Vec<Terms> = match s.terms {
+        Some(t) => vec![t],
+        None if setup.layout.compliance().is_empty() => vec![Terms::default()],
+        None => vec![
+            Terms::default(),
+            Terms {
+                compliance: true,
+                harmonic: false,
+            },
+        ],
+    };
+    let priors = match s.prior {
+        PriorChoice::Given(p) => vec![p],
+        PriorChoice::Auto => model_selection::prior_grid(),
+    };
+    model_selection::grid(&terms, &priors)
+}
+
+/// The model of one fold: chosen by inner cross-validation when there is a choice.
+fn choose_model(
+    setup: &Setup<'_>,
+    train: &Dataset,
+    setup_cols: &[usize],
+) -> (Candidate, Option<Selection>) {
+    let cands = candidates(setup);
+    if cands.len() == 1 {
+        return (cands[0], None);
+    }
+    let free_of = |t: Terms| setup.structural(t).1;
+    let (base, _) = setup.structural(Terms::default());
+    let ctx = Context {
+        spec: setup.spec(),
+        x_nom: &setup.x_nom,
+        setup: setup_cols,
+        free_of: &free_of,
+        pinned: &base.pinned,
+        lm: setup.settings.method.lm,
+        seed: setup.settings.seed,
+    };
+    match model_selection::select(&ctx, train, &cands) {
+        Some(sel) => (sel.chosen(), Some(sel)),
+        // Too few points to cross-validate: the simplest candidate of the middle prior.
+        None => (cands[cands.len() / 2], None),
+    }
+}
+
+/// One fold: "before", the model selection, every method.
+fn run_fold(
+    setup: &Setup<'_>,
+    data: &Dataset,
+    fold: &super::split::Fold,
+    r: usize,
+) -> Result<FoldResult, CalibError> {
+    let settings = setup.settings;
+    let train = data.subset(&fold.train);
+    let test = data.subset(&fold.test);
+    let spec = setup.spec();
+    let train_model = spec.build(&train.points);
+    let test_model = spec.build(&test.points);
+    let seen = sessions_seen(&train.points, setup.layout.sessions);
+    let setup_cols = setup.setup_cols();
+    let (_, base_free) = setup.structural(Terms::default());
+    if train.points.len() < base_free.len() {
+        return Err(CalibError::TooFewPoints {
+            points: train.points.len(),
+            params: base_free.len(),
+        });
+    }
+    let before_x = before_fit(&train_model, &setup.x_nom, &setup_cols, &settings.method.lm);
+    let (candidate, selection) = choose_model(setup, &train, &setup_cols);
+    let (_, free) = setup.structural(candidate.terms);
+    // What these training points can carry of the structurally free set.
+    let fold_free = data_identifiable(&train_model, &before_x, &free);
+    let names: Vec<String> = fold_free
+        .iter()
+        .map(|&j| setup.layout.params[j].name.clone())
+        .collect();
+    let data_analysis = identify::analyse(
+        &identify::normalised_jacobian(&train_model, &before_x, &fold_free),
+        &names,
+    );
+    let (btr, btr_r) = metrics_of(&train_model, &before_x);
+    let bte_r = held_out_residuals(&test_model, &before_x, &seen);
+    let mut method_settings = settings.method;
+    method_settings.prior = candidate.prior;
+    let ctx = FoldModels {
+        train: &train_model,
+        test: &test_model,
+        seen: &seen,
+        candidate,
+    };
+    let runs = settings
+        .methods
+        .iter()
+        .map(|&m| {
+            let seed = settings.seed.wrapping_add(r as u64);
+            run_one(
+                setup,
+                &ctx,
+                &before_x,
+                &fold_free,
+                m,
+                &method_settings,
+                seed,
+            )
+        })
+        .collect();
+    Ok(FoldResult {
+        seed: fold.seed,
+        train: fold.train.clone(),
+        test: fold.test.clone(),
+        free: fold_free,
+        data: data_analysis,
+        before_x,
+        before: SplitMetrics {
+            train: btr.unwrap_or_default(),
+            test: Metrics::of(&bte_r),
+        },
+        before_train_residuals: btr_r,
+        before_test_residuals: bte_r,
+        selection,
+        candidate,
+        runs,
+    })
+}
+
+/// The models of one fold's training and test points.
+struct FoldModels<'a> {
+    train: &'a CableModel<'a>,
+    test: &'a CableModel<'a>,
+    seen: &'a [bool],
+    candidate: Candidate,
+}
+
+/// One method on one fold, with re-selection of the free set at its estimate.
+fn run_one(
+    setup: &Setup<'_>,
+    fold: &FoldModels<'_>,
+    before_x: &[f64],
+    fold_free: &[usize],
+    method: Method,
+    ms: &MethodSettings,
+    seed: u64,
+) -> MethodRun {
+    let start = Instant::now();
+    let (fit, free) = fit_refined(setup, fold, before_x, fold_free, method, ms, seed);
+    let seconds = start.elapsed().as_secs_f64();
+    assess(setup, fold, method, fit, free, seconds, seed)
+}
+
+/// Runs `method` from `before_x` over `fold_free`, then, for the kinematic methods, up to
+/// [`REFINEMENTS`] more times over the free set re-selected at the estimate: directions
+/// that vanish at the nominal geometry (intersecting or parallel axes) can become
+/// identifiable away from it. Returns the fit and its final free set.
+fn fit_refined(
+    setup: &Setup<'_>,
+    fold: &FoldModels<'_>,
+    before_x: &[f64],
+    fold_free: &[usize],
+    method: Method,
+    ms: &MethodSettings,
+    seed: u64,
+) -> (Fit, Vec<usize>) {
+    let train_model = fold.train;
+    let mut fit = run_method(
+        method,
+        train_model,
+        &setup.x_nom,
+        before_x,
+        fold_free,
+        ms,
+        seed,
+    );
+    let mut fit_free = fold_free.to_vec();
+    let rounds = if method.is_kinematic() {
+        REFINEMENTS
+    } else {
+        0
+    };
+    let fixed = setup.fixed_for(fold.candidate.terms);
+    for _ in 0..rounds {
+        let (_, again) = identify::structural(
+            setup.layout,
+            &fit.x,
+            &setup.limits,
+            &fixed,
+            &fit_free,
+            setup.settings.seed,
+        );
+        let again = refined(train_model, &fit.x, &fit_free, &again);
+        if again.len() <= fit_free.len() || train_model.len() < again.len() {
+            break;
+        }
+        let next = run_method(method, train_model, &setup.x_nom, &fit.x, &again, ms, seed);
+        fit.history.extend_from_slice(&next.history[1..]);
+        fit.iterations += next.iterations;
+        fit.x = next.x;
+        fit.prior = next.prior;
+        fit_free = again;
+    }
+    (fit, fit_free)
+}
+
+/// The figures of one fitted method on its fold: residuals, metrics, covariance and the
+/// predicted accuracy at new poses.
+fn assess(
+    setup: &Setup<'_>,
+    fold: &FoldModels<'_>,
+    method: Method,
+    fit: Fit,
+    free: Vec<usize>,
+    seconds: f64,
+    seed: u64,
+) -> MethodRun {
+    let train_model = fold.train;
+    let tr_r = residuals_with(train_model, &fit, &vec![true; setup.layout.sessions]);
+    let te_r = residuals_with(fold.test, &fit, fold.seen);
+    let uncertainty = method
+        .is_kinematic()
+        .then(|| uncertainty::covariance(train_model, &fit.x, &free, fit.prior.as_ref()))
+        .flatten();
+    let prediction = uncertainty
+        .as_ref()
+        .map(|u| uncertainty::predict(setup.layout, &fit.x, u, &setup.limits, seed));
+    let test_length_sigma_mm = uncertainty
+        .as_ref()
+        .filter(|_| !fold.test.is_empty())
+        .map(|u| uncertainty::length_sigma(fold.test, &fit.x, u));
+    MethodRun {
+        method,
+        seconds,
+        iterations: fit.iterations,
+        iterations_to_converge: fit.iterations_to_converge(),
+        after: SplitMetrics {
+            train: Metrics::of(&tr_r).unwrap_or_default(),
+            test: Metrics::of(&te_r),
+        },
+        x: fit.x,
+        history: fit.history,
+        test_residuals: te_r,
+        train_residuals: tr_r,
+        free,
+        correction: fit.correction,
+        uncertainty,
+        prediction,
+        test_length_sigma_mm,
+        validation: None,
+    }
+}
+
+/// Evaluates every kinematic method of `fold` on the separate recording `held`.
+fn validate_runs(setup: &Setup<'_>, train: &Dataset, held: &Dataset, fold: &mut FoldResult) {
+    let spec = setup.spec();
+    let model = spec.build(&held.points);
+    let trained = sessions_seen(&train.subset(&fold.train).points, setup.layout.sessions);
+    let anchor: Vec<usize> = (0..3).map(|k| setup.layout.anchor_index() + k).collect();
+    let lm = setup.settings.method.lm;
+    let before = validation::evaluate(&model, &fold.before_x, &anchor, &trained, &lm);
+    for run in fold.runs.iter_mut().filter(|r| r.method.is_kinematic()) {
+        let after = validation::evaluate(&model, &run.x, &anchor, &trained, &lm);
+        run.validation = Some(Validation {
+            points: held.points.len(),
+            before: before.clone(),
+            after,
+        });
+    }
+}

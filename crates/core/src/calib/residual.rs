@@ -1,0 +1,529 @@
+//! The cable-length measurement model and its analytic Jacobian.
+//!
+//! For point i in session s: `r_i = (1 + g) |T(q_i + Δq_i) * tool + a_i - P0| + c_s - L_i`,
+//! where g is the sensor's gain error (held at zero unless freed), `Δq_i` the joint errors
+//! of [`cablecal_model::joint_error`] (zero unless their parameters are freed), and `a_i` is zero
+//! except in the xyz-anchored variant, where it is the controller's flange position minus
+//! the nominal model's (so the model becomes "controller FK + correction").
+//!
+//! A joint error enters only through its joint's angle, so its Jacobian column is the θ
+//! column of that joint times the error's regressor (lever arm, sin q or cos q).
+
+use super::params::Layout;
+use cablecal_model::joint_error::gravity_lever;
+use cablecal_model::kinematics::{
+    JointTrig, LINK_PARAMS, Link, LinkTrig, MAX_LINKS, flange_pose, flange_pose_trig,
+    tool_point_with_derivatives_trig,
+};
+use cablecal_model::point::Point;
+use nalgebra::{DMatrix, Vector3};
+
+/// Residuals of a dataset under a parameter layout.
+#[derive(Debug, Clone)]
+pub struct CableModel<'a> {
+    pub layout: &'a Layout,
+    pub points: &'a [Point],
+    /// Per-point additive position correction (xyz-anchored variant), or empty.
+    anchoring: Vec<Vector3<f64>>,
+    /// Cosine and sine of every joint angle, `joints` per point.
+    trig: Vec<JointTrig>,
+    joints: usize,
+    /// Gravity lever arm (m) of every compliant joint, `layout.compliance().len()` per point.
+    levers: Vec<f64>,
+}
+
+/// Link trigonometry, anchor, tool and gain of one parameter vector.
+struct Evaluator {
+    links: [LinkTrig; MAX_LINKS],
+    n_links: usize,
+    anchor: Vector3<f64>,
+    tool: Vector3<f64>,
+    gain: f64,
+    /// The joint errors' parameters, when any is non-zero: compliance per compliant joint,
+    /// then (sine, cosine) per joint.
+    joint_errors: Option<(Vec<f64>, Vec<[f64; 2]>)>,
+}
+
+fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
+    let joints = points.first().map_or(0, |p| p.q.len());
+    let trig = points
+        .iter()
+        .flat_map(|p| p.q.iter().map(|v| (v.cos(), v.sin())))
+        .collect();
+    (trig, joints)
+}
+
+fn levers_of(layout: &Layout, points: &[Point]) -> Vec<f64> {
+    let nominal = layout.nominal_links();
+    points
+        .iter()
+        .flat_map(|p| {
+            layout
+                .compliance()
+                .iter()
+                .map(|&(j, _)| gravity_lever(nominal, &p.q, j))
+        })
+        .collect()
+}
+
+impl<'a> CableModel<'a> {
+    pub fn new(layout: &'a Layout, points: &'a [Point]) -> Self {
+        let (trig, joints) = joint_trig_of(points);
+        CableModel {
+            layout,
+            points,
+            anchoring: Vec::new(),
+            trig,
+            joints,
+            levers: levers_of(layout, points),
+        }
+    }
+
+    /// The xyz-anchored variant: positions are the recorded x, y, z plus the change of the
+    /// flange position between `nominal` and the current parameters. Points without x, y, z
+    /// are refused by the caller before this is built.
+    pub fn anchored(layout: &'a Layout, points: &'a [Point], nominal: &[Link]) -> Self {
+        let anchoring = points
+            .iter()
+            .map(|p| {
+                let xyz = p.xyz.unwrap_or([0.0; 3]);
+                Vector3::new(xyz[0], xyz[1], xyz[2]) - flange_pose(nominal, &p.q).origin
+            })
+            .collect();
+        let (trig, joints) = joint_trig_of(points);
+        CableModel {
+            layout,
+            points,
+            anchoring,
+            trig,
+            joints,
+            levers: levers_of(layout, points),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    fn correction(&self, i: usize) -> Vector3<f64> {
+        self.anchoring
+            .get(i)
+            .copied()
+            .unwrap_or_else(Vector3::zeros)
+    }
+
+    fn point_trig(&self, i: usize) -> &[JointTrig] {
+        &self.trig[i * self.joints..(i + 1) * self.joints]
+    }
+
+    fn point_levers(&self, i: usize) -> &[f64] {
+        let n = self.layout.compliance().len();
+        &self.levers[i * n..(i + 1) * n]
+    }
+
+    /// Trigonometry of the link angles of point `i`: the recorded joints plus the joint
+    /// errors of `errors`, if any.
+    fn link_angle_trig(
+        &self,
+        errors: &Option<(Vec<f64>, Vec<[f64; 2]>)>,
+        i: usize,
+    ) -> [JointTrig; MAX_LINKS] {
+        let mut out = [(1.0, 0.0); MAX_LINKS];
+        let recorded = self.point_trig(i);
+        let n = recorded.len().min(MAX_LINKS);
+        out[..n].copy_from_slice(&recorded[..n]);
+        let Some((compliance, harmonic)) = errors else {
+            return out;
+        };
+        let mut dq = [0.0; MAX_LINKS];
+        for ((&(j, _), c), lever) in self
+            .layout
+            .compliance()
+            .iter()
+            .zip(compliance)
+            .zip(self.point_levers(i))
+        {
+            dq[j] += c * lever;
+        }
+        for (k, (h, &(cq, sq))) in harmonic.iter().zip(recorded).enumerate().take(n) {
+            dq[k] += h[0] * sq + h[1] * cq;
+        }
+        for k in 0..n {
+            let (s, c) = (self.points[i].q[k] + dq[k]).sin_cos();
+            out[k] = (c, s);
+        }
+        out
+    }
+
+    fn link_trig(&self, x: &[f64]) -> ([LinkTrig; MAX_LINKS], usize) {
+        let layout = self.layout;
+        let n = layout.links.min(MAX_LINKS);
+        let mut out = [LinkTrig::default(); MAX_LINKS];
+        for (l, t) in out.iter_mut().enumerate().take(n) {
+            let v = |k| x[layout.link_param(l, k)];
+            *t = LinkTrig::of(&Link {
+                alpha: v(0),
+                a: v(1),
+                d: v(2),
+                theta: v(3),
+                beta: v(4),
+            });
+        }
+        (out, n)
+    }
+
+    /// The per-parameter-vector quantities every residual needs.
+    fn evaluator(&self, x: &[f64]) -> Evaluator {
+        let (links, n_links) = self.link_trig(x);
+        Evaluator {
+            links,
+            n_links,
+            anchor: self.layout.anchor(x),
+            tool: self.layout.tool(x),
+            gain: 1.0 + x[self.layout.gain_index()],
+            joint_errors: self.joint_error_params(x),
+        }
+    }
+
+    fn joint_error_params(&self, x: &[f64]) -> Option<(Vec<f64>, Vec<[f64; 2]>)> {
+        let layout = self.layout;
+        if !layout.has_joint_errors(x) {
+            return None;
+        }
+        let e = layout.joint_errors(x);
+        Some((e.compliance.iter().map(|c| c.1).collect(), e.harmonic))
+    }
+
+    /// Cable vector (attachment minus anchor) of point `i`, with an extra position offset.
+    fn cable(&self, e: &Evaluator, i: usize, extra: Vector3<f64>) -> Vector3<f64> {
+        let trig = self.link_angle_trig(&e.joint_errors, i);
+        flange_pose_trig(&e.links[..e.n_links], &trig[..e.n_links]).transform(&e.tool)
+            + self.correction(i)
+            + extra
+            - e.anchor
+    }
+
+    /// Residual of point `i` given its cable vector.
+    fn residual_of_cable(&self, x: &[f64], e: &Evaluator, i: usize, cable: &Vector3<f64>) -> f64 {
+        let p = &self.points[i];
+        e.gain * cable.norm() + x[self.layout.offset_index(p.session)] - p.length
+    }
+
+    /// Residuals (model minus measurement, mm) into `out`.
+    pub fn residuals(&self, x: &[f64], out: &mut [f64]) {
+        let e = self.evaluator(x);
+        for (i, r) in out.iter_mut().enumerate().take(self.len()) {
+            *r = self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()));
+        }
+    }
+
+    /// Residual of point `i` (mm).
+    pub fn residual_at(&self, x: &[f64], i: usize) -> f64 {
+        let mut out = [0.0];
+        self.residuals_of(x, &[i], &mut out);
+        out[0]
+    }
+
+    /// Residuals of the points `idx` (mm) into `out`.
+    pub fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
+        let e = self.evaluator(x);
+        for (&i, r) in idx.iter().zip(out.iter_mut()) {
+            *r = self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()));
+        }
+    }
+
+    /// Residuals (mm) when a position correction `extra(q)` is added to every flange point
+    /// (the RBF method's learned error model).
+    pub fn residuals_with(
+        &self,
+        x: &[f64],
+        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
+        out: &mut [f64],
+    ) {
+        let (_, res) = self.directions_with(x, extra);
+        out.copy_from_slice(&res);
+    }
+
+    /// Unit vector from the anchor to each point's cable attachment, times the gain (how a
+    /// position error changes the cable length), and the residuals, at `x` with `extra`.
+    pub fn directions_with(
+        &self,
+        x: &[f64],
+        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
+    ) -> (Vec<Vector3<f64>>, Vec<f64>) {
+        let e = self.evaluator(x);
+        let mut dirs = Vec::with_capacity(self.len());
+        let mut res = Vec::with_capacity(self.len());
+        for (i, p) in self.points.iter().enumerate() {
+            let cable = self.cable(&e, i, extra(&p.q));
+            let dist = cable.norm();
+            dirs.push(if dist > 0.0 {
+                cable * (e.gain / dist)
+            } else {
+                Vector3::zeros()
+            });
+            res.push(self.residual_of_cable(x, &e, i, &cable));
+        }
+        (dirs, res)
+    }
+
+    /// Residual vector as a new allocation.
+    pub fn residual_vec(&self, x: &[f64]) -> Vec<f64> {
+        let mut r = vec![0.0; self.len()];
+        self.residuals(x, &mut r);
+        r
+    }
+
+    /// Mean squared residual (the paper's objective, equation 5), mm².
+    pub fn cost(&self, x: &[f64]) -> f64 {
+        if self.points.is_empty() {
+            return 0.0;
+        }
+        let e = self.evaluator(x);
+        let sum: f64 = (0..self.len())
+            .map(|i| {
+                self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()))
+                    .powi(2)
+            })
+            .sum();
+        sum / self.points.len() as f64
+    }
+
+    /// Residuals and the Jacobian with respect to the parameters `cols` (full-vector
+    /// indices), each column multiplied by `scale[k]`. `jac` is resized to N x cols.len().
+    pub fn jacobian(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+        jac: &mut DMatrix<f64>,
+    ) {
+        let n = self.len();
+        if jac.nrows() != n || jac.ncols() != cols.len() {
+            *jac = DMatrix::zeros(n, cols.len());
+        }
+        let mut row = vec![0.0; self.layout.len()];
+        let (links, n_links) = self.link_trig(x);
+        let errors = self.joint_error_params(x);
+        for i in 0..n {
+            residuals[i] = self.gradient_with(&links[..n_links], &errors, x, i, &mut row);
+            for (k, &c) in cols.iter().enumerate() {
+                jac[(i, k)] = row[c] * scale[k];
+            }
+        }
+    }
+
+    /// Residual of point `i` and its gradient with respect to every parameter.
+    pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+        let (links, n_links) = self.link_trig(x);
+        self.gradient_with(&links[..n_links], &self.joint_error_params(x), x, i, grad)
+    }
+
+    fn gradient_with(
+        &self,
+        links: &[LinkTrig],
+        errors: &Option<(Vec<f64>, Vec<[f64; 2]>)>,
+        x: &[f64],
+        i: usize,
+        grad: &mut [f64],
+    ) -> f64 {
+        let layout = self.layout;
+        let n_links = links.len();
+        let p = &self.points[i];
+        let tool = layout.tool(x);
+        let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
+        let trig = self.link_angle_trig(errors, i);
+        let (pos, pose) =
+            tool_point_with_derivatives_trig(links, &trig[..n_links], &tool, &mut d_point);
+        let diff = pos + self.correction(i) - layout.anchor(x);
+        let dist = diff.norm();
+        let gain = 1.0 + x[layout.gain_index()];
+        let u = if dist > 0.0 {
+            diff * (gain / dist)
+        } else {
+            Vector3::zeros()
+        };
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        for l in 0..n_links {
+            for k in 0..LINK_PARAMS {
+                grad[layout.link_param(l, k)] = u.dot(&d_point[LINK_PARAMS * l + k]);
+            }
+        }
+        let a0 = layout.anchor_index();
+        let t0 = layout.tool_index();
+        let ut = pose.rotation.transpose() * u;
+        for k in 0..3 {
+            grad[a0 + k] = -u[k];
+            grad[t0 + k] = ut[k];
+        }
+        let oi = layout.offset_index(p.session);
+        grad[oi] = 1.0;
+        grad[layout.gain_index()] = dist;
+        self.joint_error_gradient(i, grad);
+        gain * dist + x[oi] - p.length
+    }
+
+    /// The cable attachment point of point `i` (base frame, mm) and its derivative with
+    /// respect to the parameters `cols`, each column times `scale[k]` (3 x cols.len()).
+    /// The anchor, the offsets and the gain do not move the point: their columns are zero.
+    pub fn position_jacobian(
+        &self,
+        x: &[f64],
+        i: usize,
+        cols: &[usize],
+        scale: &[f64],
+    ) -> (Vector3<f64>, DMatrix<f64>) {
+        let layout = self.layout;
+        let (links, n_links) = self.link_trig(x);
+        let trig = self.link_angle_trig(&self.joint_error_params(x), i);
+        let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
+        let (pos, pose) = tool_point_with_derivatives_trig(
+            &links[..n_links],
+            &trig[..n_links],
+            &layout.tool(x),
+            &mut d_point,
+        );
+        let mut out = DMatrix::zeros(3, cols.len());
+        for axis in 0..3 {
+            let mut grad = vec![0.0; layout.len()];
+            for l in 0..n_links {
+                for k in 0..LINK_PARAMS {
+                    grad[layout.link_param(l, k)] = d_point[LINK_PARAMS * l + k][axis];
+                }
+            }
+            for k in 0..3 {
+                grad[layout.tool_index() + k] = pose.rotation[(axis, k)];
+            }
+            self.joint_error_gradient(i, &mut grad);
+            for (c, (&j, &s)) in cols.iter().zip(scale).enumerate() {
+                out[(axis, c)] = grad[j] * s;
+            }
+        }
+        (pos + self.correction(i), out)
+    }
+
+    /// The joint-error columns from the θ columns already in `grad`.
+    fn joint_error_gradient(&self, i: usize, grad: &mut [f64]) {
+        let layout = self.layout;
+        for (&(j, c), lever) in layout.compliance().iter().zip(self.point_levers(i)) {
+            grad[c] = grad[layout.link_param(j, 3)] * lever;
+        }
+        for (k, &(cq, sq)) in self.point_trig(i).iter().enumerate().take(layout.links) {
+            let d_theta = grad[layout.link_param(k, 3)];
+            grad[layout.harmonic_index(k, 0)] = d_theta * sq;
+            grad[layout.harmonic_index(k, 1)] = d_theta * cq;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::params::ModelKind;
+    use cablecal_model::kinematics::links_of;
+    use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
+
+    fn points() -> Vec<Point> {
+        (0..12)
+            .map(|i| {
+                let t = i as f64;
+                Point {
+                    q: (0..6).map(|j| (0.3 * t + 0.7 * j as f64).sin()).collect(),
+                    length: 500.0 + t,
+                    session: i % 2,
+                    xyz: None,
+                    group: 0,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn position_jacobian_matches_finite_differences() {
+        let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+        let layout = Layout::new(ModelKind::Dh, &links_of(&robot), 2);
+        let mut x = layout.vector_from(&robot, Vector3::new(240.0, -450.0, 20.0), &[3.0, -2.0]);
+        for (j, v) in x.iter_mut().enumerate() {
+            *v += 1e-3 * ((j as f64) * 1.3).cos();
+        }
+        let pts = points();
+        let m = CableModel::new(&layout, &pts);
+        let cols: Vec<usize> = (0..layout.len()).collect();
+        let scale = vec![1.0; cols.len()];
+        for i in [0, 5] {
+            let (p, jac) = m.position_jacobian(&x, i, &cols, &scale);
+            for &c in &cols {
+                let h = 1e-6;
+                let mut xp = x.clone();
+                let mut xm = x.clone();
+                xp[c] += h;
+                xm[c] -= h;
+                let fd = (m.position_jacobian(&xp, i, &[], &[]).0
+                    - m.position_jacobian(&xm, i, &[], &[]).0)
+                    / (2.0 * h);
+                let err = (fd - jac.column(c)).norm();
+                assert!(
+                    err < 1e-4 * (1.0 + fd.norm()),
+                    "{}: {fd} {}",
+                    layout.params[c].name,
+                    jac.column(c)
+                );
+            }
+            // The cable length is the distance of that point from the anchor.
+            let r = m.residual_at(&x, i);
+            let offset = x[layout.offset_index(pts[i].session)];
+            let gain = 1.0 + x[layout.gain_index()];
+            let len = gain * (p - layout.anchor(&x)).norm() + offset - pts[i].length;
+            assert!((r - len).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn analytic_jacobian_matches_finite_differences_for_every_parameter() {
+        let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+        for model in [ModelKind::Dh, ModelKind::Hayati] {
+            let layout = Layout::new(model, &links_of(&robot), 2);
+            let mut x = layout.vector_from(&robot, Vector3::new(240.0, -450.0, 20.0), &[3.0, -2.0]);
+            // Move away from the symmetric nominal point so no derivative vanishes by accident.
+            for (j, v) in x.iter_mut().enumerate() {
+                *v += 1e-3 * ((j as f64) * 1.7).sin();
+            }
+            let x = x;
+            let pts = points();
+            let m = CableModel::new(&layout, &pts);
+            let cols: Vec<usize> = (0..layout.len()).collect();
+            let scale = vec![1.0; cols.len()];
+            let mut r = vec![0.0; pts.len()];
+            let mut jac = DMatrix::zeros(0, 0);
+            m.jacobian(&x, &cols, &scale, &mut r, &mut jac);
+            for c in cols {
+                let h = if layout.params[c].is_angle {
+                    1e-7
+                } else {
+                    1e-5
+                };
+                let mut xp = x.clone();
+                let mut xm = x.clone();
+                xp[c] += h;
+                xm[c] -= h;
+                let rp = m.residual_vec(&xp);
+                let rm = m.residual_vec(&xm);
+                for i in 0..pts.len() {
+                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    let tol = 1e-5 * (1.0 + fd.abs());
+                    assert!(
+                        (fd - jac[(i, c)]).abs() < tol,
+                        "{model:?} {}: point {i}: fd {fd} analytic {}",
+                        layout.params[c].name,
+                        jac[(i, c)]
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,428 @@
+//! Levenberg–Marquardt with the analytic Jacobian, solved through the SVD of the scaled
+//! Jacobian: the damping can be retried without refactorising, and directions whose
+//! singular value vanishes (relative to `truncation`) are never stepped along.
+//!
+//! An optional Gaussian prior adds rows `w_j (x_j - centre_j) / scale_j` to the residuals,
+//! which makes the fit the maximum a posteriori estimate for a prior standard deviation of
+//! `noise / w_j` solver units per parameter.
+
+use super::{Fit, apply};
+use crate::calib::residual::CableModel;
+use nalgebra::{DMatrix, DVector};
+
+/// Settings of the LM solver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LmOptions {
+    pub max_iterations: usize,
+    /// Stop when an accepted step lowers the cost by less than this fraction.
+    pub cost_tolerance: f64,
+    /// Stop when the step is smaller than this (solver units).
+    pub step_tolerance: f64,
+    /// Directions whose singular value is below this fraction of the largest are held.
+    pub truncation: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            max_iterations: 5000,
+            cost_tolerance: 1e-12,
+            step_tolerance: 1e-10,
+            truncation: 1e-12,
+        }
+    }
+}
+
+/// A Gaussian prior on the free parameters: centre (full vector) and per-column weights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prior {
+    pub centre: Vec<f64>,
+    pub weight: Vec<f64>,
+}
+
+/// A nonlinear least-squares problem as LM sees it: residual rows, and their Jacobian with
+/// respect to a number of free directions. Points of the problem are full parameter
+/// vectors; a step along the free directions moves one with [`LeastSquares::moved`].
+pub trait LeastSquares {
+    /// Rows of the residual vector (data and any prior rows).
+    fn rows(&self) -> usize;
+    /// Free directions: columns of the Jacobian.
+    fn columns(&self) -> usize;
+    /// Whether there are no data rows to fit (nothing to do).
+    fn is_empty(&self) -> bool;
+    /// The residuals at `x`.
+    fn residuals(&self, x: &[f64], r: &mut [f64]);
+    /// The residuals and the Jacobian (`rows × columns`) at `x`.
+    fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>);
+    /// `x` moved by `step` along the free directions.
+    fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64>;
+    /// The figure the history records at `x` (the data RMSE, without prior rows).
+    fn progress(&self, x: &[f64]) -> f64;
+
+    /// The sum of squared residuals at `x`.
+    fn cost(&self, x: &[f64]) -> f64 {
+        let mut r = vec![0.0; self.rows()];
+        self.residuals(x, &mut r);
+        r.iter().map(|v| v * v).sum()
+    }
+}
+
+/// The cable model over the columns `cols` in solver units `scale`, with an optional prior.
+struct Stacked<'a> {
+    model: &'a CableModel<'a>,
+    cols: &'a [usize],
+    scale: &'a [f64],
+    prior: Option<&'a Prior>,
+}
+
+impl Stacked<'_> {
+    fn prior_rows(&self, x: &[f64], r: &mut [f64]) {
+        if let Some(p) = self.prior {
+            let n = self.model.len();
+            for (k, (&c, &s)) in self.cols.iter().zip(self.scale).enumerate() {
+                r[n + k] = p.weight[k] * (x[c] - p.centre[c]) / s;
+            }
+        }
+    }
+}
+
+impl LeastSquares for Stacked<'_> {
+    fn rows(&self) -> usize {
+        self.model.len() + self.prior.map_or(0, |_| self.cols.len())
+    }
+
+    fn columns(&self) -> usize {
+        self.cols.len()
+    }
+
+    fn is_empty(&self) -> bool {
+        self.model.len() == 0
+    }
+
+    fn residuals(&self, x: &[f64], r: &mut [f64]) {
+        let n = self.model.len();
+        self.model.residuals(x, &mut r[..n]);
+        self.prior_rows(x, r);
+    }
+
+    fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>) {
+        let n = self.model.len();
+        let mut data_jac = DMatrix::zeros(n, self.cols.len());
+        self.model
+            .jacobian(x, self.cols, self.scale, &mut r[..n], &mut data_jac);
+        jac.view_mut((0, 0), (n, self.cols.len()))
+            .copy_from(&data_jac);
+        if let Some(p) = self.prior {
+            for k in 0..self.cols.len() {
+                jac[(n + k, k)] = p.weight[k];
+            }
+        }
+        self.prior_rows(x, r);
+    }
+
+    fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
+        apply(x, self.cols, self.scale, step)
+    }
+
+    fn progress(&self, x: &[f64]) -> f64 {
+        self.model.cost(x).sqrt()
+    }
+}
+
+/// Minimises the sum of squared residuals (plus the prior, if any) over the parameters
+/// `cols` in solver units `scale`. The history holds the data RMSE only.
+pub fn levenberg_marquardt(
+    model: &CableModel<'_>,
+    x0: &[f64],
+    cols: &[usize],
+    scale: &[f64],
+    opts: &LmOptions,
+    prior: Option<&Prior>,
+) -> Fit {
+    let problem = Stacked {
+        model,
+        cols,
+        scale,
+        prior,
+    };
+    minimise(&problem, x0, opts)
+}
+
+/// The SVD of the column-scaled Jacobian at the current point, from which the step for any
+/// damping follows without refactorising.
+struct Factored {
+    u_t_r: DVector<f64>,
+    v_t: DMatrix<f64>,
+    s: DVector<f64>,
+    /// Column norms: they make the damping scale-invariant (Marquardt's choice of D).
+    norms: Vec<f64>,
+    smax: f64,
+}
+
+impl Factored {
+    /// `None` when the Jacobian is zero.
+    fn new(jac: &DMatrix<f64>, r: &[f64]) -> Option<Factored> {
+        let norms: Vec<f64> = jac
+            .column_iter()
+            .map(|c| c.norm().max(f64::MIN_POSITIVE))
+            .collect();
+        let mut scaled = jac.clone();
+        for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
+            c /= d;
+        }
+        let svd = scaled.svd(true, true);
+        let (u, v_t, s) = (svd.u?, svd.v_t?, svd.singular_values);
+        let smax = s.max();
+        if smax <= 0.0 {
+            return None;
+        }
+        let u_t_r = u.transpose() * DVector::from_column_slice(r);
+        Some(Factored {
+            u_t_r,
+            v_t,
+            s,
+            norms,
+            smax,
+        })
+    }
+
+    /// The damped step for `lambda` and the decrease of the cost the linear model predicts.
+    fn step(&self, lambda: f64, truncation: f64) -> (DVector<f64>, f64) {
+        let (s, g) = (&self.s, &self.u_t_r);
+        let mut coef = DVector::zeros(s.len());
+        let mut predicted = 0.0;
+        for i in 0..s.len() {
+            if s[i] > truncation * self.smax {
+                coef[i] = -s[i] * g[i] / (s[i] * s[i] + lambda);
+                // Decrease of the linear model: -(2 s g c + s^2 c^2).
+                predicted -= 2.0 * s[i] * g[i] * coef[i] + s[i] * s[i] * coef[i] * coef[i];
+            }
+        }
+        let mut step = self.v_t.transpose() * coef;
+        for (v, &d) in step.iter_mut().zip(&self.norms) {
+            *v /= d;
+        }
+        (step, predicted)
+    }
+}
+
+/// Where the iteration stands.
+struct Iterate {
+    x: Vec<f64>,
+    r: Vec<f64>,
+    jac: DMatrix<f64>,
+    cost: f64,
+    /// Damping; negative until the first factorisation sets it.
+    lambda: f64,
+    nu: f64,
+    history: Vec<f64>,
+}
+
+/// What one outer iteration ended with.
+enum Stepped {
+    /// A step was taken and the iteration goes on.
+    Accepted,
+    /// A step was taken and it was small enough to stop.
+    Converged,
+    /// No damping gives a lower cost.
+    Stuck,
+}
+
+impl Iterate {
+    /// Tries ever more damped steps until one lowers the cost, or none can.
+    fn advance<P: LeastSquares>(&mut self, p: &P, f: &Factored, opts: &LmOptions) -> Stepped {
+        let smax = f.smax;
+        if self.lambda < 0.0 {
+            self.lambda = 1e-3 * smax * smax;
+        }
+        loop {
+            let (step, predicted) = f.step(self.lambda, opts.truncation);
+            let trial = p.moved(&self.x, step.as_slice());
+            let trial_cost = p.cost(&trial);
+            if trial_cost.is_finite() && trial_cost < self.cost {
+                let gain = (self.cost - trial_cost) / self.cost.max(f64::MIN_POSITIVE);
+                let rho = (self.cost - trial_cost) / predicted.max(f64::MIN_POSITIVE);
+                self.x = trial;
+                // Nielsen's update: shrink the damping more after a step the model predicted well.
+                self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                self.lambda = self.lambda.max(1e-15 * smax * smax);
+                self.nu = 2.0;
+                p.evaluate(&self.x, &mut self.r, &mut self.jac);
+                self.cost = self.r.iter().map(|v| v * v).sum();
+                self.history.push(p.progress(&self.x));
+                if gain < opts.cost_tolerance || step.norm() < opts.step_tolerance {
+                    return Stepped::Converged;
+                }
+                return Stepped::Accepted;
+            }
+            self.lambda *= self.nu;
+            self.nu *= 2.0;
+            if self.lambda > 1e12 * smax * smax || step.norm() < opts.step_tolerance {
+                return Stepped::Stuck;
+            }
+        }
+    }
+}
+
+/// Levenberg–Marquardt on any least-squares problem, from `x0`.
+pub fn minimise<P: LeastSquares>(p: &P, x0: &[f64], opts: &LmOptions) -> Fit {
+    let history = vec![p.progress(x0)];
+    let fit = |x: Vec<f64>, iterations: usize, history: Vec<f64>| Fit {
+        x,
+        iterations,
+        history,
+        correction: None,
+        prior: None,
+    };
+    if p.columns() == 0 || p.is_empty() {
+        return fit(x0.to_vec(), 0, history);
+    }
+    let mut it = Iterate {
+        x: x0.to_vec(),
+        r: vec![0.0; p.rows()],
+        jac: DMatrix::zeros(p.rows(), p.columns()),
+        cost: 0.0,
+        lambda: -1.0,
+        nu: 2.0,
+        history,
+    };
+    p.evaluate(&it.x, &mut it.r, &mut it.jac);
+    it.cost = it.r.iter().map(|v| v * v).sum();
+    let mut iterations = 0;
+    while iterations < opts.max_iterations {
+        iterations += 1;
+        let Some(f) = Factored::new(&it.jac, &it.r) else {
+            break;
+        };
+        match it.advance(p, &f, opts) {
+            Stepped::Accepted => {}
+            Stepped::Converged | Stepped::Stuck => break,
+        }
+    }
+    fit(it.x, iterations, it.history)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `r = A x - b` over all coordinates of `x`.
+    struct Linear {
+        a: DMatrix<f64>,
+        b: DVector<f64>,
+    }
+
+    impl LeastSquares for Linear {
+        fn rows(&self) -> usize {
+            self.a.nrows()
+        }
+        fn columns(&self) -> usize {
+            self.a.ncols()
+        }
+        fn is_empty(&self) -> bool {
+            self.a.nrows() == 0
+        }
+        fn residuals(&self, x: &[f64], r: &mut [f64]) {
+            let v = &self.a * DVector::from_column_slice(x) - &self.b;
+            r.copy_from_slice(v.as_slice());
+        }
+        fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>) {
+            self.residuals(x, r);
+            jac.copy_from(&self.a);
+        }
+        fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
+            x.iter().zip(step).map(|(a, b)| a + b).collect()
+        }
+        fn progress(&self, x: &[f64]) -> f64 {
+            (self.cost(x) / self.rows() as f64).sqrt()
+        }
+    }
+
+    /// Rosenbrock's function as least squares: `r = (10 (y - x²), 1 - x)`.
+    struct Rosenbrock;
+
+    impl LeastSquares for Rosenbrock {
+        fn rows(&self) -> usize {
+            2
+        }
+        fn columns(&self) -> usize {
+            2
+        }
+        fn is_empty(&self) -> bool {
+            false
+        }
+        fn residuals(&self, x: &[f64], r: &mut [f64]) {
+            r[0] = 10.0 * (x[1] - x[0] * x[0]);
+            r[1] = 1.0 - x[0];
+        }
+        fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>) {
+            self.residuals(x, r);
+            jac[(0, 0)] = -20.0 * x[0];
+            jac[(0, 1)] = 10.0;
+            jac[(1, 0)] = -1.0;
+            jac[(1, 1)] = 0.0;
+        }
+        fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
+            vec![x[0] + step[0], x[1] + step[1]]
+        }
+        fn progress(&self, x: &[f64]) -> f64 {
+            self.cost(x).sqrt()
+        }
+    }
+
+    #[test]
+    fn a_linear_problem_is_solved_to_its_least_squares_solution() {
+        let a = DMatrix::from_row_slice(
+            5,
+            3,
+            &[
+                1.0, 0.5, -2.0, 0.0, 3.0, 1.0, 2.0, -1.0, 0.5, 1.5, 1.0, 1.0, -0.5, 2.0, 4.0,
+            ],
+        );
+        let b = DVector::from_column_slice(&[1.0, -2.0, 0.5, 3.0, 1.0]);
+        let exact = (a.transpose() * &a)
+            .lu()
+            .solve(&(a.transpose() * &b))
+            .unwrap();
+        let fit = minimise(&Linear { a, b }, &[10.0, -10.0, 5.0], &LmOptions::default());
+        for (x, e) in fit.x.iter().zip(exact.iter()) {
+            assert!((x - e).abs() < 1e-9, "{x} vs {e}");
+        }
+        assert!(
+            fit.history.windows(2).all(|w| w[1] <= w[0]),
+            "monotone: {:?}",
+            fit.history
+        );
+    }
+
+    #[test]
+    fn rosenbrock_is_solved_from_the_classic_start() {
+        let fit = minimise(&Rosenbrock, &[-1.2, 1.0], &LmOptions::default());
+        assert!(
+            (fit.x[0] - 1.0).abs() < 1e-8 && (fit.x[1] - 1.0).abs() < 1e-8,
+            "{:?}",
+            fit.x
+        );
+        assert!(fit.iterations < 100, "{} iterations", fit.iterations);
+    }
+
+    #[test]
+    fn no_free_direction_returns_the_start_unchanged() {
+        let a = DMatrix::zeros(3, 0);
+        let b = DVector::from_column_slice(&[1.0, 2.0, 3.0]);
+        let fit = minimise(&Linear { a, b }, &[], &LmOptions::default());
+        assert_eq!(fit.iterations, 0);
+        assert_eq!(fit.history.len(), 1);
+    }
+
+    #[test]
+    fn a_rank_deficient_problem_holds_the_direction_it_cannot_see() {
+        // Columns 0 and 1 are identical: only their sum is determined; the minimum-norm
+        // step keeps their difference where it started.
+        let a = DMatrix::from_row_slice(3, 2, &[1.0, 1.0, 2.0, 2.0, -1.0, -1.0]);
+        let b = DVector::from_column_slice(&[2.0, 4.0, -2.0]);
+        let fit = minimise(&Linear { a, b }, &[0.5, -0.5], &LmOptions::default());
+        assert!((fit.x[0] + fit.x[1] - 2.0).abs() < 1e-9, "{:?}", fit.x);
+        assert!((fit.x[0] - fit.x[1] - 1.0).abs() < 1e-9, "{:?}", fit.x);
+    }
+}

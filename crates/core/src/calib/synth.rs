@@ -1,0 +1,128 @@
+//! Synthetic measurements from a "true" robot: wide random poses within the joint limits,
+//! exact cable lengths from the true kinematics, anchor, tool and offsets, plus optional
+//! Gaussian noise on the lengths and on the recorded joint angles.
+
+use super::cluster::wrist_groups;
+use cablecal_model::kinematics::flange_pose;
+use cablecal_model::kinematics::links_of;
+use cablecal_model::point::{Dataset, Point};
+use cablecal_model::rng::Rng;
+use cablecal_model::robot::RobotFile;
+use nalgebra::Vector3;
+
+/// What to synthesise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSpec {
+    pub points: usize,
+    pub anchor: [f64; 3],
+    pub tool: [f64; 3],
+    /// Cable offset of each session; points are spread evenly over them.
+    pub offsets: Vec<f64>,
+    /// Standard deviation of the cable-length noise, mm.
+    pub length_noise_mm: f64,
+    /// Standard deviation of the noise on the recorded joint angles, degrees.
+    pub joint_noise_deg: f64,
+    /// Fraction of each joint's range that poses are drawn from (centred).
+    pub range_fraction: f64,
+    pub seed: u64,
+}
+
+impl Default for SynthSpec {
+    fn default() -> Self {
+        SynthSpec {
+            points: 200,
+            anchor: [250.0, -450.0, 10.0],
+            tool: [0.0, 0.0, 0.0],
+            offsets: vec![0.0],
+            length_noise_mm: 0.0,
+            joint_noise_deg: 0.0,
+            range_fraction: 0.8,
+            seed: 7,
+        }
+    }
+}
+
+/// Measurements of `truth` as specified. The `xyz` of each point is the flange position
+/// that `controller` (the model the controller believes) computes at the true angles.
+pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -> Dataset {
+    let links = links_of(truth);
+    let believed = links_of(controller);
+    let mut rng = Rng::new(spec.seed);
+    let anchor = Vector3::from(spec.anchor);
+    let tool = Vector3::from(spec.tool);
+    let sessions = spec.offsets.len().max(1);
+    let mut data = Dataset {
+        points: Vec::with_capacity(spec.points),
+        sessions: (0..sessions).map(|s| s.to_string()).collect(),
+        groups: Vec::new(),
+    };
+    let mut true_q = Vec::with_capacity(spec.points);
+    for i in 0..spec.points {
+        let q: Vec<f64> = truth
+            .joints
+            .iter()
+            .map(|j| {
+                let lo = j.min_deg.max(-180.0);
+                let hi = j.max_deg.min(180.0);
+                let mid = 0.5 * (lo + hi);
+                let half = 0.5 * (hi - lo) * spec.range_fraction;
+                rng.range(mid - half, mid + half).to_radians()
+            })
+            .collect();
+        let session = i * sessions / spec.points.max(1);
+        let offset = spec.offsets.get(session).copied().unwrap_or(0.0);
+        let length = (flange_pose(&links, &q).transform(&tool) - anchor).norm()
+            + offset
+            + spec.length_noise_mm * rng.normal();
+        let xyz = flange_pose(&believed, &q).origin;
+        let recorded: Vec<f64> = q
+            .iter()
+            .map(|v| v + (spec.joint_noise_deg * rng.normal()).to_radians())
+            .collect();
+        data.points.push(Point {
+            q: recorded,
+            length,
+            session,
+            xyz: Some([xyz.x, xyz.y, xyz.z]),
+            group: 0,
+        });
+        true_q.push(q);
+    }
+    let spans: Vec<f64> = truth
+        .joints
+        .iter()
+        .map(|j| (j.max_deg.min(180.0) - j.min_deg.max(-180.0)).to_radians())
+        .collect();
+    let groups = wrist_groups(&true_q, &spans, spec.seed);
+    for (p, g) in data.points.iter_mut().zip(groups) {
+        p.group = g;
+    }
+    data.groups = (0..=data.points.iter().map(|p| p.group).max().unwrap_or(0))
+        .map(|g| format!("synthetic:g{g}"))
+        .collect();
+    data
+}
+
+/// Writes a dataset as RobotCali CSV (degrees, mm) with a `session` column.
+pub fn to_csv(data: &Dataset) -> String {
+    let joints = data.points.first().map_or(6, |p| p.q.len());
+    let mut out = String::from("x,y,z");
+    for j in 1..=joints {
+        out.push_str(&format!(",q{j}"));
+    }
+    out.push_str(",L,session,group\n");
+    for p in &data.points {
+        let xyz = p.xyz.unwrap_or([0.0; 3]);
+        out.push_str(&format!("{},{},{}", xyz[0], xyz[1], xyz[2]));
+        for q in &p.q {
+            out.push_str(&format!(",{}", q.to_degrees()));
+        }
+        let group = data.groups.get(p.group).map_or("0", String::as_str);
+        let group = group.rsplit(':').next().unwrap_or(group);
+        out.push_str(&format!(
+            ",{},{},{group}\n",
+            p.length, data.sessions[p.session]
+        ));
+    }
+    out
+}

@@ -1,0 +1,113 @@
+//! Measurement points for the calibration, and the one seam through which every input
+//! format (RobotCali CSV today, MCAP logs from the acquisition daemon) delivers them.
+
+mod csv;
+pub mod mcap_log;
+
+pub use csv::parse_csv;
+
+use std::path::Path;
+
+pub use cablecal_model::point::{Dataset, Point, WRIST_RUN_TOLERANCE_DEG};
+
+/// A bad input: names the file, the line and the column where it can.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}{}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default(), column.as_ref().map(|c| format!(" (column {c})")).unwrap_or_default())]
+pub struct InputError {
+    pub file: String,
+    pub line: Option<usize>,
+    pub column: Option<String>,
+    pub message: String,
+}
+
+impl InputError {
+    pub fn file(file: &str, message: impl Into<String>) -> Self {
+        InputError {
+            file: file.to_string(),
+            line: None,
+            column: None,
+            message: message.into(),
+        }
+    }
+}
+
+/// Loads every input and merges them. `limits_deg` are the robot's joint limits (one per
+/// joint). A CSV without a `session` column forms one session per file.
+pub fn load_inputs(paths: &[String], limits_deg: &[(f64, f64)]) -> Result<Dataset, InputError> {
+    load_inputs_with(paths, limits_deg, false).map(|l| l.data)
+}
+
+/// What the inputs gave.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Loaded {
+    pub data: Dataset,
+    /// For the user: e.g. a log that was cut off.
+    pub notes: Vec<String>,
+    /// The cable attachment point guess recorded in the first MCAP log that has one, mm.
+    pub tool_mm: Option<[f64; 3]>,
+}
+
+/// As [`load_inputs`]; MCAP logs give their stored points, or with `rederive` points
+/// re-derived from their raw streams. Also returns notes for the user (a cut-off file).
+pub fn load_inputs_with(
+    paths: &[String],
+    limits_deg: &[(f64, f64)],
+    rederive: bool,
+) -> Result<Loaded, InputError> {
+    let joints = limits_deg.len();
+    let mut all = Dataset::default();
+    let mut notes = Vec::new();
+    let mut tool_mm = None;
+    let mut read: Vec<std::path::PathBuf> = Vec::new();
+    for (k, path) in paths.iter().enumerate() {
+        let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.into());
+        if read.contains(&canonical) {
+            notes.push(format!("{path}: given more than once; read once"));
+            continue;
+        }
+        read.push(canonical);
+        let ext = Path::new(path)
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let data = match ext.as_str() {
+            "csv" => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+                parse_csv(&text, path, limits_deg, &format!("file{}", k + 1))?
+            }
+            "mcap" | "active" => {
+                let mut log = mcap_log::load(path, rederive)?;
+                notes.append(&mut log.notes);
+                tool_mm = tool_mm.or(log.tool_mm);
+                let data = log.data;
+                if let Some(p) = data.points.iter().find(|p| p.q.len() != joints) {
+                    return Err(InputError::file(
+                        path,
+                        format!("points have {} joints, the robot {joints}", p.q.len()),
+                    ));
+                }
+                data
+            }
+            _ => {
+                return Err(InputError::file(
+                    path,
+                    "unknown input format (expected .csv or .mcap)",
+                ));
+            }
+        };
+        all.extend(data);
+    }
+    let repeated = all.drop_repeated_points();
+    if repeated > 0 {
+        notes.push(format!(
+            "{repeated} point(s) repeat an earlier one exactly (same joints, length and session); counted once"
+        ));
+    }
+    Ok(Loaded {
+        data: all,
+        notes,
+        tool_mm,
+    })
+}

@@ -1,0 +1,16 @@
+//! The calibration core of cablecal: everything `calibrate` does, with no async runtime,
+//! network or TLS dependency.
+//!
+//! - [`input`]: reading measurement points from RobotCali CSV files and from the daemon's
+//!   MCAP logs (through `cablecal-log`).
+//! - [`calib`]: the cable-length model, its analytic Jacobian and identifiability, the twelve
+//!   identification methods (EKF, UKF, PF, BAS, QIBAS, EKF-QIBAS, LM, GA, DE, PSO, SA, RBF),
+//!   grouped validation, model selection, uncertainty and the pipeline that runs them.
+//! - [`report`]: terminal tables, the JSON object of the command-line contract, the
+//!   calibrated robot file and SVG plots.
+//!
+//! The data model (points, robot file, kinematics) is `cablecal-model`.
+
+pub mod calib;
+pub mod input;
+pub mod report;

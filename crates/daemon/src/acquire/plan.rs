@@ -1,0 +1,256 @@
+//! The pose plan: generated (seeded, within the joint limits, the sensor's cable range and
+//! the workspace box, spread over the joint space) or read from a CSV file, and ordered so
+//! that consecutive moves are short.
+
+use super::settings::PlanTable;
+use cablecal_model::kinematics::flange_pose;
+use cablecal_model::kinematics::links_of;
+use cablecal_model::rng::Rng;
+use cablecal_model::robot::RobotFile;
+use nalgebra::Vector3;
+
+/// Candidates drawn per planned pose; the spread selection keeps the farthest apart.
+const OVERSAMPLE: usize = 4;
+
+/// Joint ranges poses are drawn from, degrees.
+fn ranges(robot: &RobotFile, t: &PlanTable) -> Vec<(f64, f64)> {
+    robot
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| {
+            let (mut lo, mut hi) = (j.min_deg, j.max_deg);
+            if k == 3 || k == 5 {
+                lo = lo.max(-t.wrist_limit_deg);
+                hi = hi.min(t.wrist_limit_deg);
+            }
+            let mid = 0.5 * (lo + hi);
+            let half = 0.5 * (hi - lo) * t.range_fraction;
+            (mid - half, mid + half)
+        })
+        .collect()
+}
+
+/// Whether the nominal model puts the cable point of pose `q` (degrees) inside the box
+/// and the cable range.
+fn fits(
+    links: &[cablecal_model::kinematics::Link],
+    q: &[f64],
+    t: &PlanTable,
+    tool: &Vector3<f64>,
+    anchor: &Vector3<f64>,
+) -> bool {
+    let rad: Vec<f64> = q.iter().map(|v| v.to_radians()).collect();
+    let p = flange_pose(links, &rad).transform(tool);
+    let inside = (0..3).all(|k| p[k] >= t.workspace_min_mm[k] && p[k] <= t.workspace_max_mm[k]);
+    let d = (p - anchor).norm();
+    inside && d >= t.cable_range_mm[0] && d <= t.cable_range_mm[1]
+}
+
+/// `n` poses (degrees), spread by farthest-point selection among random candidates that
+/// fit, then ordered into a short tour.
+pub fn generate(
+    robot: &RobotFile,
+    t: &PlanTable,
+    tool: [f64; 3],
+    anchor: [f64; 3],
+    n: usize,
+) -> Result<Vec<Vec<f64>>, String> {
+    let links = links_of(robot);
+    let (tool, anchor) = (Vector3::from(tool), Vector3::from(anchor));
+    let r = ranges(robot, t);
+    let mut rng = Rng::new(t.seed);
+    let want = n * OVERSAMPLE;
+    let mut candidates = Vec::with_capacity(want);
+    let mut tries = 0usize;
+    while candidates.len() < want && tries < want * 50 {
+        tries += 1;
+        let q: Vec<f64> = r.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+        if fits(&links, &q, t, &tool, &anchor) {
+            candidates.push(q);
+        }
+    }
+    if candidates.len() < n {
+        return Err(format!(
+            "[plan]: only {} of {tries} random poses put the cable point inside workspace_min_mm..workspace_max_mm and cable_range_mm; widen them",
+            candidates.len()
+        ));
+    }
+    let scale: Vec<f64> = r.iter().map(|(lo, hi)| 1.0 / (hi - lo).max(1e-9)).collect();
+    let chosen = farthest_points(&candidates, &scale, n);
+    Ok(tour(chosen, &vec![0.0; r.len()]))
+}
+
+/// Greedy farthest-point selection in range-normalised joint space.
+fn farthest_points(c: &[Vec<f64>], scale: &[f64], n: usize) -> Vec<Vec<f64>> {
+    let dist = |a: &[f64], b: &[f64]| -> f64 {
+        a.iter()
+            .zip(b)
+            .zip(scale)
+            .map(|((x, y), s)| ((x - y) * s).powi(2))
+            .sum()
+    };
+    let mut nearest = vec![f64::INFINITY; c.len()];
+    let mut picked = Vec::with_capacity(n);
+    let mut next = 0;
+    for _ in 0..n {
+        picked.push(c[next].clone());
+        nearest[next] = -1.0;
+        let mut best = (0, f64::MIN);
+        for (i, q) in c.iter().enumerate() {
+            if nearest[i] < 0.0 {
+                continue;
+            }
+            nearest[i] = nearest[i].min(dist(q, &c[next]));
+            if nearest[i] > best.1 {
+                best = (i, nearest[i]);
+            }
+        }
+        next = best.0;
+    }
+    picked
+}
+
+/// Nearest-neighbour tour from `start`; the distance is the largest joint move, which is
+/// what sets a synchronised move's duration.
+fn tour(mut poses: Vec<Vec<f64>>, start: &[f64]) -> Vec<Vec<f64>> {
+    let step = |a: &[f64], b: &[f64]| -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut out = Vec::with_capacity(poses.len());
+    let mut at = start.to_vec();
+    while !poses.is_empty() {
+        let (i, _) = poses
+            .iter()
+            .enumerate()
+            .map(|(i, q)| (i, step(&at, q)))
+            .fold((0, f64::MAX), |b, c| if c.1 < b.1 { c } else { b });
+        at = poses.swap_remove(i);
+        out.push(at.clone());
+    }
+    out
+}
+
+/// Poses from CSV text: one pose per line, the robot's joint angles in degrees; a header
+/// line and lines starting with `#` are skipped. Errors name the line.
+pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f64>>, String> {
+    let joints = robot.joints.len();
+    let mut poses = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let values: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+        let Ok(q) = values else {
+            if poses.is_empty() && i == 0 {
+                continue; // header
+            }
+            return Err(format!(
+                "{origin}:{}: not {joints} numbers: {line:?}",
+                i + 1
+            ));
+        };
+        if q.len() != joints {
+            return Err(format!(
+                "{origin}:{}: {} values, the robot has {joints} joints",
+                i + 1,
+                q.len()
+            ));
+        }
+        for (k, (v, j)) in q.iter().zip(&robot.joints).enumerate() {
+            if !(v.is_finite() && *v >= j.min_deg && *v <= j.max_deg) {
+                return Err(format!(
+                    "{origin}:{}: joint {} = {v} deg is outside its limits [{}, {}]",
+                    i + 1,
+                    k + 1,
+                    j.min_deg,
+                    j.max_deg
+                ));
+            }
+        }
+        poses.push(q);
+    }
+    if poses.is_empty() {
+        return Err(format!("{origin}: no poses"));
+    }
+    Ok(poses)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cablecal_model::robot::IRB120_NOMINAL;
+
+    fn robot() -> RobotFile {
+        RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap()
+    }
+
+    #[test]
+    fn generated_poses_fit_limits_box_and_range_and_are_spread() {
+        let t = PlanTable::default();
+        let (tool, anchor) = ([0.0, 0.0, 30.0], [400.0, -400.0, 0.0]);
+        let p = generate(&robot(), &t, tool, anchor, 300).unwrap();
+        assert_eq!(p.len(), 300);
+        let links = links_of(&robot());
+        for q in &p {
+            assert!(fits(
+                &links,
+                q,
+                &t,
+                &Vector3::from(tool),
+                &Vector3::from(anchor)
+            ));
+            for (v, j) in q.iter().zip(&robot().joints) {
+                assert!(*v >= j.min_deg && *v <= j.max_deg);
+            }
+        }
+        // Spread: every joint's poses cover most of its sampled range.
+        for (k, (lo, hi)) in ranges(&robot(), &t).iter().enumerate() {
+            let (a, b) = p
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), q| (a.min(q[k]), b.max(q[k])));
+            assert!(
+                (b - a) > 0.7 * (hi - lo),
+                "joint {k}: {a}..{b} of {lo}..{hi}"
+            );
+        }
+        // Deterministic for a seed, different for another.
+        assert_eq!(p, generate(&robot(), &t, tool, anchor, 300).unwrap());
+        let other = PlanTable {
+            seed: 2,
+            ..t.clone()
+        };
+        assert_ne!(p, generate(&robot(), &other, tool, anchor, 300).unwrap());
+    }
+
+    #[test]
+    fn an_impossible_box_is_refused_by_name() {
+        let t = PlanTable {
+            workspace_min_mm: [5000.0, 5000.0, 5000.0],
+            workspace_max_mm: [5001.0, 5001.0, 5001.0],
+            ..Default::default()
+        };
+        let e = generate(&robot(), &t, [0.0; 3], [0.0; 3], 10).unwrap_err();
+        assert!(e.contains("workspace_min_mm"), "{e}");
+    }
+
+    #[test]
+    fn csv_poses_are_checked_against_the_limits() {
+        let r = robot();
+        let ok = read_csv(
+            "q1,q2,q3,q4,q5,q6\n0,0,0,0,30,0\n# c\n10,5,5,0,20,0\n",
+            "p.csv",
+            &r,
+        );
+        assert_eq!(ok.unwrap().len(), 2);
+        let e = read_csv("0,0,0,0,30,0\n0,200,0,0,0,0\n", "p.csv", &r).unwrap_err();
+        assert!(e.contains("p.csv:2") && e.contains("joint 2"), "{e}");
+        let e = read_csv("0,0,0\n", "p.csv", &r).unwrap_err();
+        assert!(e.contains("p.csv:1"), "{e}");
+    }
+}

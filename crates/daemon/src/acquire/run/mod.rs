@@ -1,0 +1,271 @@
+//! The measurement run: command each pose, wait for RAPID's done, let the window logic
+//! measure it (again, while disturbed), store the point, and log every raw message on the
+//! way. The loop owns all decisions; the devices are event sources (`streams`). It stops
+//! when the plan is done or, after `shutdown` resolves, once the current pose is finished.
+
+use super::clock::ClockSync;
+use super::streams::{Counters, Event, spawn_egm, spawn_indicator, spawn_stepper};
+use abb_egm::EgmReceiver;
+use abb_rws::client::RwsClient;
+use cablecal_log::measure::{Measurer, WindowOptions};
+use cablecal_log::recorder::{FileHead, RecordError, RecorderOptions, split_path};
+use cablecal_log::records::{PointMsg, ProgressMsg, Topic};
+use cablecal_log::writer::LogWriter;
+use drawstring::{Indicator, Stamp};
+use std::future::Future;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc;
+
+/// Everything the run needs besides the devices.
+#[derive(Debug, Clone)]
+pub struct RunSetup {
+    pub session: String,
+    pub poses: Vec<Vec<f64>>,
+    /// Index of the first pose to measure (after a resume).
+    pub first_pose: usize,
+    pub resumed_from: Option<String>,
+    pub window: WindowOptions,
+    pub move_timeout: Duration,
+    pub pose_timeout: Duration,
+    /// How long to wait for the first EGM message and indicator reading.
+    pub startup_timeout: Duration,
+    pub output: PathBuf,
+    pub recorder: RecorderOptions,
+    pub head: FileHead,
+    pub robot_toml: String,
+    pub unit: String,
+    /// Guesses of the cable attachment point and anchor (recorded for the calibration).
+    pub tool_mm: [f64; 3],
+    pub anchor_mm: [f64; 3],
+}
+
+/// The connected devices, with names for error messages.
+pub struct Devices {
+    pub egm: EgmReceiver,
+    pub egm_name: String,
+    pub indicator: Indicator,
+    pub indicator_name: String,
+    pub rws: RwsClient,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub points: usize,
+    pub poses_failed: usize,
+    pub remeasured: u64,
+    pub files: Vec<PathBuf>,
+    /// Stopped by the shutdown signal before the plan was done.
+    pub interrupted: bool,
+}
+
+/// Why a run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A device is missing or silent (not a transient fault).
+    #[error("{0}")]
+    Device(String),
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+/// Hooks for the terminal, the journal and systemd.
+pub trait RunObserver {
+    fn ready(&mut self, _file: &Path) {}
+    fn point(&mut self, _point: &PointMsg, _wall_ns: u64, _progress: &ProgressMsg) {}
+    fn progress(&mut self, _progress: &ProgressMsg) {}
+    /// Every acquisition loop made progress since the last call (for the watchdog).
+    fn alive(&mut self) {}
+    fn stopping(&mut self) {}
+    fn file_finished(&mut self, _path: &Path) {}
+}
+
+mod state;
+
+use state::{Run, run_msg};
+
+/// Runs the plan from `setup.first_pose` to the end, or until `shutdown` and the current
+/// pose are done.
+pub async fn run(
+    setup: &RunSetup,
+    devices: Devices,
+    shutdown: impl Future<Output = ()>,
+    obs: &mut dyn RunObserver,
+) -> Result<RunSummary, RunError> {
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    let counters = Arc::new(Counters::default());
+    let (cmd_tx, cmd_rx) = mpsc::unbounded_channel();
+    let tasks = [
+        spawn_egm(devices.egm, tx.clone(), counters.clone()),
+        spawn_indicator(devices.indicator, tx.clone(), counters.clone()),
+    ];
+    let stepper = spawn_stepper(
+        devices.rws,
+        cmd_rx,
+        tx,
+        setup.move_timeout,
+        counters.clone(),
+    );
+    let first = run_msg(setup, 0, setup.first_pose);
+    let rec = LogWriter::start(
+        &split_path(&setup.output, 0),
+        setup.recorder.clone(),
+        setup.head.clone(),
+        &first,
+    )?;
+    let mut run = Run {
+        setup,
+        rec,
+        file_index: 0,
+        measurer: Measurer::new(setup.window),
+        clock: ClockSync::default(),
+        counters,
+        commands: cmd_tx,
+        pose: setup.first_pose,
+        attempt: 0,
+        pose_started: Instant::now(),
+        retry_at: None,
+        points: 0,
+        poses_failed: 0,
+        remeasured: 0,
+        started: Instant::now(),
+        events_seen: (0, 0),
+        readings: 0,
+    };
+    let result = drive(
+        &mut run,
+        &mut rx,
+        devices.egm_name,
+        devices.indicator_name,
+        shutdown,
+        obs,
+    )
+    .await;
+    for t in tasks {
+        t.abort();
+    }
+    let interrupted = match result {
+        Ok(i) => i,
+        Err(e) => {
+            let _ = run.rec.finish();
+            return Err(e);
+        }
+    };
+    run.diagnostics()?;
+    let files = run.rec.finish()?;
+    for f in &files {
+        obs.file_finished(f);
+    }
+    let summary = RunSummary {
+        points: run.points,
+        poses_failed: run.poses_failed,
+        remeasured: run.remeasured,
+        files,
+        interrupted,
+    };
+    // Dropping the run closes the command channel: the stepper logs out and ends.
+    drop(run);
+    let _ = tokio::time::timeout(Duration::from_secs(2), stepper).await;
+    Ok(summary)
+}
+
+/// The event loop proper; returns whether it was interrupted.
+async fn drive(
+    run: &mut Run<'_>,
+    rx: &mut mpsc::UnboundedReceiver<Event>,
+    egm_name: String,
+    indicator_name: String,
+    shutdown: impl Future<Output = ()>,
+    obs: &mut dyn RunObserver,
+) -> Result<bool, RunError> {
+    // Startup: both streams must speak before the first pose is commanded.
+    let deadline = tokio::time::Instant::now() + run.setup.startup_timeout;
+    let mut last_fault = String::from("none");
+    while run.events_seen.0 == 0 || run.readings == 0 {
+        let ev = match tokio::time::timeout_at(deadline, rx.recv()).await {
+            Ok(Some(ev)) => ev,
+            Ok(None) => return Err(RunError::Device("device tasks ended".into())),
+            Err(_) if run.events_seen.0 == 0 => {
+                return Err(RunError::Device(format!(
+                    "no EGM message from the controller on {egm_name} within {:?}",
+                    run.setup.startup_timeout
+                )));
+            }
+            Err(_) => {
+                return Err(RunError::Device(format!(
+                    "the indicator on {indicator_name} gave no reading within {:?} (last fault: {last_fault})",
+                    run.setup.startup_timeout
+                )));
+            }
+        };
+        if let Event::Fault { fault, .. } = &ev {
+            last_fault = fault.to_string();
+        }
+        run.on_event(ev)?;
+        // Few events before both devices speak: hand each over at once.
+        run.rec.hand_over()?;
+    }
+    obs.ready(run.rec.target());
+    run.started = Instant::now();
+    run.pose_started = Instant::now();
+    if run.pose < run.setup.poses.len() {
+        run.command();
+    }
+    let mut tick = tokio::time::interval(Duration::from_millis(50));
+    let mut last_report = Instant::now();
+    let mut seen = run.events_seen;
+    let mut stopping: Option<Instant> = None;
+    tokio::pin!(shutdown);
+    while run.pose < run.setup.poses.len() {
+        tokio::select! {
+            _ = &mut shutdown, if stopping.is_none() => {
+                tracing::info!("stop requested; finishing the current pose");
+                obs.stopping();
+                stopping = Some(Instant::now());
+            }
+            ev = rx.recv() => match ev {
+                Some(ev) => run.on_event(ev)?,
+                None => return Err(RunError::Device("device tasks ended".into())),
+            },
+            _ = tick.tick() => {
+                run.rec.hand_over()?;
+                if run.retry_at.is_some_and(|t| Instant::now() >= t) {
+                    run.command();
+                }
+                if run.pose_started.elapsed() > run.setup.pose_timeout {
+                    run.give_up("pose_timeout_s passed")?;
+                }
+                if last_report.elapsed() >= Duration::from_secs(1) {
+                    last_report = Instant::now();
+                    run.diagnostics()?;
+                    let p = run.progress();
+                    run.log(Topic::Progress, Stamp::now(), &p)?;
+                    obs.progress(&p);
+                    if run.events_seen.0 > seen.0 && run.events_seen.1 > seen.1 {
+                        obs.alive();
+                    }
+                    seen = run.events_seen;
+                }
+                if run.rec.should_split() {
+                    run.split()?;
+                }
+            }
+        }
+        let before = run.pose;
+        if let Some(o) = run.measurer.poll(Stamp::now().mono_ns) {
+            run.on_outcome(o, obs)?;
+        }
+        if let Some(since) = stopping {
+            // After the stop request: end once the pose in hand is finished, or after a
+            // bound (systemd's stop timeout must leave time to finish the file).
+            let waited = since.elapsed();
+            let idle = !run.measurer.busy() && waited > Duration::from_secs(5);
+            if run.pose != before || idle || waited > Duration::from_secs(10) {
+                return Ok(true);
+            }
+        }
+    }
+    Ok(false)
+}

@@ -1,0 +1,350 @@
+//! The run loop's state and what it does with each event: log it, feed the window logic,
+//! follow the pose stepper, store points and give poses up.
+
+use super::{RunObserver, RunSetup};
+use crate::acquire::clock::ClockSync;
+use crate::acquire::streams::{Counters, Event, StepEvent};
+use abb_egm::SeqEvent;
+use cablecal_log::measure::{EgmSample, LengthSample, Measurer, Outcome};
+use cablecal_log::recorder::{RecordError, split_path};
+use cablecal_log::records::{
+    ClockMsg, DiagnosticsMsg, DisturbanceMsg, EgmCounts, EgmMsg, FaultMsg, IndicatorCounts,
+    LengthMsg, PointMsg, ProgressMsg, RunMsg, RwsCounts, StepEvent as Logged, StepMsg, Topic,
+};
+use cablecal_log::writer::LogWriter;
+use drawstring::Stamp;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc;
+
+/// The loop's own state.
+pub(super) struct Run<'a> {
+    pub(super) setup: &'a RunSetup,
+    pub(super) rec: LogWriter,
+    pub(super) file_index: u32,
+    pub(super) measurer: Measurer,
+    pub(super) clock: ClockSync,
+    pub(super) counters: Arc<Counters>,
+    pub(super) commands: mpsc::UnboundedSender<(usize, [f64; 6])>,
+    pub(super) pose: usize,
+    pub(super) attempt: u32,
+    pub(super) pose_started: Instant,
+    pub(super) retry_at: Option<Instant>,
+    pub(super) points: usize,
+    pub(super) poses_failed: usize,
+    pub(super) remeasured: u64,
+    pub(super) started: Instant,
+    pub(super) events_seen: (u64, u64),
+    pub(super) readings: u64,
+}
+
+/// The `/run` message at the head of file `file_index`, whose first pose is `first_pose`.
+pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> RunMsg {
+    RunMsg {
+        session: setup.session.clone(),
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        file_index,
+        first_pose,
+        poses_deg: setup.poses.clone(),
+        window: setup.window,
+        resumed_from: setup.resumed_from.clone(),
+        robot_toml: setup.robot_toml.clone(),
+        tool_mm: Some(setup.tool_mm),
+        anchor_mm: Some(setup.anchor_mm),
+    }
+}
+
+fn target_of(q: &[f64]) -> [f64; 6] {
+    std::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0))
+}
+
+impl Run<'_> {
+    pub(super) fn run_msg(&self) -> RunMsg {
+        run_msg(self.setup, self.file_index, self.pose)
+    }
+
+    pub(super) fn command(&mut self) {
+        let q = target_of(&self.setup.poses[self.pose]);
+        let _ = self.commands.send((self.pose, q));
+        self.retry_at = None;
+    }
+
+    pub(super) fn total(&self) -> usize {
+        self.setup.poses.len() - self.setup.first_pose
+    }
+
+    pub(super) fn progress(&self) -> ProgressMsg {
+        let done = self.points + self.poses_failed;
+        let secs = self.started.elapsed().as_secs_f64();
+        let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
+        let left = self.total().saturating_sub(done);
+        ProgressMsg {
+            done: self.points,
+            total: self.total(),
+            rate_per_s: rate,
+            eta_s: (rate > 0.0).then(|| left as f64 / rate),
+        }
+    }
+
+    pub(super) fn log<T: serde::Serialize>(
+        &mut self,
+        topic: Topic,
+        at: Stamp,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        self.rec.write(topic, at.wall_ns, at.wall_ns, msg)
+    }
+
+    pub(super) fn step_msg(
+        &mut self,
+        pose: usize,
+        command: u64,
+        event: Logged,
+        at: Stamp,
+        message: Option<String>,
+    ) -> Result<(), RecordError> {
+        let msg = StepMsg {
+            pose_index: pose,
+            command,
+            event,
+            target_deg: self.setup.poses[pose].clone(),
+            t_mono_ns: at.mono_ns,
+            message,
+        };
+        self.log(Topic::Step, at, &msg)
+    }
+
+    /// The current pose is finished (stored or given up): on to the next.
+    pub(super) fn next_pose(&mut self) {
+        self.pose += 1;
+        self.attempt = 0;
+        self.pose_started = Instant::now();
+        if self.pose < self.setup.poses.len() {
+            self.command();
+        }
+    }
+
+    pub(super) fn give_up(&mut self, why: &str) -> Result<(), RecordError> {
+        tracing::warn!(pose = self.pose, reason = why, "pose given up");
+        self.step_msg(
+            self.pose,
+            0,
+            Logged::GivenUp,
+            Stamp::now(),
+            Some(why.into()),
+        )?;
+        self.poses_failed += 1;
+        self.measurer.cancel();
+        self.next_pose();
+        Ok(())
+    }
+
+    pub(super) fn on_event(&mut self, ev: Event) -> Result<(), RecordError> {
+        match ev {
+            Event::Egm(r) => {
+                self.events_seen.0 += 1;
+                let s = &r.sample;
+                let msg = EgmMsg {
+                    seq: s.seqno,
+                    tm_ms: s.tm_ms,
+                    t_mono_ns: r.received.mono_ns,
+                    robot_time_s: s.robot_time_s,
+                    joints_deg: s.joints_deg.clone(),
+                    planned_deg: s.planned_deg.clone(),
+                    motor: format!("{:?}", s.motor),
+                    rapid: format!("{:?}", s.rapid),
+                    mci: format!("{:?}", s.mci),
+                    gap_before: matches!(r.event, SeqEvent::Gap(_) | SeqEvent::Reset),
+                };
+                let publish = s
+                    .robot_time_s
+                    .filter(|t| t.is_finite() && *t > 0.0)
+                    .map_or(r.received.wall_ns, |t| (t * 1e9) as u64);
+                self.rec
+                    .write(Topic::Egm, r.received.wall_ns, publish, &msg)?;
+                if let Some(t) = s.robot_time_s {
+                    self.clock.push(r.received.wall_ns as f64 / 1e9, t);
+                }
+                self.measurer.push_egm(EgmSample {
+                    mono_ns: r.received.mono_ns,
+                    seq: s.seqno,
+                    gap_before: msg.gap_before,
+                    joints_deg: msg.joints_deg,
+                    robot_time_s: s.robot_time_s,
+                });
+            }
+            Event::Reading(r) => {
+                self.events_seen.1 += 1;
+                self.readings += 1;
+                let sample = r.sample();
+                let msg = LengthMsg {
+                    seq: r.seq,
+                    value: r.value,
+                    unit: self.setup.unit.clone(),
+                    registers: r.registers.clone(),
+                    sent_mono_ns: r.sent.mono_ns,
+                    received_mono_ns: r.received.mono_ns,
+                    sample_mono_ns: sample.mono_ns,
+                };
+                self.rec
+                    .write(Topic::Length, r.received.wall_ns, sample.wall_ns, &msg)?;
+                self.measurer.push_length(LengthSample {
+                    mono_ns: sample.mono_ns,
+                    value: r.value,
+                });
+            }
+            Event::Fault { from, to, fault } => {
+                self.events_seen.1 += 1;
+                let kind = match &fault {
+                    drawstring::Fault::Timeout => "timeout",
+                    drawstring::Fault::BadCrc => "bad_crc",
+                    drawstring::Fault::Exception(_) => "exception",
+                    drawstring::Fault::InvalidStatus { .. } => "invalid_status",
+                    drawstring::Fault::PortLost(_) => "port_lost",
+                };
+                let msg = FaultMsg {
+                    kind: kind.into(),
+                    message: fault.to_string(),
+                    from_mono_ns: from.mono_ns,
+                    to_mono_ns: to.mono_ns,
+                };
+                self.log(Topic::Fault, to, &msg)?;
+                self.measurer
+                    .push_fault(from.mono_ns, to.mono_ns, kind.into());
+            }
+            Event::Step(step) => self.on_step(step)?,
+        }
+        Ok(())
+    }
+
+    pub(super) fn on_step(&mut self, step: StepEvent) -> Result<(), RecordError> {
+        match step {
+            StepEvent::Commanded { pose, command, at } => {
+                self.step_msg(pose, command, Logged::Commanded, at, None)?;
+            }
+            StepEvent::Done { pose, command, at } => {
+                self.step_msg(pose, command, Logged::Done, at, None)?;
+                if pose == self.pose {
+                    self.measurer.begin(at.mono_ns);
+                }
+            }
+            StepEvent::Timeout { pose, command, at } => {
+                self.step_msg(pose, command, Logged::Timeout, at, None)?;
+                if pose == self.pose {
+                    self.retry_at = Some(Instant::now());
+                }
+            }
+            StepEvent::Failed { pose, at, message } => {
+                tracing::warn!(pose, error = %message, "pose command failed; retrying");
+                self.step_msg(pose, 0, Logged::Failed, at, Some(message))?;
+                if pose == self.pose {
+                    self.retry_at = Some(Instant::now() + Duration::from_millis(200));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn on_outcome(
+        &mut self,
+        o: Outcome,
+        obs: &mut dyn RunObserver,
+    ) -> Result<(), RecordError> {
+        let now = Stamp::now();
+        match o {
+            Outcome::Point(measured) => {
+                let msg = PointMsg {
+                    index: self.points,
+                    pose_index: self.pose,
+                    session: self.setup.session.clone(),
+                    attempt: self.attempt,
+                    measured,
+                };
+                self.log(Topic::Point, now, &msg)?;
+                self.points += 1;
+                obs.point(&msg, now.wall_ns, &self.progress());
+                self.next_pose();
+            }
+            Outcome::Disturbed(reason) => {
+                tracing::debug!(
+                    pose = self.pose,
+                    ?reason,
+                    "window disturbed; measuring again"
+                );
+                let msg = DisturbanceMsg {
+                    pose_index: self.pose,
+                    attempt: self.attempt,
+                    reason: &reason,
+                };
+                self.rec
+                    .write(Topic::Disturbance, now.wall_ns, now.wall_ns, &msg)?;
+                self.remeasured += 1;
+                self.attempt += 1;
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn diagnostics(&mut self) -> Result<(), RecordError> {
+        let egm = self.counters.egm.lock().map(|c| *c).unwrap_or_default();
+        let ind = self
+            .counters
+            .indicator
+            .lock()
+            .map(|c| *c)
+            .unwrap_or_default();
+        let rws = self.counters.rws.lock().map(|c| *c).unwrap_or_default();
+        let msg = DiagnosticsMsg {
+            egm: EgmCounts {
+                received: egm.seq.received,
+                lost: egm.seq.lost,
+                gaps: egm.seq.gaps,
+                resets: egm.seq.resets,
+                stale: egm.stale,
+                wrong_source: egm.wrong_source,
+                malformed: egm.malformed,
+                oversized: egm.oversized,
+            },
+            indicator: IndicatorCounts {
+                timeouts: ind.timeouts,
+                bad_crc: ind.bad_crc,
+                exceptions: ind.exceptions,
+                invalid_status: ind.invalid_status,
+                port_lost: ind.port_lost,
+                reopens: ind.reopens,
+                garbage_events: ind.garbage_events,
+                garbage_bytes: ind.garbage_bytes,
+                resyncs: ind.resyncs,
+            },
+            rws: RwsCounts {
+                requests: rws.requests,
+                handshakes: rws.handshakes,
+                reauthentications: rws.reauthentications,
+                busy_backoffs: rws.busy_backoffs,
+            },
+            points: self.points,
+            remeasured: self.remeasured,
+            poses_failed: self.poses_failed,
+        };
+        self.log(Topic::Diagnostics, Stamp::now(), &msg)?;
+        if let Some(c) = self.clock.estimate() {
+            let msg = ClockMsg {
+                offset_ms: c.offset_ms,
+                drift_ppm: c.drift_ppm,
+                samples: c.samples,
+                buckets: c.buckets,
+            };
+            self.log(Topic::Clock, Stamp::now(), &msg)?;
+        }
+        Ok(())
+    }
+
+    /// Continues in the next file of the run (the writer finishes the current one).
+    pub(super) fn split(&mut self) -> Result<(), RecordError> {
+        self.diagnostics()?;
+        self.file_index += 1;
+        let next = split_path(&self.setup.output, self.file_index);
+        self.rec.split(&next, &self.run_msg())?;
+        Ok(())
+    }
+}

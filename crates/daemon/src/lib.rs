@@ -1,0 +1,13 @@
+//! The acquisition daemon of cablecal and the simulated cell it is tested against.
+//!
+//! - [`acquire`]: the configuration file, the pose plan, the device streams (EGM, RWS,
+//!   indicator), the run loop that measures points into the log, commissioning commands.
+//! - [`cell`]: joint-space motion profiles as a controller executes them (pure).
+//! - [`sim`]: the simulated cell: a controller that speaks EGM and RWS on loopback and
+//!   follows true kinematics its nominal model does not know, and a simulated indicator.
+//!
+//! The log format is `cablecal-log`; the robot model is `cablecal-model`.
+
+pub mod acquire;
+pub mod cell;
+pub mod sim;

@@ -1,0 +1,144 @@
+//! Reading the acquisition daemon's MCAP logs: the stored measurement points (default), or
+//! points re-derived from the raw streams by the daemon's own window logic. A file cut off
+//! by a crash is read up to its last complete chunk, and says so.
+
+use crate::measure::{EgmSample, LengthSample, Measured, Measurer, Outcome};
+use crate::records::{
+    DiagnosticsMsg, EgmMsg, FaultMsg, LengthMsg, PointMsg, RunMsg, StepEvent, StepMsg, Topic,
+};
+use mcap::read::Options;
+
+/// One raw message that the window logic consumes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawEvent {
+    Egm(EgmMsg),
+    Length(LengthMsg),
+    Fault(FaultMsg),
+    Step(StepMsg),
+}
+
+/// What one log file holds.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LogContents {
+    pub run: Option<RunMsg>,
+    pub points: Vec<PointMsg>,
+    /// The raw streams in file order (only when asked for).
+    pub raw: Vec<RawEvent>,
+    /// Messages per topic.
+    pub counts: std::collections::BTreeMap<String, u64>,
+    /// The last `/diagnostics` message (fault and sequence counts).
+    pub diagnostics: Option<DiagnosticsMsg>,
+    /// Why reading stopped early (a file cut off by a crash), if it did.
+    pub cut_off: Option<String>,
+}
+
+/// Why a log cannot be read at all (a file cut off after its first `/run` message is read
+/// up to the cut, not refused).
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("not an MCAP file: {0}")]
+    NotMcap(#[source] mcap::McapError),
+    #[error("bad {topic} message: {source}")]
+    BadMessage {
+        topic: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error(
+        "no /run message: not a log of the acquisition daemon, or cut off before its first flush"
+    )]
+    NoRun,
+}
+
+fn parse<T: serde::de::DeserializeOwned>(data: &[u8], topic: &str) -> Result<T, ReadError> {
+    serde_json::from_slice(data).map_err(|source| ReadError::BadMessage {
+        topic: topic.to_string(),
+        source,
+    })
+}
+
+/// Reads a log from its bytes; `raw` keeps the raw streams for re-deriving.
+pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
+    let stream = mcap::MessageStream::new_with_options(
+        bytes,
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
+    .map_err(ReadError::NotMcap)?;
+    let mut out = LogContents::default();
+    for m in stream {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                out.cut_off = Some(e.to_string());
+                break;
+            }
+        };
+        let topic = m.channel.topic.as_str();
+        *out.counts.entry(topic.to_string()).or_default() += 1;
+        match Topic::from_name(topic) {
+            Some(Topic::Run) if out.run.is_none() => out.run = Some(parse(&m.data, topic)?),
+            Some(Topic::Point) => out.points.push(parse(&m.data, topic)?),
+            Some(Topic::Diagnostics) => out.diagnostics = Some(parse(&m.data, topic)?),
+            Some(Topic::Egm) if raw => out.raw.push(RawEvent::Egm(parse(&m.data, topic)?)),
+            Some(Topic::Length) if raw => out.raw.push(RawEvent::Length(parse(&m.data, topic)?)),
+            Some(Topic::Fault) if raw => out.raw.push(RawEvent::Fault(parse(&m.data, topic)?)),
+            Some(Topic::Step) if raw => out.raw.push(RawEvent::Step(parse(&m.data, topic)?)),
+            _ => {}
+        }
+    }
+    if out.run.is_none() {
+        return Err(ReadError::NoRun);
+    }
+    Ok(out)
+}
+
+/// Re-derives the points of a log from its raw streams with the window logic the daemon
+/// ran (its settings are in the log's `/run` message): (pose index, measurement).
+pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
+    let Some(run) = &log.run else {
+        return Vec::new();
+    };
+    let mut m = Measurer::new(run.window);
+    let mut pose = None;
+    let mut out = Vec::new();
+    for ev in &log.raw {
+        let now = match ev {
+            RawEvent::Step(s) => {
+                match s.event {
+                    StepEvent::Done => {
+                        pose = Some(s.pose_index);
+                        m.begin(s.t_mono_ns);
+                    }
+                    StepEvent::GivenUp => m.cancel(),
+                    StepEvent::Commanded | StepEvent::Timeout | StepEvent::Failed => {}
+                }
+                s.t_mono_ns
+            }
+            RawEvent::Egm(e) => {
+                m.push_egm(EgmSample {
+                    mono_ns: e.t_mono_ns,
+                    seq: e.seq,
+                    gap_before: e.gap_before,
+                    joints_deg: e.joints_deg.clone(),
+                    robot_time_s: e.robot_time_s,
+                });
+                e.t_mono_ns
+            }
+            RawEvent::Length(l) => {
+                m.push_length(LengthSample {
+                    mono_ns: l.sample_mono_ns,
+                    value: l.value,
+                });
+                l.received_mono_ns
+            }
+            RawEvent::Fault(f) => {
+                m.push_fault(f.from_mono_ns, f.to_mono_ns, f.kind.clone());
+                f.to_mono_ns
+            }
+        };
+        if let (Some(Outcome::Point(p)), Some(k)) = (m.poll(now), pose) {
+            out.push((k, p));
+        }
+    }
+    out
+}

@@ -1,0 +1,234 @@
+//! The MCAP writer of one file: written as NAME.mcap.active and renamed to NAME.mcap once
+//! finished, chunks closed and synced at least once per flush interval (a crash loses at
+//! most that much), each file self-describing (schemas, metadata and the configuration
+//! attached). `log_writer` runs it on its own thread and splits a run into files.
+
+use crate::records::Topic;
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, WriteOptions, Writer};
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How files are written.
+#[derive(Debug, Clone)]
+pub struct RecorderOptions {
+    pub compression: Option<mcap::Compression>,
+    pub flush_interval: Duration,
+    /// Split after this many bytes / this long (None = never).
+    pub split_bytes: Option<u64>,
+    pub split_after: Option<Duration>,
+}
+
+/// What goes at the head of every file besides the `/run` message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileHead {
+    /// Metadata records: name → key/value map.
+    pub metadata: Vec<(String, BTreeMap<String, String>)>,
+    /// The configuration file as written (attached as `application/toml`).
+    pub config_name: String,
+    pub config_toml: String,
+}
+
+/// A write failure, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct RecordError {
+    pub path: String,
+    pub message: String,
+}
+
+/// The open file and its channels.
+pub struct Recorder {
+    opts: RecorderOptions,
+    writer: Option<Writer<BufWriter<File>>>,
+    sync: File,
+    channels: HashMap<Topic, u16>,
+    sequence: HashMap<Topic, u32>,
+    active: PathBuf,
+    target: PathBuf,
+    last_flush: Instant,
+}
+
+impl std::fmt::Debug for Recorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recorder")
+            .field("active", &self.active)
+            .finish()
+    }
+}
+
+/// NAME.mcap → NAME.mcap.active.
+pub fn active_path(target: &Path) -> PathBuf {
+    let mut s = target.as_os_str().to_owned();
+    s.push(".active");
+    PathBuf::from(s)
+}
+
+/// The path of split number `index` (0 = the path itself): NAME-001.mcap, ...
+pub fn split_path(first: &Path, index: u32) -> PathBuf {
+    if index == 0 {
+        return first.to_path_buf();
+    }
+    let stem = first
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "acq".into());
+    first.with_file_name(format!("{stem}-{index:03}.mcap"))
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
+    RecordError {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+impl Recorder {
+    /// Creates `target` (as its `.active` file) and writes the head.
+    pub fn create(
+        target: &Path,
+        opts: RecorderOptions,
+        head: &FileHead,
+    ) -> Result<Recorder, RecordError> {
+        let active = active_path(target);
+        if target.exists() {
+            return Err(err(target, "exists already; refusing to overwrite a log"));
+        }
+        if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| err(dir, format!("cannot create: {e}")))?;
+        }
+        let file =
+            File::create(&active).map_err(|e| err(&active, format!("cannot create: {e}")))?;
+        let sync = file.try_clone().map_err(|e| err(&active, e))?;
+        let mut writer = WriteOptions::new()
+            .compression(opts.compression)
+            .compression_threads(0)
+            .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|e| err(&active, e))?;
+        let mut channels = HashMap::new();
+        for topic in Topic::ALL {
+            let (name, schema) = topic.schema();
+            let sid = writer
+                .add_schema(name, "jsonschema", schema.as_bytes())
+                .map_err(|e| err(&active, e))?;
+            let cid = writer
+                .add_channel(sid, topic.name(), "json", &BTreeMap::new())
+                .map_err(|e| err(&active, e))?;
+            channels.insert(topic, cid);
+        }
+        let now_ns = hostclock::Stamp::now().wall_ns;
+        for (name, map) in &head.metadata {
+            writer
+                .write_metadata(&Metadata {
+                    name: name.clone(),
+                    metadata: map.clone(),
+                })
+                .map_err(|e| err(&active, e))?;
+        }
+        writer
+            .attach(&Attachment {
+                log_time: now_ns,
+                create_time: now_ns,
+                name: head.config_name.clone(),
+                media_type: "application/toml".into(),
+                data: std::borrow::Cow::Borrowed(head.config_toml.as_bytes()),
+            })
+            .map_err(|e| err(&active, e))?;
+        Ok(Recorder {
+            opts,
+            writer: Some(writer),
+            sync,
+            channels,
+            sequence: HashMap::new(),
+            active,
+            target: target.to_path_buf(),
+            last_flush: Instant::now(),
+        })
+    }
+
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Writes one message; `log_ns` is the host wall clock at receipt, `publish_ns` the
+    /// source's own time where known (else the same).
+    pub fn write<T: Serialize>(
+        &mut self,
+        topic: Topic,
+        log_ns: u64,
+        publish_ns: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let data = serde_json::to_vec(msg).map_err(|e| err(&self.active, e))?;
+        self.write_raw(topic, log_ns, publish_ns, &data)
+    }
+
+    /// Writes one message already serialised as JSON.
+    pub fn write_raw(
+        &mut self,
+        topic: Topic,
+        log_ns: u64,
+        publish_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let seq = self.sequence.entry(topic).or_insert(0);
+        *seq = seq.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: self.channels[&topic],
+            sequence: *seq,
+            log_time: log_ns,
+            publish_time: publish_ns,
+        };
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| err(&self.active, "already finished"))?;
+        w.write_to_known_channel(&header, data)
+            .map_err(|e| err(&self.active, e))
+    }
+
+    /// Time until the next flush is due.
+    pub fn until_flush(&self) -> Duration {
+        self.opts
+            .flush_interval
+            .saturating_sub(self.last_flush.elapsed())
+    }
+
+    /// Closes the chunk and pushes it to the disk if the flush interval has passed.
+    pub fn maybe_flush(&mut self) -> Result<(), RecordError> {
+        if self.until_flush().is_zero() {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Closes the chunk, flushes and syncs the file's data.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.last_flush = Instant::now();
+        if let Some(w) = self.writer.as_mut() {
+            w.flush().map_err(|e| err(&self.active, e))?;
+            self.sync
+                .sync_data()
+                .map_err(|e| err(&self.active, format!("sync: {e}")))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the summary and footer, then renames NAME.mcap.active to NAME.mcap.
+    pub fn finish(&mut self) -> Result<PathBuf, RecordError> {
+        let Some(mut w) = self.writer.take() else {
+            return Ok(self.target.clone());
+        };
+        w.finish().map_err(|e| err(&self.active, e))?;
+        let mut inner = w.into_inner();
+        std::io::Write::flush(&mut inner).map_err(|e| err(&self.active, e))?;
+        self.sync.sync_all().map_err(|e| err(&self.active, e))?;
+        std::fs::rename(&self.active, &self.target).map_err(|e| err(&self.target, e))?;
+        Ok(self.target.clone())
+    }
+}

@@ -1,0 +1,123 @@
+//! Measurement points, the datasets they come in, and their sessions and pose groups: the
+//! data every input format delivers and every calibration consumes.
+
+/// Wrist angles within this of a run's first point belong to the run, degrees: a little
+/// more than one step of a controller that reports angles rounded to 0.1°, so a reading
+/// that flickers by one step does not start a group of its own.
+pub const WRIST_RUN_TOLERANCE_DEG: f64 = 0.15;
+
+/// One measurement: joint angles and the cable length at one settled pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Joint angles, radians.
+    pub q: Vec<f64>,
+    /// Measured cable length, mm.
+    pub length: f64,
+    /// Dense session index into `Dataset::sessions`.
+    pub session: usize,
+    /// The controller's own flange position (mm), when the input carries it.
+    pub xyz: Option<[f64; 3]>,
+    /// Dense pose-group index into `Dataset::groups`: points that were recorded around one
+    /// pose cluster (grouped validation holds out whole groups).
+    pub group: usize,
+}
+
+/// Points from one or more inputs, with the sessions they belong to.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Dataset {
+    pub points: Vec<Point>,
+    /// Label of each session (its id in the input), indexed by `Point::session`.
+    pub sessions: Vec<String>,
+    /// Label of each pose group, indexed by `Point::group`. Labels are unique over all
+    /// inputs (an input's own group ids are prefixed with the input's name).
+    pub groups: Vec<String>,
+}
+
+impl Dataset {
+    /// Index of session `label`, adding it if new.
+    pub fn session_index(&mut self, label: &str) -> usize {
+        if let Some(i) = self.sessions.iter().position(|s| s == label) {
+            return i;
+        }
+        self.sessions.push(label.to_string());
+        self.sessions.len() - 1
+    }
+
+    /// Index of group `label`, adding it if new.
+    pub fn group_index(&mut self, label: &str) -> usize {
+        if let Some(i) = self.groups.iter().position(|s| s == label) {
+            return i;
+        }
+        self.groups.push(label.to_string());
+        self.groups.len() - 1
+    }
+
+    /// Appends the points of `other`, merging sessions and groups that share a label.
+    pub fn extend(&mut self, other: Dataset) {
+        let sessions: Vec<usize> = other
+            .sessions
+            .iter()
+            .map(|s| self.session_index(s))
+            .collect();
+        let groups: Vec<usize> = other.groups.iter().map(|g| self.group_index(g)).collect();
+        for mut p in other.points {
+            p.session = sessions[p.session];
+            p.group = groups.get(p.group).copied().unwrap_or(0);
+            self.points.push(p);
+        }
+    }
+
+    /// Keeps only the points at `indices`, renumbering nothing (sessions and groups are
+    /// shared).
+    pub fn subset(&self, indices: &[usize]) -> Dataset {
+        Dataset {
+            points: indices.iter().map(|&i| self.points[i].clone()).collect(),
+            sessions: self.sessions.clone(),
+            groups: self.groups.clone(),
+        }
+    }
+
+    /// Removes points identical to an earlier one (joints, length, session and x, y, z);
+    /// returns how many.
+    pub fn drop_repeated_points(&mut self) -> usize {
+        let key = |p: &Point| {
+            let mut k: Vec<u64> = p.q.iter().map(|v| v.to_bits()).collect();
+            k.push(p.length.to_bits());
+            k.push(p.session as u64);
+            k.extend(p.xyz.iter().flatten().map(|v| v.to_bits()));
+            k
+        };
+        let mut seen = std::collections::HashSet::new();
+        let before = self.points.len();
+        self.points.retain(|p| seen.insert(key(p)));
+        before - self.points.len()
+    }
+
+    /// Gives every point a group per run of consecutive points whose last three joints
+    /// stay within [`WRIST_RUN_TOLERANCE_DEG`] of the run's first point: how a cable
+    /// calibration's poses come when only the first joints move within a wrist cluster, as
+    /// in RobotCali. `prefix` keeps the labels apart from other inputs'.
+    pub fn group_by_wrist_runs(&mut self, prefix: &str) {
+        self.groups.clear();
+        let tolerance = WRIST_RUN_TOLERANCE_DEG.to_radians();
+        let mut first: Option<Vec<f64>> = None;
+        let mut run = 0usize;
+        for k in 0..self.points.len() {
+            let q = &self.points[k].q;
+            let wrist = q[q.len().saturating_sub(3)..].to_vec();
+            let same = first.as_ref().is_some_and(|w| {
+                w.len() == wrist.len()
+                    && w.iter()
+                        .zip(&wrist)
+                        .all(|(a, b)| (a - b).abs() <= tolerance)
+            });
+            if !same {
+                if first.is_some() {
+                    run += 1;
+                }
+                first = Some(wrist);
+            }
+            self.points[k].group = self.group_index(&format!("{prefix}:run{run}"));
+        }
+    }
+}

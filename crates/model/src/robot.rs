@@ -1,0 +1,234 @@
+//! The robot model file: a standard-DH table (plus optional Hayati beta) and joint limits,
+//! read from and written to TOML. Nothing about a particular robot lives in code.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One link of the DH table in the file's units (degrees and millimetres).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    pub alpha_deg: f64,
+    pub a_mm: f64,
+    pub d_mm: f64,
+    pub theta_deg: f64,
+    /// Hayati rotation about the link's y axis (only used by the Hayati model).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub beta_deg: f64,
+    pub min_deg: f64,
+    pub max_deg: f64,
+    /// Deflection under gravity, millidegrees per metre of lever arm (the compliance term
+    /// of `--model ...+compliance`; only joints whose axis stays horizontal have one).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub compliance_mdeg_per_m: f64,
+    /// First-harmonic angle error `s sin q + c cos q`: the sine amplitude, degrees.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub harmonic_sin_deg: f64,
+    /// The cosine amplitude, degrees.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub harmonic_cos_deg: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// The drawstring cell geometry that travels with the robot file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CableSpec {
+    /// Cable attachment point in the flange frame, mm.
+    #[serde(default)]
+    pub tool_mm: [f64; 3],
+    /// Cable anchor in the base frame, mm (a first guess; identified by the calibration).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor_mm: Option<[f64; 3]>,
+    /// Cable-length offset per session, mm (session id order of the data it came from).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub offsets_mm: Vec<f64>,
+}
+
+/// A robot file as stored on disk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotFile {
+    pub name: String,
+    #[serde(rename = "joint")]
+    pub joints: Vec<JointSpec>,
+    #[serde(default)]
+    pub cable: CableSpec,
+}
+
+/// Errors while reading or validating a robot file.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotFileError {
+    #[error("{path}: cannot read robot file: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: invalid robot file: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: joint {joint}: {message}")]
+    Invalid {
+        path: String,
+        joint: usize,
+        message: String,
+    },
+}
+
+/// The IRB 120 nominal model shipped with the project (the default `--robot`).
+pub const IRB120_NOMINAL: &str = include_str!("../../../config/robots/irb120.toml");
+/// The paper's Table IV calibration of the IRB 120 (the simulator's "true" robot).
+pub const IRB120_TABLE4: &str = include_str!("../../../config/robots/irb120_table4.toml");
+
+impl RobotFile {
+    /// Parses TOML text; `origin` names the source in error messages.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, RobotFileError> {
+        let file: RobotFile = toml::from_str(text).map_err(|e| RobotFileError::Parse {
+            path: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        file.validate(origin)?;
+        Ok(file)
+    }
+
+    /// Reads and validates a robot file from disk.
+    pub fn load(path: &Path) -> Result<Self, RobotFileError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| RobotFileError::Read {
+            path: origin.clone(),
+            source,
+        })?;
+        Self::parse(&text, &origin)
+    }
+
+    fn validate(&self, origin: &str) -> Result<(), RobotFileError> {
+        if self.joints.is_empty() {
+            return Err(RobotFileError::Parse {
+                path: origin.to_string(),
+                message: "no [[joint]] entries".into(),
+            });
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            let values = [
+                ("alpha_deg", j.alpha_deg),
+                ("a_mm", j.a_mm),
+                ("d_mm", j.d_mm),
+                ("theta_deg", j.theta_deg),
+                ("beta_deg", j.beta_deg),
+                ("min_deg", j.min_deg),
+                ("max_deg", j.max_deg),
+                ("compliance_mdeg_per_m", j.compliance_mdeg_per_m),
+                ("harmonic_sin_deg", j.harmonic_sin_deg),
+                ("harmonic_cos_deg", j.harmonic_cos_deg),
+            ];
+            for (key, v) in values {
+                if !v.is_finite() {
+                    return Err(RobotFileError::Invalid {
+                        path: origin.to_string(),
+                        joint: i + 1,
+                        message: format!("{key} is not finite"),
+                    });
+                }
+            }
+            if j.min_deg >= j.max_deg {
+                return Err(RobotFileError::Invalid {
+                    path: origin.to_string(),
+                    joint: i + 1,
+                    message: format!("min_deg {} must be below max_deg {}", j.min_deg, j.max_deg),
+                });
+            }
+        }
+        self.validate_cable(origin)
+    }
+
+    /// Every value of `[cable]` must be a finite number.
+    fn validate_cable(&self, origin: &str) -> Result<(), RobotFileError> {
+        let c = &self.cable;
+        let mut values: Vec<(String, f64)> = c
+            .tool_mm
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| (format!("tool_mm[{k}]"), v))
+            .collect();
+        if let Some(a) = c.anchor_mm {
+            values.extend(
+                a.iter()
+                    .enumerate()
+                    .map(|(k, &v)| (format!("anchor_mm[{k}]"), v)),
+            );
+        }
+        values.extend(
+            c.offsets_mm
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| (format!("offsets_mm[{k}]"), v)),
+        );
+        match values.into_iter().find(|(_, v)| !v.is_finite()) {
+            Some((key, v)) => Err(RobotFileError::Parse {
+                path: origin.to_string(),
+                message: format!("[cable] {key} = {v} is not a finite number"),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Serialises the robot file as TOML with a provenance comment.
+    pub fn to_toml(&self, comment: &str) -> String {
+        let body = toml::to_string_pretty(self).unwrap_or_default();
+        let mut out = String::new();
+        for line in comment.lines() {
+            out.push_str("# ");
+            out.push_str(line);
+            out.push('\n');
+        }
+        out.push('\n');
+        out.push_str(&body);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_files_parse() {
+        let nominal = RobotFile::parse(IRB120_NOMINAL, "irb120.toml").unwrap();
+        assert_eq!(nominal.joints.len(), 6);
+        assert_eq!(nominal.joints[1].theta_deg, -90.0);
+        let t4 = RobotFile::parse(IRB120_TABLE4, "irb120_table4.toml").unwrap();
+        assert_eq!(t4.joints[5].d_mm, 72.7831);
+    }
+
+    #[test]
+    fn unknown_key_is_refused_with_its_name() {
+        let text = IRB120_NOMINAL.replace("a_mm = 270.0", "a_mm = 270.0\nlength = 3");
+        let err = RobotFile::parse(&text, "x.toml").unwrap_err().to_string();
+        assert!(err.contains("x.toml") && err.contains("length"), "{err}");
+    }
+
+    #[test]
+    fn non_finite_cable_values_are_refused_with_their_key() {
+        let text = format!("{IRB120_NOMINAL}anchor_mm = [nan, 1.0, 2.0]\n");
+        let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+        assert!(
+            err.contains("n.toml") && err.contains("anchor_mm[0]"),
+            "{err}"
+        );
+        let text = IRB120_NOMINAL.replace("tool_mm = [0.0, 0.0, 0.0]", "tool_mm = [0.0, inf, 0.0]");
+        let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+        assert!(err.contains("tool_mm[1]"), "{err}");
+        let text = IRB120_NOMINAL.replace("d_mm = 290.0", "d_mm = 290.0\nharmonic_sin_deg = nan");
+        let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+        assert!(err.contains("harmonic_sin_deg"), "{err}");
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let nominal = RobotFile::parse(IRB120_NOMINAL, "irb120.toml").unwrap();
+        let text = nominal.to_toml("round trip");
+        assert_eq!(RobotFile::parse(&text, "rt").unwrap(), nominal);
+    }
+}
