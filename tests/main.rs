@@ -7,6 +7,7 @@ mod acquire_run;
 mod calibrate_cli;
 mod generalisation;
 mod independent;
+mod layers;
 mod paper_data;
 mod pose_stepping;
 mod recovery;

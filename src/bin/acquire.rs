@@ -1,15 +1,16 @@
 //! `acquire`: the acquisition daemon's command line: the measurement run (`--points N`,
 //! `--sim`, `--resume FILE`) and the commissioning commands.
 
-use anyhow::Result;
 use cablecal_daemon::acquire::commission::{
     read_indicator, read_robot, read_rws_joints, run_sim_indicator, tare_indicator,
 };
 use cablecal_daemon::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
-use cablecal_daemon::acquire::start::{RunArgs, StartError, acquire};
+use cablecal_daemon::acquire::start::{RunArgs, acquire};
+use cablecal_daemon::error::AcquireError;
 use cablecal_daemon::sim::robot::run_sim_robot;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
@@ -18,9 +19,10 @@ struct Cli {
     /// Print the documented default configuration and exit.
     #[arg(long)]
     print_default_config: bool,
-    /// Configuration file (default /etc/acquire/acquire.toml; with --sim, the built-in
-    /// simulated cell's).
-    #[arg(short, long, env = "ACQUIRE_CONFIG")]
+    /// Configuration file, for the run and every subcommand (default
+    /// /etc/acquire/acquire.toml; with --sim, the built-in simulated cell's; for the
+    /// simulators, their built-in settings).
+    #[arg(short, long, env = "ACQUIRE_CONFIG", global = true)]
     config: Option<PathBuf>,
     /// Measure N points (a generated plan of N poses, or the first N of --poses).
     #[arg(short = 'n', long)]
@@ -49,8 +51,6 @@ struct Cli {
 enum Command {
     /// Read the drawstring indicator N times and print each reading, then a summary.
     Indicator {
-        #[arg(long, default_value = DEFAULT_PATH)]
-        config: PathBuf,
         #[arg(long, default_value_t = 10)]
         count: u64,
         /// Print readings as JSON lines (the summary goes to standard error).
@@ -62,8 +62,6 @@ enum Command {
     },
     /// Listen to the robot's EGM stream and print joint readings, then a summary.
     Robot {
-        #[arg(long, default_value = DEFAULT_PATH)]
-        config: PathBuf,
         #[arg(long, default_value_t = 250)]
         count: u64,
         /// Print readings as JSON lines (the summary goes to standard error).
@@ -72,8 +70,6 @@ enum Command {
     },
     /// Run the simulated robot controller (its EGM stream) standalone on loopback.
     SimRobot {
-        #[arg(long)]
-        config: Option<PathBuf>,
         /// Where to send the EGM stream (default: the config's egm_bind on loopback, or 127.0.0.1:6510).
         #[arg(long)]
         egm_target: Option<String>,
@@ -89,29 +85,24 @@ enum Command {
         rws_cert: Option<PathBuf>,
     },
     /// Run the simulated indicator standalone and print its serial port's path.
-    SimIndicator {
-        /// Configuration whose [indicator] table sets the register map (default: built in).
-        #[arg(long)]
-        config: Option<PathBuf>,
-    },
+    SimIndicator,
 }
 
-/// The run finished but some poses could not be measured (exit code 3).
-#[derive(Debug, thiserror::Error)]
-#[error("{0} poses could not be measured (see the log's /robot/step given_up events)")]
-struct PosesFailed(usize);
+/// The configuration file of a subcommand that needs one.
+fn config_path(cli_config: &Option<PathBuf>) -> PathBuf {
+    cli_config
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_PATH))
+}
 
-/// Bad configuration or usage (exit code 2), as opposed to a device or runtime failure (1).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct BadInput(String);
+fn load_file(path: &Path) -> Result<AcquireFile, AcquireError> {
+    AcquireFile::load(path).map_err(AcquireError::bad)
+}
 
-fn load_indicator(path: &std::path::Path) -> Result<drawstring::IndicatorConfig> {
-    let origin = path.display().to_string();
-    let file = AcquireFile::load(path).map_err(|e| BadInput(e.to_string()))?;
-    Ok(file
-        .indicator(&origin)
-        .map_err(|e| BadInput(e.to_string()))?)
+fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireError> {
+    load_file(path)?
+        .indicator(&path.display().to_string())
+        .map_err(AcquireError::bad)
 }
 
 /// The closing summary: on standard error when standard output carries JSON lines.
@@ -138,180 +129,179 @@ async fn shutdown_signal() {
     }
 }
 
-async fn run(cli: Cli) -> Result<()> {
+/// `acquire [--sim] --points N | --resume FILE`: the measurement run.
+async fn measure(cli: Cli) -> Result<(), AcquireError> {
+    let args = RunArgs {
+        config: cli.config,
+        sim: cli.sim,
+        points: cli.points,
+        poses: cli.poses,
+        output: cli.output,
+        resume: cli.resume,
+        progress: !cli.no_progress,
+    };
+    let summary = acquire(args, shutdown_signal()).await?;
+    let files: Vec<String> = summary
+        .files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect();
+    eprintln!(
+        "acquire: {} points stored, {} windows measured again, {} poses given up{}; log: {}",
+        summary.points,
+        summary.remeasured,
+        summary.poses_failed,
+        if summary.interrupted {
+            " (stopped before the end of the plan)"
+        } else {
+            ""
+        },
+        files.join(", ")
+    );
+    if summary.poses_failed > 0 {
+        return Err(AcquireError::PosesFailed(summary.poses_failed));
+    }
+    Ok(())
+}
+
+/// `acquire indicator`: poll (or tare) the indicator.
+async fn indicator(config: &Path, count: u64, json: bool, tare: bool) -> Result<(), AcquireError> {
+    let cfg = load_indicator(config)?;
+    if tare {
+        tare_indicator(cfg).await?;
+        println!("tare command sent");
+        return Ok(());
+    }
+    let mut out = std::io::stdout();
+    let summary = read_indicator(cfg, count, json, &mut out, shutdown_signal()).await?;
+    print_summary(json, &summary.describe());
+    Ok(())
+}
+
+/// `acquire robot`: the RWS joint target, then the EGM stream.
+async fn robot(config: &Path, count: u64, json: bool) -> Result<(), AcquireError> {
+    let origin = config.display().to_string();
+    let cfg = load_file(config)?
+        .robot(&origin)
+        .map_err(AcquireError::bad)?;
+    if cfg.rws_url.is_some() {
+        let password = cfg.rws_password.read().map_err(AcquireError::bad)?;
+        let q = read_rws_joints(&cfg, &password).await?;
+        let q: Vec<String> = q.iter().map(|v| format!("{v:.4}")).collect();
+        print_summary(json, &format!("RWS joint target: [{}] deg", q.join(", ")));
+    }
+    let mut out = std::io::stdout();
+    let summary = read_robot(&cfg, count, json, &mut out, shutdown_signal()).await?;
+    print_summary(json, &summary.describe());
+    Ok(())
+}
+
+/// Where `acquire sim-robot` streams EGM to: `--egm-target`, the configuration's
+/// `egm_bind` (on loopback if unspecified), or 127.0.0.1:6510.
+fn egm_target(flag: Option<String>, config: Option<&Path>) -> Result<SocketAddr, AcquireError> {
+    if let Some(t) = flag {
+        return t
+            .parse()
+            .map_err(|_| AcquireError::bad(format!("--egm-target {t:?} is not HOST:PORT")));
+    }
+    let Some(p) = config else {
+        return Ok(SocketAddr::from(([127, 0, 0, 1], 6510)));
+    };
+    let r = load_file(p)?
+        .robot(&p.display().to_string())
+        .map_err(AcquireError::bad)?;
+    let ip = if r.egm_bind.ip().is_unspecified() {
+        std::net::Ipv4Addr::LOCALHOST.into()
+    } else {
+        r.egm_bind.ip()
+    };
+    Ok(SocketAddr::new(ip, r.egm_bind.port()))
+}
+
+/// Prints where the simulated controller serves, once it does.
+fn announce_sim_robot(target: SocketAddr, cert_path: &Path, rws: Option<(String, Option<String>)>) {
+    println!("EGM target: {target}");
+    match rws {
+        Some((url, None)) => {
+            println!("RWS 1.0: {url} (user \"Default User\", password \"robotics\")")
+        }
+        Some((url, Some(pem))) => match std::fs::write(cert_path, pem) {
+            Ok(()) => println!(
+                "RWS 2.0: {url} (user \"Default User\", password \"robotics\", certificate {})",
+                cert_path.display()
+            ),
+            Err(e) => eprintln!("acquire: error: cannot write {}: {e}", cert_path.display()),
+        },
+        None => {}
+    }
+    let _ = std::io::Write::flush(&mut std::io::stdout());
+}
+
+/// `acquire sim-robot`: the simulated controller, standalone.
+async fn sim_robot(
+    config: Option<&Path>,
+    egm_flag: Option<String>,
+    rws_listen: Option<String>,
+    rws_version: u8,
+    rws_cert: Option<PathBuf>,
+) -> Result<(), AcquireError> {
+    let version = abb_rws::version::Version::from_number(rws_version)
+        .ok_or_else(|| AcquireError::bad(format!("--rws-version {rws_version}: 1 or 2")))?;
+    let cert_path = rws_cert.unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("acquire-sim-rws-{}.pem", std::process::id()))
+    });
+    let rws: SocketAddr = rws_listen
+        .as_deref()
+        .unwrap_or("127.0.0.1:0")
+        .parse()
+        .map_err(|_| AcquireError::bad(format!("--rws-listen {rws_listen:?} is not HOST:PORT")))?;
+    let target = egm_target(egm_flag, config)?;
+    let ready = |rws| announce_sim_robot(target, &cert_path, rws);
+    run_sim_robot(target, Some(rws), version, ready, shutdown_signal()).await
+}
+
+/// `acquire sim-indicator`: the simulated indicator, standalone.
+async fn sim_indicator(config: Option<&Path>) -> Result<(), AcquireError> {
+    let cfg = match config {
+        Some(p) => load_indicator(p)?,
+        None => AcquireFile::parse(EXAMPLE, "built-in example")
+            .map_err(AcquireError::bad)?
+            .indicator("built-in example")
+            .map_err(AcquireError::bad)?,
+    };
+    let dir = std::env::temp_dir().join(format!("acquire-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let ready = |path: &Path| {
+        println!("{}", path.display());
+        let _ = std::io::Write::flush(&mut std::io::stdout());
+    };
+    let result = run_sim_indicator(cfg, &dir, ready, shutdown_signal()).await;
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+async fn run(cli: Cli) -> Result<(), AcquireError> {
     if cli.print_default_config {
         print!("{EXAMPLE}");
         return Ok(());
     }
+    let config = cli.config.clone();
     match cli.command {
-        None => {
-            let args = RunArgs {
-                config: cli.config,
-                sim: cli.sim,
-                points: cli.points,
-                poses: cli.poses,
-                output: cli.output,
-                resume: cli.resume,
-                progress: !cli.no_progress,
-            };
-            let summary = acquire(args, shutdown_signal()).await?;
-            let files: Vec<String> = summary
-                .files
-                .iter()
-                .map(|f| f.display().to_string())
-                .collect();
-            eprintln!(
-                "acquire: {} points stored, {} windows measured again, {} poses given up{}; log: {}",
-                summary.points,
-                summary.remeasured,
-                summary.poses_failed,
-                if summary.interrupted {
-                    " (stopped before the end of the plan)"
-                } else {
-                    ""
-                },
-                files.join(", ")
-            );
-            if summary.poses_failed > 0 {
-                return Err(PosesFailed(summary.poses_failed).into());
-            }
-            Ok(())
+        None => measure(cli).await,
+        Some(Command::Indicator { count, json, tare }) => {
+            indicator(&config_path(&config), count, json, tare).await
         }
-        Some(Command::Indicator {
-            config,
-            count,
-            json,
-            tare,
-        }) => {
-            let cfg = load_indicator(&config)?;
-            if tare {
-                tare_indicator(cfg).await?;
-                println!("tare command sent");
-                return Ok(());
-            }
-            let mut out = std::io::stdout();
-            let summary = read_indicator(cfg, count, json, &mut out, shutdown_signal()).await?;
-            print_summary(json, &summary.describe());
-            Ok(())
-        }
-        Some(Command::Robot {
-            config,
-            count,
-            json,
-        }) => {
-            let origin = config.display().to_string();
-            let file = AcquireFile::load(&config).map_err(|e| BadInput(e.to_string()))?;
-            let cfg = file.robot(&origin).map_err(|e| BadInput(e.to_string()))?;
-            if cfg.rws_url.is_some() {
-                let password = cfg.rws_password.read().map_err(BadInput)?;
-                let q = read_rws_joints(&cfg, &password).await?;
-                let text = format!(
-                    "RWS joint target: [{}] deg",
-                    q.iter()
-                        .map(|v| format!("{v:.4}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-                print_summary(json, &text);
-            }
-            let mut out = std::io::stdout();
-            let summary = read_robot(&cfg, count, json, &mut out, shutdown_signal()).await?;
-            print_summary(json, &summary.describe());
-            Ok(())
-        }
+        Some(Command::Robot { count, json }) => robot(&config_path(&config), count, json).await,
         Some(Command::SimRobot {
-            config,
             egm_target,
             rws_listen,
             rws_version,
             rws_cert,
         }) => {
-            let version = abb_rws::version::Version::from_number(rws_version)
-                .ok_or_else(|| BadInput(format!("--rws-version {rws_version}: 1 or 2")))?;
-            let cert_path = rws_cert.unwrap_or_else(|| {
-                std::env::temp_dir().join(format!("acquire-sim-rws-{}.pem", std::process::id()))
-            });
-            let rws: std::net::SocketAddr =
-                match rws_listen.as_deref().unwrap_or("127.0.0.1:0").parse() {
-                    Ok(a) => a,
-                    Err(_) => {
-                        return Err(BadInput(format!(
-                            "--rws-listen {rws_listen:?} is not HOST:PORT"
-                        ))
-                        .into());
-                    }
-                };
-            let target: std::net::SocketAddr = match (egm_target, &config) {
-                (Some(t), _) => t
-                    .parse()
-                    .map_err(|_| BadInput(format!("--egm-target {t:?} is not HOST:PORT")))?,
-                (None, Some(p)) => {
-                    let file = AcquireFile::load(p).map_err(|e| BadInput(e.to_string()))?;
-                    let r = file
-                        .robot(&p.display().to_string())
-                        .map_err(|e| BadInput(e.to_string()))?;
-                    let ip = if r.egm_bind.ip().is_unspecified() {
-                        "127.0.0.1".parse()?
-                    } else {
-                        r.egm_bind.ip()
-                    };
-                    std::net::SocketAddr::new(ip, r.egm_bind.port())
-                }
-                (None, None) => "127.0.0.1:6510".parse()?,
-            };
-            run_sim_robot(
-                target,
-                Some(rws),
-                version,
-                |rws| {
-                    println!("EGM target: {target}");
-                    match rws {
-                        Some((url, None)) => println!(
-                            "RWS 1.0: {url} (user \"Default User\", password \"robotics\")"
-                        ),
-                        Some((url, Some(pem))) => match std::fs::write(&cert_path, pem) {
-                            Ok(()) => println!(
-                                "RWS 2.0: {url} (user \"Default User\", password \"robotics\", certificate {})",
-                                cert_path.display()
-                            ),
-                            Err(e) => eprintln!(
-                                "acquire: error: cannot write {}: {e}",
-                                cert_path.display()
-                            ),
-                        },
-                        None => {}
-                    }
-                    let _ = std::io::Write::flush(&mut std::io::stdout());
-                },
-                shutdown_signal(),
-            )
-            .await
+            let config = config.as_deref();
+            sim_robot(config, egm_target, rws_listen, rws_version, rws_cert).await
         }
-        Some(Command::SimIndicator { config }) => {
-            let cfg = match &config {
-                Some(p) => load_indicator(p)?,
-                None => {
-                    let file = AcquireFile::parse(EXAMPLE, "built-in example")
-                        .map_err(|e| BadInput(e.to_string()))?;
-                    file.indicator("built-in example")
-                        .map_err(|e| BadInput(e.to_string()))?
-                }
-            };
-            let dir = std::env::temp_dir().join(format!("acquire-sim-{}", std::process::id()));
-            std::fs::create_dir_all(&dir)?;
-            let result = run_sim_indicator(
-                cfg,
-                &dir,
-                |path| {
-                    println!("{}", path.display());
-                    let _ = std::io::Write::flush(&mut std::io::stdout());
-                },
-                shutdown_signal(),
-            )
-            .await;
-            let _ = std::fs::remove_dir_all(&dir);
-            result
-        }
+        Some(Command::SimIndicator) => sim_indicator(config.as_deref()).await,
     }
 }
 
@@ -352,16 +342,8 @@ fn main() -> ExitCode {
     match rt.block_on(run(cli)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("acquire: error: {e:#}");
-            if e.downcast_ref::<BadInput>().is_some() {
-                ExitCode::from(2)
-            } else if let Some(s) = e.downcast_ref::<StartError>() {
-                ExitCode::from(s.exit_code())
-            } else if e.downcast_ref::<PosesFailed>().is_some() {
-                ExitCode::from(3)
-            } else {
-                ExitCode::from(1)
-            }
+            eprintln!("acquire: error: {e}");
+            ExitCode::from(e.exit_code())
         }
     }
 }

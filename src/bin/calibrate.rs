@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use cablecal_core::calib::method::{Method, PriorSettings};
 use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::params::{Group, ModelKind};
+use cablecal_core::calib::pipeline::Calibration;
 use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
@@ -118,12 +119,12 @@ fn bad(msg: impl Into<String>) -> anyhow::Error {
 
 fn settings(args: &Args) -> Result<Settings> {
     let split = match (&args.split, args.validate.is_empty()) {
-        (Some(s), _) => Split::parse(s).map_err(bad)?,
+        (Some(s), _) => Split::parse(s).map_err(|e| bad(e.0))?,
         (None, true) => Split::Random,
         (None, false) => Split::None,
     };
     let mut s = Settings {
-        methods: Method::parse_list(&args.method).map_err(bad)?,
+        methods: Method::parse_list(&args.method).map_err(|e| bad(e.0))?,
         split,
         train_fraction: args.train_fraction,
         seed: args.seed,
@@ -271,6 +272,87 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
     Ok((loaded.data, args.inputs.clone()))
 }
 
+/// The separate recording of `--validate`, if given.
+fn load_validation(args: &Args, robot: &RobotFile) -> Result<Option<Dataset>> {
+    if args.validate.is_empty() {
+        return Ok(None);
+    }
+    let loaded = load_inputs_with(&args.validate, &limits_of(robot), args.rederive)
+        .map_err(|e| bad(e.to_string()))?;
+    for n in loaded.notes {
+        eprintln!("calibrate: warning: {n}");
+    }
+    Ok(Some(loaded.data))
+}
+
+/// The terminal report: identifiability, selection, metrics, timings and parameters.
+fn print_tables(cal: &Calibration, summary: &report::Summary) {
+    let first = &cal.folds[0];
+    if cal.anchor_xyz {
+        println!(
+            "Position model: xyz-anchored (the inputs' x, y, z plus the DH correction); \
+             not comparable with the kinematic model's figures\n"
+        );
+    }
+    print!(
+        "{}",
+        report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
+    );
+    print!("{}", report::selection_text(first, cal.layout.model));
+    print!("{}", report::metrics_table(summary, cal.folds.len()));
+    print!("{}", report::pooled_text(summary, cal.folds.len()));
+    print!("{}", report::validation_text(first));
+    print!("{}", report::timing_table(summary));
+    for run in &first.runs {
+        let title = format!("Calibrated parameters, {} (first fold)", run.method.name());
+        print!("{}", report::dh_table(&cal.layout, &run.x, &title));
+        print!(
+            "{}",
+            report::uncertainty_table(&cal.layout, &cal.nominal, run)
+        );
+    }
+}
+
+/// `--output`: the calibrated robot file of the first method, with its sigmas as comments.
+fn write_robot_file(
+    path: &std::path::Path,
+    cal: &Calibration,
+    robot: &RobotFile,
+    inputs: &[String],
+) -> Result<()> {
+    let run = &cal.folds[0].runs[0];
+    if !run.method.is_kinematic() {
+        return Err(bad(format!(
+            "--output needs a kinematic method first in --method; {} learns an error model, not a robot",
+            run.method.name()
+        )));
+    }
+    let name = format!("{} calibrated by {}", robot.name, run.method.name());
+    let file = cal.layout.robot_file(&run.x, robot, &name);
+    let mut comment = format!(
+        "Calibrated robot written by calibrate {} from {}\nmethod {}, model {}, {} points",
+        env!("CARGO_PKG_VERSION"),
+        inputs.join(", "),
+        run.method.name(),
+        cal.folds[0].candidate.describe(cal.layout.model),
+        cal.folds[0].train.len()
+    );
+    if let Some(u) = &run.uncertainty {
+        comment.push_str("\nStandard deviations (1 sigma) of the identified parameters:");
+        for (&j, &sd) in u.free.iter().zip(&u.sigma) {
+            comment.push_str(&format!(
+                "\n  {} = {:.6} +- {:.6} {}",
+                cal.layout.params[j].name,
+                cal.layout.display_value(j, &run.x),
+                sd * cal.layout.display_scale(j),
+                cal.layout.unit(j)
+            ));
+        }
+    }
+    std::fs::write(path, file.to_toml(&comment))
+        .with_context(|| format!("{}: cannot write", path.display()))
+}
+
 fn run(args: &Args) -> Result<()> {
     let settings = settings(args)?;
     let mut robot = match &args.robot {
@@ -279,16 +361,7 @@ fn run(args: &Args) -> Result<()> {
             .map_err(|e| bad(e.to_string()))?,
     };
     let (data, inputs) = load(args, &mut robot)?;
-    let validation = if args.validate.is_empty() {
-        None
-    } else {
-        let loaded = load_inputs_with(&args.validate, &limits_of(&robot), args.rederive)
-            .map_err(|e| bad(e.to_string()))?;
-        for n in loaded.notes {
-            eprintln!("calibrate: warning: {n}");
-        }
-        Some(loaded.data)
-    };
+    let validation = load_validation(args, &robot)?;
     let cal = calibrate_and_validate(&robot, &data, validation.as_ref(), &settings)
         .map_err(|e| bad(e.to_string()))?;
     let summary = report::summarise(&cal);
@@ -299,66 +372,13 @@ fn run(args: &Args) -> Result<()> {
         let doc = report::to_json(&cal, &inputs, &settings.split.name());
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        let first = &cal.folds[0];
-        if cal.anchor_xyz {
-            println!(
-                "Position model: xyz-anchored (the inputs' x, y, z plus the DH correction); \
-                 not comparable with the kinematic model's figures\n"
-            );
-        }
-        print!(
-            "{}",
-            report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
-        );
-        print!("{}", report::selection_text(first, cal.layout.model));
-        print!("{}", report::metrics_table(&summary, cal.folds.len()));
-        print!("{}", report::pooled_text(&summary, cal.folds.len()));
-        print!("{}", report::validation_text(first));
-        print!("{}", report::timing_table(&summary));
-        for run in &first.runs {
-            let title = format!("Calibrated parameters, {} (first fold)", run.method.name());
-            print!("{}", report::dh_table(&cal.layout, &run.x, &title));
-            print!(
-                "{}",
-                report::uncertainty_table(&cal.layout, &cal.nominal, run)
-            );
-        }
+        print_tables(&cal, &summary);
     }
     if let Some(path) = &args.output {
-        let run = &cal.folds[0].runs[0];
-        if !run.method.is_kinematic() {
-            return Err(bad(format!(
-                "--output needs a kinematic method first in --method; {} learns an error model, not a robot",
-                run.method.name()
-            )));
-        }
-        let name = format!("{} calibrated by {}", robot.name, run.method.name());
-        let file = cal.layout.robot_file(&run.x, &robot, &name);
-        let mut comment = format!(
-            "Calibrated robot written by calibrate {} from {}\nmethod {}, model {}, {} points",
-            env!("CARGO_PKG_VERSION"),
-            inputs.join(", "),
-            run.method.name(),
-            cal.folds[0].candidate.describe(cal.layout.model),
-            cal.folds[0].train.len()
-        );
-        if let Some(u) = &run.uncertainty {
-            comment.push_str("\nStandard deviations (1 sigma) of the identified parameters:");
-            for (&j, &sd) in u.free.iter().zip(&u.sigma) {
-                comment.push_str(&format!(
-                    "\n  {} = {:.6} +- {:.6} {}",
-                    cal.layout.params[j].name,
-                    cal.layout.display_value(j, &run.x),
-                    sd * cal.layout.display_scale(j),
-                    cal.layout.unit(j)
-                ));
-            }
-        }
-        std::fs::write(path, file.to_toml(&comment))
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        write_robot_file(path, &cal, &robot, &inputs)?;
     }
     if let Some(dir) = &args.report {
-        let files = report::write_report(&cal, dir).map_err(anyhow::Error::msg)?;
+        let files = report::write_report(&cal, dir)?;
         if !args.json {
             for f in files {
                 println!("wrote {}", f.display());

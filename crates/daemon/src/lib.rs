@@ -2,6 +2,7 @@
 //!
 //! - [`acquire`]: the configuration file, the pose plan, the device streams (EGM, RWS,
 //!   indicator), the run loop that measures points into the log, commissioning commands.
+//! - [`error`]: the error of every `acquire` command and its exit code.
 //! - [`cell`]: joint-space motion profiles as a controller executes them (pure).
 //! - [`sim`]: the simulated cell: a controller that speaks EGM and RWS on loopback and
 //!   follows true kinematics its nominal model does not know, and a simulated indicator.
@@ -10,4 +11,5 @@
 
 pub mod acquire;
 pub mod cell;
+pub mod error;
 pub mod sim;

@@ -263,60 +263,13 @@ impl Measurer {
             .iter()
             .filter(|l| l.mono_ns >= start && l.mono_ns <= end)
             .collect();
-        if let Some(f) = self.faults.iter().find(|f| f.0 <= end && f.1 >= start) {
-            return Outcome::Disturbed(Disturbance::IndicatorFault { fault: f.2.clone() });
+        if let Some(d) = self.stream_disturbance(&egm, &lengths, start, end) {
+            return Outcome::Disturbed(d);
         }
-        if let Some(e) = egm.iter().skip(1).find(|e| e.gap_before) {
-            return Outcome::Disturbed(Disturbance::EgmGap { seq: e.seq });
-        }
-        let gap = |times: &[u64]| -> u64 {
-            let mut t: Vec<u64> = Vec::with_capacity(times.len() + 2);
-            t.push(start);
-            t.extend_from_slice(times);
-            t.push(end);
-            t.windows(2)
-                .map(|w| w[1].saturating_sub(w[0]))
-                .max()
-                .unwrap_or(0)
+        let (mean, std) = match joint_means(&egm, o.settle_spread_deg) {
+            Ok(m) => m,
+            Err(d) => return Outcome::Disturbed(d),
         };
-        let egm_times: Vec<u64> = egm.iter().map(|e| e.mono_ns).collect();
-        let len_times: Vec<u64> = lengths.iter().map(|l| l.mono_ns).collect();
-        for (stream, times) in [("egm", &egm_times), ("indicator", &len_times)] {
-            let g = gap(times);
-            if g > o.max_stream_gap_ns {
-                return Outcome::Disturbed(Disturbance::StreamGap {
-                    stream,
-                    gap_ms: g as f64 / 1e6,
-                });
-            }
-        }
-        if egm.len() < o.min_egm_samples || lengths.len() < o.min_readings {
-            return Outcome::Disturbed(Disturbance::TooFewSamples {
-                egm: egm.len(),
-                readings: lengths.len(),
-            });
-        }
-        let joints = egm[0].joints_deg.len();
-        let mut mean = Vec::with_capacity(joints);
-        let mut std = Vec::with_capacity(joints);
-        for j in 0..joints {
-            let values = egm
-                .iter()
-                .map(|e| e.joints_deg.get(j).copied().unwrap_or(f64::NAN));
-            let (lo, hi) = values
-                .clone()
-                .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
-            // NaN (a short joint vector) counts as motion.
-            if (hi - lo).is_nan() || hi - lo > o.settle_spread_deg {
-                return Outcome::Disturbed(Disturbance::Motion {
-                    joint: j + 1,
-                    spread_deg: hi - lo,
-                });
-            }
-            let (m, s) = mean_std(values);
-            mean.push(m);
-            std.push(s);
-        }
         let (length, length_std) = mean_std(lengths.iter().map(|l| l.value));
         if length_std.is_nan() || length_std > o.max_length_std_mm {
             return Outcome::Disturbed(Disturbance::LengthSpread { std_mm: length_std });
@@ -336,6 +289,84 @@ impl Measurer {
             robot_time_s: (times.len() == egm.len()).then(|| [times[0], times[times.len() - 1]]),
         })
     }
+
+    /// What disturbed the streams in the window `start..=end`, if anything: an indicator
+    /// fault, lost EGM messages, a gap in either stream, too few samples.
+    fn stream_disturbance(
+        &self,
+        egm: &[&EgmSample],
+        lengths: &[&LengthSample],
+        start: u64,
+        end: u64,
+    ) -> Option<Disturbance> {
+        let o = &self.opts;
+        if let Some(f) = self.faults.iter().find(|f| f.0 <= end && f.1 >= start) {
+            return Some(Disturbance::IndicatorFault { fault: f.2.clone() });
+        }
+        if let Some(e) = egm.iter().skip(1).find(|e| e.gap_before) {
+            return Some(Disturbance::EgmGap { seq: e.seq });
+        }
+        let egm_times: Vec<u64> = egm.iter().map(|e| e.mono_ns).collect();
+        let len_times: Vec<u64> = lengths.iter().map(|l| l.mono_ns).collect();
+        for (stream, times) in [("egm", &egm_times), ("indicator", &len_times)] {
+            let g = largest_gap(times, start, end);
+            if g > o.max_stream_gap_ns {
+                return Some(Disturbance::StreamGap {
+                    stream,
+                    gap_ms: g as f64 / 1e6,
+                });
+            }
+        }
+        if egm.len() < o.min_egm_samples || lengths.len() < o.min_readings {
+            return Some(Disturbance::TooFewSamples {
+                egm: egm.len(),
+                readings: lengths.len(),
+            });
+        }
+        None
+    }
+}
+
+/// The longest stretch without a sample in `start..=end`, counting both ends, ns.
+fn largest_gap(times: &[u64], start: u64, end: u64) -> u64 {
+    let mut t: Vec<u64> = Vec::with_capacity(times.len() + 2);
+    t.push(start);
+    t.extend_from_slice(times);
+    t.push(end);
+    t.windows(2)
+        .map(|w| w[1].saturating_sub(w[0]))
+        .max()
+        .unwrap_or(0)
+}
+
+/// Mean and standard deviation of every joint over the window's EGM samples, or the motion
+/// that disturbed it (a joint whose range exceeds `settle_spread_deg`).
+fn joint_means(
+    egm: &[&EgmSample],
+    settle_spread_deg: f64,
+) -> Result<(Vec<f64>, Vec<f64>), Disturbance> {
+    let joints = egm[0].joints_deg.len();
+    let mut mean = Vec::with_capacity(joints);
+    let mut std = Vec::with_capacity(joints);
+    for j in 0..joints {
+        let values = egm
+            .iter()
+            .map(|e| e.joints_deg.get(j).copied().unwrap_or(f64::NAN));
+        let (lo, hi) = values
+            .clone()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        // NaN (a short joint vector) counts as motion.
+        if (hi - lo).is_nan() || hi - lo > settle_spread_deg {
+            return Err(Disturbance::Motion {
+                joint: j + 1,
+                spread_deg: hi - lo,
+            });
+        }
+        let (m, s) = mean_std(values);
+        mean.push(m);
+        std.push(s);
+    }
+    Ok((mean, std))
 }
 
 #[cfg(test)]

@@ -261,6 +261,9 @@ pub struct IndicatorCounts {
     pub invalid_status: u64,
     /// Times the serial port went away.
     pub port_lost: u64,
+    /// Replies whose registers did not decode as the configured value.
+    #[serde(default)]
+    pub decode: u64,
     /// Successful reopenings of the port.
     pub reopens: u64,
     /// Polls whose reply came after bytes that belonged to no reply.

@@ -1,11 +1,12 @@
-//! A client for RWS 1.0 that behaves well toward the controller: one session (digest once,
-//! then the session cookies), at most one request per `min_interval`, a new digest
-//! handshake when the session has expired (401), a short back-off and retry on 503, and a
-//! logout at the end. The password is held only in memory and never printed.
+//! A client for RWS 1.0 and 2.0 that behaves well toward the controller: one session
+//! (Digest or Basic once, then the session cookies; see [`crate::auth`]), at most one
+//! request per `min_interval`, a new login when the session has expired (401), a short
+//! back-off and retry on 503, and a logout at the end. The password is held only in memory
+//! and never printed.
 
-use crate::digest::{Answer, Challenge};
+use crate::auth::{Auth, Header, Prepared, Unauthorized};
 use crate::resource::{self, ParseError};
-use crate::version::{Version, basic_auth};
+use crate::version::Version;
 use std::time::Duration;
 use tokio::time::Instant;
 
@@ -89,9 +90,7 @@ pub struct RwsCounts {
 pub struct RwsClient {
     opts: RwsOptions,
     http: reqwest::Client,
-    cookies: Vec<(String, String)>,
-    challenge: Option<Challenge>,
-    nc: u32,
+    auth: Auth,
     last: Option<Instant>,
     counts: RwsCounts,
 }
@@ -112,11 +111,9 @@ impl RwsClient {
         }
         let http = builder.build().map_err(|e| fail(e.to_string()))?;
         Ok(RwsClient {
+            auth: Auth::new(opts.version, &opts.user, &opts.password),
             opts,
             http,
-            cookies: Vec::new(),
-            challenge: None,
-            nc: 0,
             last: None,
             counts: RwsCounts::default(),
         })
@@ -135,142 +132,112 @@ impl RwsClient {
 
     fn remember_cookies(&mut self, resp: &reqwest::Response) {
         for v in resp.headers().get_all(reqwest::header::SET_COOKIE) {
-            let Ok(text) = v.to_str() else { continue };
-            let Some((name, value)) = text.split(';').next().and_then(|p| p.split_once('=')) else {
-                continue;
-            };
-            let (name, value) = (name.trim().to_string(), value.trim().to_string());
-            self.cookies.retain(|(n, _)| *n != name);
-            self.cookies.push((name, value));
+            if let Ok(text) = v.to_str() {
+                self.auth.remember_cookie(text);
+            }
         }
     }
 
+    /// One attempt of a request, authenticated as `auth` says.
+    async fn send(
+        &mut self,
+        method: &reqwest::Method,
+        path: &str,
+        form: Option<&str>,
+    ) -> Result<(reqwest::Response, Prepared), RwsError> {
+        self.pace().await;
+        let url = format!("{}{}", self.opts.base_url, path);
+        let version = self.opts.version;
+        let mut req = self.http.request(method.clone(), &url);
+        if let Some(accept) = version.accept() {
+            req = req.header(reqwest::header::ACCEPT, accept);
+        }
+        let prepared = self.auth.prepare(method.as_str(), path);
+        req = match &prepared.header {
+            Some(Header::Cookie(c)) => req.header(reqwest::header::COOKIE, c),
+            Some(Header::Authorization(a)) => req.header(reqwest::header::AUTHORIZATION, a),
+            None => req,
+        };
+        if let Some(body) = form {
+            req = req
+                .header(reqwest::header::CONTENT_TYPE, version.form_type())
+                .body(body.to_string());
+        }
+        self.counts.requests += 1;
+        let resp = req.send().await.map_err(|e| RwsError::Transport {
+            url,
+            message: e.to_string(),
+        })?;
+        Ok((resp, prepared))
+    }
+
     /// Sends one request; `path` includes the query. Returns the body of a 2xx reply.
+    /// A 401 is answered once with fresh credentials; a 503 is retried after a back-off.
     pub async fn request(
         &mut self,
         method: reqwest::Method,
         path: &str,
         form: Option<&str>,
     ) -> Result<String, RwsError> {
-        let url = format!("{}{}", self.opts.base_url, path);
         let mut busy = 0;
-        let mut fresh_challenge = false;
-        let version = self.opts.version;
+        let mut retried = false;
         loop {
-            self.pace().await;
-            let mut req = self.http.request(method.clone(), &url);
-            if let Some(accept) = version.accept() {
-                req = req.header(reqwest::header::ACCEPT, accept);
-            }
-            let mut credentials = false;
-            if !self.cookies.is_empty() {
-                let c: Vec<String> = self
-                    .cookies
-                    .iter()
-                    .map(|(n, v)| format!("{n}={v}"))
-                    .collect();
-                req = req.header(reqwest::header::COOKIE, c.join("; "));
-            } else if version == Version::V2 {
-                let auth = basic_auth(&self.opts.user, &self.opts.password);
-                req = req.header(reqwest::header::AUTHORIZATION, auth);
-                credentials = true;
-            } else if let Some(ch) = &self.challenge {
-                credentials = true;
-                self.nc += 1;
-                let cnonce = format!(
-                    "{:016x}",
-                    u64::from(self.nc).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                );
-                let auth = Answer {
-                    user: &self.opts.user,
-                    password: &self.opts.password,
-                    method: method.as_str(),
-                    uri: path,
-                    nc: self.nc,
-                    cnonce: &cnonce,
-                }
-                .header(ch);
-                req = req.header(reqwest::header::AUTHORIZATION, auth);
-            }
-            if let Some(body) = form {
-                req = req
-                    .header(reqwest::header::CONTENT_TYPE, version.form_type())
-                    .body(body.to_string());
-            }
-            self.counts.requests += 1;
-            let resp = req.send().await.map_err(|e| RwsError::Transport {
-                url: url.clone(),
-                message: e.to_string(),
-            })?;
+            let (resp, prepared) = self.send(&method, path, form).await?;
             let status = resp.status().as_u16();
-            match status {
-                401 => {
-                    // The session expired or was never made: answer the new challenge once.
-                    if fresh_challenge {
-                        return Err(RwsError::Unauthorized {
-                            user: self.opts.user.clone(),
-                        });
-                    }
-                    let had_session = !self.cookies.is_empty();
-                    self.cookies.clear();
-                    if version == Version::V2 {
-                        // Basic: the credentials go with the next attempt as they are.
-                        if credentials {
-                            return Err(RwsError::Unauthorized {
-                                user: self.opts.user.clone(),
-                            });
-                        }
-                        fresh_challenge = true;
-                        if had_session {
-                            self.counts.reauthentications += 1;
-                        }
+            if status == 401 {
+                let challenge = resp
+                    .headers()
+                    .get(reqwest::header::WWW_AUTHENTICATE)
+                    .and_then(|v| v.to_str().ok());
+                match self.auth.unauthorized(&prepared, retried, challenge) {
+                    Unauthorized::Retry { reauthentication } => {
+                        retried = true;
+                        self.counts.reauthentications += u64::from(reauthentication);
                         continue;
                     }
-                    let header = resp
-                        .headers()
-                        .get(reqwest::header::WWW_AUTHENTICATE)
-                        .and_then(|v| v.to_str().ok())
-                        .and_then(Challenge::parse);
-                    let Some(ch) = header else {
+                    Unauthorized::Refused => {
                         return Err(RwsError::Unauthorized {
                             user: self.opts.user.clone(),
                         });
-                    };
-                    self.challenge = Some(ch);
-                    self.nc = 0;
-                    fresh_challenge = true;
-                    if had_session {
-                        self.counts.reauthentications += 1;
                     }
-                    continue;
                 }
-                503 => {
-                    if busy >= self.opts.busy_retries {
-                        return Err(RwsError::Busy { retries: busy });
-                    }
-                    busy += 1;
-                    self.counts.busy_backoffs += 1;
-                    tokio::time::sleep(self.opts.busy_backoff * busy).await;
-                    continue;
-                }
-                _ => {}
             }
-            if credentials {
+            if status == 503 {
+                if busy >= self.opts.busy_retries {
+                    return Err(RwsError::Busy { retries: busy });
+                }
+                busy += 1;
+                self.counts.busy_backoffs += 1;
+                tokio::time::sleep(self.opts.busy_backoff * busy).await;
+                continue;
+            }
+            if prepared.credentials {
                 self.counts.handshakes += 1;
             }
-            self.remember_cookies(&resp);
-            let body = resp.text().await.map_err(|e| RwsError::Transport {
-                url: url.clone(),
-                message: e.to_string(),
-            })?;
-            if !(200..300).contains(&status) {
-                return Err(RwsError::Status {
-                    status,
-                    path: path.to_string(),
-                });
-            }
-            return Ok(body);
+            return self.body(resp, status, path).await;
         }
+    }
+
+    /// The body of a reply that was neither 401 nor 503; an error unless 2xx.
+    async fn body(
+        &mut self,
+        resp: reqwest::Response,
+        status: u16,
+        path: &str,
+    ) -> Result<String, RwsError> {
+        self.remember_cookies(&resp);
+        let url = format!("{}{}", self.opts.base_url, path);
+        let body = resp.text().await.map_err(|e| RwsError::Transport {
+            url,
+            message: e.to_string(),
+        })?;
+        if !(200..300).contains(&status) {
+            return Err(RwsError::Status {
+                status,
+                path: path.to_string(),
+            });
+        }
+        Ok(body)
     }
 
     /// Robot axes of the joint target, degrees.
@@ -370,14 +337,14 @@ impl RwsClient {
 
     /// Ends the session, freeing its slot on the controller.
     pub async fn logout(&mut self) -> Result<(), RwsError> {
-        if self.cookies.is_empty() {
+        if !self.auth.has_session() {
             return Ok(());
         }
         let r = self
             .request(reqwest::Method::GET, resource::LOGOUT, None)
             .await
             .map(|_| ());
-        self.cookies.clear();
+        self.auth.forget_session();
         r
     }
 }

@@ -1,6 +1,9 @@
-//! The async indicator client: one request at a time on a tokio-serial port, every wait
-//! bounded, every fault counted, and a resynchronisation after each fault so that a late
-//! reply can never be taken as the answer to a later request.
+//! The async indicator client: one request at a time, every wait bounded, every fault
+//! counted, and a resynchronisation after each fault so that a late reply can never be
+//! taken as the answer to a later request.
+//!
+//! The client talks over any async byte stream that an [`Opener`] opens (and reopens after
+//! a loss): a tokio-serial port in service ([`SerialOpener`]), an in-memory duplex in tests.
 //!
 //! The RTU framing is this crate's own ([`crate::rtu`]) rather than tokio-modbus's client:
 //! the 0.17 client has no timeouts, hands a late reply to the next request, drops noise
@@ -13,7 +16,7 @@ use crate::reading::{Fault, FaultCounts, Reading, Stamp};
 use crate::rtu::{Expect, Parsed, parse_reply, read_request, write_single_request};
 use crate::timing::frame_gap;
 use std::time::Duration;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::time::{Instant, sleep_until, timeout_at};
 use tokio_serial::{SerialPort, SerialPortBuilderExt, SerialStream};
 
@@ -41,11 +44,57 @@ fn block_of(cfg: &IndicatorConfig) -> Block {
     }
 }
 
-/// A drawstring indicator on a serial line.
-#[derive(Debug)]
-pub struct Indicator {
+/// Opens the byte stream to the indicator, at start and again after the port was lost.
+pub trait Opener {
+    type Stream: AsyncRead + AsyncWrite + Unpin + Send;
+
+    /// Opens the stream for `cfg`, with no bytes from before pending.
+    fn open(&mut self, cfg: &IndicatorConfig) -> Result<Self::Stream, OpenError>;
+
+    /// Reads what is waiting in `stream` without waiting: `WouldBlock` when nothing is.
+    /// The default polls the read once; a serial port asks the device directly.
+    fn try_read(stream: &mut Self::Stream, buf: &mut [u8]) -> std::io::Result<usize> {
+        let mut read = tokio::io::ReadBuf::new(buf);
+        let mut cx = std::task::Context::from_waker(std::task::Waker::noop());
+        match std::pin::Pin::new(stream).poll_read(&mut cx, &mut read) {
+            std::task::Poll::Ready(Ok(())) => Ok(read.filled().len()),
+            std::task::Poll::Ready(Err(e)) => Err(e),
+            std::task::Poll::Pending => Err(std::io::ErrorKind::WouldBlock.into()),
+        }
+    }
+}
+
+/// The serial port the configuration names.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SerialOpener;
+
+impl Opener for SerialOpener {
+    type Stream = SerialStream;
+
+    fn open(&mut self, cfg: &IndicatorConfig) -> Result<SerialStream, OpenError> {
+        open_port(cfg)
+    }
+
+    fn try_read(stream: &mut SerialStream, buf: &mut [u8]) -> std::io::Result<usize> {
+        stream.try_read(buf)
+    }
+}
+
+/// The tare command could not be sent.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TareError {
+    /// The configuration names no tare register.
+    #[error("no tare command configured (tare_register, tare_value in [indicator])")]
+    NotConfigured,
+    #[error(transparent)]
+    Fault(#[from] Fault),
+}
+
+/// A drawstring indicator on a serial line (or any stream an [`Opener`] gives).
+pub struct Indicator<O: Opener = SerialOpener> {
     cfg: IndicatorConfig,
-    port: Option<SerialStream>,
+    opener: O,
+    port: Option<O::Stream>,
     block: Block,
     buf: Vec<u8>,
     seq: u64,
@@ -88,13 +137,32 @@ fn open_port(cfg: &IndicatorConfig) -> Result<SerialStream, OpenError> {
     Ok(port)
 }
 
-impl Indicator {
+impl<O: Opener> std::fmt::Debug for Indicator<O> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Indicator")
+            .field("port", &self.cfg.port)
+            .field("open", &self.port.is_some())
+            .field("requests", &self.seq)
+            .field("faults", &self.faults)
+            .finish()
+    }
+}
+
+impl Indicator<SerialOpener> {
     /// Opens the port named in the configuration.
     pub fn open(cfg: IndicatorConfig) -> Result<Indicator, OpenError> {
-        let port = open_port(&cfg)?;
+        Indicator::with_opener(cfg, SerialOpener)
+    }
+}
+
+impl<O: Opener> Indicator<O> {
+    /// Opens the stream `opener` gives for `cfg`.
+    pub fn with_opener(cfg: IndicatorConfig, mut opener: O) -> Result<Indicator<O>, OpenError> {
+        let port = opener.open(&cfg)?;
         Ok(Indicator {
             block: block_of(&cfg),
             cfg,
+            opener,
             port: Some(port),
             buf: Vec::with_capacity(64),
             seq: 0,
@@ -128,7 +196,7 @@ impl Indicator {
         if self.port.is_some() {
             return Ok(());
         }
-        match open_port(&self.cfg) {
+        match self.opener.open(&self.cfg) {
             Ok(p) => {
                 self.port = Some(p);
                 self.faults.reopens += 1;
@@ -174,7 +242,7 @@ impl Indicator {
         };
         let mut scratch = [0u8; 256];
         loop {
-            match port.try_read(&mut scratch) {
+            match O::try_read(port, &mut scratch) {
                 Ok(0) => return Err(self.lose_port("end of file".into())),
                 Ok(n) => self.faults.garbage_bytes += n as u64,
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return Ok(()),
@@ -333,7 +401,7 @@ impl Indicator {
             .filter_map(|k| at(self.cfg.address + k))
             .collect();
         let raw =
-            raw_value(&value_regs, self.cfg.data_type, self.cfg.word_order).ok_or(Fault::BadCrc)?;
+            raw_value(&value_regs, self.cfg.data_type, self.cfg.word_order).ok_or(Fault::Decode)?;
         let decimals = self.cfg.decimals_register.and_then(at);
         if let Some((reg, mask, ok)) = self.cfg.status {
             match at(reg) {
@@ -351,9 +419,9 @@ impl Indicator {
     }
 
     /// Sends the configured tare (zero) command.
-    pub async fn tare(&mut self) -> Result<(), Fault> {
+    pub async fn tare(&mut self) -> Result<(), TareError> {
         let Some((register, value)) = self.cfg.tare else {
-            return Err(Fault::Exception(0x01));
+            return Err(TareError::NotConfigured);
         };
         let request = write_single_request(self.cfg.slave_id, register, value);
         let expect = Expect::Echo {
@@ -368,7 +436,7 @@ impl Indicator {
                     self.faults.count(&f);
                     self.resync().await;
                 }
-                Err(f)
+                Err(f.into())
             }
         }
     }

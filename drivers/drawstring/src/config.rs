@@ -160,9 +160,82 @@ fn choice<T: Copy>(
         })
 }
 
+/// The serial line's settings.
+struct Line {
+    port: String,
+    baud: u32,
+    data_bits: u8,
+    parity: Parity,
+    stop_bits: u8,
+    slave_id: u8,
+}
+
+/// Where the value is and how it reads.
+struct Value {
+    table: Table,
+    data_type: DataType,
+    word_order: WordOrder,
+    count: u16,
+    address: u16,
+    scale: f64,
+    offset: f64,
+}
+
 impl IndicatorFile {
     /// Checks every key and fills the defaults.
     pub fn validate(&self) -> Result<IndicatorConfig, ConfigError> {
+        let line = self.line()?;
+        let value = self.value()?;
+        let status = match (self.status_register, self.status_mask) {
+            (Some(r), mask) => {
+                let mask = mask.unwrap_or(0xFFFF);
+                Some((r, mask, self.status_ok.unwrap_or(mask) & mask))
+            }
+            (None, Some(_)) => return Err(err("status_mask", "needs status_register")),
+            (None, None) => None,
+        };
+        let tare = match (self.tare_register, self.tare_value) {
+            (Some(r), v) => Some((r, v.unwrap_or(1))),
+            (None, Some(_)) => return Err(err("tare_value", "needs tare_register")),
+            (None, None) => None,
+        };
+        self.check_one_block(&value, status)?;
+        let timeout_ms = self.timeout_ms.unwrap_or(100);
+        if timeout_ms == 0 {
+            return Err(err("timeout_ms", "must be positive"));
+        }
+        let poll_hz = self.poll_hz.unwrap_or(20.0);
+        if !(poll_hz.is_finite() && poll_hz > 0.0) {
+            return Err(err("poll_hz", format!("{poll_hz} must be positive")));
+        }
+        Ok(IndicatorConfig {
+            port: line.port,
+            baud: line.baud,
+            data_bits: line.data_bits,
+            parity: line.parity,
+            stop_bits: line.stop_bits,
+            slave_id: line.slave_id,
+            table: value.table,
+            address: value.address,
+            count: value.count,
+            data_type: value.data_type,
+            word_order: value.word_order,
+            scale: value.scale,
+            decimals_register: self.decimals_register,
+            offset: value.offset,
+            unit: self.unit.clone().unwrap_or_else(|| "mm".into()),
+            status,
+            tare,
+            timeout_ms,
+            poll_hz,
+            resync_quiet_ms: self.resync_quiet_ms.unwrap_or(timeout_ms.max(20)),
+            reopen_after_errors: self.reopen_after_errors.unwrap_or(5),
+            stale_guard: self.stale_guard.unwrap_or(true),
+        })
+    }
+
+    /// The port, framing and slave address.
+    fn line(&self) -> Result<Line, ConfigError> {
         let port = self
             .port
             .clone()
@@ -181,16 +254,12 @@ impl IndicatorFile {
         if !(5..=8).contains(&data_bits) {
             return Err(err("data_bits", format!("{data_bits} (5 to 8)")));
         }
-        let parity = choice(
-            "parity",
-            self.parity.as_deref(),
-            Parity::None,
-            &[
-                ("none", Parity::None),
-                ("even", Parity::Even),
-                ("odd", Parity::Odd),
-            ],
-        )?;
+        let parities = [
+            ("none", Parity::None),
+            ("even", Parity::Even),
+            ("odd", Parity::Odd),
+        ];
+        let parity = choice("parity", self.parity.as_deref(), Parity::None, &parities)?;
         let stop_bits = self.stop_bits.unwrap_or(1);
         if !(1..=2).contains(&stop_bits) {
             return Err(err("stop_bits", format!("{stop_bits} (1 or 2)")));
@@ -202,32 +271,37 @@ impl IndicatorFile {
                 format!("{slave_id} (1 to 247; 0 is broadcast and never answers)"),
             ));
         }
-        let table = choice(
-            "table",
-            self.table.as_deref(),
-            Table::Holding,
-            &[("holding", Table::Holding), ("input", Table::Input)],
-        )?;
-        let data_type = choice(
-            "type",
-            self.data_type.as_deref(),
-            DataType::U32,
-            &[
-                ("u16", DataType::U16),
-                ("i16", DataType::I16),
-                ("u32", DataType::U32),
-                ("i32", DataType::I32),
-                ("f32", DataType::F32),
-            ],
-        )?;
+        Ok(Line {
+            port,
+            baud,
+            data_bits,
+            parity,
+            stop_bits,
+            slave_id,
+        })
+    }
+
+    /// The value's table, type, registers and scaling.
+    fn value(&self) -> Result<Value, ConfigError> {
+        let tables = [("holding", Table::Holding), ("input", Table::Input)];
+        let table = choice("table", self.table.as_deref(), Table::Holding, &tables)?;
+        let types = [
+            ("u16", DataType::U16),
+            ("i16", DataType::I16),
+            ("u32", DataType::U32),
+            ("i32", DataType::I32),
+            ("f32", DataType::F32),
+        ];
+        let data_type = choice("type", self.data_type.as_deref(), DataType::U32, &types)?;
+        let orders = [
+            ("high_first", WordOrder::HighFirst),
+            ("low_first", WordOrder::LowFirst),
+        ];
         let word_order = choice(
             "word_order",
             self.word_order.as_deref(),
             WordOrder::HighFirst,
-            &[
-                ("high_first", WordOrder::HighFirst),
-                ("low_first", WordOrder::LowFirst),
-            ],
+            &orders,
         )?;
         let count = self.count.unwrap_or(data_type.registers());
         if count != data_type.registers() {
@@ -261,21 +335,25 @@ impl IndicatorFile {
         if !offset.is_finite() {
             return Err(err("offset", "must be finite"));
         }
-        let status = match (self.status_register, self.status_mask) {
-            (Some(r), mask) => {
-                let mask = mask.unwrap_or(0xFFFF);
-                Some((r, mask, self.status_ok.unwrap_or(mask) & mask))
-            }
-            (None, Some(_)) => return Err(err("status_mask", "needs status_register")),
-            (None, None) => None,
-        };
-        let tare = match (self.tare_register, self.tare_value) {
-            (Some(r), v) => Some((r, v.unwrap_or(1))),
-            (None, Some(_)) => return Err(err("tare_value", "needs tare_register")),
-            (None, None) => None,
-        };
-        // Status and decimal-point registers are read in the same request as the value, so
-        // together they must form one contiguous block.
+        Ok(Value {
+            table,
+            data_type,
+            word_order,
+            count,
+            address,
+            scale,
+            offset,
+        })
+    }
+
+    /// Status and decimal-point registers are read in the same request as the value, so
+    /// together they must form one contiguous block.
+    fn check_one_block(
+        &self,
+        value: &Value,
+        status: Option<(u16, u16, u16)>,
+    ) -> Result<(), ConfigError> {
+        let (address, count) = (value.address, value.count);
         let mut regs: Vec<(u16, &str)> = (0..count).map(|k| (address + k, "address")).collect();
         if let Some((r, _, _)) = status {
             regs.push((r, "status_register"));
@@ -299,38 +377,7 @@ impl IndicatorFile {
                 ));
             }
         }
-        let timeout_ms = self.timeout_ms.unwrap_or(100);
-        if timeout_ms == 0 {
-            return Err(err("timeout_ms", "must be positive"));
-        }
-        let poll_hz = self.poll_hz.unwrap_or(20.0);
-        if !(poll_hz.is_finite() && poll_hz > 0.0) {
-            return Err(err("poll_hz", format!("{poll_hz} must be positive")));
-        }
-        Ok(IndicatorConfig {
-            port,
-            baud,
-            data_bits,
-            parity,
-            stop_bits,
-            slave_id,
-            table,
-            address,
-            count,
-            data_type,
-            word_order,
-            scale,
-            decimals_register: self.decimals_register,
-            offset,
-            unit: self.unit.clone().unwrap_or_else(|| "mm".into()),
-            status,
-            tare,
-            timeout_ms,
-            poll_hz,
-            resync_quiet_ms: self.resync_quiet_ms.unwrap_or(timeout_ms.max(20)),
-            reopen_after_errors: self.reopen_after_errors.unwrap_or(5),
-            stale_guard: self.stale_guard.unwrap_or(true),
-        })
+        Ok(())
     }
 }
 

@@ -19,6 +19,6 @@ pub mod rtu;
 pub mod sim;
 pub mod timing;
 
-pub use client::{Indicator, OpenError};
+pub use client::{Indicator, OpenError, Opener, SerialOpener, TareError};
 pub use config::{ConfigError, IndicatorConfig, IndicatorFile};
 pub use reading::{Fault, FaultCounts, Reading, Stamp};

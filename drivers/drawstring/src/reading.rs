@@ -47,6 +47,10 @@ pub enum Fault {
     InvalidStatus { status: u16 },
     #[error("serial port unavailable: {0}")]
     PortLost(String),
+    /// A reply that framed and checked correctly but whose registers do not hold a value
+    /// of the configured type (e.g. too few of them).
+    #[error("reply registers do not decode as the configured value")]
+    Decode,
 }
 
 /// Fault counts by kind, plus bytes that belonged to no reply.
@@ -57,6 +61,8 @@ pub struct FaultCounts {
     pub exceptions: u64,
     pub invalid_status: u64,
     pub port_lost: u64,
+    /// Replies whose registers did not decode as the configured value.
+    pub decode: u64,
     /// Successful reopenings of the port.
     pub reopens: u64,
     /// Polls whose reply came with bytes before it that belonged to no reply.
@@ -75,12 +81,18 @@ impl FaultCounts {
             Fault::Exception(_) => self.exceptions += 1,
             Fault::InvalidStatus { .. } => self.invalid_status += 1,
             Fault::PortLost(_) => self.port_lost += 1,
+            Fault::Decode => self.decode += 1,
         }
     }
 
     /// Failed polls of every kind.
     pub fn failed_polls(&self) -> u64 {
-        self.timeouts + self.bad_crc + self.exceptions + self.invalid_status + self.port_lost
+        self.timeouts
+            + self.bad_crc
+            + self.exceptions
+            + self.invalid_status
+            + self.port_lost
+            + self.decode
     }
 }
 

@@ -1,5 +1,6 @@
 //! The identification methods selectable by name (the paper's M1–M12) and their settings.
 
+use super::ParseError;
 use super::solve::anneal::SaOptions;
 use super::solve::bas::BasOptions;
 use super::solve::ekf::EkfOptions;
@@ -75,7 +76,7 @@ impl Method {
     }
 
     /// Parses a comma-separated list of names, or `all`.
-    pub fn parse_list(s: &str) -> Result<Vec<Method>, String> {
+    pub fn parse_list(s: &str) -> Result<Vec<Method>, ParseError> {
         let mut out = Vec::new();
         for part in s.split(',').map(str::trim) {
             if part == "all" {

@@ -20,3 +20,15 @@ pub mod split;
 pub mod synth;
 pub mod uncertainty;
 pub mod validation;
+
+/// A name given on the command line (a method, a split) that is not one of those known;
+/// the message says which are.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ParseError(pub String);
+
+impl From<String> for ParseError {
+    fn from(message: String) -> Self {
+        ParseError(message)
+    }
+}

@@ -1,6 +1,7 @@
 //! Train/test splits of a dataset: seeded random, sequential (file order), k-fold, whole
 //! pose groups (leave-one-group-out or K folds of groups), none.
 
+use super::ParseError;
 use cablecal_model::rng::Rng;
 
 /// How points are divided into training and test sets.
@@ -31,7 +32,7 @@ pub enum SplitError {
 
 impl Split {
     /// Parses `random`, `sequential`, `kfold:K`, `blocks`, `groups:K` or `none`.
-    pub fn parse(s: &str) -> Result<Split, String> {
+    pub fn parse(s: &str) -> Result<Split, ParseError> {
         match s {
             "random" => Ok(Split::Random),
             "sequential" => Ok(Split::Sequential),
@@ -46,11 +47,11 @@ impl Split {
                 let make: fn(usize) -> Split = match kind {
                     "kfold" => Split::KFold,
                     "groups" => Split::Groups,
-                    _ => return Err(format!("unknown split {s:?} (kfold:K or groups:K)")),
+                    _ => return Err(format!("unknown split {s:?} (kfold:K or groups:K)").into()),
                 };
                 match k.parse::<usize>() {
                     Ok(k) if k >= 2 => Ok(make(k)),
-                    _ => Err(format!("{kind} needs an integer K >= 2, got {k:?}")),
+                    _ => Err(format!("{kind} needs an integer K >= 2, got {k:?}").into()),
                 }
             }
         }

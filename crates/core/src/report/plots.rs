@@ -27,10 +27,21 @@ fn colour(i: usize) -> RGBColor {
     COLOURS[i % COLOURS.len()]
 }
 
+/// A plot that could not be written: the file, and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {message}", path.display())]
+pub struct PlotError {
+    pub path: PathBuf,
+    pub message: String,
+}
+
 /// Writes `residuals.svg`, `histogram.svg` and `convergence.svg` (all methods, as Figure
 /// 4) into `dir`, from the first fold. Returns the files written.
-pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    std::fs::create_dir_all(dir).map_err(|e| PlotError {
+        path: dir.to_path_buf(),
+        message: format!("cannot create: {e}"),
+    })?;
     let fold = &cal.folds[0];
     let use_test = !fold.test.is_empty();
     let set = if use_test { "test" } else { "train" };
@@ -58,7 +69,10 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, Strin
         .iter()
         .map(|r| (r.method.name().to_string(), r.history.clone()))
         .collect();
-    let err = |f: &Path, e: Box<dyn std::error::Error>| format!("{}: {e}", f.display());
+    let err = |f: &Path, e: Box<dyn std::error::Error>| PlotError {
+        path: f.to_path_buf(),
+        message: e.to_string(),
+    };
     per_point(&files[0], &series, set).map_err(|e| err(&files[0], e))?;
     histogram(&files[1], &series, set).map_err(|e| err(&files[1], e))?;
     convergence(&files[2], &curves).map_err(|e| err(&files[2], e))?;

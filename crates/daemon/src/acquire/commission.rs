@@ -1,6 +1,7 @@
 //! Commissioning commands a technician runs first at the cell: read the indicator N times
 //! (or tare it), and run the simulated indicator standalone.
 
+use crate::error::AcquireError;
 use drawstring::reading::rfc3339;
 use drawstring::sim::{SimIndicator, SimOptions, ValueSource};
 use drawstring::{FaultCounts, Indicator, IndicatorConfig};
@@ -71,10 +72,10 @@ pub async fn read_indicator(
     json: bool,
     out: &mut (dyn Write + Send),
     shutdown: impl Future<Output = ()>,
-) -> anyhow::Result<IndicatorSummary> {
+) -> Result<IndicatorSummary, AcquireError> {
     let unit = cfg.unit.clone();
     let period = Duration::from_secs_f64(1.0 / cfg.poll_hz);
-    let mut ind = Indicator::open(cfg)?;
+    let mut ind = Indicator::open(cfg).map_err(AcquireError::other)?;
     let mut ticker = tokio::time::interval(period);
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let start = Instant::now();
@@ -119,12 +120,14 @@ pub async fn read_indicator(
 }
 
 /// Sends the configured tare command.
-pub async fn tare_indicator(cfg: IndicatorConfig) -> anyhow::Result<()> {
+pub async fn tare_indicator(cfg: IndicatorConfig) -> Result<(), AcquireError> {
     if cfg.tare.is_none() {
-        anyhow::bail!("no tare command configured (tare_register, tare_value in [indicator])");
+        return Err(AcquireError::message(
+            "no tare command configured (tare_register, tare_value in [indicator])",
+        ));
     }
-    let mut ind = Indicator::open(cfg)?;
-    ind.tare().await?;
+    let mut ind = Indicator::open(cfg).map_err(AcquireError::other)?;
+    ind.tare().await.map_err(AcquireError::other)?;
     Ok(())
 }
 
@@ -135,7 +138,7 @@ pub async fn run_sim_indicator(
     dir: &Path,
     ready: impl FnOnce(&Path),
     shutdown: impl Future<Output = ()>,
-) -> anyhow::Result<()> {
+) -> Result<(), AcquireError> {
     let source = ValueSource::Function(Arc::new(|_, t: Duration| {
         500.0 + 50.0 * (0.5 * t.as_secs_f64()).sin()
     }));
@@ -196,10 +199,12 @@ pub async fn read_robot(
     json: bool,
     out: &mut (dyn Write + Send),
     shutdown: impl Future<Output = ()>,
-) -> anyhow::Result<RobotSummary> {
+) -> Result<RobotSummary, AcquireError> {
     let mut rx = abb_egm::EgmReceiver::bind(cfg.egm_bind, cfg.controller)
         .await
-        .map_err(|e| anyhow::anyhow!("cannot listen for EGM on {}: {e}", cfg.egm_bind))?;
+        .map_err(|e| {
+            AcquireError::failed(format!("cannot listen for EGM on {}", cfg.egm_bind), e)
+        })?;
     let start = Instant::now();
     let mut messages = 0;
     tokio::pin!(shutdown);
@@ -209,12 +214,13 @@ pub async fn read_robot(
             r = tokio::time::timeout(Duration::from_secs(5), rx.recv()) => r,
         };
         let r = match r {
-            Ok(r) => r?,
-            Err(_) => anyhow::bail!(
-                "no EGM message from {} on {} within 5 s (is the stream started, and the UDP device pointed here?)",
-                cfg.controller,
-                cfg.egm_bind
-            ),
+            Ok(r) => r.map_err(AcquireError::other)?,
+            Err(_) => {
+                return Err(AcquireError::message(format!(
+                    "no EGM message from {} on {} within 5 s (is the stream started, and the UDP device pointed here?)",
+                    cfg.controller, cfg.egm_bind
+                )));
+            }
         };
         messages += 1;
         if json {
@@ -246,14 +252,16 @@ pub async fn read_robot(
 pub async fn read_rws_joints(
     cfg: &super::config::RobotConfig,
     password: &str,
-) -> anyhow::Result<[f64; 6]> {
+) -> Result<[f64; 6], AcquireError> {
     let url = cfg
         .rws_url
         .as_deref()
-        .ok_or_else(|| anyhow::anyhow!("no rws_url"))?;
-    let opts = cfg.rws_options(url, password).map_err(anyhow::Error::msg)?;
-    let mut client = abb_rws::client::RwsClient::new(opts)?;
+        .ok_or_else(|| AcquireError::message("no rws_url"))?;
+    let opts = cfg
+        .rws_options(url, password)
+        .map_err(AcquireError::other)?;
+    let mut client = abb_rws::client::RwsClient::new(opts).map_err(AcquireError::other)?;
     let q = client.joint_target().await;
     let _ = client.logout().await;
-    Ok(q?)
+    q.map_err(AcquireError::other)
 }

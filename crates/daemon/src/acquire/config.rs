@@ -1,6 +1,7 @@
 //! The daemon's TOML configuration file. Each table belongs to one device; unknown keys
 //! and tables are refused by name.
 
+use crate::error::KeyError;
 use drawstring::{IndicatorConfig, IndicatorFile};
 use serde::Deserialize;
 use std::net::{IpAddr, SocketAddr};
@@ -64,7 +65,7 @@ impl RobotConfig {
         &self,
         url: &str,
         password: &str,
-    ) -> Result<abb_rws::client::RwsOptions, String> {
+    ) -> Result<abb_rws::client::RwsOptions, KeyError> {
         let mut o = abb_rws::client::RwsOptions::new(url, &self.rws_user, password);
         o.version = abb_rws::version::Version::from_number(self.rws_version)
             .ok_or_else(|| format!("[robot] rws_version: {} (1 or 2)", self.rws_version))?;
@@ -89,23 +90,24 @@ pub enum PasswordSource {
 
 impl PasswordSource {
     /// Reads the password; errors name the key and the file or variable, never the value.
-    pub fn read(&self) -> Result<String, String> {
+    pub fn read(&self) -> Result<String, KeyError> {
         match self {
             PasswordSource::None => {
                 Err("[robot] rws_password_file or rws_password_env is needed with rws_url".into())
             }
             PasswordSource::File(p) => std::fs::read_to_string(p)
                 .map(|s| s.trim_end_matches(['\r', '\n']).to_string())
-                .map_err(|e| format!("[robot] rws_password_file: cannot read {p}: {e}")),
-            PasswordSource::Env(v) => std::env::var(v)
-                .map_err(|_| format!("[robot] rws_password_env: variable {v} is not set")),
+                .map_err(|e| KeyError(format!("[robot] rws_password_file: cannot read {p}: {e}"))),
+            PasswordSource::Env(v) => std::env::var(v).map_err(|_| {
+                KeyError(format!("[robot] rws_password_env: variable {v} is not set"))
+            }),
         }
     }
 }
 
 impl RobotTable {
     /// Checks every key; an error names it.
-    pub fn validate(&self) -> Result<RobotConfig, String> {
+    pub fn validate(&self) -> Result<RobotConfig, KeyError> {
         let bind = self.egm_bind.as_deref().unwrap_or("0.0.0.0:6510");
         let egm_bind: SocketAddr = bind
             .parse()
@@ -120,7 +122,7 @@ impl RobotTable {
             .map_err(|_| format!("[robot] controller: {controller:?} is not an IP address"))?;
         let rws_version = self.rws_version.unwrap_or(1);
         if !matches!(rws_version, 1 | 2) {
-            return Err(format!("[robot] rws_version: {rws_version} (1 or 2)"));
+            return Err(format!("[robot] rws_version: {rws_version} (1 or 2)").into());
         }
         if self.rws_password_file.is_some() && self.rws_password_env.is_some() {
             return Err("[robot] rws_password_file: give it or rws_password_env, not both".into());
@@ -129,21 +131,22 @@ impl RobotTable {
             && !url.starts_with("http://")
             && !url.starts_with("https://")
         {
-            return Err(format!(
-                "[robot] rws_url: {url:?} is not an http:// or https:// URL"
-            ));
+            return Err(
+                format!("[robot] rws_url: {url:?} is not an http:// or https:// URL").into(),
+            );
         }
         let accept_any = self.rws_accept_invalid_certs.unwrap_or(false);
         if let Some(url) = &self.rws_url {
             if rws_version == 2 && !url.starts_with("https://") {
                 return Err(format!(
                     "[robot] rws_url: {url:?}: RWS 2.0 (rws_version = 2) is served over https://"
-                ));
+                )
+                .into());
             }
             if url.starts_with("https://") && self.rws_ca_file.is_none() && !accept_any {
                 return Err(format!(
                     "[robot] rws_ca_file: needed for {url:?} (the controller's self-signed certificate, PEM), or set rws_accept_invalid_certs = true"
-                ));
+                ).into());
             }
         }
         let rws_password = match (&self.rws_password_file, &self.rws_password_env) {
@@ -213,9 +216,9 @@ impl AcquireFile {
             file: origin.to_string(),
             message: "no [robot] table".into(),
         })?;
-        table.validate().map_err(|message| ConfigFileError {
+        table.validate().map_err(|e| ConfigFileError {
             file: origin.to_string(),
-            message,
+            message: e.0,
         })
     }
 }
@@ -239,9 +242,9 @@ impl AcquireFile {
         a.validate()
             .and_then(|_| p.validate())
             .and_then(|_| s.validate())
-            .map_err(|message| ConfigFileError {
+            .map_err(|e| ConfigFileError {
                 file: origin.to_string(),
-                message,
+                message: e.0,
             })?;
         Ok((a, p, s))
     }

@@ -47,6 +47,18 @@ fn fits(
     inside && d >= t.cable_range_mm[0] && d <= t.cable_range_mm[1]
 }
 
+/// A pose plan that cannot be made or read: the message names the file and line, or the
+/// `[plan]` key.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct PlanError(pub String);
+
+impl From<String> for PlanError {
+    fn from(message: String) -> Self {
+        PlanError(message)
+    }
+}
+
 /// `n` poses (degrees), spread by farthest-point selection among random candidates that
 /// fit, then ordered into a short tour.
 pub fn generate(
@@ -55,7 +67,7 @@ pub fn generate(
     tool: [f64; 3],
     anchor: [f64; 3],
     n: usize,
-) -> Result<Vec<Vec<f64>>, String> {
+) -> Result<Vec<Vec<f64>>, PlanError> {
     let links = links_of(robot);
     let (tool, anchor) = (Vector3::from(tool), Vector3::from(anchor));
     let r = ranges(robot, t);
@@ -74,7 +86,7 @@ pub fn generate(
         return Err(format!(
             "[plan]: only {} of {tries} random poses put the cable point inside workspace_min_mm..workspace_max_mm and cable_range_mm; widen them",
             candidates.len()
-        ));
+        ).into());
     }
     let scale: Vec<f64> = r.iter().map(|(lo, hi)| 1.0 / (hi - lo).max(1e-9)).collect();
     let chosen = farthest_points(&candidates, &scale, n);
@@ -136,7 +148,7 @@ fn tour(mut poses: Vec<Vec<f64>>, start: &[f64]) -> Vec<Vec<f64>> {
 
 /// Poses from CSV text: one pose per line, the robot's joint angles in degrees; a header
 /// line and lines starting with `#` are skipped. Errors name the line.
-pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f64>>, String> {
+pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f64>>, PlanError> {
     let joints = robot.joints.len();
     let mut poses = Vec::new();
     for (i, line) in text.lines().enumerate() {
@@ -150,17 +162,15 @@ pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f
             if poses.is_empty() && i == 0 {
                 continue; // header
             }
-            return Err(format!(
-                "{origin}:{}: not {joints} numbers: {line:?}",
-                i + 1
-            ));
+            return Err(format!("{origin}:{}: not {joints} numbers: {line:?}", i + 1).into());
         };
         if q.len() != joints {
             return Err(format!(
                 "{origin}:{}: {} values, the robot has {joints} joints",
                 i + 1,
                 q.len()
-            ));
+            )
+            .into());
         }
         for (k, (v, j)) in q.iter().zip(&robot.joints).enumerate() {
             if !(v.is_finite() && *v >= j.min_deg && *v <= j.max_deg) {
@@ -170,13 +180,14 @@ pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f
                     k + 1,
                     j.min_deg,
                     j.max_deg
-                ));
+                )
+                .into());
             }
         }
         poses.push(q);
     }
     if poses.is_empty() {
-        return Err(format!("{origin}: no poses"));
+        return Err(format!("{origin}: no poses").into());
     }
     Ok(poses)
 }
@@ -235,7 +246,9 @@ mod tests {
             workspace_max_mm: [5001.0, 5001.0, 5001.0],
             ..Default::default()
         };
-        let e = generate(&robot(), &t, [0.0; 3], [0.0; 3], 10).unwrap_err();
+        let e = generate(&robot(), &t, [0.0; 3], [0.0; 3], 10)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("workspace_min_mm"), "{e}");
     }
 
@@ -248,9 +261,11 @@ mod tests {
             &r,
         );
         assert_eq!(ok.unwrap().len(), 2);
-        let e = read_csv("0,0,0,0,30,0\n0,200,0,0,0,0\n", "p.csv", &r).unwrap_err();
+        let e = read_csv("0,0,0,0,30,0\n0,200,0,0,0,0\n", "p.csv", &r)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("p.csv:2") && e.contains("joint 2"), "{e}");
-        let e = read_csv("0,0,0\n", "p.csv", &r).unwrap_err();
+        let e = read_csv("0,0,0\n", "p.csv", &r).unwrap_err().to_string();
         assert!(e.contains("p.csv:1"), "{e}");
     }
 }

@@ -2,6 +2,7 @@
 //! settle and window logic, the cell geometry guess) and `[plan]` (how poses are generated).
 //! Every key has a default; values are checked by `validate`, whose errors name the key.
 
+use crate::error::KeyError;
 use cablecal_log::measure::WindowOptions;
 use serde::{Deserialize, Serialize};
 
@@ -104,19 +105,19 @@ impl Default for PlanTable {
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<(), String> {
+fn positive(key: &str, v: f64) -> Result<(), KeyError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(format!("{key}: {v} must be a positive number"))
+        Err(format!("{key}: {v} must be a positive number").into())
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Result<(), String> {
+fn non_negative(key: &str, v: f64) -> Result<(), KeyError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(format!("{key}: {v} must be zero or positive"))
+        Err(format!("{key}: {v} must be zero or positive").into())
     }
 }
 
@@ -135,12 +136,13 @@ impl AcquireTable {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         if !matches!(self.compression.as_str(), "zstd" | "lz4" | "none") {
             return Err(format!(
                 "[acquire] compression: {:?} (zstd, lz4 or none)",
                 self.compression
-            ));
+            )
+            .into());
         }
         for (k, v) in [
             ("settle_spread_deg", self.settle_spread_deg),
@@ -164,7 +166,8 @@ impl AcquireTable {
             return Err(format!(
                 "[acquire] flush_interval_ms: {} (1 to 1000: a crash may lose at most one second)",
                 self.flush_interval_ms
-            ));
+            )
+            .into());
         }
         if self.min_egm_samples < 2 || self.min_readings < 2 {
             return Err("[acquire] min_egm_samples and min_readings must be at least 2".into());
@@ -172,7 +175,7 @@ impl AcquireTable {
         if let Some(s) = &self.session
             && (s.is_empty() || s.contains(['/', '\\', '\n']))
         {
-            return Err(format!("[acquire] session: {s:?} is not a usable id"));
+            return Err(format!("[acquire] session: {s:?} is not a usable id").into());
         }
         if self
             .tool_mm
@@ -187,26 +190,26 @@ impl AcquireTable {
 }
 
 impl PlanTable {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         if !(self.range_fraction > 0.0 && self.range_fraction <= 1.0) {
             return Err(format!(
                 "[plan] range_fraction: {} (above 0, at most 1)",
                 self.range_fraction
-            ));
+            )
+            .into());
         }
         positive("[plan] wrist_limit_deg", self.wrist_limit_deg)?;
         let [lo, hi] = self.cable_range_mm;
         if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi) {
-            return Err(format!(
-                "[plan] cable_range_mm: [{lo}, {hi}] is not a range"
-            ));
+            return Err(format!("[plan] cable_range_mm: [{lo}, {hi}] is not a range").into());
         }
         for k in 0..3 {
             let (a, b) = (self.workspace_min_mm[k], self.workspace_max_mm[k]);
             if !(a.is_finite() && b.is_finite() && a < b) {
                 return Err(format!(
                     "[plan] workspace_min_mm / workspace_max_mm: axis {k} [{a}, {b}] is not a range"
-                ));
+                )
+                .into());
             }
         }
         Ok(())
@@ -225,16 +228,26 @@ mod tests {
             window_ms: 0.0,
             ..Default::default()
         };
-        assert!(t.validate().unwrap_err().contains("window_ms"));
+        assert!(t.validate().unwrap_err().to_string().contains("window_ms"));
         let t = AcquireTable {
             flush_interval_ms: 5000,
             ..Default::default()
         };
-        assert!(t.validate().unwrap_err().contains("flush_interval_ms"));
+        assert!(
+            t.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("flush_interval_ms")
+        );
         let p = PlanTable {
             cable_range_mm: [900.0, 100.0],
             ..Default::default()
         };
-        assert!(p.validate().unwrap_err().contains("cable_range_mm"));
+        assert!(
+            p.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("cable_range_mm")
+        );
     }
 }

@@ -1,18 +1,26 @@
 //! `acquire --points N` / `--sim` / `--resume FILE`: turns the command line and the
 //! configuration into a run (plan, session, output file, devices) and runs it. Bad input
 //! and missing devices are told apart from failures, for systemd's restart policy.
+//!
+//! The steps: load the configuration once; plan (or resume) the run; refuse an existing
+//! output; open the devices (the simulated cell's or the real ones) behind one
+//! [`Devices`]; build the file head from serialisable metadata; run.
 
-use super::config::{AcquireFile, DEFAULT_PATH, SIM};
+use super::config::{AcquireFile, DEFAULT_PATH, RobotConfig, SIM};
 use super::observe::Console;
 use super::plan;
 use super::run::{Devices, RunError, RunSetup, RunSummary, run};
+use super::settings::AcquireTable;
+use crate::error::AcquireError;
 use crate::sim::cell::SimCell;
+use crate::sim::options::SimTable;
 use abb_egm::EgmReceiver;
 use abb_rws::client::{RwsClient, RwsOptions};
 use cablecal_log::reader::read_log;
 use cablecal_log::recorder::{FileHead, RecorderOptions};
 use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
-use drawstring::Indicator;
+use drawstring::{Indicator, IndicatorConfig};
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::future::Future;
 use std::path::{Path, PathBuf};
@@ -30,32 +38,8 @@ pub struct RunArgs {
     pub progress: bool,
 }
 
-/// Why a run did not happen or did not finish; each maps to its own exit code.
-#[derive(Debug, thiserror::Error)]
-pub enum StartError {
-    /// Bad configuration, arguments or input files (exit 2).
-    #[error("{0}")]
-    BadInput(String),
-    /// A device is missing or does not answer (exit 4).
-    #[error("{0}")]
-    Device(String),
-    /// Anything else (exit 1): transient, worth a restart.
-    #[error(transparent)]
-    Failed(#[from] anyhow::Error),
-}
-
-impl StartError {
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            StartError::BadInput(_) => 2,
-            StartError::Device(_) => 4,
-            StartError::Failed(_) => 1,
-        }
-    }
-}
-
-fn bad(e: impl std::fmt::Display) -> StartError {
-    StartError::BadInput(e.to_string())
+fn bad(e: impl std::fmt::Display) -> AcquireError {
+    AcquireError::bad(e)
 }
 
 /// What the plan and session come from: a fresh plan or the log of an interrupted run.
@@ -83,30 +67,73 @@ fn session_id() -> String {
     )
 }
 
-fn plan_run(
-    args: &RunArgs,
-    file: &AcquireFile,
-    origin: &str,
-    robot: &RobotFile,
-) -> Result<Planned, StartError> {
-    let (acq, plan_table, _) = file.run_tables(origin).map_err(bad)?;
+/// The configuration, read and validated once.
+struct Loaded {
+    file: AcquireFile,
+    origin: String,
+    text: String,
+    indicator: IndicatorConfig,
+    robot_cfg: RobotConfig,
+    acq: AcquireTable,
+    sim: SimTable,
+    robot: RobotFile,
+    robot_toml: String,
+}
+
+/// Reads the configuration file (the built-in simulated cell's with `--sim` and no
+/// `--config`) and the robot file it names.
+fn load_configuration(args: &RunArgs) -> Result<Loaded, AcquireError> {
+    let (file, origin, text) = match (&args.config, args.sim) {
+        (None, true) => (
+            AcquireFile::parse(SIM, "sim.toml (built in)").map_err(bad)?,
+            "sim.toml".to_string(),
+            SIM.to_string(),
+        ),
+        (path, _) => {
+            let path = path.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_PATH));
+            let origin = path.display().to_string();
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| bad(format!("{origin}: cannot read the configuration: {e}")))?;
+            let file = AcquireFile::parse(&text, &origin).map_err(bad)?;
+            (file, origin, text)
+        }
+    };
+    let indicator = file.indicator(&origin).map_err(bad)?;
+    let robot_cfg = file.robot(&origin).map_err(bad)?;
+    let (acq, _, sim) = file.run_tables(&origin).map_err(bad)?;
+    let (robot, robot_toml) = load_robot_file(&acq, &origin)?;
+    Ok(Loaded {
+        file,
+        origin,
+        text,
+        indicator,
+        robot_cfg,
+        acq,
+        sim,
+        robot,
+        robot_toml,
+    })
+}
+
+/// The robot file `[acquire] robot_file` names, or the built-in IRB 120; and its text.
+fn load_robot_file(acq: &AcquireTable, origin: &str) -> Result<(RobotFile, String), AcquireError> {
+    match &acq.robot_file {
+        Some(p) => {
+            let t = std::fs::read_to_string(p)
+                .map_err(|e| bad(format!("{origin}: [acquire] robot_file: {p}: {e}")))?;
+            Ok((RobotFile::parse(&t, p).map_err(bad)?, t))
+        }
+        None => Ok((
+            RobotFile::parse(IRB120_NOMINAL, "built-in irb120").map_err(bad)?,
+            IRB120_NOMINAL.to_string(),
+        )),
+    }
+}
+
+fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
+    let (acq, plan_table, _) = cfg.file.run_tables(&cfg.origin).map_err(bad)?;
     if let Some(log) = &args.resume {
-        let name = log.display().to_string();
-        let bytes = std::fs::read(log).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-        let contents = read_log(&bytes, false).map_err(|e| bad(format!("{name}: {e}")))?;
-        let run = contents.run.expect("read_log refuses logs without /run");
-        let first_pose = contents
-            .points
-            .iter()
-            .map(|p| p.pose_index + 1)
-            .max()
-            .unwrap_or(run.first_pose);
-        return Ok(Planned {
-            session: run.session,
-            poses: run.poses_deg,
-            first_pose,
-            resumed_from: Some(name),
-        });
+        return resumed_plan(log);
     }
     let n = args
         .points
@@ -116,7 +143,7 @@ fn plan_run(
             let name = p.display().to_string();
             let text =
                 std::fs::read_to_string(p).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-            let mut poses = plan::read_csv(&text, &name, robot).map_err(bad)?;
+            let mut poses = plan::read_csv(&text, &name, &cfg.robot).map_err(bad)?;
             poses.truncate(n.max(1));
             poses
         }
@@ -124,7 +151,7 @@ fn plan_run(
             if n == 0 {
                 return Err(bad("--points must be at least 1"));
             }
-            plan::generate(robot, &plan_table, acq.tool_mm, acq.anchor_mm, n).map_err(bad)?
+            plan::generate(&cfg.robot, &plan_table, acq.tool_mm, acq.anchor_mm, n).map_err(bad)?
         }
     };
     Ok(Planned {
@@ -132,6 +159,26 @@ fn plan_run(
         poses,
         first_pose: 0,
         resumed_from: None,
+    })
+}
+
+/// The plan and session of an interrupted run, continuing after its last stored point.
+fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
+    let name = log.display().to_string();
+    let bytes = std::fs::read(log).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    let contents = read_log(&bytes, false).map_err(|e| bad(format!("{name}: {e}")))?;
+    let run = contents.run.expect("read_log refuses logs without /run");
+    let first_pose = contents
+        .points
+        .iter()
+        .map(|p| p.pose_index + 1)
+        .max()
+        .unwrap_or(run.first_pose);
+    Ok(Planned {
+        session: run.session,
+        poses: run.poses_deg,
+        first_pose,
+        resumed_from: Some(name),
     })
 }
 
@@ -147,46 +194,12 @@ fn output_path(args: &RunArgs, dir: Option<&str>) -> PathBuf {
     dir.join(format!("acq-{stamp}Z.mcap"))
 }
 
-/// Runs `acquire` with these arguments until the plan is done or `shutdown`.
-pub async fn acquire(
-    args: RunArgs,
-    shutdown: impl Future<Output = ()>,
-) -> Result<RunSummary, StartError> {
-    let (file, origin, text) = match (&args.config, args.sim) {
-        (None, true) => (
-            AcquireFile::parse(SIM, "sim.toml (built in)").map_err(bad)?,
-            "sim.toml".to_string(),
-            SIM.to_string(),
-        ),
-        (path, _) => {
-            let path = path.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_PATH));
-            let origin = path.display().to_string();
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| bad(format!("{origin}: cannot read the configuration: {e}")))?;
-            (
-                AcquireFile::parse(&text, &origin).map_err(bad)?,
-                origin,
-                text,
-            )
-        }
-    };
-    let mut indicator_cfg = file.indicator(&origin).map_err(bad)?;
-    let robot_cfg = file.robot(&origin).map_err(bad)?;
-    let (acq, _, sim) = file.run_tables(&origin).map_err(bad)?;
-    let (robot, robot_toml) = match &acq.robot_file {
-        Some(p) => {
-            let t = std::fs::read_to_string(p)
-                .map_err(|e| bad(format!("{origin}: [acquire] robot_file: {p}: {e}")))?;
-            (RobotFile::parse(&t, p).map_err(bad)?, t)
-        }
-        None => (
-            RobotFile::parse(IRB120_NOMINAL, "built-in irb120").map_err(bad)?,
-            IRB120_NOMINAL.to_string(),
-        ),
-    };
-    let planned = plan_run(&args, &file, &origin, &robot)?;
-    let output = output_path(&args, acq.output_dir.as_deref());
-    for p in [output.clone(), cablecal_log::recorder::active_path(&output)] {
+/// Logs are never overwritten.
+fn refuse_existing_output(output: &Path) -> Result<(), AcquireError> {
+    for p in [
+        output.to_path_buf(),
+        cablecal_log::recorder::active_path(output),
+    ] {
         if p.exists() {
             return Err(bad(format!(
                 "{}: exists already; give another --output (logs are never overwritten)",
@@ -194,113 +207,224 @@ pub async fn acquire(
             )));
         }
     }
+    Ok(())
+}
 
-    // Devices: the simulated cell on loopback, or the real ones.
-    let bind = if args.sim {
-        "127.0.0.1:0".parse().expect("address")
+/// The devices of a run, and the simulated cell behind them if it is one.
+struct Opened {
+    devices: Devices,
+    cell: Option<SimCell>,
+}
+
+/// Where RWS is and how to log in, and the indicator's port.
+struct Endpoints {
+    rws: RwsOptions,
+    indicator: IndicatorConfig,
+    cell: Option<SimCell>,
+}
+
+/// Starts the simulated cell, streaming EGM to `egm_addr`.
+async fn simulated_endpoints(
+    cfg: &Loaded,
+    egm_addr: std::net::SocketAddr,
+) -> Result<Endpoints, AcquireError> {
+    let mut indicator = cfg.indicator.clone();
+    let c = SimCell::start(&cfg.sim, egm_addr, &indicator)
+        .await
+        .map_err(|e| bad(format!("{}: [sim]: {e}", cfg.origin)))?;
+    indicator.port = c.indicator_path().display().to_string();
+    let (url, cert) = c.rws_url();
+    let mut rws = RwsOptions::new(&url, &cfg.robot_cfg.rws_user, "robotics");
+    rws.version = abb_rws::version::Version::from_number(cfg.sim.rws_version).unwrap_or_default();
+    rws.ca_pem = cert.map(String::into_bytes);
+    Ok(Endpoints {
+        rws,
+        indicator,
+        cell: Some(c),
+    })
+}
+
+/// The configured controller and indicator.
+fn real_endpoints(cfg: &Loaded) -> Result<Endpoints, AcquireError> {
+    let origin = &cfg.origin;
+    let url = cfg.robot_cfg.rws_url.clone().ok_or_else(|| {
+        bad(format!(
+            "{origin}: [robot] rws_url: needed to command the poses"
+        ))
+    })?;
+    let password = cfg
+        .robot_cfg
+        .rws_password
+        .read()
+        .map_err(|e| bad(format!("{origin}: {e}")))?;
+    let rws = cfg
+        .robot_cfg
+        .rws_options(&url, &password)
+        .map_err(|e| bad(format!("{origin}: {e}")))?;
+    Ok(Endpoints {
+        rws,
+        indicator: cfg.indicator.clone(),
+        cell: None,
+    })
+}
+
+/// Opens the EGM socket, the indicator and the RWS client: on loopback to the simulated
+/// cell with `--sim`, else as configured.
+async fn open_devices(args: &RunArgs, cfg: &Loaded) -> Result<Opened, AcquireError> {
+    let (bind, controller) = if args.sim {
+        let loopback = std::net::Ipv4Addr::LOCALHOST;
+        ((loopback, 0).into(), loopback.into())
     } else {
-        robot_cfg.egm_bind
-    };
-    let controller = if args.sim {
-        "127.0.0.1".parse().expect("address")
-    } else {
-        robot_cfg.controller
+        (cfg.robot_cfg.egm_bind, cfg.robot_cfg.controller)
     };
     let egm = EgmReceiver::bind(bind, controller)
         .await
-        .map_err(|e| StartError::Device(format!("[robot] egm_bind {bind}: cannot listen: {e}")))?;
-    let egm_addr = egm.local_addr().map_err(anyhow::Error::from)?;
-    let mut cell = None;
-    let mut sim_cert = None;
-    let (rws_url, password) = if args.sim {
-        let c = SimCell::start(&sim, egm_addr, &indicator_cfg)
-            .await
-            .map_err(|e| bad(format!("{origin}: [sim]: {e:#}")))?;
-        indicator_cfg.port = c.indicator_path().display().to_string();
-        let (url, cert) = c.rws_url();
-        sim_cert = cert;
-        cell = Some(c);
-        (url, "robotics".to_string())
+        .map_err(|e| AcquireError::device(format!("[robot] egm_bind {bind}: cannot listen"), e))?;
+    let egm_addr = egm.local_addr().map_err(AcquireError::other)?;
+    let ends = if args.sim {
+        simulated_endpoints(cfg, egm_addr).await?
     } else {
-        let url = robot_cfg.rws_url.clone().ok_or_else(|| {
-            bad(format!(
-                "{origin}: [robot] rws_url: needed to command the poses"
-            ))
-        })?;
-        let password = robot_cfg
-            .rws_password
-            .read()
-            .map_err(|e| bad(format!("{origin}: {e}")))?;
-        (url, password)
+        real_endpoints(cfg)?
     };
-    let indicator_name = indicator_cfg.port.clone();
-    let unit = indicator_cfg.unit.clone();
-    let indicator = Indicator::open(indicator_cfg)
-        .map_err(|e| StartError::Device(format!("[indicator] port {e}")))?;
-    let mut opts = if args.sim {
-        let mut o = RwsOptions::new(&rws_url, &robot_cfg.rws_user, &password);
-        o.version = abb_rws::version::Version::from_number(sim.rws_version).unwrap_or_default();
-        o.ca_pem = sim_cert.map(String::into_bytes);
-        o
-    } else {
-        robot_cfg
-            .rws_options(&rws_url, &password)
-            .map_err(|e| bad(format!("{origin}: {e}")))?
+    let indicator_name = ends.indicator.port.clone();
+    let indicator = Indicator::open(ends.indicator).map_err(|e| AcquireError::Device {
+        message: format!("[indicator] port {e}"),
+        source: Some(Box::new(e)),
+    })?;
+    let mut rws_opts = ends.rws;
+    rws_opts.min_interval = Duration::from_secs_f64(cfg.acq.rws_min_interval_ms / 1e3);
+    let rws = RwsClient::new(rws_opts)
+        .map_err(|e| bad(format!("{}: [robot] rws_url: {e}", cfg.origin)))?;
+    let devices = Devices {
+        egm,
+        egm_name: format!("{egm_addr} (accepting {controller})"),
+        indicator,
+        indicator_name,
+        rws,
     };
-    opts.min_interval = Duration::from_secs_f64(acq.rws_min_interval_ms / 1e3);
-    let rws = RwsClient::new(opts).map_err(|e| bad(format!("{origin}: [robot] rws_url: {e}")))?;
+    Ok(Opened {
+        devices,
+        cell: ends.cell,
+    })
+}
 
-    let mut metadata = vec![(
-        "run".to_string(),
-        BTreeMap::from([
-            ("session".to_string(), planned.session.clone()),
-            (
-                "software".to_string(),
-                format!("cablecal {}", env!("CARGO_PKG_VERSION")),
-            ),
-            ("poses_planned".to_string(), planned.poses.len().to_string()),
-            ("first_pose".to_string(), planned.first_pose.to_string()),
-            (
-                "resumed_from".to_string(),
-                planned.resumed_from.clone().unwrap_or_default(),
-            ),
-            ("simulated".to_string(), args.sim.to_string()),
-        ]),
-    )];
-    metadata.push((
-        "robot_model".to_string(),
-        BTreeMap::from([
-            ("name".to_string(), robot.name.clone()),
-            ("toml".to_string(), robot_toml.clone()),
-        ]),
-    ));
-    metadata.push((
-        "session".to_string(),
-        BTreeMap::from([
-            ("id".to_string(), planned.session.clone()),
-            ("tool_mm".to_string(), format!("{:?}", acq.tool_mm)),
-            (
-                "anchor_guess_mm".to_string(),
-                format!("{:?}", acq.anchor_mm),
-            ),
-            ("tare_events".to_string(), "0".to_string()),
-        ]),
-    ));
+/// The `run` metadata record.
+#[derive(Serialize)]
+struct RunMeta {
+    session: String,
+    software: String,
+    poses_planned: usize,
+    first_pose: usize,
+    resumed_from: String,
+    simulated: bool,
+}
+
+/// The `robot_model` metadata record.
+#[derive(Serialize)]
+struct RobotMeta {
+    name: String,
+    toml: String,
+}
+
+/// The `session` metadata record.
+#[derive(Serialize)]
+struct SessionMeta {
+    id: String,
+    tool_mm: String,
+    anchor_guess_mm: String,
+    tare_events: u32,
+}
+
+/// The `simulation` metadata record.
+#[derive(Serialize)]
+struct SimulationMeta {
+    sim_toml: String,
+}
+
+/// A metadata record (MCAP metadata are string maps) from a serialisable struct.
+fn record(name: &str, value: impl Serialize) -> (String, BTreeMap<String, String>) {
+    let map = match serde_json::to_value(value) {
+        Ok(serde_json::Value::Object(m)) => m
+            .into_iter()
+            .map(|(k, v)| match v {
+                serde_json::Value::String(s) => (k, s),
+                v => (k, v.to_string()),
+            })
+            .collect(),
+        _ => BTreeMap::new(),
+    };
+    (name.to_string(), map)
+}
+
+/// The metadata at the head of every file of the run.
+fn metadata(
+    args: &RunArgs,
+    cfg: &Loaded,
+    planned: &Planned,
+) -> Vec<(String, BTreeMap<String, String>)> {
+    let mut out = vec![
+        record(
+            "run",
+            RunMeta {
+                session: planned.session.clone(),
+                software: format!("cablecal {}", env!("CARGO_PKG_VERSION")),
+                poses_planned: planned.poses.len(),
+                first_pose: planned.first_pose,
+                resumed_from: planned.resumed_from.clone().unwrap_or_default(),
+                simulated: args.sim,
+            },
+        ),
+        record(
+            "robot_model",
+            RobotMeta {
+                name: cfg.robot.name.clone(),
+                toml: cfg.robot_toml.clone(),
+            },
+        ),
+        record(
+            "session",
+            SessionMeta {
+                id: planned.session.clone(),
+                tool_mm: format!("{:?}", cfg.acq.tool_mm),
+                anchor_guess_mm: format!("{:?}", cfg.acq.anchor_mm),
+                tare_events: 0,
+            },
+        ),
+    ];
     if args.sim {
-        metadata.push((
-            "simulation".to_string(),
-            BTreeMap::from([(
-                "sim_toml".to_string(),
-                toml::to_string(&sim).unwrap_or_default(),
-            )]),
-        ));
+        let sim_toml = toml::to_string(&cfg.sim).unwrap_or_default();
+        out.push(record("simulation", SimulationMeta { sim_toml }));
     }
+    out
+}
+
+/// How the log files are written, from `[acquire]`.
+fn recorder_options(acq: &AcquireTable) -> RecorderOptions {
     let compression = match acq.compression.as_str() {
         "zstd" => Some(mcap::Compression::Zstd),
         "lz4" => Some(mcap::Compression::Lz4),
         _ => None,
     };
-    let setup = RunSetup {
+    RecorderOptions {
+        compression,
+        flush_interval: Duration::from_millis(acq.flush_interval_ms),
+        split_bytes: (acq.split_size_mb > 0.0).then_some((acq.split_size_mb * 1048576.0) as u64),
+        split_after: (acq.split_duration_s > 0.0)
+            .then(|| Duration::from_secs_f64(acq.split_duration_s)),
+    }
+}
+
+/// Everything the run loop needs besides the devices.
+fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> RunSetup {
+    let head = FileHead {
+        metadata: metadata(args, &cfg, &planned),
+        config_name: Path::new(&cfg.origin)
+            .file_name()
+            .map_or("acquire.toml".into(), |n| n.to_string_lossy().into_owned()),
+        config_toml: cfg.text,
+    };
+    let acq = cfg.acq;
+    RunSetup {
         session: planned.session,
         poses: planned.poses,
         first_pose: planned.first_pose,
@@ -310,43 +434,42 @@ pub async fn acquire(
         pose_timeout: Duration::from_secs_f64(acq.pose_timeout_s),
         startup_timeout: Duration::from_secs(10),
         output,
-        recorder: RecorderOptions {
-            compression,
-            flush_interval: Duration::from_millis(acq.flush_interval_ms),
-            split_bytes: (acq.split_size_mb > 0.0)
-                .then_some((acq.split_size_mb * 1048576.0) as u64),
-            split_after: (acq.split_duration_s > 0.0)
-                .then(|| Duration::from_secs_f64(acq.split_duration_s)),
-        },
-        head: FileHead {
-            metadata,
-            config_name: Path::new(&origin)
-                .file_name()
-                .map_or("acquire.toml".into(), |n| n.to_string_lossy().into_owned()),
-            config_toml: text,
-        },
-        robot_toml,
-        unit,
+        recorder: recorder_options(&acq),
+        head,
+        robot_toml: cfg.robot_toml,
+        unit: cfg.indicator.unit.clone(),
         tool_mm: acq.tool_mm,
         anchor_mm: acq.anchor_mm,
-    };
+    }
+}
+
+/// Runs `acquire` with these arguments until the plan is done or `shutdown`.
+pub async fn acquire(
+    args: RunArgs,
+    shutdown: impl Future<Output = ()>,
+) -> Result<RunSummary, AcquireError> {
+    let cfg = load_configuration(&args)?;
+    let planned = plan_run(&args, &cfg)?;
+    let output = output_path(&args, cfg.acq.output_dir.as_deref());
+    refuse_existing_output(&output)?;
+    let opened = open_devices(&args, &cfg).await?;
+    let setup = run_setup(&args, cfg, planned, output);
     if setup.first_pose >= setup.poses.len() {
+        if let Some(c) = opened.cell {
+            c.stop();
+        }
         return Err(bad("the resumed run's plan is already complete"));
     }
-    let devices = Devices {
-        egm,
-        egm_name: format!("{egm_addr} (accepting {controller})"),
-        indicator,
-        indicator_name,
-        rws,
-    };
     let mut console = Console::new(args.progress);
-    let result = run(&setup, devices, shutdown, &mut console).await;
-    if let Some(c) = cell {
+    let result = run(&setup, opened.devices, shutdown, &mut console).await;
+    if let Some(c) = opened.cell {
         c.stop();
     }
     result.map_err(|e| match e {
-        RunError::Device(m) => StartError::Device(m),
-        RunError::Record(r) => StartError::Failed(r.into()),
+        RunError::Device(message) => AcquireError::Device {
+            message,
+            source: None,
+        },
+        RunError::Record(r) => r.into(),
     })
 }

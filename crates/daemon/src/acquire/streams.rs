@@ -148,13 +148,24 @@ pub fn spawn_stepper(
     })
 }
 
-fn counter(s: &str) -> Result<u64, String> {
+/// The controller's step counter did not read as a number.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct BadCounter(String);
+
+impl From<String> for BadCounter {
+    fn from(message: String) -> Self {
+        BadCounter(message)
+    }
+}
+
+fn counter(s: &str) -> Result<u64, BadCounter> {
     s.trim()
         .parse::<f64>()
         .ok()
         .filter(|v| v.is_finite() && *v >= 0.0)
         .map(|v| v as u64)
-        .ok_or_else(|| format!("{STEP_MODULE} counter is not a number: {s:?}"))
+        .ok_or_else(|| BadCounter(format!("{STEP_MODULE} counter is not a number: {s:?}")))
 }
 
 async fn step(
@@ -191,7 +202,7 @@ async fn step_once(
         None => match rws.read_symbol(STEP_MODULE, "command").await {
             Ok(s) => match counter(&s) {
                 Ok(c) => c,
-                Err(e) => return failed(e),
+                Err(e) => return failed(e.to_string()),
             },
             Err(e) => return failed(e.to_string()),
         },
@@ -226,7 +237,7 @@ async fn step_once(
                     };
                 }
                 Ok(_) => {}
-                Err(e) => return failed(e),
+                Err(e) => return failed(e.to_string()),
             },
             Err(e) => return failed(e.to_string()),
         }

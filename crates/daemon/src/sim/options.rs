@@ -1,6 +1,7 @@
 //! `[sim]`: the simulated cell of `acquire --sim`. Every figure of the simulation is here;
 //! the defaults are those of a good real cell, with the robot's motion sped up.
 
+use crate::error::KeyError;
 use serde::{Deserialize, Serialize};
 
 /// The `[sim]` table.
@@ -80,7 +81,7 @@ impl Default for SimTable {
 }
 
 impl SimTable {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         let positive = [
             ("time_scale", self.time_scale),
             ("joint_speed_deg_s", self.joint_speed_deg_s),
@@ -89,7 +90,7 @@ impl SimTable {
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("[sim] {k}: {v} must be positive"));
+                return Err(format!("[sim] {k}: {v} must be positive").into());
             }
         }
         let non_negative = [
@@ -103,7 +104,7 @@ impl SimTable {
         ];
         for (k, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("[sim] {k}: {v} must be zero or positive"));
+                return Err(format!("[sim] {k}: {v} must be zero or positive").into());
             }
         }
         let errors = self
@@ -111,18 +112,18 @@ impl SimTable {
             .iter()
             .chain(self.true_harmonic_deg.iter().flatten());
         if let Some(v) = errors.clone().find(|v| !v.is_finite()) {
-            return Err(format!("[sim] true joint errors: {v} is not finite"));
+            return Err(format!("[sim] true joint errors: {v} is not finite").into());
         }
         if let Some(v) = errors.into_iter().find(|v| v.abs() > 1000.0) {
-            return Err(format!(
-                "[sim] true joint errors: {v} is beyond 1000 (mdeg/m or deg)"
-            ));
+            return Err(
+                format!("[sim] true joint errors: {v} is beyond 1000 (mdeg/m or deg)").into(),
+            );
         }
         if !matches!(self.rws_version, 1 | 2) {
-            return Err(format!("[sim] rws_version: {} (1 or 2)", self.rws_version));
+            return Err(format!("[sim] rws_version: {} (1 or 2)", self.rws_version).into());
         }
         if !(0.0..1.0).contains(&self.egm_loss) {
-            return Err(format!("[sim] egm_loss: {} (0 to below 1)", self.egm_loss));
+            return Err(format!("[sim] egm_loss: {} (0 to below 1)", self.egm_loss).into());
         }
         Ok(())
     }

@@ -4,6 +4,7 @@
 //! carries encoder noise. Its motion can run faster than real time.
 
 use crate::cell::motion::{JointLimits, Move};
+use crate::error::AcquireError;
 use cablecal_model::rng::Rng;
 use std::future::Future;
 use std::net::SocketAddr;
@@ -190,7 +191,7 @@ impl SimRobot {
         target: SocketAddr,
         rws: Option<SocketAddr>,
         opts: SimRobotOptions,
-    ) -> anyhow::Result<SimRobot> {
+    ) -> Result<SimRobot, AcquireError> {
         let stepper = Arc::new(Mutex::new(Stepper {
             opts,
             plan: demo_plan(opts.seed, opts.limits),
@@ -214,7 +215,7 @@ impl SimRobot {
                 };
                 let sim = abb_rws::sim::RwsSim::start(addr, opts)
                     .await
-                    .map_err(|e| anyhow::anyhow!("cannot serve RWS on {addr}: {e}"))?;
+                    .map_err(|e| AcquireError::failed(format!("cannot serve RWS on {addr}"), e))?;
                 let module = abb_rws::client::STEP_MODULE;
                 sim.set_symbol(module, "command", "0");
                 sim.set_symbol(module, "done", "0");
@@ -244,7 +245,8 @@ impl SimRobot {
             };
             (measured, planned)
         });
-        let stream = abb_egm::sim::EgmStream::start(target, opts.egm, joints)?;
+        let stream = abb_egm::sim::EgmStream::start(target, opts.egm, joints)
+            .map_err(|e| AcquireError::failed(format!("cannot stream EGM to {target}"), e))?;
         Ok(SimRobot {
             stream,
             rws: server,
@@ -290,7 +292,7 @@ pub async fn run_sim_robot(
     rws_version: abb_rws::version::Version,
     ready: impl FnOnce(Option<(String, Option<String>)>),
     shutdown: impl Future<Output = ()>,
-) -> anyhow::Result<()> {
+) -> Result<(), AcquireError> {
     let opts = SimRobotOptions {
         rws_version,
         ..SimRobotOptions::default()

@@ -2,6 +2,7 @@
 //! paper's Table IV, while its controller believes the nominal Table I), the true cable
 //! anchor and attachment point, and so the true cable length at any joint angles.
 
+use crate::error::KeyError;
 use cablecal_model::joint_error::{JointErrors, compliant_joints};
 use cablecal_model::kinematics::links_of;
 use cablecal_model::kinematics::{Link, flange_pose};
@@ -47,7 +48,7 @@ pub fn joint_errors_of(robot: &RobotFile) -> JointErrors {
 
 impl TrueRobot {
     /// `which` is "table4", "nominal" or a robot file path.
-    pub fn load(which: &str, anchor: [f64; 3], tool: [f64; 3]) -> Result<TrueRobot, String> {
+    pub fn load(which: &str, anchor: [f64; 3], tool: [f64; 3]) -> Result<TrueRobot, KeyError> {
         let robot = match which {
             "table4" => RobotFile::parse(IRB120_TABLE4, "built-in table4"),
             "nominal" => RobotFile::parse(IRB120_NOMINAL, "built-in nominal"),
@@ -108,6 +109,7 @@ mod tests {
         assert!(
             TrueRobot::load("/nonexistent.toml", [0.0; 3], [0.0; 3])
                 .unwrap_err()
+                .to_string()
                 .contains("true_robot")
         );
     }

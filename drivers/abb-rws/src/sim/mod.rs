@@ -224,89 +224,8 @@ impl RwsSim {
             Ok(x) => x,
             Err(reply) => return reply,
         };
-        let (path, query) = req.target.split_once('?').unwrap_or((&req.target, ""));
-        let state = |obj: serde_json::Value| {
-            if v2 {
-                serde_json::json!({"_links": {"base": {"href": "/rw/"}}, "state": [obj]})
-                    .to_string()
-            } else {
-                state_json(obj)
-            }
-        };
-        let ok = |body: &str| response(200, "OK", &extra, body);
-        let no_content = || response(204, "No Content", &extra, "");
-        let ctrl_state = if v2 {
-            "/rw/panel/ctrl-state"
-        } else {
-            "/rw/panel/ctrlstate"
-        };
-        let symbol = symbol_key(path, v2);
-        match (req.method.as_str(), path) {
-            ("GET", "/logout") => {
-                s.sessions.remove(&session);
-                if s.master.as_deref() == Some(session.as_str()) {
-                    s.master = None;
-                }
-                s.counts.logouts += 1;
-                no_content()
-            }
-            ("GET", "/rw/motionsystem/mechunits/ROB_1/jointtarget") => {
-                let mut o = serde_json::json!({"_type": "ms-jointtarget", "_title": "ROB_1"});
-                for (k, q) in joints.iter().enumerate() {
-                    o[format!("rax_{}", k + 1)] = serde_json::json!(format!("{q:.6}"));
-                }
-                for e in ["a", "b", "c", "d", "e", "f"] {
-                    o[format!("eax_{e}")] = serde_json::json!("9E+09");
-                }
-                ok(&state(o))
-            }
-            ("GET", "/rw/rapid/execution") => ok(&state(
-                serde_json::json!({"_type": "rap-execution", "ctrlexecstate": "running", "cycle": "forever"}),
-            )),
-            ("GET", p) if p == ctrl_state => ok(&state(
-                serde_json::json!({"_type": "pnl-ctrlstate", "ctrlstate": "motoron"}),
-            )),
-            ("POST", "/rw/mastership/edit/request") if v2 => match &s.master {
-                Some(m) if *m != session => response(409, "Conflict", &extra, ""),
-                _ => {
-                    s.master = Some(session);
-                    s.counts.mastership_requests += 1;
-                    no_content()
-                }
-            },
-            ("POST", "/rw/mastership/edit/release") if v2 => {
-                if s.master.as_deref() == Some(session.as_str()) {
-                    s.master = None;
-                }
-                no_content()
-            }
-            ("POST", _) if symbol.is_some() && (v2 || query.contains("action=set")) => {
-                if v2 && s.master.as_deref() != Some(session.as_str()) {
-                    s.counts.refused += 1;
-                    return response(403, "Forbidden", &extra, "");
-                }
-                let value = req
-                    .body
-                    .split('&')
-                    .filter_map(|kv| kv.split_once('='))
-                    .find(|(k, _)| *k == "value")
-                    .map(|(_, v)| form_decode(v));
-                match (value, symbol) {
-                    (Some(v), Some(key)) => {
-                        s.symbols.insert(key, v);
-                        no_content()
-                    }
-                    _ => response(400, "Bad Request", &extra, ""),
-                }
-            }
-            ("GET", _) if symbol.is_some() => {
-                match symbol.and_then(|k| s.symbols.get(&k).cloned()) {
-                    Some(v) => ok(&state(serde_json::json!({"_type": "rap-data", "value": v}))),
-                    None => response(400, "Bad Request", &extra, ""),
-                }
-            }
-            _ => response(404, "Not Found", &extra, ""),
-        }
+        let reply = Reply { v2, extra: &extra };
+        route(&mut s, req, &session, &reply, &joints)
     }
 
     /// A live session cookie, or valid credentials (digest for 1.0, basic for 2.0) that
@@ -374,6 +293,115 @@ impl RwsSim {
 }
 
 /// Extra reply headers (name, value).
+/// How an authenticated request is answered: the version's body shape and the headers
+/// (session cookies) every reply carries.
+struct Reply<'a> {
+    v2: bool,
+    extra: &'a Headers,
+}
+
+impl Reply<'_> {
+    fn status(&self, code: u16, text: &str) -> Vec<u8> {
+        response(code, text, self.extra, "")
+    }
+
+    fn no_content(&self) -> Vec<u8> {
+        self.status(204, "No Content")
+    }
+
+    /// A 200 whose body is the version's state document holding `obj`.
+    fn state(&self, obj: serde_json::Value) -> Vec<u8> {
+        let body = if self.v2 {
+            serde_json::json!({"_links": {"base": {"href": "/rw/"}}, "state": [obj]}).to_string()
+        } else {
+            state_json(obj)
+        };
+        response(200, "OK", self.extra, &body)
+    }
+}
+
+/// The joint target resource.
+fn joint_target_json(joints: &[f64; 6]) -> serde_json::Value {
+    let mut o = serde_json::json!({"_type": "ms-jointtarget", "_title": "ROB_1"});
+    for (k, q) in joints.iter().enumerate() {
+        o[format!("rax_{}", k + 1)] = serde_json::json!(format!("{q:.6}"));
+    }
+    for e in ["a", "b", "c", "d", "e", "f"] {
+        o[format!("eax_{e}")] = serde_json::json!("9E+09");
+    }
+    o
+}
+
+/// Answers an authenticated request of `session`.
+fn route(s: &mut State, req: &Request, session: &str, reply: &Reply, joints: &[f64; 6]) -> Vec<u8> {
+    let v2 = reply.v2;
+    let (path, query) = req.target.split_once('?').unwrap_or((&req.target, ""));
+    let ctrl_state = if v2 {
+        "/rw/panel/ctrl-state"
+    } else {
+        "/rw/panel/ctrlstate"
+    };
+    let symbol = symbol_key(path, v2);
+    let master = s.master.as_deref() == Some(session);
+    match (req.method.as_str(), path) {
+        ("GET", "/logout") => {
+            s.sessions.remove(session);
+            if master {
+                s.master = None;
+            }
+            s.counts.logouts += 1;
+            reply.no_content()
+        }
+        ("GET", "/rw/motionsystem/mechunits/ROB_1/jointtarget") => {
+            reply.state(joint_target_json(joints))
+        }
+        ("GET", "/rw/rapid/execution") => reply.state(
+            serde_json::json!({"_type": "rap-execution", "ctrlexecstate": "running", "cycle": "forever"}),
+        ),
+        ("GET", p) if p == ctrl_state => reply.state(
+            serde_json::json!({"_type": "pnl-ctrlstate", "ctrlstate": "motoron"}),
+        ),
+        ("POST", "/rw/mastership/edit/request") if v2 => match &s.master {
+            Some(m) if m != session => reply.status(409, "Conflict"),
+            _ => {
+                s.master = Some(session.to_string());
+                s.counts.mastership_requests += 1;
+                reply.no_content()
+            }
+        },
+        ("POST", "/rw/mastership/edit/release") if v2 => {
+            if master {
+                s.master = None;
+            }
+            reply.no_content()
+        }
+        ("POST", _) if symbol.is_some() && (v2 || query.contains("action=set")) => {
+            if v2 && !master {
+                s.counts.refused += 1;
+                return reply.status(403, "Forbidden");
+            }
+            let value = req
+                .body
+                .split('&')
+                .filter_map(|kv| kv.split_once('='))
+                .find(|(k, _)| *k == "value")
+                .map(|(_, v)| form_decode(v));
+            match (value, symbol) {
+                (Some(v), Some(key)) => {
+                    s.symbols.insert(key, v);
+                    reply.no_content()
+                }
+                _ => reply.status(400, "Bad Request"),
+            }
+        }
+        ("GET", _) if symbol.is_some() => match symbol.and_then(|k| s.symbols.get(&k).cloned()) {
+            Some(v) => reply.state(serde_json::json!({"_type": "rap-data", "value": v})),
+            None => reply.status(400, "Bad Request"),
+        },
+        _ => reply.status(404, "Not Found"),
+    }
+}
+
 type Headers = Vec<(String, String)>;
 
 /// RWS 2.0 wants its own media types: HAL JSON v2.0 for reads, v2.0 forms for posts.

@@ -124,18 +124,9 @@ impl Device {
         None
     }
 
-    /// Answers one request; returns how long to vanish for, if the port is to vanish.
-    fn serve(&mut self, req: DeviceRequest, port: &mut Option<TTYPort>) -> Option<Duration> {
-        let at = Instant::now();
-        let slave = match req {
-            DeviceRequest::Read { slave, .. } | DeviceRequest::WriteSingle { slave, .. } => slave,
-        };
-        if slave != self.cfg.slave_id {
-            return None;
-        }
-        let index = self.index;
-        self.index += 1;
-        let (mut reply, served) = match req {
+    /// The correct reply to `req` (from `slave`), and the value registers it serves.
+    fn answer(&mut self, req: DeviceRequest, slave: u8, index: u64) -> (Vec<u8>, Option<Vec<u16>>) {
+        match req {
             DeviceRequest::Read {
                 function,
                 address,
@@ -150,70 +141,91 @@ impl Device {
                     self.cfg.word_order,
                 );
                 if function != self.cfg.table.function() {
-                    (exception_reply(slave, function, 0x01), None)
-                } else {
-                    match self.registers(address, count, &value_regs) {
-                        Some(regs) => (read_reply(slave, function, &regs), Some(value_regs)),
-                        None => (exception_reply(slave, function, 0x02), None),
-                    }
+                    return (exception_reply(slave, function, 0x01), None);
+                }
+                match self.registers(address, count, &value_regs) {
+                    Some(regs) => (read_reply(slave, function, &regs), Some(value_regs)),
+                    None => (exception_reply(slave, function, 0x02), None),
                 }
             }
             DeviceRequest::WriteSingle { address, value, .. } => {
-                if self.cfg.tare == Some((address, value)) {
-                    self.shared.tares.fetch_add(1, Ordering::SeqCst);
-                    (
-                        seal(
-                            [
-                                vec![slave, 0x06],
-                                address.to_be_bytes().to_vec(),
-                                value.to_be_bytes().to_vec(),
-                            ]
-                            .concat(),
-                        ),
-                        None,
-                    )
-                } else {
-                    (exception_reply(slave, 0x06, 0x02), None)
+                if self.cfg.tare != Some((address, value)) {
+                    return (exception_reply(slave, 0x06, 0x02), None);
                 }
+                self.shared.tares.fetch_add(1, Ordering::SeqCst);
+                let echo = [
+                    vec![slave, 0x06],
+                    address.to_be_bytes().to_vec(),
+                    value.to_be_bytes().to_vec(),
+                ]
+                .concat();
+                (seal(echo), None)
             }
-        };
-        let fault = self.pick_fault();
+        }
+    }
+
+    /// Applies a drawn fault to `reply`; returns the reply delay and whether the served
+    /// registers still reach the client intact.
+    fn apply_fault(
+        &mut self,
+        fault: Option<SimFault>,
+        reply: &mut Vec<u8>,
+        slave: u8,
+    ) -> (Duration, bool) {
         let mut delay = self.opts.latency;
         if self.opts.wire_timing {
             delay +=
                 wire_time(&self.cfg, 8) + frame_gap(&self.cfg) + wire_time(&self.cfg, reply.len());
         }
-        let mut log_regs = served;
-        match fault {
+        let intact = match fault {
             Some(SimFault::Garbage) => {
                 let n = 3 + (self.draw.next() * 8.0) as usize;
                 let mut g: Vec<u8> = (0..n).map(|_| (self.draw.next() * 256.0) as u8).collect();
                 // Never start the noise with our own address, so it is plainly noise.
                 g[0] = self.cfg.slave_id.wrapping_add(1);
-                g.extend_from_slice(&reply);
-                reply = g;
+                g.extend_from_slice(reply);
+                *reply = g;
+                true
             }
             Some(SimFault::BadCrc) => {
                 let last = reply.len() - 1;
                 reply[last] ^= 0x5A;
-                log_regs = None;
+                false
             }
-            Some(SimFault::NoReply) | Some(SimFault::Vanish) => log_regs = None,
+            Some(SimFault::NoReply) | Some(SimFault::Vanish) => false,
             // A late reply still carries this request's value: a client that was itself
             // delayed past its deadline may read it in time, and then it is the right answer.
             Some(SimFault::LateReply) => {
                 delay = Duration::from_millis(self.cfg.timeout_ms) + self.opts.late_by;
+                true
             }
             Some(SimFault::Exception) => {
-                reply = exception_reply(slave, self.cfg.table.function(), 0x06);
-                log_regs = None;
+                *reply = exception_reply(slave, self.cfg.table.function(), 0x06);
+                false
             }
-            None => {}
+            None => true,
+        };
+        (delay, intact)
+    }
+
+    /// Answers one request; returns how long to vanish for, if the port is to vanish.
+    fn serve(&mut self, req: DeviceRequest, port: &mut Option<TTYPort>) -> Option<Duration> {
+        let at = Instant::now();
+        let slave = match req {
+            DeviceRequest::Read { slave, .. } | DeviceRequest::WriteSingle { slave, .. } => slave,
+        };
+        if slave != self.cfg.slave_id {
+            return None;
         }
+        let index = self.index;
+        self.index += 1;
+        let (mut reply, served) = self.answer(req, slave, index);
+        let fault = self.pick_fault();
+        let (delay, intact) = self.apply_fault(fault, &mut reply, slave);
         if let Ok(mut log) = self.shared.log.lock() {
             log.push(Served {
                 index,
-                registers: log_regs,
+                registers: served.filter(|_| intact),
                 fault,
                 at,
             });

@@ -86,6 +86,34 @@ mod state;
 
 use state::{Run, run_msg};
 
+/// The loop's state at the start of a run.
+fn new_run<'a>(
+    setup: &'a RunSetup,
+    rec: LogWriter,
+    counters: Arc<Counters>,
+    commands: mpsc::UnboundedSender<(usize, [f64; 6])>,
+) -> Run<'a> {
+    Run {
+        setup,
+        rec,
+        file_index: 0,
+        measurer: Measurer::new(setup.window),
+        clock: ClockSync::default(),
+        counters,
+        commands,
+        pose: setup.first_pose,
+        attempt: 0,
+        pose_started: Instant::now(),
+        retry_at: None,
+        points: 0,
+        poses_failed: 0,
+        remeasured: 0,
+        started: Instant::now(),
+        events_seen: (0, 0),
+        readings: 0,
+    }
+}
+
 /// Runs the plan from `setup.first_pose` to the end, or until `shutdown` and the current
 /// pose are done.
 pub async fn run(
@@ -109,40 +137,11 @@ pub async fn run(
         counters.clone(),
     );
     let first = run_msg(setup, 0, setup.first_pose);
-    let rec = LogWriter::start(
-        &split_path(&setup.output, 0),
-        setup.recorder.clone(),
-        setup.head.clone(),
-        &first,
-    )?;
-    let mut run = Run {
-        setup,
-        rec,
-        file_index: 0,
-        measurer: Measurer::new(setup.window),
-        clock: ClockSync::default(),
-        counters,
-        commands: cmd_tx,
-        pose: setup.first_pose,
-        attempt: 0,
-        pose_started: Instant::now(),
-        retry_at: None,
-        points: 0,
-        poses_failed: 0,
-        remeasured: 0,
-        started: Instant::now(),
-        events_seen: (0, 0),
-        readings: 0,
-    };
-    let result = drive(
-        &mut run,
-        &mut rx,
-        devices.egm_name,
-        devices.indicator_name,
-        shutdown,
-        obs,
-    )
-    .await;
+    let target = split_path(&setup.output, 0);
+    let rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
+    let mut run = new_run(setup, rec, counters, cmd_tx);
+    let names = (devices.egm_name, devices.indicator_name);
+    let result = drive(&mut run, &mut rx, names, shutdown, obs).await;
     for t in tasks {
         t.abort();
     }
@@ -171,16 +170,14 @@ pub async fn run(
     Ok(summary)
 }
 
-/// The event loop proper; returns whether it was interrupted.
-async fn drive(
+/// Startup: both streams must speak before the first pose is commanded. `names` are the
+/// EGM socket's and the indicator's, for the error.
+async fn wait_for_devices(
     run: &mut Run<'_>,
     rx: &mut mpsc::UnboundedReceiver<Event>,
-    egm_name: String,
-    indicator_name: String,
-    shutdown: impl Future<Output = ()>,
-    obs: &mut dyn RunObserver,
-) -> Result<bool, RunError> {
-    // Startup: both streams must speak before the first pose is commanded.
+    names: (String, String),
+) -> Result<(), RunError> {
+    let (egm_name, indicator_name) = names;
     let deadline = tokio::time::Instant::now() + run.setup.startup_timeout;
     let mut last_fault = String::from("none");
     while run.events_seen.0 == 0 || run.readings == 0 {
@@ -207,6 +204,55 @@ async fn drive(
         // Few events before both devices speak: hand each over at once.
         run.rec.hand_over()?;
     }
+    Ok(())
+}
+
+/// What the once-a-second report compares against.
+struct Report {
+    last: Instant,
+    seen: (u64, u64),
+}
+
+/// The loop's 50 ms tick: hand the log over, retry or give up the pose, report once a
+/// second, split the file when due.
+fn on_tick(
+    run: &mut Run<'_>,
+    report: &mut Report,
+    obs: &mut dyn RunObserver,
+) -> Result<(), RunError> {
+    run.rec.hand_over()?;
+    if run.retry_at.is_some_and(|t| Instant::now() >= t) {
+        run.command();
+    }
+    if run.pose_started.elapsed() > run.setup.pose_timeout {
+        run.give_up("pose_timeout_s passed")?;
+    }
+    if report.last.elapsed() >= Duration::from_secs(1) {
+        report.last = Instant::now();
+        run.diagnostics()?;
+        let p = run.progress();
+        run.log(Topic::Progress, Stamp::now(), &p)?;
+        obs.progress(&p);
+        if run.events_seen.0 > report.seen.0 && run.events_seen.1 > report.seen.1 {
+            obs.alive();
+        }
+        report.seen = run.events_seen;
+    }
+    if run.rec.should_split() {
+        run.split()?;
+    }
+    Ok(())
+}
+
+/// The event loop proper; returns whether it was interrupted.
+async fn drive(
+    run: &mut Run<'_>,
+    rx: &mut mpsc::UnboundedReceiver<Event>,
+    names: (String, String),
+    shutdown: impl Future<Output = ()>,
+    obs: &mut dyn RunObserver,
+) -> Result<bool, RunError> {
+    wait_for_devices(run, rx, names).await?;
     obs.ready(run.rec.target());
     run.started = Instant::now();
     run.pose_started = Instant::now();
@@ -214,8 +260,10 @@ async fn drive(
         run.command();
     }
     let mut tick = tokio::time::interval(Duration::from_millis(50));
-    let mut last_report = Instant::now();
-    let mut seen = run.events_seen;
+    let mut report = Report {
+        last: Instant::now(),
+        seen: run.events_seen,
+    };
     let mut stopping: Option<Instant> = None;
     tokio::pin!(shutdown);
     while run.pose < run.setup.poses.len() {
@@ -229,29 +277,7 @@ async fn drive(
                 Some(ev) => run.on_event(ev)?,
                 None => return Err(RunError::Device("device tasks ended".into())),
             },
-            _ = tick.tick() => {
-                run.rec.hand_over()?;
-                if run.retry_at.is_some_and(|t| Instant::now() >= t) {
-                    run.command();
-                }
-                if run.pose_started.elapsed() > run.setup.pose_timeout {
-                    run.give_up("pose_timeout_s passed")?;
-                }
-                if last_report.elapsed() >= Duration::from_secs(1) {
-                    last_report = Instant::now();
-                    run.diagnostics()?;
-                    let p = run.progress();
-                    run.log(Topic::Progress, Stamp::now(), &p)?;
-                    obs.progress(&p);
-                    if run.events_seen.0 > seen.0 && run.events_seen.1 > seen.1 {
-                        obs.alive();
-                    }
-                    seen = run.events_seen;
-                }
-                if run.rec.should_split() {
-                    run.split()?;
-                }
-            }
+            _ = tick.tick() => on_tick(run, &mut report, obs)?,
         }
         let before = run.pose;
         if let Some(o) = run.measurer.poll(Stamp::now().mono_ns) {

@@ -198,6 +198,7 @@ impl Run<'_> {
                 let kind = match &fault {
                     drawstring::Fault::Timeout => "timeout",
                     drawstring::Fault::BadCrc => "bad_crc",
+                    drawstring::Fault::Decode => "decode",
                     drawstring::Fault::Exception(_) => "exception",
                     drawstring::Fault::InvalidStatus { .. } => "invalid_status",
                     drawstring::Fault::PortLost(_) => "port_lost",
@@ -311,6 +312,7 @@ impl Run<'_> {
                 exceptions: ind.exceptions,
                 invalid_status: ind.invalid_status,
                 port_lost: ind.port_lost,
+                decode: ind.decode,
                 reopens: ind.reopens,
                 garbage_events: ind.garbage_events,
                 garbage_bytes: ind.garbage_bytes,

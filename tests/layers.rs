@@ -1,0 +1,252 @@
+//! The layering the folder names promise, checked: within each crate the top-level modules
+//! import each other without a cycle and only downwards; and the calibration core depends,
+//! through any chain of crates, on no async runtime, HTTP or TLS crate.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Every `.rs` file under `dir`.
+fn sources(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            sources(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The top-level modules of a crate's `src` and, for each, the others it names as
+/// `crate::other`.
+fn module_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let modules: BTreeSet<String> = std::fs::read_dir(src)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_stem().is_some_and(|s| s != "lib" && s != "main"))
+        .filter(|p| !p.file_stem().unwrap().to_string_lossy().ends_with("_tests"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    let mut graph = BTreeMap::new();
+    for m in &modules {
+        let mut files = Vec::new();
+        let dir = src.join(m);
+        if dir.is_dir() {
+            sources(&dir, &mut files);
+        }
+        let file = src.join(format!("{m}.rs"));
+        if file.is_file() {
+            files.push(file);
+        }
+        let mut uses = BTreeSet::new();
+        for f in files {
+            let text = std::fs::read_to_string(&f).unwrap();
+            for other in &modules {
+                if other != m && text.contains(&format!("crate::{other}::")) {
+                    uses.insert(other.clone());
+                }
+            }
+        }
+        graph.insert(m.clone(), uses);
+    }
+    graph
+}
+
+/// A cycle in `graph`, if there is one.
+fn cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
+    fn visit(
+        n: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(k) = path.iter().position(|p| p == n) {
+            return Some(path[k..].to_vec());
+        }
+        if done.contains(n) {
+            return None;
+        }
+        path.push(n.to_string());
+        for next in &graph[n] {
+            if let Some(c) = visit(next, graph, path, done) {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.insert(n.to_string());
+        None
+    }
+    let mut done = BTreeSet::new();
+    graph
+        .keys()
+        .find_map(|n| visit(n, graph, &mut Vec::new(), &mut done))
+}
+
+/// A module and the modules of its crate it may use.
+type Rule = (&'static str, &'static [&'static str]);
+
+#[test]
+fn the_modules_of_every_crate_form_a_layered_graph() {
+    let expected: [(&str, &[Rule]); 4] = [
+        ("model", &[("kinematics", &["robot"])]),
+        (
+            "log",
+            &[
+                ("records", &["measure"]),
+                ("reader", &["measure", "records"]),
+            ],
+        ),
+        ("core", &[("report", &["calib"]), ("input", &[])]),
+        ("daemon", &[("sim", &["cell", "error"]), ("cell", &[])]),
+    ];
+    for (krate, rules) in expected {
+        let graph = module_graph(&root().join("crates").join(krate).join("src"));
+        assert_eq!(cycle(&graph), None, "{krate}: {graph:?}");
+        for (module, allowed) in rules {
+            let uses = &graph[*module];
+            let extra: Vec<&String> = uses
+                .iter()
+                .filter(|u| !allowed.contains(&u.as_str()))
+                .collect();
+            assert!(
+                extra.is_empty(),
+                "{krate}::{module} reaches up to {extra:?}"
+            );
+        }
+    }
+    // The detector itself finds a cycle.
+    let looped: BTreeMap<String, BTreeSet<String>> = [
+        ("a".to_string(), BTreeSet::from(["b".to_string()])),
+        ("b".to_string(), BTreeSet::from(["a".to_string()])),
+    ]
+    .into();
+    assert!(cycle(&looped).is_some());
+}
+
+/// The dependency closure of `package` in Cargo.lock (all features of the workspace
+/// unified, so a superset of what `cargo tree -p package` shows).
+fn closure(lock: &toml::Value, package: &str) -> BTreeSet<String> {
+    let packages = lock["package"].as_array().unwrap();
+    let deps = |name: &str| -> Vec<String> {
+        packages
+            .iter()
+            .filter(|p| p["name"].as_str() == Some(name))
+            .flat_map(|p| {
+                p.get("dependencies")
+                    .and_then(|d| d.as_array())
+                    .cloned()
+                    .unwrap_or_default()
+            })
+            .map(|d| d.as_str().unwrap().split(' ').next().unwrap().to_string())
+            .collect()
+    };
+    let mut seen = BTreeSet::new();
+    let mut todo = vec![package.to_string()];
+    while let Some(p) = todo.pop() {
+        if seen.insert(p.clone()) {
+            todo.extend(deps(&p));
+        }
+    }
+    seen
+}
+
+#[test]
+fn the_calibration_core_builds_without_a_runtime_network_or_tls() {
+    let lock: toml::Value =
+        toml::from_str(&std::fs::read_to_string(root().join("Cargo.lock")).unwrap()).unwrap();
+    for package in ["cablecal-core", "cablecal-model", "cablecal-log"] {
+        let deps = closure(&lock, package);
+        assert!(
+            deps.contains("nalgebra") || deps.contains("mcap"),
+            "{package}: {deps:?}"
+        );
+        for banned in ["tokio", "reqwest", "rustls", "hyper", "tokio-serial"] {
+            assert!(!deps.contains(banned), "{package} depends on {banned}");
+        }
+    }
+    // The daemon does depend on them: the check sees through the chain.
+    assert!(closure(&lock, "cablecal-daemon").contains("tokio"));
+}
+
+/// Functions (outside test modules and test files) longer than `limit` lines, as
+/// (lines, file, line, name). Relies on rustfmt's layout: a function ends at the first
+/// line that is its own indentation followed by `}`.
+fn long_functions(dir: &Path, limit: usize) -> Vec<(usize, String, usize, String)> {
+    let mut files = Vec::new();
+    sources(dir, &mut files);
+    let mut out = Vec::new();
+    for f in files
+        .iter()
+        .filter(|f| !f.to_string_lossy().ends_with("_tests.rs"))
+    {
+        let text = std::fs::read_to_string(f).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut i = 0;
+        while i < lines.len() {
+            let l = lines[i];
+            let indent = l.len() - l.trim_start().len();
+            let closing = |from: usize| {
+                (from..lines.len())
+                    .find(|&k| lines[k].len() == indent + 1 && lines[k].ends_with('}'))
+            };
+            if l.trim() == "#[cfg(test)]"
+                && lines
+                    .get(i + 1)
+                    .is_some_and(|n| n.trim_start().starts_with("mod ") && n.ends_with('{'))
+            {
+                i = closing(i + 2).unwrap_or(lines.len()) + 1;
+                continue;
+            }
+            let t = l.trim_start();
+            let t = t
+                .strip_prefix("pub ")
+                .or_else(|| t.strip_prefix("pub(crate) "))
+                .or_else(|| t.strip_prefix("pub(super) "))
+                .unwrap_or(t);
+            let t = t
+                .strip_prefix("async ")
+                .or_else(|| t.strip_prefix("const "))
+                .unwrap_or(t);
+            if let Some(rest) = t.strip_prefix("fn ") {
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                let open =
+                    (i..lines.len()).find(|&k| lines[k].ends_with('{') || lines[k].ends_with(';'));
+                if let Some(open) = open.filter(|&k| lines[k].ends_with('{')) {
+                    let end = closing(open + 1).unwrap_or(lines.len());
+                    if end - i + 1 > limit {
+                        out.push((end - i + 1, f.display().to_string(), i + 1, name));
+                    }
+                    i = open + 1;
+                    continue;
+                }
+            }
+            i += 1;
+        }
+    }
+    out
+}
+
+#[test]
+fn no_function_outside_tests_is_longer_than_80_lines() {
+    for dir in ["src", "crates", "drivers"] {
+        let found: Vec<_> = long_functions(&root().join(dir), 80)
+            .into_iter()
+            .filter(|(_, f, _, _)| {
+                !f.contains("/tests/") && !f.contains("/fuzz/") && !f.contains("/benches/")
+            })
+            .collect();
+        assert!(found.is_empty(), "{found:#?}");
+    }
+    // The scanner sees a long function.
+    let dir = tempfile::tempdir().unwrap();
+    let body: String = (0..90).map(|k| format!("    let _x{k} = {k};\n")).collect();
+    std::fs::write(dir.path().join("a.rs"), format!("fn long() {{\n{body}}}\n")).unwrap();
+    assert_eq!(long_functions(dir.path(), 80).len(), 1);
+}
