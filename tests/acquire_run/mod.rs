@@ -15,14 +15,14 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-pub fn acquire(args: &[&str]) -> Output {
+pub(crate) fn acquire(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_acquire"))
         .args(args)
         .output()
         .expect("acquire runs")
 }
 
-pub fn python_check(args: &[&str]) -> Value {
+pub(crate) fn python_check(args: &[&str]) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/mcap_check.py");
     let out = Command::new("python3")
         .arg(script)
@@ -33,12 +33,12 @@ pub fn python_check(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("the checker prints JSON")
 }
 
-pub fn log(path: &Path, raw: bool) -> LogContents {
+pub(crate) fn log(path: &Path, raw: bool) -> LogContents {
     let bytes = std::fs::read(path).unwrap();
     read_log(&bytes, raw).unwrap()
 }
 
-pub fn test_rmse(inputs: &[&str]) -> (f64, Value) {
+pub(crate) fn test_rmse(inputs: &[&str]) -> (f64, Value) {
     let mut args = inputs.to_vec();
     args.push("--json");
     let out = calibrate(&args);
@@ -48,7 +48,7 @@ pub fn test_rmse(inputs: &[&str]) -> (f64, Value) {
     (rmse, doc)
 }
 
-pub fn sim_config(dir: &Path, sim_overrides: &[(&str, &str)]) -> PathBuf {
+pub(crate) fn sim_config(dir: &Path, sim_overrides: &[(&str, &str)]) -> PathBuf {
     let mut text = SIM.to_string();
     for (key, value) in sim_overrides {
         let start = text

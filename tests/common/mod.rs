@@ -4,19 +4,19 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Path of a file under `fixtures/`.
-pub fn fixture(rel: &str) -> PathBuf {
+pub(crate) fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("fixtures")
         .join(rel)
 }
 
 /// The 120-point RobotCali sheet (D1).
-pub fn d1() -> PathBuf {
+pub(crate) fn d1() -> PathBuf {
     fixture("robotcali/RobotCali_Sheet1_120pts.csv")
 }
 
 /// Runs the `calibrate` binary with `args`.
-pub fn calibrate(args: &[&str]) -> Output {
+pub(crate) fn calibrate(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_calibrate"))
         .args(args)
         .output()
@@ -24,12 +24,12 @@ pub fn calibrate(args: &[&str]) -> Output {
 }
 
 /// Standard error of a finished command as text.
-pub fn stderr(out: &Output) -> String {
+pub(crate) fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// A child process killed when dropped.
-pub struct Killed(pub std::process::Child);
+pub(crate) struct Killed(pub std::process::Child);
 
 impl Drop for Killed {
     fn drop(&mut self) {
@@ -39,7 +39,7 @@ impl Drop for Killed {
 }
 
 /// A free UDP port on loopback.
-pub fn free_udp_port() -> u16 {
+pub(crate) fn free_udp_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
@@ -49,7 +49,7 @@ pub fn free_udp_port() -> u16 {
 
 /// Starts `acquire sim-robot` streaming EGM to `egm_port` with RWS on a free port; returns
 /// the process and the RWS base URL it printed.
-pub fn start_sim_robot(egm_port: u16) -> (Killed, String) {
+pub(crate) fn start_sim_robot(egm_port: u16) -> (Killed, String) {
     use std::io::{BufRead, BufReader};
     let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
         .args([

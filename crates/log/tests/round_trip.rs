@@ -166,7 +166,7 @@ fn every_message() -> Vec<(Topic, Value)> {
 
 mod erased {
     /// Serialises any message to a JSON value (object-safe).
-    pub trait Json {
+    pub(super) trait Json {
         fn value(&self) -> serde_json::Value;
     }
     impl<T: serde::Serialize> Json for T {

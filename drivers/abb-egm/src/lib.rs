@@ -10,6 +10,7 @@
 pub mod codec;
 pub mod messages;
 pub mod seq;
+#[cfg(feature = "sim")]
 pub mod sim;
 pub mod udp;
 

@@ -15,5 +15,6 @@ pub mod auth;
 pub mod client;
 pub mod digest;
 pub mod resource;
+#[cfg(feature = "sim")]
 pub mod sim;
 pub mod version;

@@ -16,6 +16,7 @@ pub mod config;
 pub mod decode;
 pub mod reading;
 pub mod rtu;
+#[cfg(feature = "sim")]
 pub mod sim;
 pub mod timing;
 

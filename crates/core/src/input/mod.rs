@@ -4,7 +4,7 @@
 mod csv;
 pub mod mcap_log;
 
-pub use csv::parse_csv;
+pub use csv::{STUCK_SENSOR_MM, parse_csv};
 
 use std::path::Path;
 

@@ -25,7 +25,7 @@ fn split(m: &SplitMetrics) -> Value {
 
 /// Calibrated parameters of a full vector: the DH table, the cell, and the deviation of
 /// every free parameter from its nominal value.
-pub fn parameters(
+pub(super) fn parameters(
     layout: &Layout,
     nominal: &[f64],
     x: &[f64],
@@ -266,7 +266,7 @@ fn candidate(c: &Candidate, base: ModelKind) -> Value {
 
 /// `"selection"`: how the model was chosen (criterion, every candidate's inner score,
 /// the chosen one), or null when nothing was left to choose.
-pub fn selection(sel: Option<&Selection>, chosen: &Candidate, base: ModelKind) -> Value {
+pub(super) fn selection(sel: Option<&Selection>, chosen: &Candidate, base: ModelKind) -> Value {
     let Some(sel) = sel else {
         return json!({"criterion": "none (the model was given)", "candidates": [], "chosen": candidate(chosen, base)});
     };

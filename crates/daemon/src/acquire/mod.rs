@@ -1,4 +1,8 @@
-//! The acquisition side: the daemon's configuration file and the commissioning commands.
+//! The acquisition daemon: the configuration file ([`config`], [`settings`]), the pose
+//! plan ([`plan`]), the device streams ([`streams`]: EGM, the pose stepper over RWS, the
+//! indicator), the clock estimate ([`clock`]), the run loop that measures points into the
+//! log ([`run`], [`observe`] for progress and systemd), the start of a run from the command
+//! line ([`start`]) and the commissioning commands ([`commission`]).
 
 pub mod clock;
 pub mod commission;

@@ -1,6 +1,21 @@
 //! Identification methods. Each one starts from a full parameter vector, moves only the
 //! free parameters (chosen by the identifiability analysis) and reports its training RMSE
-//! after every iteration, so that convergence is comparable across methods.
+//! after every iteration, so that convergence is comparable across methods. Every method
+//! returns a [`Fit`]; LM solves any [`lm::LeastSquares`] problem.
+//!
+//! # Units
+//! - **Full vector** `x` (the [`Layout`]): millimetres for lengths (DH a and d, anchor,
+//!   attachment point, session offsets), radians for angles (DH α, θ, β, joint harmonics),
+//!   a dimensionless fraction for the cable gain, radians per metre of lever arm for a
+//!   compliance. Robot files and reports show degrees, ppm and mdeg/m instead.
+//! - **Solver units** ([`solver_scale`]): a free column `c` moves by `scale[c]` per unit: 1 mm,
+//!   1 mrad, 100 ppm, 1 mrad/m, so that the scaled Jacobian's columns are of comparable
+//!   size. `apply(x0, cols, scale, z)` maps a step `z` in solver units back to `x`.
+//! - **Whitened coordinates** ([`space::Coordinates::Whitened`]): for the derivative-free
+//!   searches, `z = T w` with `T = sqrt(N) V S^-1` from the SVD of the scaled Jacobian, so
+//!   that one unit of `w` is about one millimetre of RMSE in every direction.
+//! - **Residuals**: millimetres of cable length (and, for a prior, prior rows in the same
+//!   units of noise). SI units appear nowhere inside the solvers.
 
 pub mod anneal;
 pub mod bas;
