@@ -84,3 +84,50 @@ fn a_simulated_run_is_read_by_calibrate_and_by_an_independent_mcap_reader() {
     assert!(rmse < 0.015, "re-derived test RMSE {rmse} mm");
     assert!(doc["points"].as_u64().unwrap() >= 114, "{}", doc["points"]);
 }
+
+/// 250 random single-byte mutations of a simulated log: `calibrate` reads what is sound
+/// (exit 0) or refuses the file (exit 2), and never crashes (101) or aborts (134).
+#[test]
+fn damaged_logs_are_read_up_to_the_damage_or_refused_never_a_crash() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cell.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "30",
+        "--output",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let bytes = std::fs::read(&file).unwrap();
+    let mut x = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let damaged = dir.path().join("damaged.mcap");
+    let mut codes = std::collections::BTreeMap::new();
+    for k in 0..250 {
+        let mut b = bytes.clone();
+        let at = (next() % b.len() as u64) as usize;
+        b[at] ^= 1 << (next() % 8);
+        std::fs::write(&damaged, &b).unwrap();
+        let path = damaged.to_str().unwrap();
+        let mut args = vec![path, "--method", "lm", "--prior", "50,5", "--model", "dh"];
+        args.extend(["--split", "none"]);
+        if k % 5 == 0 {
+            args.push("--rederive");
+        }
+        let out = crate::common::calibrate(&args);
+        let code = out.status.code();
+        assert!(
+            matches!(code, Some(0) | Some(2)),
+            "byte {at}: exit {code:?}: {}",
+            stderr(&out)
+        );
+        *codes.entry(code).or_insert(0) += 1;
+    }
+    assert!(codes.contains_key(&Some(0)), "{codes:?}");
+}

@@ -40,18 +40,42 @@ pub struct WindowOptions {
     pub max_stream_gap_ns: u64,
     pub min_egm_samples: usize,
     pub min_readings: usize,
+    /// Joints every EGM sample must carry (the robot file's); 0 accepts any (logs written
+    /// before the check).
+    #[serde(default)]
+    pub joints: usize,
 }
 
 /// Why a window was not stored.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Disturbance {
-    Motion { joint: usize, spread_deg: f64 },
-    EgmGap { seq: u32 },
-    StreamGap { stream: &'static str, gap_ms: f64 },
-    IndicatorFault { fault: String },
-    LengthSpread { std_mm: f64 },
-    TooFewSamples { egm: usize, readings: usize },
+    Motion {
+        joint: usize,
+        spread_deg: f64,
+    },
+    EgmGap {
+        seq: u32,
+    },
+    StreamGap {
+        stream: &'static str,
+        gap_ms: f64,
+    },
+    IndicatorFault {
+        fault: String,
+    },
+    LengthSpread {
+        std_mm: f64,
+    },
+    TooFewSamples {
+        egm: usize,
+        readings: usize,
+    },
+    /// An EGM sample with another number of joints than the robot has.
+    WrongJointCount {
+        expected: usize,
+        found: usize,
+    },
 }
 
 /// A stored measurement: means, spreads, counts and the window's times.
@@ -316,6 +340,15 @@ impl Measurer {
                     gap_ms: g as f64 / 1e6,
                 });
             }
+        }
+        if let Some(e) = egm
+            .iter()
+            .find(|e| o.joints > 0 && e.joints_deg.len() != o.joints)
+        {
+            return Some(Disturbance::WrongJointCount {
+                expected: o.joints,
+                found: e.joints_deg.len(),
+            });
         }
         if egm.len() < o.min_egm_samples || lengths.len() < o.min_readings {
             return Some(Disturbance::TooFewSamples {

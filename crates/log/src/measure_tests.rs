@@ -11,6 +11,7 @@ fn opts() -> WindowOptions {
         max_stream_gap_ns: 15 * MS,
         min_egm_samples: 5,
         min_readings: 5,
+        joints: 6,
     }
 }
 
@@ -208,4 +209,41 @@ fn standstill_before_done_counts_but_the_window_starts_after_done() {
     };
     // No fresh 20 ms settle wait: the first EGM sample after done opens the window.
     assert_eq!(p.start_mono_ns, 100 * MS);
+}
+
+#[test]
+fn samples_without_the_robots_joints_never_give_a_point() {
+    // EGM messages with an empty joint list stand perfectly still; they are refused.
+    let mut m = Measurer::new(opts());
+    m.begin(0);
+    let mut out = Vec::new();
+    for t in 0..200u64 {
+        if t % 4 == 0 {
+            m.push_egm(EgmSample {
+                mono_ns: t * MS,
+                seq: t as u32 / 4,
+                gap_before: false,
+                joints_deg: Vec::new(),
+                robot_time_s: None,
+            });
+        }
+        if t % 3 == 0 {
+            m.push_length(LengthSample {
+                mono_ns: t * MS,
+                value: 500.0,
+            });
+        }
+        out.extend(m.poll(t * MS));
+    }
+    assert!(!out.is_empty());
+    assert!(
+        out.iter().all(|o| matches!(
+            o,
+            Outcome::Disturbed(Disturbance::WrongJointCount {
+                expected: 6,
+                found: 0
+            })
+        )),
+        "{out:?}"
+    );
 }

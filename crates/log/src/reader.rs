@@ -59,17 +59,28 @@ fn parse<T: serde::de::DeserializeOwned>(data: &[u8], topic: &str) -> Result<T, 
 
 /// Reads a log from its bytes; `raw` keeps the raw streams for re-deriving.
 pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
+    let checked = crate::validate::check(bytes);
+    let sound = &bytes[..checked.sound.max(8.min(bytes.len()))];
     let stream = mcap::MessageStream::new_with_options(
-        bytes,
+        sound,
         Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
     )
     .map_err(ReadError::NotMcap)?;
     let mut out = LogContents::default();
+    out.cut_off = match &checked.problem {
+        Some((at, why)) => Some(format!("damaged at byte {at}: {why}; read up to there")),
+        None if checked.sound < bytes.len() => Some(format!(
+            "cut off at byte {} of {} (inside a record)",
+            checked.sound,
+            bytes.len()
+        )),
+        None => None,
+    };
     for m in stream {
         let m = match m {
             Ok(m) => m,
             Err(e) => {
-                out.cut_off = Some(e.to_string());
+                out.cut_off.get_or_insert_with(|| e.to_string());
                 break;
             }
         };
@@ -99,18 +110,22 @@ pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
         return Vec::new();
     };
     let mut m = Measurer::new(run.window);
+    // The live rule: a window begins only when the pose being measured (the one last
+    // commanded) reports done; a stale `done` of an earlier pose is ignored.
+    let mut current = run.first_pose;
     let mut pose = None;
     let mut out = Vec::new();
     for ev in &log.raw {
         let now = match ev {
             RawEvent::Step(s) => {
                 match s.event {
-                    StepEvent::Done => {
+                    StepEvent::Commanded => current = s.pose_index,
+                    StepEvent::Done if s.pose_index == current => {
                         pose = Some(s.pose_index);
                         m.begin(s.t_mono_ns);
                     }
                     StepEvent::GivenUp => m.cancel(),
-                    StepEvent::Commanded | StepEvent::Timeout | StepEvent::Failed => {}
+                    StepEvent::Done | StepEvent::Timeout | StepEvent::Failed => {}
                 }
                 s.t_mono_ns
             }

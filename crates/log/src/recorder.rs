@@ -80,6 +80,50 @@ pub fn split_path(first: &Path, index: u32) -> PathBuf {
     first.with_file_name(format!("{stem}-{index:03}.mcap"))
 }
 
+/// Syncs the directory holding `path`, so that a power cut cannot lose the file's creation
+/// or its rename.
+pub fn sync_parent(path: &Path) -> Result<(), RecordError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|e| err(dir, format!("cannot sync the directory: {e}")))
+}
+
+/// Files of an earlier run that a run writing `first` (and its splits) would collide with:
+/// `first` itself, any `STEM-NNN.mcap`, and their `.active` files.
+pub fn existing_logs(first: &Path) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = [first.to_path_buf(), active_path(first)]
+        .into_iter()
+        .filter(|p| p.exists())
+        .collect();
+    let stem = first
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "acq".into());
+    let dir = match first.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return out;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let rest = name.strip_prefix(&format!("{stem}-")).unwrap_or("");
+        let digits = rest
+            .strip_suffix(".mcap")
+            .or_else(|| rest.strip_suffix(".mcap.active"));
+        if digits.is_some_and(|d| d.len() == 3 && d.bytes().all(|b| b.is_ascii_digit())) {
+            out.push(dir.join(name));
+        }
+    }
+    out.sort();
+    out
+}
+
 fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     RecordError {
         path: path.display().to_string(),
@@ -101,8 +145,13 @@ impl Recorder {
         if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| err(dir, format!("cannot create: {e}")))?;
         }
-        let file =
-            File::create(&active).map_err(|e| err(&active, format!("cannot create: {e}")))?;
+        // Never truncate a file that exists (a split of an earlier run, say).
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&active)
+            .map_err(|e| err(&active, format!("cannot create: {e}")))?;
+        sync_parent(&active)?;
         let sync = file.try_clone().map_err(|e| err(&active, e))?;
         let mut writer = WriteOptions::new()
             .compression(opts.compression)
@@ -228,7 +277,84 @@ impl Recorder {
         let mut inner = w.into_inner();
         std::io::Write::flush(&mut inner).map_err(|e| err(&self.active, e))?;
         self.sync.sync_all().map_err(|e| err(&self.active, e))?;
+        if self.target.exists() {
+            return Err(err(
+                &self.target,
+                "exists already; the log stays in its .active file",
+            ));
+        }
         std::fs::rename(&self.active, &self.target).map_err(|e| err(&self.target, e))?;
+        sync_parent(&self.target)?;
         Ok(self.target.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options() -> RecorderOptions {
+        RecorderOptions {
+            compression: None,
+            flush_interval: Duration::from_secs(1),
+            split_bytes: None,
+            split_after: None,
+        }
+    }
+
+    fn head() -> FileHead {
+        FileHead {
+            metadata: Vec::new(),
+            config_name: "acquire.toml".into(),
+            config_toml: String::new(),
+        }
+    }
+
+    #[test]
+    fn every_split_and_active_file_of_an_earlier_run_is_found() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = dir.path().join("run.mcap");
+        assert!(existing_logs(&first).is_empty());
+        for name in [
+            "run-001.mcap.active",
+            "run-012.mcap",
+            "other-001.mcap",
+            "run-1.mcap",
+        ] {
+            std::fs::write(dir.path().join(name), b"x").unwrap();
+        }
+        let found: Vec<String> = existing_logs(&first)
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(found, ["run-001.mcap.active", "run-012.mcap"]);
+    }
+
+    #[test]
+    fn an_existing_active_file_is_never_truncated() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("run-001.mcap");
+        std::fs::write(active_path(&target), b"earlier data").unwrap();
+        let e = Recorder::create(&target, options(), &head()).unwrap_err();
+        assert!(e.to_string().contains("cannot create"), "{e}");
+        assert_eq!(
+            std::fs::read(active_path(&target)).unwrap(),
+            b"earlier data"
+        );
+    }
+
+    #[test]
+    fn finishing_never_renames_over_an_existing_log() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("run.mcap");
+        let mut rec = Recorder::create(&target, options(), &head()).unwrap();
+        std::fs::write(&target, b"someone else's").unwrap();
+        assert!(rec.finish().is_err());
+        assert_eq!(std::fs::read(&target).unwrap(), b"someone else's");
+        assert!(
+            active_path(&target).exists(),
+            "the log stays in its .active file"
+        );
+        sync_parent(&target).unwrap();
     }
 }

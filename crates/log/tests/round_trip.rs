@@ -20,6 +20,7 @@ fn window() -> WindowOptions {
         max_stream_gap_ns: 50_000_000,
         min_egm_samples: 10,
         min_readings: 5,
+        joints: 6,
     }
 }
 
@@ -386,4 +387,86 @@ fn step_events_are_serialised_by_name() {
     assert_eq!(v["event"], "given_up");
     let back: StepMsg = serde_json::from_value(v).unwrap();
     assert_eq!(back.event, StepEvent::GivenUp);
+}
+
+#[test]
+fn single_byte_damage_anywhere_reads_or_is_refused_never_aborts() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("damaged.mcap");
+    write_log(&path, 30);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let (mut read, mut refused, mut cut) = (0, 0, 0);
+    for _ in 0..3000 {
+        let mut damaged = bytes.clone();
+        let at = (next() % damaged.len() as u64) as usize;
+        match next() % 3 {
+            0 => damaged[at] ^= 1 << (next() % 8),
+            1 => damaged[at] = next() as u8,
+            _ => damaged[at] = 0xff,
+        }
+        match read_log(&damaged, true) {
+            Ok(log) => {
+                read += 1;
+                cut += usize::from(log.cut_off.is_some());
+                assert!(log.points.len() <= 30);
+            }
+            Err(_) => refused += 1,
+        }
+    }
+    assert!(read > 0 && refused > 0 && cut > 0, "{read} {refused} {cut}");
+}
+
+/// A log whose controller reported `done` for a pose that is no longer the one measured
+/// (a stale reply after a give-up): the live loop ignored it, and so does re-derivation.
+#[test]
+fn rederivation_ignores_a_stale_done_as_the_live_loop_did() {
+    use cablecal_log::reader::rederive;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stale.mcap");
+    let mut run = run_msg();
+    run.poses_deg = vec![vec![0.0; 6], vec![1.0; 6]];
+    let mut w = LogWriter::start(&path, options(), head(), &run).unwrap();
+    let step = |pose: usize, event: StepEvent, t: u64| StepMsg {
+        pose_index: pose,
+        command: pose as u64 + 1,
+        event,
+        target_deg: vec![0.0; 6],
+        t_mono_ns: t,
+        message: None,
+    };
+    let ms = 1_000_000u64;
+    w.write(Topic::Step, 0, 0, &step(0, StepEvent::Commanded, 0))
+        .unwrap();
+    w.write(Topic::Step, 0, 0, &step(0, StepEvent::GivenUp, ms))
+        .unwrap();
+    w.write(Topic::Step, 0, 0, &step(1, StepEvent::Commanded, 2 * ms))
+        .unwrap();
+    // Pose 0's late `done` arrives while pose 1 is moving; then streams of a still robot.
+    w.write(Topic::Step, 0, 0, &step(0, StepEvent::Done, 3 * ms))
+        .unwrap();
+    for k in 0..400u64 {
+        let t = 3 * ms + k * ms;
+        let mut e = egm(k as u32 + 1);
+        e.t_mono_ns = t;
+        e.gap_before = false;
+        w.write(Topic::Egm, t, t, &e).unwrap();
+        let mut l = length(k);
+        l.sample_mono_ns = t;
+        l.received_mono_ns = t;
+        w.write(Topic::Length, t, t, &l).unwrap();
+    }
+    w.finish().unwrap();
+    let log = read_log(&std::fs::read(&path).unwrap(), true).unwrap();
+    assert_eq!(
+        rederive(&log),
+        Vec::new(),
+        "no window begins on a stale done"
+    );
 }

@@ -122,7 +122,8 @@ fn non_negative(key: &str, v: f64) -> Result<(), KeyError> {
 }
 
 impl AcquireTable {
-    /// The thresholds of the measurement window, in its units (ns).
+    /// The thresholds of the measurement window, in its units (ns); the joint count is
+    /// the robot's, set by the caller.
     pub fn window_options(&self) -> WindowOptions {
         let ns = |ms: f64| (ms * 1e6).round() as u64;
         WindowOptions {
@@ -133,6 +134,7 @@ impl AcquireTable {
             max_stream_gap_ns: ns(self.max_stream_gap_ms),
             min_egm_samples: self.min_egm_samples,
             min_readings: self.min_readings,
+            joints: 0,
         }
     }
 

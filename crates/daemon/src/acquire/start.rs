@@ -16,6 +16,7 @@ use crate::sim::cell::SimCell;
 use crate::sim::options::SimTable;
 use abb_egm::EgmReceiver;
 use abb_rws::client::{RwsClient, RwsOptions};
+use cablecal_log::measure::WindowOptions;
 use cablecal_log::reader::read_log;
 use cablecal_log::recorder::{FileHead, RecorderOptions};
 use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
@@ -429,7 +430,10 @@ fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> 
         poses: planned.poses,
         first_pose: planned.first_pose,
         resumed_from: planned.resumed_from,
-        window: acq.window_options(),
+        window: WindowOptions {
+            joints: cfg.robot.joints.len(),
+            ..acq.window_options()
+        },
         move_timeout: Duration::from_secs_f64(acq.move_timeout_s),
         pose_timeout: Duration::from_secs_f64(acq.pose_timeout_s),
         startup_timeout: Duration::from_secs(10),
