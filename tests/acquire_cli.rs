@@ -1,8 +1,7 @@
 //! The `acquire` commissioning commands against the standalone simulated indicator, as a
 //! technician would run them.
 
-use crate::common::{Killed, free_udp_port, stderr};
-use std::io::{BufRead, BufReader};
+use crate::common::{Killed, free_udp_port, start_sim_indicator, stderr};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -13,30 +12,9 @@ fn acquire(args: &[&str]) -> std::process::Output {
         .expect("acquire runs")
 }
 
-/// Starts `acquire sim-indicator` and returns it with the port path it printed.
-fn start_sim() -> (Killed, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
-        .arg("sim-indicator")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("sim starts");
-    let stdout = child.stdout.take().expect("stdout");
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let mut line = String::new();
-        let _ = BufReader::new(stdout).read_line(&mut line);
-        let _ = tx.send(line);
-    });
-    let line = rx
-        .recv_timeout(Duration::from_secs(10))
-        .expect("the simulator prints its port");
-    (Killed(child), line.trim().to_string())
-}
-
 #[test]
 fn indicator_command_prints_json_lines_from_the_simulator() {
-    let (_sim, port) = start_sim();
+    let (_sim, port) = start_sim_indicator();
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("acquire.toml");
     std::fs::write(&cfg, format!("[indicator]\nport = \"{port}\"\ntype = \"i32\"\nscale = 0.01\nbaud = 115200\npoll_hz = 50\n")).unwrap();

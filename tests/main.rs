@@ -6,6 +6,7 @@ mod acquire_cli;
 mod acquire_run;
 mod calibrate_cli;
 mod generalisation;
+mod hardening;
 mod independent;
 mod layers;
 mod paper_data;

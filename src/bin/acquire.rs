@@ -13,6 +13,10 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+#[macro_use]
+#[path = "../console.rs"]
+mod console;
+
 #[derive(Debug, Parser)]
 #[command(version, about = "Robot calibration data acquisition")]
 struct Cli {
@@ -108,29 +112,53 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
 /// The closing summary: on standard error when standard output carries JSON lines.
 fn print_summary(json: bool, text: &str) {
     if json {
-        eprintln!("{text}");
+        note!("{text}");
     } else {
-        println!("{text}");
+        say!("{text}");
     }
 }
 
-async fn shutdown_signal() {
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
+/// SIGTERM and SIGINT, caught from the start of the process: a stop that comes while the
+/// devices are being opened or the run waits for them ends the run cleanly instead of
+/// killing the process with a half-written log.
+struct Shutdown {
+    term: Option<tokio::signal::unix::Signal>,
+    int: Option<tokio::signal::unix::Signal>,
+}
+
+impl Shutdown {
+    /// Installs the handlers (inside the runtime).
+    fn install() -> Shutdown {
+        use tokio::signal::unix::{SignalKind, signal};
+        Shutdown {
+            term: signal(SignalKind::terminate()).ok(),
+            int: signal(SignalKind::interrupt()).ok(),
         }
-    };
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        _ = term => {}
+    }
+
+    /// Resolves at the first SIGTERM or SIGINT.
+    async fn wait(mut self) {
+        let term = async {
+            match self.term.as_mut() {
+                Some(s) => drop(s.recv().await),
+                None => std::future::pending().await,
+            }
+        };
+        let int = async {
+            match self.int.as_mut() {
+                Some(s) => drop(s.recv().await),
+                None => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            _ = term => {}
+            _ = int => {}
+        }
     }
 }
 
 /// `acquire [--sim] --points N | --resume FILE`: the measurement run.
-async fn measure(cli: Cli) -> Result<(), AcquireError> {
+async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
     let args = RunArgs {
         config: cli.config,
         sim: cli.sim,
@@ -140,13 +168,13 @@ async fn measure(cli: Cli) -> Result<(), AcquireError> {
         resume: cli.resume,
         progress: !cli.no_progress,
     };
-    let summary = acquire(args, shutdown_signal()).await?;
+    let summary = acquire(args, shutdown.wait()).await?;
     let files: Vec<String> = summary
         .files
         .iter()
         .map(|f| f.display().to_string())
         .collect();
-    eprintln!(
+    note!(
         "acquire: {} points stored, {} windows measured again, {} poses given up{}; log: {}",
         summary.points,
         summary.remeasured,
@@ -165,21 +193,32 @@ async fn measure(cli: Cli) -> Result<(), AcquireError> {
 }
 
 /// `acquire indicator`: poll (or tare) the indicator.
-async fn indicator(config: &Path, count: u64, json: bool, tare: bool) -> Result<(), AcquireError> {
+async fn indicator(
+    config: &Path,
+    count: u64,
+    json: bool,
+    tare: bool,
+    shutdown: Shutdown,
+) -> Result<(), AcquireError> {
     let cfg = load_indicator(config)?;
     if tare {
         tare_indicator(cfg).await?;
-        println!("tare command sent");
+        say!("tare command sent");
         return Ok(());
     }
     let mut out = std::io::stdout();
-    let summary = read_indicator(cfg, count, json, &mut out, shutdown_signal()).await?;
+    let summary = read_indicator(cfg, count, json, &mut out, shutdown.wait()).await?;
     print_summary(json, &summary.describe());
     Ok(())
 }
 
 /// `acquire robot`: the RWS joint target, then the EGM stream.
-async fn robot(config: &Path, count: u64, json: bool) -> Result<(), AcquireError> {
+async fn robot(
+    config: &Path,
+    count: u64,
+    json: bool,
+    shutdown: Shutdown,
+) -> Result<(), AcquireError> {
     let origin = config.display().to_string();
     let cfg = load_file(config)?
         .robot(&origin)
@@ -191,7 +230,7 @@ async fn robot(config: &Path, count: u64, json: bool) -> Result<(), AcquireError
         print_summary(json, &format!("RWS joint target: [{}] deg", q.join(", ")));
     }
     let mut out = std::io::stdout();
-    let summary = read_robot(&cfg, count, json, &mut out, shutdown_signal()).await?;
+    let summary = read_robot(&cfg, count, json, &mut out, shutdown.wait()).await?;
     print_summary(json, &summary.describe());
     Ok(())
 }
@@ -220,17 +259,17 @@ fn egm_target(flag: Option<String>, config: Option<&Path>) -> Result<SocketAddr,
 
 /// Prints where the simulated controller serves, once it does.
 fn announce_sim_robot(target: SocketAddr, cert_path: &Path, rws: Option<(String, Option<String>)>) {
-    println!("EGM target: {target}");
+    say!("EGM target: {target}");
     match rws {
         Some((url, None)) => {
-            println!("RWS 1.0: {url} (user \"Default User\", password \"robotics\")")
+            say!("RWS 1.0: {url} (user \"Default User\", password \"robotics\")")
         }
         Some((url, Some(pem))) => match std::fs::write(cert_path, pem) {
-            Ok(()) => println!(
+            Ok(()) => say!(
                 "RWS 2.0: {url} (user \"Default User\", password \"robotics\", certificate {})",
                 cert_path.display()
             ),
-            Err(e) => eprintln!("acquire: error: cannot write {}: {e}", cert_path.display()),
+            Err(e) => note!("acquire: error: cannot write {}: {e}", cert_path.display()),
         },
         None => {}
     }
@@ -244,6 +283,7 @@ async fn sim_robot(
     rws_listen: Option<String>,
     rws_version: u8,
     rws_cert: Option<PathBuf>,
+    shutdown: Shutdown,
 ) -> Result<(), AcquireError> {
     let version = abb_rws::version::Version::from_number(rws_version)
         .ok_or_else(|| AcquireError::bad(format!("--rws-version {rws_version}: 1 or 2")))?;
@@ -257,11 +297,11 @@ async fn sim_robot(
         .map_err(|_| AcquireError::bad(format!("--rws-listen {rws_listen:?} is not HOST:PORT")))?;
     let target = egm_target(egm_flag, config)?;
     let ready = |rws| announce_sim_robot(target, &cert_path, rws);
-    run_sim_robot(target, Some(rws), version, ready, shutdown_signal()).await
+    run_sim_robot(target, Some(rws), version, ready, shutdown.wait()).await
 }
 
 /// `acquire sim-indicator`: the simulated indicator, standalone.
-async fn sim_indicator(config: Option<&Path>) -> Result<(), AcquireError> {
+async fn sim_indicator(config: Option<&Path>, shutdown: Shutdown) -> Result<(), AcquireError> {
     let cfg = match config {
         Some(p) => load_indicator(p)?,
         None => AcquireFile::parse(EXAMPLE, "built-in example")
@@ -272,26 +312,29 @@ async fn sim_indicator(config: Option<&Path>) -> Result<(), AcquireError> {
     let dir = std::env::temp_dir().join(format!("acquire-sim-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let ready = |path: &Path| {
-        println!("{}", path.display());
+        say!("{}", path.display());
         let _ = std::io::Write::flush(&mut std::io::stdout());
     };
-    let result = run_sim_indicator(cfg, &dir, ready, shutdown_signal()).await;
+    let result = run_sim_indicator(cfg, &dir, ready, shutdown.wait()).await;
     let _ = std::fs::remove_dir_all(&dir);
     result
 }
 
 async fn run(cli: Cli) -> Result<(), AcquireError> {
+    let shutdown = Shutdown::install();
     if cli.print_default_config {
-        print!("{EXAMPLE}");
+        say_raw!("{EXAMPLE}");
         return Ok(());
     }
     let config = cli.config.clone();
     match cli.command {
-        None => measure(cli).await,
+        None => measure(cli, shutdown).await,
         Some(Command::Indicator { count, json, tare }) => {
-            indicator(&config_path(&config), count, json, tare).await
+            indicator(&config_path(&config), count, json, tare, shutdown).await
         }
-        Some(Command::Robot { count, json }) => robot(&config_path(&config), count, json).await,
+        Some(Command::Robot { count, json }) => {
+            robot(&config_path(&config), count, json, shutdown).await
+        }
         Some(Command::SimRobot {
             egm_target,
             rws_listen,
@@ -299,9 +342,17 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             rws_cert,
         }) => {
             let config = config.as_deref();
-            sim_robot(config, egm_target, rws_listen, rws_version, rws_cert).await
+            sim_robot(
+                config,
+                egm_target,
+                rws_listen,
+                rws_version,
+                rws_cert,
+                shutdown,
+            )
+            .await
         }
-        Some(Command::SimIndicator) => sim_indicator(config.as_deref()).await,
+        Some(Command::SimIndicator) => sim_indicator(config.as_deref(), shutdown).await,
     }
 }
 
@@ -316,6 +367,10 @@ fn init_logging() {
         tracing_subscriber::fmt::layer()
             .with_writer(std::io::stderr)
             .with_target(false)
+            // Colour only on a terminal; a file, pipe or journal gets plain text.
+            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+            // A broken standard error is not worth a panic of the diagnostics.
+            .log_internal_errors(false)
     });
     let _ = tracing_subscriber::registry()
         .with(filter)
@@ -335,14 +390,14 @@ fn main() -> ExitCode {
     {
         Ok(rt) => rt,
         Err(e) => {
-            eprintln!("acquire: error: {e}");
+            note!("acquire: error: {e}");
             return ExitCode::from(1);
         }
     };
     match rt.block_on(run(cli)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("acquire: error: {e}");
+            note!("acquire: error: {e}");
             ExitCode::from(e.exit_code())
         }
     }

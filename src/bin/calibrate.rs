@@ -17,6 +17,10 @@ use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+#[macro_use]
+#[path = "../console.rs"]
+mod console;
+
 /// Calibrate a robot from joint angles and drawstring cable lengths.
 #[derive(Debug, Parser)]
 #[command(version, about, long_about = None)]
@@ -260,7 +264,7 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
     let loaded = load_inputs_with(&args.inputs, &limits_of(robot), args.rederive)
         .map_err(|e| bad(e.to_string()))?;
     for n in loaded.notes {
-        eprintln!("calibrate: warning: {n}");
+        note!("calibrate: warning: {n}");
     }
     // A log carries the cell's guess of the cable attachment point; a robot file without
     // one takes it as the starting value.
@@ -280,7 +284,7 @@ fn load_validation(args: &Args, robot: &RobotFile) -> Result<Option<Dataset>> {
     let loaded = load_inputs_with(&args.validate, &limits_of(robot), args.rederive)
         .map_err(|e| bad(e.to_string()))?;
     for n in loaded.notes {
-        eprintln!("calibrate: warning: {n}");
+        note!("calibrate: warning: {n}");
     }
     Ok(Some(loaded.data))
 }
@@ -289,24 +293,24 @@ fn load_validation(args: &Args, robot: &RobotFile) -> Result<Option<Dataset>> {
 fn print_tables(cal: &Calibration, summary: &report::Summary) {
     let first = &cal.folds[0];
     if cal.anchor_xyz {
-        println!(
+        say!(
             "Position model: xyz-anchored (the inputs' x, y, z plus the DH correction); \
              not comparable with the kinematic model's figures\n"
         );
     }
-    print!(
+    say_raw!(
         "{}",
         report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
     );
-    print!("{}", report::selection_text(first, cal.layout.model));
-    print!("{}", report::metrics_table(summary, cal.folds.len()));
-    print!("{}", report::pooled_text(summary, cal.folds.len()));
-    print!("{}", report::validation_text(first));
-    print!("{}", report::timing_table(summary));
+    say_raw!("{}", report::selection_text(first, cal.layout.model));
+    say_raw!("{}", report::metrics_table(summary, cal.folds.len()));
+    say_raw!("{}", report::pooled_text(summary, cal.folds.len()));
+    say_raw!("{}", report::validation_text(first));
+    say_raw!("{}", report::timing_table(summary));
     for run in &first.runs {
         let title = format!("Calibrated parameters, {} (first fold)", run.method.name());
-        print!("{}", report::dh_table(&cal.layout, &run.x, &title));
-        print!(
+        say_raw!("{}", report::dh_table(&cal.layout, &run.x, &title));
+        say_raw!(
             "{}",
             report::uncertainty_table(&cal.layout, &cal.nominal, run)
         );
@@ -366,11 +370,11 @@ fn run(args: &Args) -> Result<()> {
         .map_err(|e| bad(e.to_string()))?;
     let summary = report::summarise(&cal);
     for w in report::warnings(&cal) {
-        eprintln!("calibrate: warning: {w}");
+        note!("calibrate: warning: {w}");
     }
     if args.json {
         let doc = report::to_json(&cal, &inputs, &settings.split.name());
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        say!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         print_tables(&cal, &summary);
     }
@@ -381,7 +385,7 @@ fn run(args: &Args) -> Result<()> {
         let files = report::write_report(&cal, dir)?;
         if !args.json {
             for f in files {
-                println!("wrote {}", f.display());
+                say!("wrote {}", f.display());
             }
         }
     }
@@ -393,7 +397,7 @@ fn main() -> ExitCode {
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("calibrate: error: {e:#}");
+            note!("calibrate: error: {e:#}");
             if e.downcast_ref::<BadInput>().is_some() {
                 ExitCode::from(2)
             } else {

@@ -86,3 +86,25 @@ pub(crate) fn start_sim_robot(egm_port: u16) -> (Killed, String) {
         }
     }
 }
+
+/// Starts `acquire sim-indicator` and returns it with the port path it printed.
+pub(crate) fn start_sim_indicator() -> (Killed, String) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .arg("sim-indicator")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("sim starts");
+    use std::io::BufRead;
+    let stdout = child.stdout.take().expect("stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = std::io::BufReader::new(stdout).read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    let line = rx
+        .recv_timeout(std::time::Duration::from_secs(10))
+        .expect("the simulator prints its port");
+    (Killed(child), line.trim().to_string())
+}

@@ -44,6 +44,10 @@ pub struct WindowOptions {
     /// before the check).
     #[serde(default)]
     pub joints: usize,
+    /// Largest difference of any mean joint from the commanded target, degrees; 0 does not
+    /// check (logs written before the check).
+    #[serde(default)]
+    pub target_tolerance_deg: f64,
 }
 
 /// Why a window was not stored.
@@ -75,6 +79,11 @@ pub enum Disturbance {
     WrongJointCount {
         expected: usize,
         found: usize,
+    },
+    /// The robot stands still, but not at the commanded target.
+    OffTarget {
+        joint: usize,
+        deviation_deg: f64,
     },
 }
 
@@ -120,6 +129,8 @@ pub struct Measurer {
     faults: Vec<(u64, u64, String)>,
     /// Latest time the indicator stream has reported up to (reading or fault).
     indicator_until: u64,
+    /// The commanded target, degrees.
+    target: Option<Vec<f64>>,
 }
 
 /// Mean and (population) standard deviation.
@@ -144,7 +155,14 @@ impl Measurer {
             lengths: Vec::new(),
             faults: Vec::new(),
             indicator_until: 0,
+            target: None,
         }
+    }
+
+    /// The commanded target (degrees) the next windows must match, within the options'
+    /// tolerance.
+    pub fn set_target(&mut self, target: &[f64]) {
+        self.target = Some(target.to_vec());
     }
 
     pub fn options(&self) -> &WindowOptions {
@@ -294,6 +312,9 @@ impl Measurer {
             Ok(m) => m,
             Err(d) => return Outcome::Disturbed(d),
         };
+        if let Some(d) = self.off_target(&mean) {
+            return Outcome::Disturbed(d);
+        }
         let (length, length_std) = mean_std(lengths.iter().map(|l| l.value));
         if length_std.is_nan() || length_std > o.max_length_std_mm {
             return Outcome::Disturbed(Disturbance::LengthSpread { std_mm: length_std });
@@ -311,6 +332,22 @@ impl Measurer {
             first_seq: egm[0].seq,
             last_seq: egm[egm.len() - 1].seq,
             robot_time_s: (times.len() == egm.len()).then(|| [times[0], times[times.len() - 1]]),
+        })
+    }
+
+    /// The joint farthest from the commanded target, if beyond the tolerance.
+    fn off_target(&self, mean: &[f64]) -> Option<Disturbance> {
+        let tolerance = self.opts.target_tolerance_deg;
+        let target = self.target.as_ref().filter(|_| tolerance > 0.0)?;
+        let (joint, deviation_deg) = mean
+            .iter()
+            .zip(target)
+            .map(|(m, t)| (m - t).abs())
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(&b.1))?;
+        (deviation_deg > tolerance).then_some(Disturbance::OffTarget {
+            joint: joint + 1,
+            deviation_deg,
         })
     }
 

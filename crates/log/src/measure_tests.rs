@@ -12,6 +12,7 @@ fn opts() -> WindowOptions {
         min_egm_samples: 5,
         min_readings: 5,
         joints: 6,
+        target_tolerance_deg: 0.0,
     }
 }
 
@@ -246,4 +247,26 @@ fn samples_without_the_robots_joints_never_give_a_point() {
         )),
         "{out:?}"
     );
+}
+
+#[test]
+fn a_still_robot_away_from_the_commanded_target_is_refused() {
+    let mut f = Feed::new();
+    f.m = Measurer::new(WindowOptions {
+        target_tolerance_deg: 0.2,
+        ..opts()
+    });
+    // Standing at 12.5 deg on every joint; joint 3 was commanded to 13.0.
+    f.m.set_target(&[12.5, 12.5, 13.0, 12.5, 12.5, 12.5]);
+    f.m.begin(100 * MS);
+    let out = f.run(100, 300, |_| 12.5, |_| Some(500.0), |_| false);
+    assert!(
+        matches!(&out[0], Outcome::Disturbed(Disturbance::OffTarget { joint: 3, deviation_deg }) if (deviation_deg - 0.5).abs() < 1e-9),
+        "{out:?}"
+    );
+    // Within the tolerance it is a point.
+    f.m.set_target(&[12.6; 6]);
+    f.m.begin(300 * MS);
+    let out = f.run(300, 500, |_| 12.5, |_| Some(500.0), |_| false);
+    assert!(matches!(&out[0], Outcome::Point(_)), "{out:?}");
 }

@@ -122,6 +122,7 @@ pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {
                     StepEvent::Commanded => current = s.pose_index,
                     StepEvent::Done if s.pose_index == current => {
                         pose = Some(s.pose_index);
+                        m.set_target(&s.target_deg);
                         m.begin(s.t_mono_ns);
                     }
                     StepEvent::GivenUp => m.cancel(),

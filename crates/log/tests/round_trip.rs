@@ -21,6 +21,7 @@ fn window() -> WindowOptions {
         min_egm_samples: 10,
         min_readings: 5,
         joints: 6,
+        target_tolerance_deg: 0.0,
     }
 }
 

@@ -128,7 +128,7 @@ impl RunObserver for Console {
 
     fn file_finished(&mut self, path: &Path) {
         if self.bar {
-            eprintln!();
+            let _ = writeln!(std::io::stderr());
         }
         tracing::info!(file = %path.display(), "log finished");
     }

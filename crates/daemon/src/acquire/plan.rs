@@ -47,6 +47,78 @@ fn fits(
     inside && d >= t.cable_range_mm[0] && d <= t.cable_range_mm[1]
 }
 
+/// What keeps pose `q` (degrees) out of the plan, if anything: a joint outside its limits
+/// or beyond the wrist limit, the cable point outside the workspace box, or the cable
+/// length outside the sensor's range (nominal model).
+pub fn violation(
+    robot: &RobotFile,
+    q: &[f64],
+    t: &PlanTable,
+    tool: [f64; 3],
+    anchor: [f64; 3],
+) -> Option<String> {
+    if q.len() != robot.joints.len() {
+        return Some(format!(
+            "{} joints, the robot has {}",
+            q.len(),
+            robot.joints.len()
+        ));
+    }
+    for (k, (v, j)) in q.iter().zip(&robot.joints).enumerate() {
+        if !(v.is_finite() && *v >= j.min_deg && *v <= j.max_deg) {
+            return Some(format!(
+                "joint {} = {v} deg is outside its limits [{}, {}]",
+                k + 1,
+                j.min_deg,
+                j.max_deg
+            ));
+        }
+        if (k == 3 || k == 5) && v.abs() > t.wrist_limit_deg {
+            return Some(format!(
+                "joint {} = {v} deg is beyond [plan] wrist_limit_deg = {}",
+                k + 1,
+                t.wrist_limit_deg
+            ));
+        }
+    }
+    let links = links_of(robot);
+    let rad: Vec<f64> = q.iter().map(|v| v.to_radians()).collect();
+    let p = flange_pose(&links, &rad).transform(&Vector3::from(tool));
+    if let Some(k) = (0..3).find(|&k| p[k] < t.workspace_min_mm[k] || p[k] > t.workspace_max_mm[k])
+    {
+        return Some(format!(
+            "the cable point is at {:.1} mm on axis {}, outside [plan] workspace_min_mm / workspace_max_mm [{}, {}]",
+            p[k],
+            ["x", "y", "z"][k],
+            t.workspace_min_mm[k],
+            t.workspace_max_mm[k]
+        ));
+    }
+    let d = (p - Vector3::from(anchor)).norm();
+    let [lo, hi] = t.cable_range_mm;
+    (d < lo || d > hi).then(|| {
+        format!("the cable would be {d:.1} mm long, outside [plan] cable_range_mm [{lo}, {hi}]")
+    })
+}
+
+/// Checks every pose of a plan, whatever its source, before the first move; the error
+/// names the first pose that cannot be measured (`origin` says where the plan came from).
+pub fn check_all(
+    robot: &RobotFile,
+    poses: &[Vec<f64>],
+    t: &PlanTable,
+    tool: [f64; 3],
+    anchor: [f64; 3],
+    origin: &str,
+) -> Result<(), PlanError> {
+    for (k, q) in poses.iter().enumerate() {
+        if let Some(why) = violation(robot, q, t, tool, anchor) {
+            return Err(format!("{origin}: pose {}: {why}", k + 1).into());
+        }
+    }
+    Ok(())
+}
+
 /// A pose plan that cannot be made or read: the message names the file and line, or the
 /// `[plan]` key.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -199,6 +271,45 @@ mod tests {
 
     fn robot() -> RobotFile {
         RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap()
+    }
+
+    #[test]
+    fn every_pose_of_any_plan_is_checked_and_the_first_bad_one_named() {
+        let t = PlanTable::default();
+        let (tool, anchor) = ([0.0, 0.0, 30.0], [400.0, -400.0, 0.0]);
+        let good = vec![0.0, 0.0, 0.0, 0.0, 30.0, 0.0];
+        assert_eq!(violation(&robot(), &good, &t, tool, anchor), None);
+        // Reaching down and forward: some pose puts the cable point below the floor.
+        let low = (0..=11)
+            .flat_map(|a| {
+                (0..=18).map(move |b| {
+                    vec![0.0, 10.0 * a as f64, 70.0 - 10.0 * b as f64, 0.0, 90.0, 0.0]
+                })
+            })
+            .find(|q| {
+                violation(&robot(), q, &t, tool, anchor).is_some_and(|w| w.contains("axis z"))
+            })
+            .expect("a pose below the floor");
+        let why = violation(&robot(), &low, &t, tool, anchor).unwrap();
+        assert!(why.contains("workspace_min_mm"), "{why}");
+        let tight = PlanTable {
+            wrist_limit_deg: 90.0,
+            ..t.clone()
+        };
+        let wrist = vec![0.0, 0.0, 0.0, 120.0, 30.0, 0.0];
+        let why = violation(&robot(), &wrist, &tight, tool, anchor).unwrap();
+        assert!(why.contains("wrist_limit_deg"), "{why}");
+        let far = PlanTable {
+            cable_range_mm: [50.0, 100.0],
+            ..t.clone()
+        };
+        let why = violation(&robot(), &good, &far, tool, anchor).unwrap();
+        assert!(why.contains("cable_range_mm"), "{why}");
+        let e = check_all(&robot(), &[good.clone(), low], &t, tool, anchor, "p.csv").unwrap_err();
+        assert!(e.to_string().starts_with("p.csv: pose 2:"), "{e}");
+        // A generated plan passes its own check.
+        let plan = generate(&robot(), &t, tool, anchor, 50).unwrap();
+        check_all(&robot(), &plan, &t, tool, anchor, "generated").unwrap();
     }
 
     #[test]

@@ -42,6 +42,9 @@ pub struct AcquireTable {
     /// Fewest EGM messages and indicator readings a good window holds.
     pub min_egm_samples: usize,
     pub min_readings: usize,
+    /// A window whose mean joints differ from the commanded target by more than this (any
+    /// joint) is not the pose that was commanded: it is refused and the pose commanded again.
+    pub target_tolerance_deg: f64,
     /// A pose not reached (RAPID's done) within this time is commanded again.
     pub move_timeout_s: f64,
     /// A pose not measured within this time is given up (logged and counted).
@@ -69,6 +72,7 @@ impl Default for AcquireTable {
             max_stream_gap_ms: 200.0,
             min_egm_samples: 50,
             min_readings: 10,
+            target_tolerance_deg: 0.2,
             move_timeout_s: 60.0,
             pose_timeout_s: 180.0,
             rws_min_interval_ms: 55.0,
@@ -135,6 +139,7 @@ impl AcquireTable {
             min_egm_samples: self.min_egm_samples,
             min_readings: self.min_readings,
             joints: 0,
+            target_tolerance_deg: self.target_tolerance_deg,
         }
     }
 
@@ -148,6 +153,7 @@ impl AcquireTable {
         }
         for (k, v) in [
             ("settle_spread_deg", self.settle_spread_deg),
+            ("target_tolerance_deg", self.target_tolerance_deg),
             ("settle_window_ms", self.settle_window_ms),
             ("window_ms", self.window_ms),
             ("max_length_std_mm", self.max_length_std_mm),

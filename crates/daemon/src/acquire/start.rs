@@ -134,7 +134,19 @@ fn load_robot_file(acq: &AcquireTable, origin: &str) -> Result<(RobotFile, Strin
 fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
     let (acq, plan_table, _) = cfg.file.run_tables(&cfg.origin).map_err(bad)?;
     if let Some(log) = &args.resume {
-        return resumed_plan(log);
+        let planned = resumed_plan(log)?;
+        let name = log.display().to_string();
+        let rest = &planned.poses[planned.first_pose.min(planned.poses.len())..];
+        plan::check_all(
+            &cfg.robot,
+            rest,
+            &plan_table,
+            acq.tool_mm,
+            acq.anchor_mm,
+            &name,
+        )
+        .map_err(bad)?;
+        return Ok(planned);
     }
     let n = args
         .points
@@ -146,6 +158,15 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
                 std::fs::read_to_string(p).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
             let mut poses = plan::read_csv(&text, &name, &cfg.robot).map_err(bad)?;
             poses.truncate(n.max(1));
+            plan::check_all(
+                &cfg.robot,
+                &poses,
+                &plan_table,
+                acq.tool_mm,
+                acq.anchor_mm,
+                &name,
+            )
+            .map_err(bad)?;
             poses
         }
         None => {
@@ -195,20 +216,16 @@ fn output_path(args: &RunArgs, dir: Option<&str>) -> PathBuf {
     dir.join(format!("acq-{stamp}Z.mcap"))
 }
 
-/// Logs are never overwritten.
+/// Logs are never overwritten: neither the output, nor any split of it, nor their
+/// `.active` files may exist.
 fn refuse_existing_output(output: &Path) -> Result<(), AcquireError> {
-    for p in [
-        output.to_path_buf(),
-        cablecal_log::recorder::active_path(output),
-    ] {
-        if p.exists() {
-            return Err(bad(format!(
-                "{}: exists already; give another --output (logs are never overwritten)",
-                p.display()
-            )));
-        }
+    match cablecal_log::recorder::existing_logs(output).first() {
+        Some(p) => Err(bad(format!(
+            "{}: exists already; give another --output (logs are never overwritten)",
+            p.display()
+        ))),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The devices of a run, and the simulated cell behind them if it is one.

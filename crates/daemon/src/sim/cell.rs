@@ -5,7 +5,7 @@
 //! Scheduled faults (port vanishing, RWS busy) are injected here.
 
 use super::options::SimTable;
-use super::robot::{SimRobot, SimRobotOptions};
+use super::robot::{CalibStepReports, SimRobot, SimRobotOptions};
 use super::truth::TrueRobot;
 use crate::cell::motion::JointLimits;
 use crate::error::AcquireError;
@@ -53,6 +53,11 @@ fn robot_options(sim: &SimTable) -> SimRobotOptions {
         joint_noise_deg: sim.joint_noise_deg,
         seed: sim.seed,
         rws_version: abb_rws::version::Version::from_number(sim.rws_version).unwrap_or_default(),
+        calibstep: if sim.calibstep_reports == "shared" {
+            CalibStepReports::Shared
+        } else {
+            CalibStepReports::Copy
+        },
     }
 }
 

@@ -48,6 +48,10 @@ pub struct SimTable {
     /// The simulated controller's RWS: 1 (IRC5: HTTP, digest) or 2 (OmniCore: HTTPS with a
     /// self-signed certificate, basic authentication, edit mastership).
     pub rws_version: u8,
+    /// What the simulated CalibStep module reports as `done` after a move: "copy" (the
+    /// command it copied before moving, as `config/rapid/CalibStep.mod` does) or "shared"
+    /// (the shared variable after the move: the module's old flaw, for tests).
+    pub calibstep_reports: String,
     pub seed: u64,
 }
 
@@ -73,6 +77,7 @@ impl Default for SimTable {
             indicator_vanish_at_s: Vec::new(),
             indicator_vanish_for_s: 5.0,
             rws_busy_every_s: 0.0,
+            calibstep_reports: "copy".into(),
             rws_busy_replies: 2,
             rws_version: 1,
             seed: 1,
@@ -118,6 +123,13 @@ impl SimTable {
             return Err(
                 format!("[sim] true joint errors: {v} is beyond 1000 (mdeg/m or deg)").into(),
             );
+        }
+        if !matches!(self.calibstep_reports.as_str(), "copy" | "shared") {
+            return Err(format!(
+                "[sim] calibstep_reports: {:?} (copy or shared)",
+                self.calibstep_reports
+            )
+            .into());
         }
         if !matches!(self.rws_version, 1 | 2) {
             return Err(format!("[sim] rws_version: {} (1 or 2)", self.rws_version).into());

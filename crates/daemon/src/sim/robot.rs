@@ -26,6 +26,19 @@ pub struct SimRobotOptions {
     pub seed: u64,
     /// RWS 1.0 (HTTP, digest) or 2.0 (HTTPS with a self-signed certificate, basic).
     pub rws_version: abb_rws::version::Version,
+    /// Which `done` the CalibStep module reports after a move.
+    pub calibstep: CalibStepReports,
+}
+
+/// What `config/rapid/CalibStep.mod` writes to `done` when a move is finished.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CalibStepReports {
+    /// The command it copied before the move: the module as shipped.
+    #[default]
+    Copy,
+    /// The shared `command` as it is after the move: the module before the fix, which
+    /// reports a command written during the move as done without having executed it.
+    Shared,
 }
 
 impl Default for SimRobotOptions {
@@ -41,6 +54,7 @@ impl Default for SimRobotOptions {
             joint_noise_deg: 0.0,
             seed: 1,
             rws_version: abb_rws::version::Version::V1,
+            calibstep: CalibStepReports::Copy,
         }
     }
 }
@@ -103,43 +117,56 @@ struct Stepper {
 impl Stepper {
     /// Advances to now: follows the demonstration plan until the first command arrives
     /// over RWS, then executes each commanded `MoveAbsJ` and sets `done`. Returns the true
-    /// joints and the planned ones.
+    /// joints.
     fn step(&mut self, rws: Option<&abb_rws::sim::RwsSim>) -> Vec<f64> {
         let t = self.epoch.elapsed().as_secs_f64() * self.opts.time_scale;
+        self.advance(t, rws)
+    }
+
+    /// The module's loop at simulated time `t`: `WaitUntil command <> done`, copy the
+    /// command and the target, `MoveAbsJ`, wait for standstill, report.
+    fn advance(&mut self, t: f64, rws: Option<&abb_rws::sim::RwsSim>) -> Vec<f64> {
         let module = abb_rws::client::STEP_MODULE;
-        if let Some(sim) = rws {
-            let command = sim
-                .symbol(module, "command")
+        let Some(sim) = rws else {
+            self.pose = plan_pose(&self.plan, t);
+            return self.pose.clone();
+        };
+        let number = |name: &str| {
+            sim.symbol(module, name)
                 .and_then(|c| c.trim().parse::<f64>().ok())
-                .unwrap_or(0.0) as u64;
-            if command > self.seen && self.moving.is_none() {
-                let target = sim
-                    .symbol(module, "target")
-                    .and_then(|s| abb_rws::resource::parse_jointtarget_literal(&s));
-                if let Some(q) = target {
-                    let m = Move::plan(&self.pose, &q, &[self.opts.limits]);
-                    self.moving = Some((t, m, command));
-                    self.settling = None;
-                }
-                self.seen = command;
+                .unwrap_or(0.0) as u64
+        };
+        let command = number("command");
+        let idle = self.moving.is_none() && self.settling.is_none();
+        if idle && command != number("done") {
+            let target = sim
+                .symbol(module, "target")
+                .and_then(|s| abb_rws::resource::parse_jointtarget_literal(&s));
+            if let Some(q) = target {
+                let m = Move::plan(&self.pose, &q, &[self.opts.limits]);
+                self.moving = Some((t, m, command));
             }
-            if let Some((start, m, c)) = &self.moving {
-                self.pose = m.at(t - start).0;
-                if t - start >= m.duration() {
-                    self.settling = Some((t + self.opts.settle_s, *c));
-                    self.moving = None;
-                }
-            } else if let Some((at, c)) = self.settling
-                && t >= at
-            {
-                sim.set_symbol(module, "done", &c.to_string());
-                self.settling = None;
-            }
-            if self.seen > 0 {
-                return self.pose.clone();
-            }
+            self.seen = command;
         }
-        self.pose = plan_pose(&self.plan, t);
+        if let Some((start, m, c)) = &self.moving {
+            self.pose = m.at(t - start).0;
+            if t - start >= m.duration() {
+                self.settling = Some((t + self.opts.settle_s, *c));
+                self.moving = None;
+            }
+        } else if let Some((at, c)) = self.settling
+            && t >= at
+        {
+            let reported = match self.opts.calibstep {
+                CalibStepReports::Copy => c,
+                CalibStepReports::Shared => number("command"),
+            };
+            sim.set_symbol(module, "done", &reported.to_string());
+            self.settling = None;
+        }
+        if self.seen == 0 {
+            self.pose = plan_pose(&self.plan, t);
+        }
         self.pose.clone()
     }
 }
@@ -302,4 +329,84 @@ pub async fn run_sim_robot(
     shutdown.await;
     robot.stop();
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use abb_rws::client::STEP_MODULE;
+    use abb_rws::resource::jointtarget_literal;
+
+    /// The module's loop, stepped in simulated time: pose 1 is commanded, and pose 2 is
+    /// written while the robot still moves to pose 1 (a give-up, or a daemon restart).
+    /// Returns the pose the robot stands at when `done` first reports command 2.
+    async fn pose_when_two_is_done(reports: CalibStepReports) -> Vec<f64> {
+        let opts = abb_rws::sim::RwsSimOptions {
+            joints: Arc::new(|| [0.0; 6]),
+            ..Default::default()
+        };
+        let sim = abb_rws::sim::RwsSim::start("127.0.0.1:0".parse().unwrap(), opts)
+            .await
+            .unwrap();
+        let (a, b) = (
+            [10.0, 0.0, 0.0, 0.0, 30.0, 0.0],
+            [-20.0, 5.0, 0.0, 0.0, 40.0, 0.0],
+        );
+        sim.set_symbol(STEP_MODULE, "done", "0");
+        sim.set_symbol(STEP_MODULE, "target", &jointtarget_literal(&a));
+        sim.set_symbol(STEP_MODULE, "command", "1");
+        let mut st = Stepper {
+            opts: SimRobotOptions {
+                calibstep: reports,
+                ..SimRobotOptions::default()
+            },
+            plan: demo_plan(
+                1,
+                JointLimits {
+                    speed: 50.0,
+                    accel: 200.0,
+                },
+            ),
+            epoch: Instant::now(),
+            pose: vec![0.0, 0.0, 0.0, 0.0, 30.0, 0.0],
+            moving: None,
+            settling: None,
+            seen: 0,
+        };
+        st.advance(0.0, Some(&sim));
+        assert!(st.moving.is_some(), "the move to pose 1 started");
+        st.advance(0.1, Some(&sim));
+        sim.set_symbol(STEP_MODULE, "target", &jointtarget_literal(&b));
+        sim.set_symbol(STEP_MODULE, "command", "2");
+        for k in 2..2000 {
+            let pose = st.advance(k as f64 * 0.05, Some(&sim));
+            if sim.symbol(STEP_MODULE, "done").as_deref() == Some("2") {
+                return pose;
+            }
+        }
+        panic!("command 2 never reported done");
+    }
+
+    fn near(p: &[f64], q: &[f64; 6]) -> bool {
+        p.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-6)
+    }
+
+    #[tokio::test]
+    async fn a_command_written_during_a_move_is_executed_before_it_is_reported_done() {
+        let b = [-20.0, 5.0, 0.0, 0.0, 40.0, 0.0];
+        assert!(near(
+            &pose_when_two_is_done(CalibStepReports::Copy).await,
+            &b
+        ));
+    }
+
+    #[tokio::test]
+    async fn the_old_module_reported_it_done_at_the_previous_pose() {
+        let a = [10.0, 0.0, 0.0, 0.0, 30.0, 0.0];
+        let pose = pose_when_two_is_done(CalibStepReports::Shared).await;
+        assert!(
+            near(&pose, &a),
+            "{pose:?}: the flaw the daemon's target check catches"
+        );
+    }
 }

@@ -61,6 +61,19 @@ pub struct RunSummary {
     pub interrupted: bool,
 }
 
+impl RunSummary {
+    /// A run stopped before both devices had spoken: nothing measured, no log written.
+    fn stopped_before_start() -> RunSummary {
+        RunSummary {
+            points: 0,
+            poses_failed: 0,
+            remeasured: 0,
+            files: Vec::new(),
+            interrupted: true,
+        }
+    }
+}
+
 /// Why a run could not go on.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -115,7 +128,8 @@ fn new_run<'a>(
 }
 
 /// Runs the plan from `setup.first_pose` to the end, or until `shutdown` and the current
-/// pose are done.
+/// pose are done. The log is created only once both streams have spoken (their first
+/// messages are kept and logged); a `shutdown` before then ends the run with no log.
 pub async fn run(
     setup: &RunSetup,
     devices: Devices,
@@ -136,12 +150,31 @@ pub async fn run(
         setup.move_timeout,
         counters.clone(),
     );
+    tokio::pin!(shutdown);
+    let names = (devices.egm_name, devices.indicator_name);
+    let early = match wait_for_devices(setup, &mut rx, names, &mut shutdown).await {
+        Ok(Some(early)) => early,
+        other => {
+            for t in tasks {
+                t.abort();
+            }
+            // Closing the command channel lets the stepper log out and end.
+            drop(cmd_tx);
+            let _ = tokio::time::timeout(Duration::from_secs(2), stepper).await;
+            return other.map(|_| RunSummary::stopped_before_start());
+        }
+    };
     let first = run_msg(setup, 0, setup.first_pose);
     let target = split_path(&setup.output, 0);
     let rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
     let mut run = new_run(setup, rec, counters, cmd_tx);
-    let names = (devices.egm_name, devices.indicator_name);
-    let result = drive(&mut run, &mut rx, names, shutdown, obs).await;
+    let result = async {
+        for ev in early {
+            run.on_event(ev)?;
+        }
+        drive(&mut run, &mut rx, &mut shutdown, obs).await
+    }
+    .await;
     for t in tasks {
         t.abort();
     }
@@ -170,41 +203,50 @@ pub async fn run(
     Ok(summary)
 }
 
-/// Startup: both streams must speak before the first pose is commanded. `names` are the
-/// EGM socket's and the indicator's, for the error.
+/// Startup: both streams must speak before the log is created and the first pose is
+/// commanded. Returns the events seen meanwhile, or `None` if `shutdown` came first.
+/// `names` are the EGM socket's and the indicator's, for the error.
 async fn wait_for_devices(
-    run: &mut Run<'_>,
+    setup: &RunSetup,
     rx: &mut mpsc::UnboundedReceiver<Event>,
     names: (String, String),
-) -> Result<(), RunError> {
+    shutdown: &mut (impl Future<Output = ()> + Unpin),
+) -> Result<Option<Vec<Event>>, RunError> {
     let (egm_name, indicator_name) = names;
-    let deadline = tokio::time::Instant::now() + run.setup.startup_timeout;
+    let deadline = tokio::time::Instant::now() + setup.startup_timeout;
     let mut last_fault = String::from("none");
-    while run.events_seen.0 == 0 || run.readings == 0 {
-        let ev = match tokio::time::timeout_at(deadline, rx.recv()).await {
+    let (mut egm, mut readings) = (0u64, 0u64);
+    let mut early = Vec::new();
+    while egm == 0 || readings == 0 {
+        let ev = tokio::select! {
+            _ = &mut *shutdown => return Ok(None),
+            ev = tokio::time::timeout_at(deadline, rx.recv()) => ev,
+        };
+        let ev = match ev {
             Ok(Some(ev)) => ev,
             Ok(None) => return Err(RunError::Device("device tasks ended".into())),
-            Err(_) if run.events_seen.0 == 0 => {
+            Err(_) if egm == 0 => {
                 return Err(RunError::Device(format!(
                     "no EGM message from the controller on {egm_name} within {:?}",
-                    run.setup.startup_timeout
+                    setup.startup_timeout
                 )));
             }
             Err(_) => {
                 return Err(RunError::Device(format!(
                     "the indicator on {indicator_name} gave no reading within {:?} (last fault: {last_fault})",
-                    run.setup.startup_timeout
+                    setup.startup_timeout
                 )));
             }
         };
-        if let Event::Fault { fault, .. } = &ev {
-            last_fault = fault.to_string();
+        match &ev {
+            Event::Egm(_) => egm += 1,
+            Event::Reading(_) => readings += 1,
+            Event::Fault { fault, .. } => last_fault = fault.to_string(),
+            Event::Step(_) => {}
         }
-        run.on_event(ev)?;
-        // Few events before both devices speak: hand each over at once.
-        run.rec.hand_over()?;
+        early.push(ev);
     }
-    Ok(())
+    Ok(Some(early))
 }
 
 /// What the once-a-second report compares against.
@@ -248,11 +290,10 @@ fn on_tick(
 async fn drive(
     run: &mut Run<'_>,
     rx: &mut mpsc::UnboundedReceiver<Event>,
-    names: (String, String),
-    shutdown: impl Future<Output = ()>,
+    shutdown: &mut (impl Future<Output = ()> + Unpin),
     obs: &mut dyn RunObserver,
 ) -> Result<bool, RunError> {
-    wait_for_devices(run, rx, names).await?;
+    run.rec.hand_over()?;
     obs.ready(run.rec.target());
     run.started = Instant::now();
     run.pose_started = Instant::now();
@@ -265,10 +306,9 @@ async fn drive(
         seen: run.events_seen,
     };
     let mut stopping: Option<Instant> = None;
-    tokio::pin!(shutdown);
     while run.pose < run.setup.poses.len() {
         tokio::select! {
-            _ = &mut shutdown, if stopping.is_none() => {
+            _ = &mut *shutdown, if stopping.is_none() => {
                 tracing::info!("stop requested; finishing the current pose");
                 obs.stopping();
                 stopping = Some(Instant::now());

@@ -5,7 +5,7 @@ use super::{RunObserver, RunSetup};
 use crate::acquire::clock::ClockSync;
 use crate::acquire::streams::{Counters, Event, StepEvent};
 use abb_egm::SeqEvent;
-use cablecal_log::measure::{EgmSample, LengthSample, Measurer, Outcome};
+use cablecal_log::measure::{Disturbance, EgmSample, LengthSample, Measurer, Outcome};
 use cablecal_log::recorder::{RecordError, split_path};
 use cablecal_log::records::{
     ClockMsg, DiagnosticsMsg, DisturbanceMsg, EgmCounts, EgmMsg, FaultMsg, IndicatorCounts,
@@ -226,6 +226,7 @@ impl Run<'_> {
             StepEvent::Done { pose, command, at } => {
                 self.step_msg(pose, command, Logged::Done, at, None)?;
                 if pose == self.pose {
+                    self.measurer.set_target(&self.setup.poses[pose]);
                     self.measurer.begin(at.mono_ns);
                 }
             }
@@ -281,6 +282,22 @@ impl Run<'_> {
                     .write(Topic::Disturbance, now.wall_ns, now.wall_ns, &msg)?;
                 self.remeasured += 1;
                 self.attempt += 1;
+                if let Disturbance::OffTarget {
+                    joint,
+                    deviation_deg,
+                } = reason
+                {
+                    // Not the commanded pose (a command reported done unexecuted): the
+                    // window is never stored; command the pose again.
+                    tracing::warn!(
+                        pose = self.pose,
+                        joint,
+                        deviation_deg,
+                        "robot is not at the commanded target; commanding it again"
+                    );
+                    self.measurer.cancel();
+                    self.command();
+                }
             }
         }
         Ok(())

@@ -1,0 +1,184 @@
+//! Regressions of the adversarial review: each test reproduces a fault the review found and
+//! asserts the fixed behaviour (exit code, message naming the key, file or pose, nothing
+//! lost or overwritten).
+
+use crate::acquire_run::acquire;
+use crate::common::{calibrate, d1, free_udp_port, start_sim_indicator, stderr};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[test]
+fn an_existing_split_file_of_the_output_is_refused_and_left_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_file = dir.path().join("run.mcap");
+    let split = dir.path().join("run-001.mcap.active");
+    std::fs::write(&split, b"an earlier night's data").unwrap();
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "3",
+        "--output",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("run-001.mcap.active"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(std::fs::read(&split).unwrap(), b"an earlier night's data");
+    assert!(!out_file.exists());
+}
+
+#[test]
+fn a_pose_file_with_a_pose_outside_the_workspace_is_refused_before_any_move() {
+    let dir = tempfile::tempdir().unwrap();
+    let poses = dir.path().join("poses.csv");
+    // The second pose reaches down and forward: the cable point ends below the floor box.
+    std::fs::write(
+        &poses,
+        "q1,q2,q3,q4,q5,q6\n0,0,0,0,30,0\n0,110,-10,0,90,0\n",
+    )
+    .unwrap();
+    let out_file = dir.path().join("run.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "2",
+        "--poses",
+        poses.to_str().unwrap(),
+        "--output",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let text = stderr(&out);
+    assert!(text.contains("poses.csv: pose 2:"), "{text}");
+    assert!(!out_file.exists() && !dir.path().join("run.mcap.active").exists());
+}
+
+#[test]
+fn sigterm_while_waiting_for_the_devices_ends_cleanly_without_a_log() {
+    let (_indicator, port) = start_sim_indicator();
+    let egm_port = free_udp_port();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("acquire.toml");
+    // A controller that never streams EGM: the run waits for it.
+    std::fs::write(
+        &cfg,
+        format!(
+            "[indicator]\nport = \"{port}\"\ntype = \"i32\"\nscale = 0.01\nbaud = 115200\n\
+             [robot]\ncontroller = \"127.0.0.1\"\negm_bind = \"127.0.0.1:{egm_port}\"\n\
+             rws_url = \"http://127.0.0.1:9\"\nrws_password_env = \"ACQUIRE_HARDENING_PW\"\n"
+        ),
+    )
+    .unwrap();
+    let out_file = dir.path().join("run.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
+        .args(["--output", out_file.to_str().unwrap()])
+        .env("ACQUIRE_HARDENING_PW", "robotics")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the EGM port is taken the daemon has its handlers and waits for the devices.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while std::net::UdpSocket::bind(("127.0.0.1", egm_port)).is_ok() {
+        assert!(
+            Instant::now() < deadline,
+            "the daemon never bound its EGM port"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    let status = Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(!out_file.exists() && !dir.path().join("run.mcap.active").exists());
+}
+
+#[test]
+fn a_broken_standard_error_does_not_fail_a_finished_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_file = dir.path().join("run.mcap");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args([
+            "--sim",
+            "--points",
+            "3",
+            "--output",
+            out_file.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(full)
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(0));
+    assert!(out_file.exists());
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+        .arg(d1())
+        .stdout(Stdio::null())
+        .stderr(full)
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(0));
+}
+
+#[test]
+fn diagnostics_written_to_a_pipe_carry_no_colour_codes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_file = dir.path().join("run.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "2",
+        "--output",
+        out_file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(!stderr(&out).is_empty(), "the run logs something");
+    assert!(!stderr(&out).contains('\u{1b}'), "{:?}", stderr(&out));
+}
+
+#[test]
+fn the_global_config_flag_and_variable_reach_every_subcommand() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("mine.toml");
+    std::fs::write(&cfg, "[indicator]\nport = \"/dev/null\"\nbaud = 0\n").unwrap();
+    let path = cfg.to_str().unwrap();
+    for args in [
+        vec!["-c", path, "indicator", "--count", "1"],
+        vec!["indicator", "--config", path, "--count", "1"],
+        vec!["--config", path, "robot", "--count", "1"],
+    ] {
+        let out = acquire(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains("mine.toml"),
+            "{args:?}: {}",
+            stderr(&out)
+        );
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(["indicator", "--count", "1"])
+        .env("ACQUIRE_CONFIG", path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("mine.toml"), "{}", stderr(&out));
+    // calibrate is untouched by the daemon's variable.
+    assert!(
+        calibrate(&[d1().to_str().unwrap(), "--json"])
+            .status
+            .success()
+    );
+}
