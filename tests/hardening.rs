@@ -73,7 +73,7 @@ fn sigterm_while_waiting_for_the_devices_ends_cleanly_without_a_log() {
     )
     .unwrap();
     let out_file = dir.path().join("run.mcap");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let child = Command::new(env!("CARGO_BIN_EXE_acquire"))
         .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
         .args(["--output", out_file.to_str().unwrap()])
         .env("ACQUIRE_HARDENING_PW", "robotics")

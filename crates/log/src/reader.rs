@@ -66,8 +66,7 @@ pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
         Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
     )
     .map_err(ReadError::NotMcap)?;
-    let mut out = LogContents::default();
-    out.cut_off = match &checked.problem {
+    let cut_off = match &checked.problem {
         Some((at, why)) => Some(format!("damaged at byte {at}: {why}; read up to there")),
         None if checked.sound < bytes.len() => Some(format!(
             "cut off at byte {} of {} (inside a record)",
@@ -75,6 +74,10 @@ pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
             bytes.len()
         )),
         None => None,
+    };
+    let mut out = LogContents {
+        cut_off,
+        ..LogContents::default()
     };
     for m in stream {
         let m = match m {
