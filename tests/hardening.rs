@@ -182,3 +182,83 @@ fn the_global_config_flag_and_variable_reach_every_subcommand() {
             .success()
     );
 }
+
+/// The built-in simulated cell's configuration with `table.key` set to `value` (TOML).
+fn sim_with(dir: &std::path::Path, table: &str, key: &str, value: &str) -> std::path::PathBuf {
+    let mut doc: toml::Table = toml::from_str(cablecal_daemon::acquire::config::SIM).unwrap();
+    let v: toml::Table = toml::from_str(&format!("v = {value}")).unwrap();
+    doc.entry(table)
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .unwrap()
+        .insert(key.into(), v["v"].clone());
+    let path = dir.join(format!("{table}-{key}.toml"));
+    std::fs::write(&path, toml::to_string(&doc).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn absurd_durations_rates_and_counts_are_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (table, key, value) in [
+        ("acquire", "move_timeout_s", "1e20"),
+        ("acquire", "pose_timeout_s", "1e20"),
+        ("acquire", "split_duration_s", "1e20"),
+        ("acquire", "rws_min_interval_ms", "1e300"),
+        ("acquire", "window_ms", "1e300"),
+        ("acquire", "settle_window_ms", "1e300"),
+        ("acquire", "min_egm_samples", "100000000"),
+        ("indicator", "poll_hz", "1e-30"),
+        ("indicator", "poll_hz", "1e10"),
+        ("sim", "egm_cycle_ms", "1e300"),
+        ("sim", "indicator_vanish_at_s", "[-1e300]"),
+    ] {
+        let cfg = sim_with(dir.path(), table, key, value);
+        let out_file = dir.path().join("never.mcap");
+        let out = acquire(&[
+            "--sim",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--points",
+            "3",
+            "--output",
+            out_file.to_str().unwrap(),
+        ]);
+        let text = stderr(&out);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{table}.{key} = {value}: {text}"
+        );
+        assert!(
+            text.contains(&format!("[{table}] {key}")),
+            "{table}.{key}: {text}"
+        );
+        assert!(!out_file.exists());
+    }
+    let out = acquire(&["--sim", "--points", "1000000000000"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--points"), "{}", stderr(&out));
+}
+
+#[test]
+fn an_unusable_output_directory_is_bad_input_found_before_the_devices() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"not a directory").unwrap();
+    let out_file = file.join("run.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "3",
+        "--output",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let text = stderr(&out);
+    assert!(
+        text.contains("a-file") && text.contains("log's directory"),
+        "{text}"
+    );
+    assert!(!text.contains("devices answering"), "{text}");
+}

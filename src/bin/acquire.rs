@@ -28,7 +28,8 @@ struct Cli {
     /// simulators, their built-in settings).
     #[arg(short, long, env = "ACQUIRE_CONFIG", global = true)]
     config: Option<PathBuf>,
-    /// Measure N points (a generated plan of N poses, or the first N of --poses).
+    /// Measure N points (a generated plan of N poses, or the first N of --poses); 1 to
+    /// 100000.
     #[arg(short = 'n', long)]
     points: Option<usize>,
     /// Run the whole simulated cell (robot controller and indicator) on loopback.

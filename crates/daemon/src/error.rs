@@ -138,6 +138,15 @@ impl From<&str> for KeyError {
     }
 }
 
+/// `v` must lie in `lo..=hi` (and be finite); the error names the key and the bounds.
+pub fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), KeyError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(format!("{key}: {v} is outside {lo} to {hi}").into())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

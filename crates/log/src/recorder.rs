@@ -124,6 +124,21 @@ pub fn existing_logs(first: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// A write failure caused by `e`, told with every cause down to the OS error (a full disk
+/// says "No space left on device", not only that a write failed).
+fn failed(path: &Path, e: &dyn std::error::Error) -> RecordError {
+    let mut message = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !message.contains(&text) {
+            message = format!("{message}: {text}");
+        }
+        cause = c.source();
+    }
+    err(path, message)
+}
+
 fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     RecordError {
         path: path.display().to_string(),
@@ -152,22 +167,22 @@ impl Recorder {
             .open(&active)
             .map_err(|e| err(&active, format!("cannot create: {e}")))?;
         sync_parent(&active)?;
-        let sync = file.try_clone().map_err(|e| err(&active, e))?;
+        let sync = file.try_clone().map_err(|e| failed(&active, &e))?;
         let mut writer = WriteOptions::new()
             .compression(opts.compression)
             .compression_threads(0)
             .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
-            .map_err(|e| err(&active, e))?;
+            .map_err(|e| failed(&active, &e))?;
         let mut channels = HashMap::new();
         for topic in Topic::ALL {
             let (name, schema) = topic.schema();
             let sid = writer
                 .add_schema(name, "jsonschema", schema.as_bytes())
-                .map_err(|e| err(&active, e))?;
+                .map_err(|e| failed(&active, &e))?;
             let cid = writer
                 .add_channel(sid, topic.name(), "json", &BTreeMap::new())
-                .map_err(|e| err(&active, e))?;
+                .map_err(|e| failed(&active, &e))?;
             channels.insert(topic, cid);
         }
         let now_ns = hostclock::Stamp::now().wall_ns;
@@ -177,7 +192,7 @@ impl Recorder {
                     name: name.clone(),
                     metadata: map.clone(),
                 })
-                .map_err(|e| err(&active, e))?;
+                .map_err(|e| failed(&active, &e))?;
         }
         writer
             .attach(&Attachment {
@@ -187,7 +202,7 @@ impl Recorder {
                 media_type: "application/toml".into(),
                 data: std::borrow::Cow::Borrowed(head.config_toml.as_bytes()),
             })
-            .map_err(|e| err(&active, e))?;
+            .map_err(|e| failed(&active, &e))?;
         Ok(Recorder {
             opts,
             writer: Some(writer),
@@ -213,7 +228,7 @@ impl Recorder {
         publish_ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let data = serde_json::to_vec(msg).map_err(|e| err(&self.active, e))?;
+        let data = serde_json::to_vec(msg).map_err(|e| failed(&self.active, &e))?;
         self.write_raw(topic, log_ns, publish_ns, &data)
     }
 
@@ -238,7 +253,7 @@ impl Recorder {
             .as_mut()
             .ok_or_else(|| err(&self.active, "already finished"))?;
         w.write_to_known_channel(&header, data)
-            .map_err(|e| err(&self.active, e))
+            .map_err(|e| failed(&self.active, &e))
     }
 
     /// Time until the next flush is due.
@@ -260,7 +275,7 @@ impl Recorder {
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.last_flush = Instant::now();
         if let Some(w) = self.writer.as_mut() {
-            w.flush().map_err(|e| err(&self.active, e))?;
+            w.flush().map_err(|e| failed(&self.active, &e))?;
             self.sync
                 .sync_data()
                 .map_err(|e| err(&self.active, format!("sync: {e}")))?;
@@ -273,17 +288,17 @@ impl Recorder {
         let Some(mut w) = self.writer.take() else {
             return Ok(self.target.clone());
         };
-        w.finish().map_err(|e| err(&self.active, e))?;
+        w.finish().map_err(|e| failed(&self.active, &e))?;
         let mut inner = w.into_inner();
-        std::io::Write::flush(&mut inner).map_err(|e| err(&self.active, e))?;
-        self.sync.sync_all().map_err(|e| err(&self.active, e))?;
+        std::io::Write::flush(&mut inner).map_err(|e| failed(&self.active, &e))?;
+        self.sync.sync_all().map_err(|e| failed(&self.active, &e))?;
         if self.target.exists() {
             return Err(err(
                 &self.target,
                 "exists already; the log stays in its .active file",
             ));
         }
-        std::fs::rename(&self.active, &self.target).map_err(|e| err(&self.target, e))?;
+        std::fs::rename(&self.active, &self.target).map_err(|e| failed(&self.target, &e))?;
         sync_parent(&self.target)?;
         Ok(self.target.clone())
     }
@@ -308,6 +323,14 @@ mod tests {
             config_name: "acquire.toml".into(),
             config_toml: String::new(),
         }
+    }
+
+    #[test]
+    fn a_full_disk_is_named_down_to_the_os_error() {
+        let full = std::io::Error::from_raw_os_error(28);
+        let e = failed(Path::new("run.mcap.active"), &mcap::McapError::Io(full));
+        assert!(e.to_string().contains("No space left on device"), "{e}");
+        assert!(e.to_string().starts_with("run.mcap.active: "), "{e}");
     }
 
     #[test]

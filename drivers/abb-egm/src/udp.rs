@@ -38,9 +38,18 @@ pub enum Verdict {
     Refused(DecodeError),
 }
 
+/// An address in its canonical form: an IPv4-mapped IPv6 address (what a socket bound
+/// to `[::]` reports for an IPv4 peer) as the IPv4 address it maps.
+pub fn canonical(ip: IpAddr) -> IpAddr {
+    match ip {
+        IpAddr::V6(v6) => v6.to_ipv4_mapped().map_or(IpAddr::V6(v6), IpAddr::V4),
+        v4 => v4,
+    }
+}
+
 /// Pure classification of one datagram from `from`, given the expected controller.
 pub fn classify(bytes: &[u8], from: SocketAddr, controller: IpAddr) -> Verdict {
-    if from.ip() != controller {
+    if canonical(from.ip()) != canonical(controller) {
         return Verdict::WrongSource;
     }
     match decode_robot(bytes) {
@@ -106,5 +115,33 @@ impl EgmReceiver {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_ipv4_controller_is_recognised_through_a_dual_stack_socket() {
+        let controller: IpAddr = "192.168.125.1".parse().unwrap();
+        let mapped: SocketAddr = "[::ffff:192.168.125.1]:6511".parse().unwrap();
+        let plain: SocketAddr = "192.168.125.1:6511".parse().unwrap();
+        let other: SocketAddr = "[::ffff:192.168.125.2]:6511".parse().unwrap();
+        // Not a valid message, so refused as malformed: but not as from the wrong source.
+        assert!(matches!(
+            classify(b"x", mapped, controller),
+            Verdict::Refused(_)
+        ));
+        assert!(matches!(
+            classify(b"x", plain, controller),
+            Verdict::Refused(_)
+        ));
+        assert!(matches!(
+            classify(b"x", other, controller),
+            Verdict::WrongSource
+        ));
+        let v6: IpAddr = "::ffff:192.168.125.1".parse().unwrap();
+        assert!(matches!(classify(b"x", plain, v6), Verdict::Refused(_)));
     }
 }

@@ -10,6 +10,30 @@ use crate::version::Version;
 use std::time::Duration;
 use tokio::time::Instant;
 
+/// The largest reply body read, bytes: RWS replies are a few kilobytes; a server sending
+/// more is not a controller.
+pub const MAX_BODY_BYTES: usize = 1 << 20;
+
+/// The body of `resp`, read chunk by chunk and refused beyond `cap` bytes (whatever the
+/// declared length).
+async fn read_capped(mut resp: reqwest::Response, cap: usize) -> Result<String, String> {
+    if resp.content_length().is_some_and(|n| n > cap as u64) {
+        return Err(format!("reply body larger than {cap} bytes"));
+    }
+    let mut body = Vec::new();
+    while let Some(chunk) = resp
+        .chunk()
+        .await
+        .map_err(|e| e.without_url().to_string())?
+    {
+        if body.len() + chunk.len() > cap {
+            return Err(format!("reply body larger than {cap} bytes"));
+        }
+        body.extend_from_slice(&chunk);
+    }
+    Ok(String::from_utf8_lossy(&body).into_owned())
+}
+
 /// The RAPID module that steps through poses (`config/rapid/CalibStep.mod`).
 pub const STEP_MODULE: &str = "CalibStep";
 
@@ -166,7 +190,7 @@ impl RwsClient {
         self.counts.requests += 1;
         let resp = req.send().await.map_err(|e| RwsError::Transport {
             url,
-            message: e.to_string(),
+            message: e.without_url().to_string(),
         })?;
         Ok((resp, prepared))
     }
@@ -227,10 +251,9 @@ impl RwsClient {
     ) -> Result<String, RwsError> {
         self.remember_cookies(&resp);
         let url = format!("{}{}", self.opts.base_url, path);
-        let body = resp.text().await.map_err(|e| RwsError::Transport {
-            url,
-            message: e.to_string(),
-        })?;
+        let body = read_capped(resp, MAX_BODY_BYTES)
+            .await
+            .map_err(|message| RwsError::Transport { url, message })?;
         if !(200..300).contains(&status) {
             return Err(RwsError::Status {
                 status,

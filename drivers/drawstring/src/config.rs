@@ -140,6 +140,16 @@ fn err(key: &str, message: impl Into<String>) -> ConfigError {
     }
 }
 
+/// `v` must lie in `lo..=hi` (and be finite): a poll rate of 10^-30 Hz or a timeout of
+/// days is a mistake, not a setting.
+fn bounded(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(err(key, format!("{v} is outside {lo} to {hi}")))
+    }
+}
+
 fn choice<T: Copy>(
     key: &str,
     value: Option<&str>,
@@ -201,12 +211,14 @@ impl IndicatorFile {
         };
         self.check_one_block(&value, status)?;
         let timeout_ms = self.timeout_ms.unwrap_or(100);
-        if timeout_ms == 0 {
-            return Err(err("timeout_ms", "must be positive"));
-        }
+        bounded("timeout_ms", timeout_ms as f64, 1.0, 60_000.0)?;
         let poll_hz = self.poll_hz.unwrap_or(20.0);
-        if !(poll_hz.is_finite() && poll_hz > 0.0) {
-            return Err(err("poll_hz", format!("{poll_hz} must be positive")));
+        bounded("poll_hz", poll_hz, 0.01, 1000.0)?;
+        if let Some(q) = self.resync_quiet_ms {
+            bounded("resync_quiet_ms", q as f64, 0.0, 60_000.0)?;
+        }
+        if let Some(n) = self.reopen_after_errors {
+            bounded("reopen_after_errors", f64::from(n), 1.0, 1e6)?;
         }
         Ok(IndicatorConfig {
             port: line.port,

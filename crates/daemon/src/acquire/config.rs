@@ -105,6 +105,13 @@ impl PasswordSource {
     }
 }
 
+/// Whether an `http(s)://` URL carries `user[:password]@` before its host.
+fn has_userinfo(url: &str) -> bool {
+    let rest = url.split_once("://").map_or(url, |(_, r)| r);
+    let authority = rest.split(['/', '?', '#']).next().unwrap_or("");
+    authority.contains('@')
+}
+
 impl RobotTable {
     /// Checks every key; an error names it.
     pub fn validate(&self) -> Result<RobotConfig, KeyError> {
@@ -133,6 +140,14 @@ impl RobotTable {
         {
             return Err(
                 format!("[robot] rws_url: {url:?} is not an http:// or https:// URL").into(),
+            );
+        }
+        if let Some(url) = &self.rws_url
+            && has_userinfo(url)
+        {
+            return Err(
+                "[robot] rws_url: user or password in the URL is refused (they would appear in every log line); use rws_user and rws_password_file"
+                    .into(),
             );
         }
         let accept_any = self.rws_accept_invalid_certs.unwrap_or(false);
@@ -274,6 +289,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("d.toml") && e.contains("window_ms"), "{e}");
+    }
+
+    #[test]
+    fn credentials_in_the_rws_url_are_refused() {
+        for url in ["http://user:pw@192.168.125.1", "https://admin@host/rw"] {
+            let text = format!("[robot]\ncontroller = \"127.0.0.1\"\nrws_url = \"{url}\"\n");
+            let e = AcquireFile::parse(&text, "a.toml")
+                .unwrap()
+                .robot("a.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("rws_url") && !e.contains("pw@"), "{e}");
+        }
+        assert!(!has_userinfo("http://192.168.125.1/rw/x?a=b@c"));
     }
 
     #[test]

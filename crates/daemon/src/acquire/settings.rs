@@ -2,7 +2,7 @@
 //! settle and window logic, the cell geometry guess) and `[plan]` (how poses are generated).
 //! Every key has a default; values are checked by `validate`, whose errors name the key.
 
-use crate::error::KeyError;
+use crate::error::{KeyError, within};
 use cablecal_log::measure::WindowOptions;
 use serde::{Deserialize, Serialize};
 
@@ -109,21 +109,8 @@ impl Default for PlanTable {
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<(), KeyError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{key}: {v} must be a positive number").into())
-    }
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), KeyError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{key}: {v} must be zero or positive").into())
-    }
-}
+/// Most samples a window may require: a window of a minute at 1 kHz.
+const MAX_SAMPLES: f64 = 60_000.0;
 
 impl AcquireTable {
     /// The thresholds of the measurement window, in its units (ns); the joint count is
@@ -143,6 +130,33 @@ impl AcquireTable {
         }
     }
 
+    /// Every duration, threshold and rate of the table with its bounds (lowest, highest):
+    /// values beyond them are mistakes (a timeout of 10^20 s, a window of 10^300 ms), not
+    /// settings.
+    fn bounded(&self) -> [(&'static str, f64, f64, f64); 9] {
+        [
+            ("settle_spread_deg", self.settle_spread_deg, 1e-6, 10.0),
+            (
+                "target_tolerance_deg",
+                self.target_tolerance_deg,
+                1e-4,
+                10.0,
+            ),
+            ("settle_window_ms", self.settle_window_ms, 1.0, 60_000.0),
+            ("window_ms", self.window_ms, 10.0, 600_000.0),
+            ("max_length_std_mm", self.max_length_std_mm, 1e-6, 100.0),
+            ("max_stream_gap_ms", self.max_stream_gap_ms, 1.0, 60_000.0),
+            ("move_timeout_s", self.move_timeout_s, 0.1, 3600.0),
+            ("pose_timeout_s", self.pose_timeout_s, 0.1, 86_400.0),
+            (
+                "rws_min_interval_ms",
+                self.rws_min_interval_ms,
+                0.0,
+                10_000.0,
+            ),
+        ]
+    }
+
     pub fn validate(&self) -> Result<(), KeyError> {
         if !matches!(self.compression.as_str(), "zstd" | "lz4" | "none") {
             return Err(format!(
@@ -151,24 +165,16 @@ impl AcquireTable {
             )
             .into());
         }
-        for (k, v) in [
-            ("settle_spread_deg", self.settle_spread_deg),
-            ("target_tolerance_deg", self.target_tolerance_deg),
-            ("settle_window_ms", self.settle_window_ms),
-            ("window_ms", self.window_ms),
-            ("max_length_std_mm", self.max_length_std_mm),
-            ("max_stream_gap_ms", self.max_stream_gap_ms),
-            ("move_timeout_s", self.move_timeout_s),
-            ("pose_timeout_s", self.pose_timeout_s),
-        ] {
-            positive(&format!("[acquire] {k}"), v)?;
+        for (k, v, lo, hi) in self.bounded() {
+            within(&format!("[acquire] {k}"), v, lo, hi)?;
         }
-        for (k, v) in [
-            ("split_size_mb", self.split_size_mb),
-            ("split_duration_s", self.split_duration_s),
-            ("rws_min_interval_ms", self.rws_min_interval_ms),
+        for (k, v, lo, hi) in [
+            ("split_size_mb", self.split_size_mb, 1.0, 1e6),
+            ("split_duration_s", self.split_duration_s, 1.0, 1e6),
         ] {
-            non_negative(&format!("[acquire] {k}"), v)?;
+            if v != 0.0 {
+                within(&format!("[acquire] {k} (0 = never)"), v, lo, hi)?;
+            }
         }
         if self.flush_interval_ms == 0 || self.flush_interval_ms > 1000 {
             return Err(format!(
@@ -177,8 +183,11 @@ impl AcquireTable {
             )
             .into());
         }
-        if self.min_egm_samples < 2 || self.min_readings < 2 {
-            return Err("[acquire] min_egm_samples and min_readings must be at least 2".into());
+        for (k, v) in [
+            ("min_egm_samples", self.min_egm_samples),
+            ("min_readings", self.min_readings),
+        ] {
+            within(&format!("[acquire] {k}"), v as f64, 2.0, MAX_SAMPLES)?;
         }
         if let Some(s) = &self.session
             && (s.is_empty() || s.contains(['/', '\\', '\n']))
@@ -206,7 +215,7 @@ impl PlanTable {
             )
             .into());
         }
-        positive("[plan] wrist_limit_deg", self.wrist_limit_deg)?;
+        within("[plan] wrist_limit_deg", self.wrist_limit_deg, 1.0, 360.0)?;
         let [lo, hi] = self.cable_range_mm;
         if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi) {
             return Err(format!("[plan] cable_range_mm: [{lo}, {hi}] is not a range").into());

@@ -39,6 +39,9 @@ pub struct RunArgs {
     pub progress: bool,
 }
 
+/// Most points one run may plan.
+pub const MAX_POINTS: usize = 100_000;
+
 fn bad(e: impl std::fmt::Display) -> AcquireError {
     AcquireError::bad(e)
 }
@@ -151,6 +154,11 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
     let n = args
         .points
         .ok_or_else(|| bad("give --points N (or --resume FILE); see --help"))?;
+    if n > MAX_POINTS {
+        return Err(bad(format!(
+            "--points {n}: at most {MAX_POINTS} (a plan of days at a point a second)"
+        )));
+    }
     let poses = match &args.poses {
         Some(p) => {
             let name = p.display().to_string();
@@ -226,6 +234,30 @@ fn refuse_existing_output(output: &Path) -> Result<(), AcquireError> {
         ))),
         None => Ok(()),
     }
+}
+
+/// The output's directory exists (or is made) and takes a new file: found out before the
+/// devices are opened, as bad input (exit 2), not after as a failure worth a restart.
+fn check_writable(output: &Path) -> Result<(), AcquireError> {
+    let dir = match output.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let refuse = |what: &str, e: std::io::Error| {
+        bad(format!(
+            "{}: {what}: {e} (the log's directory)",
+            dir.display()
+        ))
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| refuse("cannot create", e))?;
+    let probe = dir.join(format!(".acquire-probe-{}", std::process::id()));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(|e| refuse("cannot write", e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 /// The devices of a run, and the simulated cell behind them if it is one.
@@ -473,6 +505,7 @@ pub async fn acquire(
     let planned = plan_run(&args, &cfg)?;
     let output = output_path(&args, cfg.acq.output_dir.as_deref());
     refuse_existing_output(&output)?;
+    check_writable(&output)?;
     let opened = open_devices(&args, &cfg).await?;
     let setup = run_setup(&args, cfg, planned, output);
     if setup.first_pose >= setup.poses.len() {

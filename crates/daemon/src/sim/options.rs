@@ -1,7 +1,7 @@
 //! `[sim]`: the simulated cell of `acquire --sim`. Every figure of the simulation is here;
 //! the defaults are those of a good real cell, with the robot's motion sped up.
 
-use crate::error::KeyError;
+use crate::error::{KeyError, within};
 use serde::{Deserialize, Serialize};
 
 /// The `[sim]` table.
@@ -86,32 +86,51 @@ impl Default for SimTable {
 }
 
 impl SimTable {
+    /// Every figure of the simulation with its bounds (lowest, highest).
+    fn bounded(&self) -> [(&'static str, f64, f64, f64); 11] {
+        [
+            ("time_scale", self.time_scale, 0.01, 1000.0),
+            ("joint_speed_deg_s", self.joint_speed_deg_s, 0.1, 10_000.0),
+            (
+                "joint_accel_deg_s2",
+                self.joint_accel_deg_s2,
+                0.1,
+                100_000.0,
+            ),
+            ("egm_cycle_ms", self.egm_cycle_ms, 1.0, 1000.0),
+            ("cable_noise_mm", self.cable_noise_mm, 0.0, 100.0),
+            ("joint_noise_deg", self.joint_noise_deg, 0.0, 10.0),
+            ("settle_ms", self.settle_ms, 0.0, 60_000.0),
+            ("egm_jitter_ms", self.egm_jitter_ms, 0.0, 1000.0),
+            (
+                "indicator_latency_ms",
+                self.indicator_latency_ms,
+                0.0,
+                10_000.0,
+            ),
+            (
+                "indicator_vanish_for_s",
+                self.indicator_vanish_for_s,
+                0.0,
+                3600.0,
+            ),
+            ("rws_busy_every_s", self.rws_busy_every_s, 0.0, 1e6),
+        ]
+    }
+
     pub fn validate(&self) -> Result<(), KeyError> {
-        let positive = [
-            ("time_scale", self.time_scale),
-            ("joint_speed_deg_s", self.joint_speed_deg_s),
-            ("joint_accel_deg_s2", self.joint_accel_deg_s2),
-            ("egm_cycle_ms", self.egm_cycle_ms),
-        ];
-        for (k, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("[sim] {k}: {v} must be positive").into());
-            }
+        for (k, v, lo, hi) in self.bounded() {
+            within(&format!("[sim] {k}"), v, lo, hi)?;
         }
-        let non_negative = [
-            ("cable_noise_mm", self.cable_noise_mm),
-            ("joint_noise_deg", self.joint_noise_deg),
-            ("settle_ms", self.settle_ms),
-            ("egm_jitter_ms", self.egm_jitter_ms),
-            ("indicator_latency_ms", self.indicator_latency_ms),
-            ("indicator_vanish_for_s", self.indicator_vanish_for_s),
-            ("rws_busy_every_s", self.rws_busy_every_s),
-        ];
-        for (k, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("[sim] {k}: {v} must be zero or positive").into());
-            }
+        for &at in &self.indicator_vanish_at_s {
+            within("[sim] indicator_vanish_at_s", at, 0.0, 1e6)?;
         }
+        within(
+            "[sim] rws_busy_replies",
+            f64::from(self.rws_busy_replies),
+            0.0,
+            1000.0,
+        )?;
         let errors = self
             .true_compliance_mdeg_per_m
             .iter()
