@@ -17,7 +17,7 @@ fn script() -> std::path::PathBuf {
 fn abb_robot_client_reads_the_simulator_over_egm_and_rws() {
     let egm = free_udp_port();
     let (_sim, rws) = start_sim_robot(egm);
-    let out = Command::new("python3")
+    let out = Command::new(crate::common::python())
         .arg(script())
         .args(["client", &egm.to_string(), &rws])
         .output()
@@ -58,7 +58,7 @@ fn the_egm_receiver_reads_an_independent_robot_side_sender() {
         );
         std::thread::sleep(Duration::from_millis(10));
     }
-    let sender = Command::new("python3")
+    let sender = Command::new(crate::common::python())
         .arg(script())
         .args(["robot", &port.to_string(), "40"])
         .output()

@@ -88,3 +88,38 @@ fn the_systemd_unit_runs_the_daemon_as_a_notify_service_with_flags_it_accepts() 
         stderr(&out)
     );
 }
+
+/// `systemd-analyze security` rates the unit at most 2.0 ("OK"); skipped only where the
+/// tool (or its offline mode, systemd 250 and later) is missing.
+#[test]
+fn the_systemd_unit_is_locked_down() {
+    let unit = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/acquire.service");
+    let Ok(out) = Command::new("systemd-analyze")
+        .args(["security", "--offline=true", "--no-pager"])
+        .arg(&unit)
+        .output()
+    else {
+        eprintln!("systemd-analyze not found: skipped");
+        return;
+    };
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let Some(line) = text.lines().find(|l| l.contains("Overall exposure level")) else {
+        eprintln!(
+            "systemd-analyze has no offline security check: skipped ({})",
+            stderr(&out)
+        );
+        return;
+    };
+    let score: f64 = line
+        .split(':')
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(score <= 2.0, "{line}\n{text}");
+    let unit = std::fs::read_to_string(&unit).unwrap();
+    assert!(
+        unit.lines().any(|l| l == "DeviceAllow=char-ttyACM rw"),
+        "CDC-ACM adapters"
+    );
+}

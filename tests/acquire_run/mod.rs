@@ -24,7 +24,7 @@ pub(crate) fn acquire(args: &[&str]) -> Output {
 
 pub(crate) fn python_check(args: &[&str]) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/mcap_check.py");
-    let out = Command::new("python3")
+    let out = Command::new(crate::common::python())
         .arg(script)
         .args(args)
         .output()

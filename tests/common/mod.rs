@@ -15,6 +15,19 @@ pub(crate) fn d1() -> PathBuf {
     fixture("robotcali/RobotCali_Sheet1_120pts.csv")
 }
 
+/// The Python interpreter of the independent checks: `$CABLECAL_PYTHON`, else the virtual
+/// environment the README's test command makes in `target/pyenv`, else `python3`.
+pub(crate) fn python() -> PathBuf {
+    if let Some(p) = std::env::var_os("CABLECAL_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/pyenv/bin/python");
+    if venv.exists() {
+        return venv;
+    }
+    PathBuf::from("python3")
+}
+
 /// Runs the `calibrate` binary with `args`.
 pub(crate) fn calibrate(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_calibrate"))
