@@ -262,3 +262,40 @@ fn an_unusable_output_directory_is_bad_input_found_before_the_devices() {
     );
     assert!(!text.contains("devices answering"), "{text}");
 }
+
+#[test]
+fn help_lists_the_possible_values_examples_and_exit_codes() {
+    let out = calibrate(&["--help"]);
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout);
+    for needle in [
+        "possible values: ekf, bas",
+        "ekf-qibas, all",
+        "[possible values: whitened, raw]",
+        "hayati+compliance",
+        "[possible values: dh, p0, tool, offsets]",
+        "Validation:",
+        "Examples:",
+        "Exit codes:",
+    ] {
+        assert!(help.contains(needle), "{needle} missing from:\n{help}");
+    }
+    for bad in [
+        vec!["--method", "lm,nope"],
+        vec!["--coordinates", "diagonal"],
+        vec!["--model", "dh+wobble"],
+        vec!["--split", "kfold:1"],
+    ] {
+        let mut args = vec![d1().to_str().unwrap().to_string()];
+        args.extend(bad.iter().map(|s| s.to_string()));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = calibrate(&args);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {}", stderr(&out));
+    }
+    let out = acquire(&["--help"]);
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        help.contains("Exit codes:") && help.contains("4  a device missing"),
+        "{help}"
+    );
+}

@@ -97,7 +97,8 @@ fn the_modules_of_every_crate_form_a_layered_graph() {
             "log",
             &[
                 ("records", &["measure"]),
-                ("reader", &["measure", "records"]),
+                ("reader", &["measure", "records", "validate"]),
+                ("validate", &[]),
             ],
         ),
         ("core", &[("report", &["calib"]), ("input", &[])]),

@@ -17,8 +17,25 @@ use std::process::ExitCode;
 #[path = "../console.rs"]
 mod console;
 
+/// Examples and exit codes, after the options in `--help`.
+const AFTER_HELP: &str = "\
+Examples:
+  acquire --sim --points 2000 --output cell.mcap
+      the built-in simulated cell: no hardware, no configuration file
+  acquire --config /etc/acquire/acquire.toml --points 2000
+      a real cell (what the systemd unit runs)
+  acquire --config /etc/acquire/acquire.toml --resume recordings/acq-20261216T061515Z.mcap.active
+      continue an interrupted run's plan in a new file of the same session
+
+Exit codes:
+  0  the plan is done (or stopped by SIGTERM after the current point)
+  1  a failure worth a restart
+  2  bad configuration, input or usage (the message names the key, file or flag)
+  3  the plan finished with poses given up
+  4  a device missing or silent at start";
+
 #[derive(Debug, Parser)]
-#[command(version, about = "Robot calibration data acquisition")]
+#[command(version, about = "Robot calibration data acquisition", after_help = AFTER_HELP)]
 struct Cli {
     /// Print the documented default configuration and exit.
     #[arg(long)]
@@ -30,23 +47,23 @@ struct Cli {
     config: Option<PathBuf>,
     /// Measure N points (a generated plan of N poses, or the first N of --poses); 1 to
     /// 100000.
-    #[arg(short = 'n', long)]
+    #[arg(short = 'n', long, help_heading = "Run")]
     points: Option<usize>,
     /// Run the whole simulated cell (robot controller and indicator) on loopback.
-    #[arg(long)]
+    #[arg(long, help_heading = "Run")]
     sim: bool,
     /// Poses to measure from a CSV file (joint angles in degrees, one pose per line).
-    #[arg(long)]
+    #[arg(long, help_heading = "Run")]
     poses: Option<PathBuf>,
     /// Output file (default: acq-TIME.mcap in [acquire] output_dir, $STATE_DIRECTORY or ./recordings).
-    #[arg(short, long)]
+    #[arg(short, long, help_heading = "Run")]
     output: Option<PathBuf>,
     /// Continue an interrupted run's plan after its last stored point, in a new file of
     /// the same session.
-    #[arg(long)]
+    #[arg(long, help_heading = "Run")]
     resume: Option<PathBuf>,
     /// No progress bar on a terminal.
-    #[arg(long)]
+    #[arg(long, help_heading = "Run")]
     no_progress: bool,
     #[command(subcommand)]
     command: Option<Command>,

@@ -21,94 +21,187 @@ use std::process::ExitCode;
 #[path = "../console.rs"]
 mod console;
 
+/// Examples and exit codes, after the options in `--help`.
+const AFTER_HELP: &str = "\
+Examples:
+  calibrate fixtures/robotcali/RobotCali_Sheet1_120pts.csv --split blocks
+      calibrate the paper's data, judged on held-out pose groups
+  calibrate cell.mcap --validate cell2.mcap --output calibrated.toml
+      calibrate a daemon log, check it on a second recording, write the robot file
+  calibrate --synthetic 2000 --method all --json
+      all twelve methods on simulated points of the built-in cell, as JSON
+
+Exit codes:
+  0  done
+  1  a failure (an unwritable output, an internal error)
+  2  bad input or usage (the message names the file, line, column or flag)";
+
+/// `--method`'s values: the method names and `all`, listed in `--help` and offered to
+/// shell completion; anything else is refused naming the known ones.
+#[derive(Debug, Clone, Copy)]
+struct MethodName;
+
+impl clap::builder::TypedValueParser for MethodName {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        _cmd: &clap::Command,
+        _arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> std::result::Result<String, clap::Error> {
+        let text = value.to_string_lossy();
+        Method::parse_list(&text)
+            .map(|_| text.into_owned())
+            .map_err(|e| {
+                clap::Error::raw(clap::error::ErrorKind::InvalidValue, format!("{}\n", e.0))
+            })
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        let names = Method::ALL.iter().map(|m| m.name()).chain(["all"]);
+        Some(Box::new(names.map(clap::builder::PossibleValue::new)))
+    }
+}
+
+/// `--model`'s values: a base model and its optional parts, in either order.
+fn model_names() -> clap::builder::PossibleValuesParser {
+    use clap::builder::PossibleValue;
+    let mut values = Vec::new();
+    for (b, c, h, ch, hc) in [
+        (
+            "dh",
+            "dh+compliance",
+            "dh+harmonic",
+            "dh+compliance+harmonic",
+            "dh+harmonic+compliance",
+        ),
+        (
+            "hayati",
+            "hayati+compliance",
+            "hayati+harmonic",
+            "hayati+compliance+harmonic",
+            "hayati+harmonic+compliance",
+        ),
+    ] {
+        values.push(PossibleValue::new(b));
+        values.push(PossibleValue::new(c));
+        values.push(PossibleValue::new(h));
+        values.push(PossibleValue::new(ch).alias(hc));
+    }
+    clap::builder::PossibleValuesParser::new(values)
+}
+
+/// `--split`: `random`, `sequential`, `blocks`, `none`, `kfold:K` or `groups:K`.
+fn parse_split_arg(s: &str) -> std::result::Result<Split, String> {
+    Split::parse(s).map_err(|e| e.0)
+}
+
+/// Search coordinates of the derivative-free methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CoordinatesArg {
+    Whitened,
+    Raw,
+}
+
 /// Calibrate a robot from joint angles and drawstring cable lengths.
 #[derive(Debug, Parser)]
-#[command(version, about, long_about = None)]
+#[command(
+    version,
+    about = "Calibrate a robot's kinematics from joint angles and drawstring cable lengths",
+    after_help = AFTER_HELP
+)]
 struct Args {
     /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm) or MCAP logs of
     /// `acquire` (also cut-off .mcap.active files); sessions are matched by their ids.
     #[arg(required_unless_present = "synthetic")]
     inputs: Vec<String>,
-    /// Methods: ekf, bas, ukf, pso, rbf, lm, de, qibas, ga, sa, pf, ekf-qibas (the paper's
-    /// M1-M12), a comma-separated list, or all.
-    #[arg(long, default_value = "lm")]
-    method: String,
+    /// Methods (the paper's M1-M12), comma-separated, or all.
+    #[arg(long, default_value = "lm", value_delimiter = ',', value_parser = MethodName, help_heading = "Methods")]
+    method: Vec<String>,
     /// random, sequential, kfold:K, blocks (leave one pose group out), groups:K (K folds
     /// of whole pose groups) or none. Default: random, or none with --validate.
-    #[arg(long)]
-    split: Option<String>,
+    #[arg(long, value_parser = parse_split_arg, value_name = "random|sequential|kfold:K|blocks|groups:K|none", help_heading = "Validation")]
+    split: Option<Split>,
     /// Fraction of points used for training (random and sequential splits).
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.8, help_heading = "Validation")]
     train_fraction: f64,
     /// Seed of the split and of the stochastic methods.
     #[arg(long, default_value_t = 42)]
     seed: u64,
     /// Number of seeded random splits (seeds seed, seed+1, ...).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, help_heading = "Validation")]
     repeats: usize,
-    /// Parameter groups held at their nominal or configured values: dh, p0, tool, offsets.
-    #[arg(long, value_delimiter = ',')]
+    /// Parameter groups held at their nominal or configured values.
+    #[arg(long, value_delimiter = ',', value_parser = ["dh", "p0", "tool", "offsets"], help_heading = "Model")]
     fix: Vec<String>,
     /// Nominal robot file (TOML); default: the built-in ABB IRB 120 of the paper's Table I.
-    #[arg(long)]
+    #[arg(long, help_heading = "Model")]
     robot: Option<PathBuf>,
     /// Kinematic model: dh (standard DH) or hayati (extra beta on parallel axes), with
     /// optional parts +compliance (joint deflection under gravity) and +harmonic
     /// (first-harmonic joint errors), e.g. dh+compliance. Default: dh, with compliance
     /// on or off as the model selection chooses.
-    #[arg(long)]
+    #[arg(long, value_parser = model_names(), help_heading = "Model")]
     model: Option<String>,
     /// LM prior toward the nominal DH and tool: "auto" (chosen by cross-validation over
     /// pose groups of the training points), "SIGMA_MM,SIGMA_DEG" or "none".
-    #[arg(long, default_value = "auto")]
+    #[arg(
+        long,
+        default_value = "auto",
+        value_name = "auto|SIGMA_MM,SIGMA_DEG|none",
+        help_heading = "Model"
+    )]
     prior: String,
     /// A separate recording to validate the calibration on: the robot is held, only the
     /// cable anchor and the zeros of sessions not in the inputs are refitted there.
-    #[arg(long, num_args = 1.., value_name = "FILE")]
+    #[arg(long, num_args = 1.., value_name = "FILE", help_heading = "Validation")]
     validate: Vec<String>,
     /// Also identify a gain error of the cable sensor (structurally tied to the robot's
     /// overall scale: useful with --fix dh or with the prior).
-    #[arg(long)]
+    #[arg(long, help_heading = "Model")]
     cable_gain: bool,
     /// Use the inputs' x,y,z (controller FK) plus a DH correction as the position model.
-    #[arg(long)]
+    #[arg(long, help_heading = "Model")]
     anchor_xyz: bool,
     /// EKF passes over the training points (the paper's I1).
-    #[arg(long)]
+    #[arg(long, help_heading = "Methods")]
     ekf_passes: Option<usize>,
     /// QIBAS iterations (the paper's T).
-    #[arg(long)]
+    #[arg(long, help_heading = "Methods")]
     qibas_iterations: Option<usize>,
     /// BAS iterations.
-    #[arg(long)]
+    #[arg(long, help_heading = "Methods")]
     bas_iterations: Option<usize>,
-    /// Search coordinates of BAS/QIBAS: whitened (default) or raw.
-    #[arg(long, default_value = "whitened")]
-    coordinates: String,
+    /// Search coordinates of BAS/QIBAS.
+    #[arg(long, value_enum, default_value = "whitened", help_heading = "Methods")]
+    coordinates: CoordinatesArg,
     /// Print one JSON object on standard output instead of tables.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     json: bool,
     /// Write the calibrated robot (first method, first fold) as a robot TOML file.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     output: Option<PathBuf>,
     /// Write SVG plots into this directory.
-    #[arg(long)]
+    #[arg(long, help_heading = "Output")]
     report: Option<PathBuf>,
     /// Instead of inputs, simulate N points of the built-in cell (true robot: Table IV).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = "Synthetic data")]
     synthetic: Option<usize>,
     /// Cable noise of --synthetic, mm (standard deviation).
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, help_heading = "Synthetic data")]
     noise_mm: f64,
     /// Joint-angle noise of --synthetic, degrees (standard deviation).
-    #[arg(long, default_value_t = 0.001)]
+    #[arg(long, default_value_t = 0.001, help_heading = "Synthetic data")]
     joint_noise_deg: f64,
     /// With MCAP logs: re-derive the points from the raw EGM and indicator streams with
     /// the daemon's settle and window logic, instead of reading the stored points.
     #[arg(long)]
     rederive: bool,
     /// Also save the --synthetic points as CSV.
-    #[arg(long)]
+    #[arg(long, help_heading = "Synthetic data")]
     write_data: Option<PathBuf>,
 }
 
@@ -123,12 +216,12 @@ fn bad(msg: impl Into<String>) -> anyhow::Error {
 
 fn settings(args: &Args) -> Result<Settings> {
     let split = match (&args.split, args.validate.is_empty()) {
-        (Some(s), _) => Split::parse(s).map_err(|e| bad(e.0))?,
+        (Some(s), _) => *s,
         (None, true) => Split::Random,
         (None, false) => Split::None,
     };
     let mut s = Settings {
-        methods: Method::parse_list(&args.method).map_err(|e| bad(e.0))?,
+        methods: Method::parse_list(&args.method.join(",")).map_err(|e| bad(e.0))?,
         split,
         train_fraction: args.train_fraction,
         seed: args.seed,
@@ -150,14 +243,9 @@ fn settings(args: &Args) -> Result<Settings> {
         s.model = base;
         s.terms = Some(terms);
     }
-    s.method.coordinates = match args.coordinates.as_str() {
-        "whitened" => Coordinates::Whitened,
-        "raw" => Coordinates::Raw,
-        c => {
-            return Err(bad(format!(
-                "unknown --coordinates {c:?} (whitened or raw)"
-            )));
-        }
+    s.method.coordinates = match args.coordinates {
+        CoordinatesArg::Whitened => Coordinates::Whitened,
+        CoordinatesArg::Raw => Coordinates::Raw,
     };
     for g in &args.fix {
         let group = Group::parse(g.trim())

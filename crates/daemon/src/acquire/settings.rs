@@ -169,8 +169,8 @@ impl AcquireTable {
             within(&format!("[acquire] {k}"), v, lo, hi)?;
         }
         for (k, v, lo, hi) in [
-            ("split_size_mb", self.split_size_mb, 1.0, 1e6),
-            ("split_duration_s", self.split_duration_s, 1.0, 1e6),
+            ("split_size_mb", self.split_size_mb, 0.01, 1e6),
+            ("split_duration_s", self.split_duration_s, 0.1, 1e6),
         ] {
             if v != 0.0 {
                 within(&format!("[acquire] {k} (0 = never)"), v, lo, hi)?;
