@@ -3,7 +3,7 @@
 //! lost or overwritten).
 
 use crate::acquire_run::acquire;
-use crate::common::{calibrate, d1, free_udp_port, start_sim_indicator, stderr};
+use crate::common::{calibrate, d1, free_udp_port, start_sim_indicator, start_sim_robot, stderr};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -56,22 +56,63 @@ fn a_pose_file_with_a_pose_outside_the_workspace_is_refused_before_any_move() {
     assert!(!out_file.exists() && !dir.path().join("run.mcap.active").exists());
 }
 
+/// A real-cell configuration for the indicator on `port`, EGM on `egm_port` and RWS at
+/// `rws_url` (password from $ACQUIRE_HARDENING_PW).
+fn cell_config(port: &str, egm_port: u16, rws_url: &str) -> String {
+    format!(
+        "[indicator]\nport = \"{port}\"\ntype = \"i32\"\nscale = 0.01\nbaud = 115200\n\
+         [robot]\ncontroller = \"127.0.0.1\"\negm_bind = \"127.0.0.1:{egm_port}\"\n\
+         rws_url = \"{rws_url}\"\nrws_password_env = \"ACQUIRE_HARDENING_PW\"\n"
+    )
+}
+
+#[test]
+fn a_wrong_rws_password_is_bad_configuration_found_before_ready() {
+    let (_indicator, port) = start_sim_indicator();
+    let egm_port = free_udp_port();
+    let (_robot, rws_url) = start_sim_robot(egm_port);
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("acquire.toml");
+    std::fs::write(&cfg, cell_config(&port, egm_port, &rws_url)).unwrap();
+    let out_file = dir.path().join("run.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
+        .args(["--output", out_file.to_str().unwrap()])
+        .env("ACQUIRE_HARDENING_PW", "not-the-password")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("rws_password_file"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(
+        !stderr(&out).contains("not-the-password"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!out_file.exists() && !dir.path().join("run.mcap.active").exists());
+    // An unreachable controller is a missing device.
+    std::fs::write(&cfg, cell_config(&port, egm_port, "http://127.0.0.1:9")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
+        .args(["--output", out_file.to_str().unwrap()])
+        .env("ACQUIRE_HARDENING_PW", "robotics")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+}
+
 #[test]
 fn sigterm_while_waiting_for_the_devices_ends_cleanly_without_a_log() {
     let (_indicator, port) = start_sim_indicator();
     let egm_port = free_udp_port();
+    // A controller whose RWS answers but whose EGM stream goes elsewhere: the run waits.
+    let (_robot, rws_url) = start_sim_robot(free_udp_port());
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("acquire.toml");
-    // A controller that never streams EGM: the run waits for it.
-    std::fs::write(
-        &cfg,
-        format!(
-            "[indicator]\nport = \"{port}\"\ntype = \"i32\"\nscale = 0.01\nbaud = 115200\n\
-             [robot]\ncontroller = \"127.0.0.1\"\negm_bind = \"127.0.0.1:{egm_port}\"\n\
-             rws_url = \"http://127.0.0.1:9\"\nrws_password_env = \"ACQUIRE_HARDENING_PW\"\n"
-        ),
-    )
-    .unwrap();
+    std::fs::write(&cfg, cell_config(&port, egm_port, &rws_url)).unwrap();
     let out_file = dir.path().join("run.mcap");
     let child = Command::new(env!("CARGO_BIN_EXE_acquire"))
         .args(["--config", cfg.to_str().unwrap(), "--points", "3"])

@@ -107,6 +107,8 @@ pub struct RwsCounts {
     pub handshakes: u64,
     pub reauthentications: u64,
     pub busy_backoffs: u64,
+    /// Requests whose credentials the controller refused (a wrong password).
+    pub refused: u64,
 }
 
 /// An RWS 1.0 session.
@@ -220,6 +222,7 @@ impl RwsClient {
                         continue;
                     }
                     Unauthorized::Refused => {
+                        self.counts.refused += 1;
                         return Err(RwsError::Unauthorized {
                             user: self.opts.user.clone(),
                         });

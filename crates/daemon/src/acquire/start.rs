@@ -343,8 +343,9 @@ async fn open_devices(args: &RunArgs, cfg: &Loaded) -> Result<Opened, AcquireErr
     })?;
     let mut rws_opts = ends.rws;
     rws_opts.min_interval = Duration::from_secs_f64(cfg.acq.rws_min_interval_ms / 1e3);
-    let rws = RwsClient::new(rws_opts)
+    let mut rws = RwsClient::new(rws_opts)
         .map_err(|e| bad(format!("{}: [robot] rws_url: {e}", cfg.origin)))?;
+    check_controller(&mut rws, &cfg.origin).await?;
     let devices = Devices {
         egm,
         egm_name: format!("{egm_addr} (accepting {controller})"),
@@ -356,6 +357,35 @@ async fn open_devices(args: &RunArgs, cfg: &Loaded) -> Result<Opened, AcquireErr
         devices,
         cell: ends.cell,
     })
+}
+
+/// Logs in to RWS and reads the CalibStep module's counters before anything is recorded:
+/// refused credentials or a missing module are bad configuration (exit 2, found at start,
+/// not after hours of retries); an unreachable controller is a missing device (exit 4).
+async fn check_controller(rws: &mut RwsClient, origin: &str) -> Result<(), AcquireError> {
+    use abb_rws::client::{RwsError, STEP_MODULE};
+    for symbol in ["command", "done", "target"] {
+        match rws.read_symbol(STEP_MODULE, symbol).await {
+            Ok(_) => {}
+            Err(e @ RwsError::Unauthorized { .. }) => {
+                return Err(bad(format!(
+                    "{origin}: [robot] rws_user / rws_password_file: {e}"
+                )));
+            }
+            Err(e @ (RwsError::Transport { .. } | RwsError::Busy { .. })) => {
+                return Err(AcquireError::device(
+                    "[robot] rws_url: the controller does not answer",
+                    e,
+                ));
+            }
+            Err(e) => {
+                return Err(bad(format!(
+                    "{origin}: the controller has no {STEP_MODULE}/{symbol} ({e}): load config/rapid/CalibStep.mod into a task and start it"
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The `run` metadata record.

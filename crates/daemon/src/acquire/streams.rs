@@ -133,8 +133,25 @@ pub fn spawn_stepper(
         // The controller's command counter, read again after any failure (a write that
         // failed may or may not have landed).
         let mut known: Option<u64> = None;
+        // Consecutive commands whose credentials were refused: each waits longer, so a
+        // wrong password does not become hundreds of logins a minute.
+        let mut refusals = 0u32;
         while let Some((pose, target)) = commands.recv().await {
+            if refusals > 0 {
+                let wait = Duration::from_millis(500) * 2u32.pow(refusals.min(6));
+                tracing::warn!(
+                    ?wait,
+                    "RWS refused the credentials; waiting before the next login"
+                );
+                tokio::time::sleep(wait.min(Duration::from_secs(30))).await;
+            }
+            let refused_before = rws.counts().refused;
             let event = step(&mut rws, &mut known, pose, &target, move_timeout, &tx).await;
+            refusals = if rws.counts().refused > refused_before {
+                refusals + 1
+            } else {
+                0
+            };
             if let Ok(mut c) = counters.rws.lock() {
                 *c = rws.counts();
             }
