@@ -248,6 +248,9 @@ pub struct EgmCounts {
     pub malformed: u64,
     /// Datagrams larger than any EGM message (dropped).
     pub oversized: u64,
+    /// Datagrams far ahead of the stream that the next one did not confirm (dropped).
+    #[serde(default)]
+    pub unconfirmed: u64,
 }
 
 /// Indicator (Modbus RTU) counters.

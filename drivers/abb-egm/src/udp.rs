@@ -3,6 +3,7 @@
 //! everything refused is counted by reason.
 
 use crate::codec::{DecodeError, MAX_DATAGRAM, RobotSample, decode_robot};
+use crate::gate::{Admit, Gate};
 use crate::seq::{SeqEvent, SeqStats, SeqTracker};
 use hostclock::Stamp;
 use std::net::{IpAddr, SocketAddr};
@@ -28,6 +29,9 @@ pub struct RecvStats {
     pub oversized: u64,
     /// Repeated or out-of-order sequence numbers (dropped).
     pub stale: u64,
+    /// Datagrams far ahead of the stream that the next datagram did not confirm (dropped;
+    /// see [`crate::gate`]).
+    pub unconfirmed: u64,
 }
 
 /// Why a datagram was not accepted.
@@ -66,6 +70,8 @@ pub struct EgmReceiver {
     tracker: SeqTracker,
     stats: RecvStats,
     buf: Vec<u8>,
+    gate: Gate<Received>,
+    ready: std::collections::VecDeque<Received>,
 }
 
 impl EgmReceiver {
@@ -78,6 +84,8 @@ impl EgmReceiver {
             stats: RecvStats::default(),
             // Larger than any datagram we accept, so an oversized one is seen as such.
             buf: vec![0u8; MAX_DATAGRAM + 1024],
+            gate: Gate::default(),
+            ready: std::collections::VecDeque::new(),
         })
     }
 
@@ -88,12 +96,21 @@ impl EgmReceiver {
     pub fn stats(&self) -> RecvStats {
         let mut s = self.stats;
         s.seq = self.tracker.stats;
+        s.unconfirmed = self.gate.unconfirmed;
         s
     }
 
     /// The next accepted message; refused datagrams are counted and skipped.
     pub async fn recv(&mut self) -> std::io::Result<Received> {
         loop {
+            if let Some(mut r) = self.ready.pop_front() {
+                r.event = self.tracker.observe(r.sample.seqno);
+                if r.event == SeqEvent::Stale {
+                    self.stats.stale += 1;
+                    continue;
+                }
+                return Ok(r);
+            }
             let (n, from) = self.socket.recv_from(&mut self.buf).await?;
             let received = Stamp::now();
             match classify(&self.buf[..n], from, self.controller) {
@@ -101,17 +118,18 @@ impl EgmReceiver {
                 Verdict::Refused(DecodeError::Oversized(_)) => self.stats.oversized += 1,
                 Verdict::Refused(_) => self.stats.malformed += 1,
                 Verdict::Accept(sample) => {
-                    let event = self.tracker.observe(sample.seqno);
-                    if event == SeqEvent::Stale {
-                        self.stats.stale += 1;
-                        continue;
-                    }
-                    return Ok(Received {
+                    let seq = sample.seqno;
+                    let r = Received {
                         sample,
                         received,
-                        event,
+                        event: SeqEvent::First,
                         from,
-                    });
+                    };
+                    match self.gate.admit(from, seq, received.mono_ns, r) {
+                        Admit::Pass(items) => self.ready.extend(items),
+                        Admit::WrongPort => self.stats.wrong_source += 1,
+                        Admit::Held => {}
+                    }
                 }
             }
         }

@@ -105,3 +105,53 @@ async fn wrong_source_malformed_truncated_and_oversized_datagrams_are_counted() 
     assert_eq!((s.malformed, s.oversized), (2, 1), "{s:?}");
     assert_eq!(s.wrong_source, u64::from(other.is_some()), "{s:?}");
 }
+
+fn datagram(seqno: u32) -> Vec<u8> {
+    use abb_egm::codec::{MciState, MotorState, RapidState, RobotSample};
+    abb_egm::encode_robot(&RobotSample {
+        seqno,
+        tm_ms: seqno * 4,
+        joints_deg: vec![0.0; 6],
+        planned_deg: vec![0.0; 6],
+        robot_time_s: None,
+        motor: MotorState::On,
+        rapid: RapidState::Running,
+        mci: MciState::Running,
+        rapid_data: None,
+    })
+}
+
+/// A forged datagram far ahead of the stream, from the controller's own port, and one from
+/// another port of the controller's address: the real stream goes on, nothing is lost.
+#[tokio::test]
+async fn forged_datagrams_do_not_make_the_real_stream_stale() {
+    let localhost: IpAddr = "127.0.0.1".parse().unwrap();
+    let mut rx = EgmReceiver::bind(SocketAddr::new(localhost, 0), localhost)
+        .await
+        .unwrap();
+    let to = rx.local_addr().unwrap();
+    let controller = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let attacker = UdpSocket::bind("127.0.0.1:0").unwrap();
+    for s in 1..=10 {
+        controller.send_to(&datagram(s), to).unwrap();
+    }
+    controller.send_to(&datagram(910), to).unwrap();
+    attacker.send_to(&datagram(2000), to).unwrap();
+    for s in 11..=20 {
+        controller.send_to(&datagram(s), to).unwrap();
+    }
+    let mut seqs = Vec::new();
+    while seqs.len() < 20 {
+        let r = tokio::time::timeout(Duration::from_secs(5), rx.recv())
+            .await
+            .expect("stream alive")
+            .unwrap();
+        seqs.push(r.sample.seqno);
+    }
+    assert_eq!(seqs, (1..=20).collect::<Vec<_>>());
+    let st = rx.stats();
+    assert_eq!(st.unconfirmed, 1);
+    assert_eq!(st.wrong_source, 1);
+    assert_eq!(st.stale, 0);
+    assert_eq!(st.seq.lost, 0);
+}

@@ -322,6 +322,7 @@ impl Run<'_> {
                 wrong_source: egm.wrong_source,
                 malformed: egm.malformed,
                 oversized: egm.oversized,
+                unconfirmed: egm.unconfirmed,
             },
             indicator: IndicatorCounts {
                 timeouts: ind.timeouts,
