@@ -10,7 +10,7 @@ use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_valida
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, synthesize, to_csv};
-use cablecal_core::input::{Dataset, load_inputs_with};
+use cablecal_core::input::{CsvFormat, Dataset, load_inputs_in};
 use cablecal_core::report;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use clap::Parser;
@@ -196,9 +196,15 @@ struct Args {
     /// Joint-angle noise of --synthetic, degrees (standard deviation).
     #[arg(long, default_value_t = 0.001, help_heading = "Synthetic data")]
     joint_noise_deg: f64,
+    /// CSV delimiter: "," or ";" (default: found from the header line).
+    #[arg(long, value_parser = [",", ";"], help_heading = "Input")]
+    delimiter: Option<String>,
+    /// CSV numbers use a decimal comma (12,5); the default with a ";" delimiter.
+    #[arg(long, help_heading = "Input")]
+    decimal_comma: bool,
     /// With MCAP logs: re-derive the points from the raw EGM and indicator streams with
     /// the daemon's settle and window logic, instead of reading the stored points.
-    #[arg(long)]
+    #[arg(long, help_heading = "Input")]
     rederive: bool,
     /// Also save the --synthetic points as CSV.
     #[arg(long, help_heading = "Synthetic data")]
@@ -320,6 +326,14 @@ fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
 }
 
 /// The robot's joint limits, degrees.
+/// How the CSV inputs are written, from `--delimiter` and `--decimal-comma`.
+fn csv_format(args: &Args) -> CsvFormat {
+    CsvFormat {
+        delimiter: args.delimiter.as_deref().map(|d| d.as_bytes()[0]),
+        decimal_comma: args.decimal_comma.then_some(true),
+    }
+}
+
 fn limits_of(robot: &RobotFile) -> Vec<(f64, f64)> {
     robot
         .joints
@@ -349,8 +363,13 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
         }
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
-    let loaded = load_inputs_with(&args.inputs, &limits_of(robot), args.rederive)
-        .map_err(|e| bad(e.to_string()))?;
+    let loaded = load_inputs_in(
+        &args.inputs,
+        &limits_of(robot),
+        args.rederive,
+        csv_format(args),
+    )
+    .map_err(|e| bad(e.to_string()))?;
     for n in loaded.notes {
         note!("calibrate: warning: {n}");
     }
@@ -369,8 +388,13 @@ fn load_validation(args: &Args, robot: &RobotFile) -> Result<Option<Dataset>> {
     if args.validate.is_empty() {
         return Ok(None);
     }
-    let loaded = load_inputs_with(&args.validate, &limits_of(robot), args.rederive)
-        .map_err(|e| bad(e.to_string()))?;
+    let loaded = load_inputs_in(
+        &args.validate,
+        &limits_of(robot),
+        args.rederive,
+        csv_format(args),
+    )
+    .map_err(|e| bad(e.to_string()))?;
     for n in loaded.notes {
         note!("calibrate: warning: {n}");
     }

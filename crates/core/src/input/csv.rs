@@ -2,11 +2,37 @@
 //! integer `session` column and an optional `group` column (any label: the pose group the
 //! row belongs to); x, y, z are optional. Other columns are ignored. Without a `group`
 //! column, a run of consecutive rows with equal last three joints forms a group.
+//!
+//! Read with the `csv` crate: quoted fields, a `,` or `;` delimiter (found from the header
+//! unless given) and, on request (or with `;`), decimal commas.
 
 use super::{Dataset, InputError, Point};
 
 /// A cable that changes by less than this over a whole file is a stuck sensor, mm.
 pub const STUCK_SENSOR_MM: f64 = 0.5;
+
+/// How a CSV file is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CsvFormat {
+    /// The delimiter; `None` finds it from the header line (`;` if it has one and no `,`).
+    pub delimiter: Option<u8>,
+    /// Numbers written with a decimal comma (`12,5`); `None`: when the delimiter is `;`.
+    pub decimal_comma: Option<bool>,
+}
+
+impl CsvFormat {
+    /// The delimiter of `text`: as given, else from its first non-blank line.
+    fn delimiter_of(&self, text: &str) -> u8 {
+        self.delimiter.unwrap_or_else(|| {
+            let header = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+            if header.contains(';') && !header.contains(',') {
+                b';'
+            } else {
+                b','
+            }
+        })
+    }
+}
 
 /// The columns a header names.
 struct Header {
@@ -35,12 +61,24 @@ impl At<'_> {
 }
 
 impl Header {
-    /// Reads the header line (1-based `line`) of a file with `joints` joints.
-    fn parse(text: &str, line: usize, joints: usize, at: &At) -> Result<Header, InputError> {
-        let names: Vec<String> = text
-            .trim_start_matches('\u{feff}')
-            .split(',')
-            .map(|s| s.trim().to_string())
+    /// Reads the header record (1-based `line`) of a file with `joints` joints.
+    fn parse(
+        fields: &csv::StringRecord,
+        line: usize,
+        joints: usize,
+        at: &At,
+    ) -> Result<Header, InputError> {
+        let names: Vec<String> = fields
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let s = if k == 0 {
+                    s.trim_start_matches('\u{feff}')
+                } else {
+                    s
+                };
+                s.trim().to_string()
+            })
             .collect();
         for (i, n) in names.iter().enumerate() {
             if names[..i].contains(n) {
@@ -77,6 +115,7 @@ struct Row<'a> {
     line: usize,
     header: &'a Header,
     at: &'a At<'a>,
+    decimal_comma: bool,
 }
 
 impl Row<'_> {
@@ -88,7 +127,12 @@ impl Row<'_> {
     fn number(&self, col: usize) -> Result<f64, InputError> {
         let cell = self.cells[col];
         let name = Some(self.header.names[col].as_str());
-        match cell.parse::<f64>() {
+        let text = if self.decimal_comma {
+            std::borrow::Cow::Owned(cell.replace(',', "."))
+        } else {
+            std::borrow::Cow::Borrowed(cell)
+        };
+        match text.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
             Ok(_) => Err(self.err(name, format!("value {cell:?} is not finite"))),
             Err(_) => Err(self.err(name, format!("{cell:?} is not a number"))),
@@ -182,30 +226,70 @@ fn refuse_stuck_sensor(data: &Dataset, lines: &[usize], at: &At) -> Result<(), I
 
 /// Parses CSV text. `origin` names the file in errors; `limits_deg` are the robot's joint
 /// limits (one per joint, degrees), and a value outside them is refused; `default_session`
-/// labels the points when there is no `session` column.
+/// labels the points when there is no `session` column. The delimiter is found from the
+/// header; see [`parse_csv_with`] to give it.
 pub fn parse_csv(
     text: &str,
     origin: &str,
     limits_deg: &[(f64, f64)],
     default_session: &str,
 ) -> Result<Dataset, InputError> {
+    parse_csv_with(
+        text,
+        origin,
+        limits_deg,
+        default_session,
+        CsvFormat::default(),
+    )
+}
+
+/// As [`parse_csv`], in the given format.
+pub fn parse_csv_with(
+    text: &str,
+    origin: &str,
+    limits_deg: &[(f64, f64)],
+    default_session: &str,
+    format: CsvFormat,
+) -> Result<Dataset, InputError> {
     let at = At { origin };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((h_idx, header)) = lines.next() else {
-        return Err(InputError::file(origin, "empty file: no header"));
+    let delimiter = format.delimiter_of(text);
+    let decimal_comma = format.decimal_comma.unwrap_or(delimiter == b';');
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(delimiter)
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let mut records = reader.records();
+    let record = |r: Option<Result<csv::StringRecord, csv::Error>>| match r {
+        Some(Ok(rec)) => Ok(Some(rec)),
+        Some(Err(e)) => {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            Err(at.err(line, None, format!("not CSV: {e}")))
+        }
+        None => Ok(None),
     };
-    let header = Header::parse(header, h_idx + 1, limits_deg.len(), &at)?;
+    let blank = |rec: &csv::StringRecord| rec.iter().all(|f| f.trim().is_empty());
+    let header = loop {
+        match record(records.next())? {
+            Some(rec) if blank(&rec) => continue,
+            Some(rec) => break rec,
+            None => return Err(InputError::file(origin, "empty file: no header")),
+        }
+    };
+    let header_line = header.position().map_or(1, |p| p.line() as usize);
+    let header = Header::parse(&header, header_line, limits_deg.len(), &at)?;
     let mut data = Dataset::default();
     let mut lines_of_points = Vec::new();
-    for (idx, line) in lines {
+    while let Some(rec) = record(records.next())? {
+        if blank(&rec) {
+            continue;
+        }
         let row = Row {
-            cells: line.split(',').map(str::trim).collect(),
-            line: idx + 1,
+            cells: rec.iter().map(str::trim).collect(),
+            line: rec.position().map_or(0, |p| p.line() as usize),
             header: &header,
             at: &at,
+            decimal_comma,
         };
         if row.cells.len() != header.names.len() {
             let found = row.cells.len();
@@ -310,5 +394,53 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.column.as_deref(), Some("session"));
+    }
+}
+
+#[cfg(test)]
+mod format_tests {
+    use super::*;
+
+    const LIMITS: [(f64, f64); 6] = [(-165.0, 165.0); 6];
+
+    fn rows(sep: &str, dec: &str) -> String {
+        let mut t = format!("q1{sep}q2{sep}q3{sep}q4{sep}q5{sep}q6{sep}L\n");
+        for k in 0..5 {
+            t.push_str(&format!(
+                "{k}{dec}5{sep}1{sep}2{sep}3{sep}4{sep}5{sep}50{k}{dec}25\n"
+            ));
+        }
+        t
+    }
+
+    #[test]
+    fn semicolons_and_decimal_commas_are_read_like_commas_and_points() {
+        let plain = parse_csv(&rows(",", "."), "a.csv", &LIMITS, "s").unwrap();
+        let european = parse_csv(&rows(";", ","), "b.csv", &LIMITS, "s").unwrap();
+        assert_eq!(plain.points, european.points);
+        assert!((plain.points[2].length - 502.25).abs() < 1e-12);
+        let given = CsvFormat {
+            delimiter: Some(b';'),
+            decimal_comma: Some(true),
+        };
+        let again = parse_csv_with(&rows(";", ","), "c.csv", &LIMITS, "s", given).unwrap();
+        assert_eq!(again.points, plain.points);
+    }
+
+    #[test]
+    fn quoted_fields_are_fields() {
+        let text = "\"q1\",q2,q3,q4,q5,q6,L,group\n0,0,0,0,0,0,500,\"a, b\"\n1,0,0,0,0,0,501,\"a, b\"\n2,0,0,0,0,0,502,c\n";
+        let d = parse_csv(text, "q.csv", &LIMITS, "s").unwrap();
+        assert_eq!(d.points.len(), 3);
+        assert_eq!(d.groups, vec!["s:a, b".to_string(), "s:c".to_string()]);
+    }
+
+    #[test]
+    fn errors_still_name_line_and_column() {
+        let text = "q1;q2;q3;q4;q5;q6;L\n0;0;0;0;0;0;500\n0;0;x;0;0;0;501\n";
+        let e = parse_csv(text, "e.csv", &LIMITS, "s")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("e.csv:3 (column q3)"), "{e}");
     }
 }

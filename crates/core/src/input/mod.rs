@@ -4,7 +4,7 @@
 mod csv;
 pub mod mcap_log;
 
-pub use csv::{STUCK_SENSOR_MM, parse_csv};
+pub use csv::{CsvFormat, STUCK_SENSOR_MM, parse_csv, parse_csv_with};
 
 use std::path::Path;
 
@@ -54,6 +54,16 @@ pub fn load_inputs_with(
     limits_deg: &[(f64, f64)],
     rederive: bool,
 ) -> Result<Loaded, InputError> {
+    load_inputs_in(paths, limits_deg, rederive, CsvFormat::default())
+}
+
+/// As [`load_inputs_with`], reading CSV files in `format`.
+pub fn load_inputs_in(
+    paths: &[String],
+    limits_deg: &[(f64, f64)],
+    rederive: bool,
+    format: CsvFormat,
+) -> Result<Loaded, InputError> {
     let joints = limits_deg.len();
     let mut all = Dataset::default();
     let mut notes = Vec::new();
@@ -75,7 +85,7 @@ pub fn load_inputs_with(
             "csv" => {
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-                parse_csv(&text, path, limits_deg, &format!("file{}", k + 1))?
+                parse_csv_with(&text, path, limits_deg, &format!("file{}", k + 1), format)?
             }
             "mcap" | "active" => {
                 let mut log = mcap_log::load(path, rederive)?;

@@ -219,27 +219,54 @@ fn tour(mut poses: Vec<Vec<f64>>, start: &[f64]) -> Vec<Vec<f64>> {
 }
 
 /// Poses from CSV text: one pose per line, the robot's joint angles in degrees; a header
-/// line and lines starting with `#` are skipped. Errors name the line.
+/// line and lines starting with `#` are skipped. Read with the `csv` crate: quoted fields,
+/// `,` or `;` (found from the first line; with `;`, decimal commas). Errors name the line.
 pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f64>>, PlanError> {
     let joints = robot.joints.len();
+    let first = text
+        .lines()
+        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .unwrap_or("");
+    let semicolon = first.contains(';') && !first.contains(',');
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(if semicolon { b';' } else { b',' })
+        .has_headers(false)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
     let mut poses = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
+    for (k, rec) in reader.records().enumerate() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            PlanError(format!("{origin}:{line}: not CSV: {e}"))
+        })?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.iter().all(|f| f.trim().is_empty()) {
             continue;
         }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        let values: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+        let number = |f: &str| {
+            let f = f.trim();
+            if semicolon {
+                f.replace(',', ".").parse::<f64>()
+            } else {
+                f.parse::<f64>()
+            }
+        };
+        let values: Result<Vec<f64>, _> = rec.iter().map(number).collect();
         let Ok(q) = values else {
-            if poses.is_empty() && i == 0 {
+            if poses.is_empty() && k == 0 {
                 continue; // header
             }
-            return Err(format!("{origin}:{}: not {joints} numbers: {line:?}", i + 1).into());
+            let text: Vec<&str> = rec.iter().collect();
+            return Err(format!(
+                "{origin}:{line}: not {joints} numbers: {:?}",
+                text.join(",")
+            )
+            .into());
         };
         if q.len() != joints {
             return Err(format!(
-                "{origin}:{}: {} values, the robot has {joints} joints",
-                i + 1,
+                "{origin}:{line}: {} values, the robot has {joints} joints",
                 q.len()
             )
             .into());
@@ -247,8 +274,7 @@ pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f
         for (k, (v, j)) in q.iter().zip(&robot.joints).enumerate() {
             if !(v.is_finite() && *v >= j.min_deg && *v <= j.max_deg) {
                 return Err(format!(
-                    "{origin}:{}: joint {} = {v} deg is outside its limits [{}, {}]",
-                    i + 1,
+                    "{origin}:{line}: joint {} = {v} deg is outside its limits [{}, {}]",
                     k + 1,
                     j.min_deg,
                     j.max_deg
@@ -271,6 +297,20 @@ mod tests {
 
     fn robot() -> RobotFile {
         RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap()
+    }
+
+    #[test]
+    fn pose_files_with_semicolons_quotes_and_comments_read_alike() {
+        let r = robot();
+        let a = read_csv("q1,q2,q3,q4,q5,q6\n0,10.5,0,0,30,0\n", "a.csv", &r).unwrap();
+        let b = read_csv("# poses\nq1;q2;q3;q4;q5;q6\n0;10,5;0;0;30;0\n", "b.csv", &r).unwrap();
+        let c = read_csv("\"0\",\"10.5\",0,0,30,0\n", "c.csv", &r).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a, c);
+        let e = read_csv("0,0,0,0,30,0\n0;0\n", "d.csv", &r)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("d.csv:2:"), "{e}");
     }
 
     #[test]
