@@ -340,3 +340,52 @@ fn help_lists_the_possible_values_examples_and_exit_codes() {
         "{help}"
     );
 }
+
+#[test]
+fn a_resume_after_a_tare_continues_in_a_new_session() {
+    use cablecal_log::reader::read_log;
+    use cablecal_log::recorder::{FileHead, RecorderOptions};
+    use cablecal_log::records::Topic;
+    use cablecal_log::writer::LogWriter;
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole.mcap");
+    let out = acquire(&["--sim", "--points", "4", "--output", whole.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let log = read_log(&std::fs::read(&whole).unwrap(), false).unwrap();
+    let run = log.run.clone().unwrap();
+    assert_eq!(run.tares, Some(0));
+    // The same run cut after its second point.
+    let partial = dir.path().join("partial.mcap");
+    let opts = RecorderOptions {
+        compression: None,
+        flush_interval: Duration::from_millis(100),
+        split_bytes: None,
+        split_after: None,
+    };
+    let head = FileHead {
+        metadata: Vec::new(),
+        config_name: "sim.toml".into(),
+        config_toml: String::new(),
+    };
+    let mut w = LogWriter::start(&partial, opts, head, &run).unwrap();
+    for p in &log.points[..2] {
+        w.write(Topic::Point, 1, 1, p).unwrap();
+    }
+    w.finish().unwrap();
+    // The indicator is tared between the runs.
+    cablecal_daemon::acquire::tare::record(dir.path()).unwrap();
+    let rest = dir.path().join("rest.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--resume",
+        partial.to_str().unwrap(),
+        "--output",
+        rest.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let resumed = read_log(&std::fs::read(&rest).unwrap(), false).unwrap();
+    let new_session = resumed.run.unwrap().session;
+    assert_eq!(new_session, format!("{}-tare1", run.session));
+    assert!(resumed.points.iter().all(|p| p.session == new_session));
+    assert_eq!(resumed.points.len(), 2);
+}

@@ -221,7 +221,13 @@ async fn indicator(
     let cfg = load_indicator(config)?;
     if tare {
         tare_indicator(cfg).await?;
-        say!("tare command sent");
+        // Counted where the daemon looks, so that a resumed run starts a new session.
+        let output_dir = load_file(config)?.acquire.and_then(|a| a.output_dir);
+        let dir = cablecal_daemon::acquire::start::log_dir(output_dir.as_deref());
+        let n = cablecal_daemon::acquire::tare::record(&dir).map_err(|e| {
+            AcquireError::failed(format!("{}: cannot count the tare", dir.display()), e)
+        })?;
+        say!("tare command sent (tare {n} counted in {})", dir.display());
         return Ok(());
     }
     let mut out = std::io::stdout();

@@ -120,6 +120,10 @@ pub struct RunMsg {
     pub tool_mm: Option<[f64; 3]>,
     #[serde(default)]
     pub anchor_mm: Option<[f64; 3]>,
+    /// Tares of the indicator counted in the log directory when the run started (a resume
+    /// after another tare starts a new session); `None` in logs from before the count.
+    #[serde(default)]
+    pub tares: Option<u64>,
 }
 
 /// `/robot/egm`: one feedback message.

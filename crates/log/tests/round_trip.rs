@@ -37,6 +37,7 @@ fn run_msg() -> RunMsg {
         robot_toml: "[robot]\n".into(),
         tool_mm: Some([0.0, 0.0, 12.5]),
         anchor_mm: Some([600.0, -200.0, 0.0]),
+        tares: Some(1),
     }
 }
 

@@ -13,3 +13,4 @@ pub mod run;
 pub mod settings;
 pub mod start;
 pub mod streams;
+pub mod tare;

@@ -49,6 +49,8 @@ fn bad(e: impl std::fmt::Display) -> AcquireError {
 /// What the plan and session come from: a fresh plan or the log of an interrupted run.
 struct Planned {
     session: String,
+    /// Tares counted in the log directory now.
+    tares: u64,
     poses: Vec<Vec<f64>>,
     first_pose: usize,
     resumed_from: Option<String>,
@@ -184,8 +186,10 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
             plan::generate(&cfg.robot, &plan_table, acq.tool_mm, acq.anchor_mm, n).map_err(bad)?
         }
     };
+    let dir = parent_dir(&output_path(args, acq.output_dir.as_deref()));
     Ok(Planned {
         session: acq.session.clone().unwrap_or_else(session_id),
+        tares: super::tare::count(&dir),
         poses,
         first_pose: 0,
         resumed_from: None,
@@ -198,6 +202,11 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
     let bytes = std::fs::read(log).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
     let contents = read_log(&bytes, false).map_err(|e| bad(format!("{name}: {e}")))?;
     let run = contents.run.expect("read_log refuses logs without /run");
+    let tares = super::tare::count(&parent_dir(log));
+    let session = super::tare::session_after(&run.session, run.tares, tares);
+    if session != run.session {
+        tracing::warn!(old = %run.session, new = %session, "the indicator was tared since the log began: a new session");
+    }
     let first_pose = contents
         .points
         .iter()
@@ -205,21 +214,36 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
         .max()
         .unwrap_or(run.first_pose);
     Ok(Planned {
-        session: run.session,
+        session,
+        tares,
         poses: run.poses_deg,
         first_pose,
         resumed_from: Some(name),
     })
 }
 
+/// The directory a file is in (`.` for a bare name).
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// The directory logs go to by default (`[acquire] output_dir`, `$STATE_DIRECTORY` or
+/// `./recordings`): where `acquire indicator --tare` counts its tares.
+pub fn log_dir(output_dir: Option<&str>) -> PathBuf {
+    output_dir
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("STATE_DIRECTORY").map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("recordings"))
+}
+
 fn output_path(args: &RunArgs, dir: Option<&str>) -> PathBuf {
     if let Some(o) = &args.output {
         return o.clone();
     }
-    let dir = dir
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("STATE_DIRECTORY").map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("recordings"));
+    let dir = log_dir(dir);
     let stamp = compact_utc(hostclock::Stamp::now().wall_ns);
     dir.join(format!("acq-{stamp}Z.mcap"))
 }
@@ -467,7 +491,7 @@ fn metadata(
                 id: planned.session.clone(),
                 tool_mm: format!("{:?}", cfg.acq.tool_mm),
                 anchor_guess_mm: format!("{:?}", cfg.acq.anchor_mm),
-                tare_events: 0,
+                tare_events: planned.tares as u32,
             },
         ),
     ];
@@ -523,6 +547,7 @@ fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> 
         unit: cfg.indicator.unit.clone(),
         tool_mm: acq.tool_mm,
         anchor_mm: acq.anchor_mm,
+        tares: planned.tares,
     }
 }
 

@@ -39,6 +39,8 @@ pub struct RunSetup {
     /// Guesses of the cable attachment point and anchor (recorded for the calibration).
     pub tool_mm: [f64; 3],
     pub anchor_mm: [f64; 3],
+    /// Tares counted in the log directory at the start.
+    pub tares: u64,
 }
 
 /// The connected devices, with names for error messages.

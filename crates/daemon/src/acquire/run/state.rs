@@ -51,6 +51,7 @@ pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> R
         robot_toml: setup.robot_toml.clone(),
         tool_mm: Some(setup.tool_mm),
         anchor_mm: Some(setup.anchor_mm),
+        tares: Some(setup.tares),
     }
 }
 

@@ -1,0 +1,61 @@
+//! Tares (zeroing the indicator) as the daemon sees them. A tare changes the cable's zero,
+//! so points before and after it need separate offsets: they must not share a session.
+//! `acquire indicator --tare` counts each tare in a marker file in the log directory
+//! (`tares` there); a run records the count it started with, and `--resume` of a log
+//! whose count differs starts a new session.
+
+use std::path::{Path, PathBuf};
+
+/// The marker file of `dir`.
+pub fn marker(dir: &Path) -> PathBuf {
+    dir.join("tares")
+}
+
+/// Tares recorded in `dir` (0 without a marker; an unreadable one counts as none).
+pub fn count(dir: &Path) -> u64 {
+    std::fs::read_to_string(marker(dir))
+        .ok()
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or(0)
+}
+
+/// Counts one more tare in `dir` (written to a temporary file and renamed, so a crash
+/// leaves the old count or the new one); returns the new count.
+pub fn record(dir: &Path) -> std::io::Result<u64> {
+    std::fs::create_dir_all(dir)?;
+    let n = count(dir) + 1;
+    let tmp = dir.join(format!(".tares-{}", std::process::id()));
+    std::fs::write(&tmp, format!("{n}\n"))?;
+    std::fs::rename(&tmp, marker(dir))?;
+    Ok(n)
+}
+
+/// The session a resumed run continues in: the log's own if no tare happened since it
+/// started (`logged` is the count it recorded; `None` for logs from before the count),
+/// else a new one derived from it.
+pub fn session_after(session: &str, logged: Option<u64>, now: u64) -> String {
+    match logged {
+        Some(n) if n == now => session.to_string(),
+        None if now == 0 => session.to_string(),
+        _ => format!("{session}-tare{now}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tares_are_counted_and_a_resume_after_one_is_a_new_session() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(count(dir.path()), 0);
+        assert_eq!(session_after("s1", Some(0), count(dir.path())), "s1");
+        assert_eq!(record(dir.path()).unwrap(), 1);
+        assert_eq!(record(dir.path()).unwrap(), 2);
+        assert_eq!(count(dir.path()), 2);
+        assert_eq!(session_after("s1", Some(0), 2), "s1-tare2");
+        assert_eq!(session_after("s1", Some(2), 2), "s1");
+        assert_eq!(session_after("s1", None, 0), "s1");
+        assert_eq!(session_after("s1", None, 1), "s1-tare1");
+    }
+}
