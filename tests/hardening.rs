@@ -349,7 +349,13 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
     use cablecal_log::writer::LogWriter;
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole.mcap");
-    let out = acquire(&["--sim", "--points", "4", "--output", whole.to_str().unwrap()]);
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "4",
+        "--output",
+        whole.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let log = read_log(&std::fs::read(&whole).unwrap(), false).unwrap();
     let run = log.run.clone().unwrap();
@@ -388,4 +394,89 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
     assert_eq!(new_session, format!("{}-tare1", run.session));
     assert!(resumed.points.iter().all(|p| p.session == new_session));
     assert_eq!(resumed.points.len(), 2);
+}
+
+/// What the systemd unit runs after a crash: the same command line, which finds the
+/// unfinished log of its plan and continues it instead of starting over.
+#[test]
+fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
+    use cablecal_log::reader::read_log;
+    use cablecal_log::recorder::{FileHead, RecorderOptions};
+    use cablecal_log::records::Topic;
+    use cablecal_log::writer::LogWriter;
+    let dir = tempfile::tempdir().unwrap();
+    let quoted = format!("{:?}", dir.path().to_str().unwrap());
+    let cfg = sim_with(dir.path(), "acquire", "output_dir", &quoted);
+    let cfg = cfg.to_str().unwrap();
+    let whole = dir.path().join("whole.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--config",
+        cfg,
+        "--points",
+        "4",
+        "--output",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let log = read_log(&std::fs::read(&whole).unwrap(), false).unwrap();
+    // A crash after the first point: the run's .active file with one point.
+    let crashed = dir.path().join("crashed.mcap");
+    let opts = RecorderOptions {
+        compression: None,
+        flush_interval: Duration::from_millis(100),
+        split_bytes: None,
+        split_after: None,
+    };
+    let head = FileHead {
+        metadata: Vec::new(),
+        config_name: "sim.toml".into(),
+        config_toml: String::new(),
+    };
+    let mut w = LogWriter::start(&crashed, opts, head, log.run.as_ref().unwrap()).unwrap();
+    w.write(Topic::Point, 1, 1, &log.points[0]).unwrap();
+    w.finish().unwrap();
+    std::fs::rename(&crashed, dir.path().join("crashed.mcap.active")).unwrap();
+    let before: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    let out = acquire(&[
+        "--sim",
+        "--config",
+        cfg,
+        "--points",
+        "4",
+        "--resume-unfinished",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let new: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| !before.contains(p) && p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    assert_eq!(new.len(), 1, "{new:?}");
+    let resumed = read_log(&std::fs::read(&new[0]).unwrap(), false).unwrap();
+    let run = resumed.run.unwrap();
+    let from = run.resumed_from.clone();
+    assert!(
+        from.as_deref()
+            .is_some_and(|f| f.ends_with("crashed.mcap.active")),
+        "{from:?} {}",
+        stderr(&out)
+    );
+    assert_eq!(run.session, log.run.unwrap().session);
+    assert_eq!(resumed.points.len(), 3, "the three poses the crash left");
+    // Now the plan is done: the same command starts a new plan.
+    let out = acquire(&[
+        "--sim",
+        "--config",
+        cfg,
+        "--points",
+        "4",
+        "--resume-unfinished",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
 }

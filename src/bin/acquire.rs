@@ -62,6 +62,11 @@ struct Cli {
     /// the same session.
     #[arg(long, help_heading = "Run")]
     resume: Option<PathBuf>,
+    /// If the log directory holds a log of the same plan that is not done (a crash, a
+    /// stop, a failed start), resume the newest one instead of starting anew; what the
+    /// systemd unit runs, so that a restart continues the plan.
+    #[arg(long, help_heading = "Run", conflicts_with = "resume")]
+    resume_unfinished: bool,
     /// No progress bar on a terminal.
     #[arg(long, help_heading = "Run")]
     no_progress: bool,
@@ -184,6 +189,7 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         poses: cli.poses,
         output: cli.output,
         resume: cli.resume,
+        resume_unfinished: cli.resume_unfinished,
         progress: !cli.no_progress,
     };
     let summary = acquire(args, shutdown.wait()).await?;

@@ -36,6 +36,9 @@ pub struct RunArgs {
     pub poses: Option<PathBuf>,
     pub output: Option<PathBuf>,
     pub resume: Option<PathBuf>,
+    /// Resume the newest log of the same plan in the log directory if its plan is not done
+    /// (what the systemd unit does, so that a restart continues instead of starting over).
+    pub resume_unfinished: bool,
     pub progress: bool,
 }
 
@@ -187,6 +190,12 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
         }
     };
     let dir = parent_dir(&output_path(args, acq.output_dir.as_deref()));
+    if args.resume_unfinished
+        && let Some(log) = unfinished_log_of(&dir, &poses)
+    {
+        tracing::info!(log = %log.display(), "resuming the unfinished log of this plan");
+        return resumed_plan(&log);
+    }
     Ok(Planned {
         session: acq.session.clone().unwrap_or_else(session_id),
         tares: super::tare::count(&dir),
@@ -194,6 +203,42 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
         first_pose: 0,
         resumed_from: None,
     })
+}
+
+/// Whether two plans are the same poses (to far below any joint's resolution).
+fn same_plan(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(p, q)| p.len() == q.len() && p.iter().zip(q).all(|(x, y)| (x - y).abs() <= 1e-9))
+}
+
+/// The newest log in `dir` (finished or `.active`) whose plan is `poses`, if that plan is
+/// not done: the run a restart should continue.
+fn unfinished_log_of(dir: &Path, poses: &[Vec<f64>]) -> Option<PathBuf> {
+    let mut logs: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            let name = p.to_string_lossy();
+            name.ends_with(".mcap") || name.ends_with(".mcap.active")
+        })
+        .filter_map(|p| Some((std::fs::metadata(&p).ok()?.modified().ok()?, p)))
+        .collect();
+    logs.sort();
+    let newest = logs.into_iter().rev().find_map(|(_, p)| {
+        let contents = read_log(&std::fs::read(&p).ok()?, false).ok()?;
+        let run = contents.run?;
+        same_plan(&run.poses_deg, poses).then_some((p, run, contents.points))
+    })?;
+    let (path, run, points) = newest;
+    let next = points
+        .iter()
+        .map(|p| p.pose_index + 1)
+        .max()
+        .unwrap_or(run.first_pose);
+    (next < run.poses_deg.len()).then_some(path)
 }
 
 /// The plan and session of an interrupted run, continuing after its last stored point.
