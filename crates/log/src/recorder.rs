@@ -80,6 +80,14 @@ pub fn split_path(first: &Path, index: u32) -> PathBuf {
     first.with_file_name(format!("{stem}-{index:03}.mcap"))
 }
 
+/// Directory syncs done by this process (for tests: a sync cannot be seen otherwise).
+static DIR_SYNCS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Directory syncs done by this process so far.
+pub fn dir_syncs() -> u64 {
+    DIR_SYNCS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Syncs the directory holding `path`, so that a power cut cannot lose the file's creation
 /// or its rename.
 pub fn sync_parent(path: &Path) -> Result<(), RecordError> {
@@ -89,7 +97,9 @@ pub fn sync_parent(path: &Path) -> Result<(), RecordError> {
     };
     File::open(dir)
         .and_then(|d| d.sync_all())
-        .map_err(|e| err(dir, format!("cannot sync the directory: {e}")))
+        .map_err(|e| err(dir, format!("cannot sync the directory: {e}")))?;
+    DIR_SYNCS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    Ok(())
 }
 
 /// Files of an earlier run that a run writing `first` (and its splits) would collide with:
@@ -323,6 +333,18 @@ mod tests {
             config_name: "acquire.toml".into(),
             config_toml: String::new(),
         }
+    }
+
+    #[test]
+    fn the_directory_is_synced_after_the_log_is_created_and_after_it_is_renamed() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("synced.mcap");
+        let before = dir_syncs();
+        let mut rec = Recorder::create(&target, options(), &head()).unwrap();
+        assert!(dir_syncs() > before, "after the creation");
+        let created = dir_syncs();
+        rec.finish().unwrap();
+        assert!(dir_syncs() > created, "after the rename");
     }
 
     #[test]

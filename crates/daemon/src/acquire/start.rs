@@ -290,7 +290,14 @@ fn output_path(args: &RunArgs, dir: Option<&str>) -> PathBuf {
     }
     let dir = log_dir(dir);
     let stamp = compact_utc(hostclock::Stamp::now().wall_ns);
-    dir.join(format!("acq-{stamp}Z.mcap"))
+    // Two starts within a second (a quick restart) get distinct names.
+    (1..)
+        .map(|k| match k {
+            1 => dir.join(format!("acq-{stamp}Z.mcap")),
+            k => dir.join(format!("acq-{stamp}Z-{k}.mcap")),
+        })
+        .find(|p| cablecal_log::recorder::existing_logs(p).is_empty())
+        .expect("some name is free")
 }
 
 /// Logs are never overwritten: neither the output, nor any split of it, nor their

@@ -138,12 +138,12 @@ pub fn spawn_stepper(
         let mut refusals = 0u32;
         while let Some((pose, target)) = commands.recv().await {
             if refusals > 0 {
-                let wait = Duration::from_millis(500) * 2u32.pow(refusals.min(6));
+                let wait = refusal_wait(refusals);
                 tracing::warn!(
                     ?wait,
                     "RWS refused the credentials; waiting before the next login"
                 );
-                tokio::time::sleep(wait.min(Duration::from_secs(30))).await;
+                tokio::time::sleep(wait).await;
             }
             let refused_before = rws.counts().refused;
             let event = step(&mut rws, &mut known, pose, &target, move_timeout, &tx).await;
@@ -163,6 +163,15 @@ pub fn spawn_stepper(
             tracing::warn!(error = %e, "RWS logout failed");
         }
     })
+}
+
+/// How long to wait before the next login after `refusals` consecutive refused ones:
+/// doubling from one second, at most thirty.
+pub fn refusal_wait(refusals: u32) -> Duration {
+    if refusals == 0 {
+        return Duration::ZERO;
+    }
+    (Duration::from_millis(500) * 2u32.pow(refusals.min(6))).min(Duration::from_secs(30))
 }
 
 /// The controller's step counter did not read as a number.
@@ -265,5 +274,16 @@ async fn step_once(
                 at: Stamp::now(),
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn repeated_refusals_back_off_to_thirty_seconds() {
+        let waits: Vec<u64> = (0..8).map(|n| refusal_wait(n).as_millis() as u64).collect();
+        assert_eq!(waits, [0, 1000, 2000, 4000, 8000, 16000, 30000, 30000]);
     }
 }
