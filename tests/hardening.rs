@@ -480,3 +480,41 @@ fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
 }
+
+/// The daemon records the plan's pose groups (clusters of nearby wrist orientations) on
+/// every point, and `calibrate --split blocks` holds them out one by one.
+#[test]
+fn a_daemon_log_carries_the_plans_pose_groups_for_grouped_validation() {
+    use cablecal_log::reader::read_log;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("grouped.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "64",
+        "--output",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let log = read_log(&std::fs::read(&file).unwrap(), false).unwrap();
+    let run = log.run.unwrap();
+    assert_eq!(run.pose_groups.len(), 64);
+    let groups: std::collections::BTreeSet<usize> = run.pose_groups.iter().copied().collect();
+    assert_eq!(groups.len(), 8, "about the square root of the plan's size");
+    assert!(
+        log.points
+            .iter()
+            .all(|p| p.group == Some(run.pose_groups[p.pose_index]))
+    );
+    let out = calibrate(&[file.to_str().unwrap(), "--split", "blocks", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["split"]["folds"], 8);
+    assert!(
+        doc["results"][0]["pooled"]["after"]["rmse"]
+            .as_f64()
+            .unwrap()
+            < 0.05,
+        "{doc}"
+    );
+}

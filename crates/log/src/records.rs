@@ -124,6 +124,10 @@ pub struct RunMsg {
     /// after another tare starts a new session); `None` in logs from before the count.
     #[serde(default)]
     pub tares: Option<u64>,
+    /// The plan's pose group of each pose in `poses_deg` (clusters of nearby wrist
+    /// orientations): grouped validation holds out whole groups. Empty in older logs.
+    #[serde(default)]
+    pub pose_groups: Vec<usize>,
 }
 
 /// `/robot/egm`: one feedback message.
@@ -197,6 +201,9 @@ pub struct PointMsg {
     pub session: String,
     /// Windows measured at this pose before this one was good.
     pub attempt: u32,
+    /// The plan's pose group of this pose (see `RunMsg::pose_groups`); absent in older logs.
+    #[serde(default)]
+    pub group: Option<usize>,
     #[serde(flatten)]
     pub measured: Measured,
 }

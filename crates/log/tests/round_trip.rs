@@ -38,6 +38,7 @@ fn run_msg() -> RunMsg {
         tool_mm: Some([0.0, 0.0, 12.5]),
         anchor_mm: Some([600.0, -200.0, 0.0]),
         tares: Some(1),
+        pose_groups: vec![0],
     }
 }
 
@@ -94,6 +95,7 @@ fn point(index: usize) -> PointMsg {
         pose_index: index,
         session: "s1".into(),
         attempt: 1,
+        group: Some(index % 3),
         measured: Measured {
             joints_deg: vec![0.0, 10.0, -5.0, 0.0, 30.0, 0.0],
             joints_std_deg: vec![0.001; 6],

@@ -2,7 +2,6 @@
 //! identifiability, the identification methods and the run that compares them.
 
 pub mod anchor;
-pub mod cluster;
 pub mod fitting;
 pub mod identify;
 pub mod method;

@@ -2,7 +2,7 @@
 //! exact cable lengths from the true kinematics, anchor, tool and offsets, plus optional
 //! Gaussian noise on the lengths and on the recorded joint angles.
 
-use super::cluster::wrist_groups;
+use cablecal_model::cluster::wrist_groups;
 use cablecal_model::kinematics::flange_pose;
 use cablecal_model::kinematics::links_of;
 use cablecal_model::point::{Dataset, Point};

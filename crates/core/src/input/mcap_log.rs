@@ -7,6 +7,17 @@ use cablecal_log::reader::{read_log, rederive};
 
 /// The points of a log file as a dataset; notes (a cut-off file) and the log's guess of the
 /// cable attachment point are returned beside it.
+/// An identifier of a plan: a hash (FNV-1a) of its poses' bits.
+fn plan_id(poses: &[Vec<f64>]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for v in poses.iter().flatten() {
+        for b in v.to_bits().to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
 pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
     let bytes =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
@@ -24,26 +35,38 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
         .map(|r| r.session.clone())
         .unwrap_or_default();
     let tool = log.run.as_ref().and_then(|r| r.tool_mm);
-    let mut data = Dataset::default();
-    let measured: Vec<(String, Measured)> = if rederived {
+    let groups = log
+        .run
+        .as_ref()
+        .map(|r| r.pose_groups.clone())
+        .unwrap_or_default();
+    let plan = log.run.as_ref().map_or(0, |r| plan_id(&r.poses_deg));
+    let measured: Vec<(String, Option<usize>, Measured)> = if rederived {
         rederive(&log)
             .into_iter()
-            .map(|(_, m)| (session.clone(), m))
+            .map(|(pose, m)| (session.clone(), groups.get(pose).copied(), m))
             .collect()
     } else {
         log.points
             .into_iter()
-            .map(|p| (p.session, p.measured))
+            .map(|p| (p.session, p.group, p.measured))
             .collect()
     };
-    for (label, m) in measured {
+    let mut data = Dataset::default();
+    for (label, group, m) in measured {
         let session = data.session_index(&label);
+        // A plan's groups are the same wherever its points were recorded (a resumed run,
+        // a new session after a tare): labelled by the plan, not by the file.
+        let group = match group {
+            Some(g) => data.group_index(&format!("plan{plan:016x}:g{g}")),
+            None => data.group_index(&format!("{path}:all")),
+        };
         data.points.push(Point {
             q: m.joints_deg.iter().map(|v| v.to_radians()).collect(),
             length: m.length,
             session,
             xyz: None,
-            group: 0,
+            group,
         });
     }
     Ok(Loaded {

@@ -52,6 +52,8 @@ fn bad(e: impl std::fmt::Display) -> AcquireError {
 /// What the plan and session come from: a fresh plan or the log of an interrupted run.
 struct Planned {
     session: String,
+    /// The pose group of each pose.
+    groups: Vec<usize>,
     /// Tares counted in the log directory now.
     tares: u64,
     poses: Vec<Vec<f64>>,
@@ -199,6 +201,7 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
     Ok(Planned {
         session: acq.session.clone().unwrap_or_else(session_id),
         tares: super::tare::count(&dir),
+        groups: Vec::new(),
         poses,
         first_pose: 0,
         resumed_from: None,
@@ -261,6 +264,7 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
     Ok(Planned {
         session,
         tares,
+        groups: run.pose_groups,
         poses: run.poses_deg,
         first_pose,
         resumed_from: Some(name),
@@ -572,6 +576,7 @@ fn recorder_options(acq: &AcquireTable) -> RecorderOptions {
 
 /// Everything the run loop needs besides the devices.
 fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> RunSetup {
+    let groups = plan_groups(&cfg.robot, &planned);
     let head = FileHead {
         metadata: metadata(args, &cfg, &planned),
         config_name: Path::new(&cfg.origin)
@@ -600,7 +605,18 @@ fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> 
         tool_mm: acq.tool_mm,
         anchor_mm: acq.anchor_mm,
         tares: planned.tares,
+        groups,
     }
+}
+
+/// The plan's pose groups: those its log recorded, or clusters of nearby wrist orientations
+/// (`cablecal_model::cluster::wrist_groups` over the joint ranges).
+fn plan_groups(robot: &RobotFile, planned: &Planned) -> Vec<usize> {
+    if planned.groups.len() == planned.poses.len() {
+        return planned.groups.clone();
+    }
+    let spans: Vec<f64> = robot.joints.iter().map(|j| j.max_deg - j.min_deg).collect();
+    cablecal_model::cluster::wrist_groups(&planned.poses, &spans, 1)
 }
 
 /// Runs `acquire` with these arguments until the plan is done or `shutdown`.

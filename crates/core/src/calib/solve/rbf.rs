@@ -98,7 +98,7 @@ pub fn rbf(model: &CableModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
     let centres = if joints.is_empty() {
         Vec::new()
     } else {
-        crate::calib::cluster::kmeans(&joints, k, opts.seed)
+        cablecal_model::cluster::kmeans(&joints, k, opts.seed)
     };
     let width = width_of(&centres);
     let mut net = RbfNet {

@@ -41,6 +41,8 @@ pub struct RunSetup {
     pub anchor_mm: [f64; 3],
     /// Tares counted in the log directory at the start.
     pub tares: u64,
+    /// The pose group of each pose (see `RunMsg::pose_groups`).
+    pub groups: Vec<usize>,
 }
 
 /// The connected devices, with names for error messages.

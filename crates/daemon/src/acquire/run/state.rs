@@ -52,6 +52,7 @@ pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> R
         tool_mm: Some(setup.tool_mm),
         anchor_mm: Some(setup.anchor_mm),
         tares: Some(setup.tares),
+        pose_groups: setup.groups.clone(),
     }
 }
 
@@ -261,6 +262,7 @@ impl Run<'_> {
                     pose_index: self.pose,
                     session: self.setup.session.clone(),
                     attempt: self.attempt,
+                    group: self.setup.groups.get(self.pose).copied(),
                     measured,
                 };
                 self.log(Topic::Point, now, &msg)?;

@@ -1,7 +1,7 @@
 //! k-means clustering (k-means++ seeding, Lloyd iterations), shared by the RBF method's
 //! centres and the pose groups of a plan or of synthetic data.
 
-use cablecal_model::rng::Rng;
+use crate::rng::Rng;
 
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum()
