@@ -341,12 +341,35 @@ fn help_lists_the_possible_values_examples_and_exit_codes() {
     );
 }
 
+/// Writes a log of `run` holding only `points`: a run cut short.
+fn write_log(
+    path: &std::path::Path,
+    run: &cablecal_log::records::RunMsg,
+    points: &[cablecal_log::records::PointMsg],
+) {
+    use cablecal_log::recorder::{FileHead, RecorderOptions};
+    let opts = RecorderOptions {
+        compression: None,
+        flush_interval: Duration::from_millis(100),
+        split_bytes: None,
+        split_after: None,
+    };
+    let head = FileHead {
+        metadata: Vec::new(),
+        config_name: "sim.toml".into(),
+        config_toml: String::new(),
+    };
+    let mut w = cablecal_log::writer::LogWriter::start(path, opts, head, run).unwrap();
+    for p in points {
+        w.write(cablecal_log::records::Topic::Point, 1, 1, p)
+            .unwrap();
+    }
+    w.finish().unwrap();
+}
+
 #[test]
 fn a_resume_after_a_tare_continues_in_a_new_session() {
     use cablecal_log::reader::read_log;
-    use cablecal_log::recorder::{FileHead, RecorderOptions};
-    use cablecal_log::records::Topic;
-    use cablecal_log::writer::LogWriter;
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole.mcap");
     let out = acquire(&[
@@ -362,22 +385,7 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
     assert_eq!(run.tares, Some(0));
     // The same run cut after its second point.
     let partial = dir.path().join("partial.mcap");
-    let opts = RecorderOptions {
-        compression: None,
-        flush_interval: Duration::from_millis(100),
-        split_bytes: None,
-        split_after: None,
-    };
-    let head = FileHead {
-        metadata: Vec::new(),
-        config_name: "sim.toml".into(),
-        config_toml: String::new(),
-    };
-    let mut w = LogWriter::start(&partial, opts, head, &run).unwrap();
-    for p in &log.points[..2] {
-        w.write(Topic::Point, 1, 1, p).unwrap();
-    }
-    w.finish().unwrap();
+    write_log(&partial, &run, &log.points[..2]);
     // The indicator is tared between the runs.
     cablecal_daemon::acquire::tare::record(dir.path()).unwrap();
     let rest = dir.path().join("rest.mcap");
@@ -401,9 +409,6 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
 #[test]
 fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
     use cablecal_log::reader::read_log;
-    use cablecal_log::recorder::{FileHead, RecorderOptions};
-    use cablecal_log::records::Topic;
-    use cablecal_log::writer::LogWriter;
     let dir = tempfile::tempdir().unwrap();
     let quoted = format!("{:?}", dir.path().to_str().unwrap());
     let cfg = sim_with(dir.path(), "acquire", "output_dir", &quoted);
@@ -422,20 +427,7 @@ fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
     let log = read_log(&std::fs::read(&whole).unwrap(), false).unwrap();
     // A crash after the first point: the run's .active file with one point.
     let crashed = dir.path().join("crashed.mcap");
-    let opts = RecorderOptions {
-        compression: None,
-        flush_interval: Duration::from_millis(100),
-        split_bytes: None,
-        split_after: None,
-    };
-    let head = FileHead {
-        metadata: Vec::new(),
-        config_name: "sim.toml".into(),
-        config_toml: String::new(),
-    };
-    let mut w = LogWriter::start(&crashed, opts, head, log.run.as_ref().unwrap()).unwrap();
-    w.write(Topic::Point, 1, 1, &log.points[0]).unwrap();
-    w.finish().unwrap();
+    write_log(&crashed, log.run.as_ref().unwrap(), &log.points[..1]);
     std::fs::rename(&crashed, dir.path().join("crashed.mcap.active")).unwrap();
     let before: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()

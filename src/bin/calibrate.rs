@@ -10,7 +10,7 @@ use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_valida
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, synthesize, to_csv};
-use cablecal_core::input::{CsvFormat, Dataset, load_inputs_in};
+use cablecal_core::input::{CsvFormat, Dataset, Loaded, load_inputs_in};
 use cablecal_core::report;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use clap::Parser;
@@ -363,16 +363,7 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
         }
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
-    let loaded = load_inputs_in(
-        &args.inputs,
-        &limits_of(robot),
-        args.rederive,
-        csv_format(args),
-    )
-    .map_err(|e| bad(e.to_string()))?;
-    for n in loaded.notes {
-        note!("calibrate: warning: {n}");
-    }
+    let loaded = read_inputs(args, &args.inputs, robot)?;
     // A log carries the cell's guess of the cable attachment point; a robot file without
     // one takes it as the starting value.
     if let Some(tool) = loaded.tool_mm
@@ -383,22 +374,23 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
     Ok((loaded.data, args.inputs.clone()))
 }
 
+/// Reads `paths` as the flags say (CSV format, re-derivation), telling the notes (a cut-off
+/// log, repeated inputs) as warnings.
+fn read_inputs(args: &Args, paths: &[String], robot: &RobotFile) -> Result<Loaded> {
+    let mut loaded = load_inputs_in(paths, &limits_of(robot), args.rederive, csv_format(args))
+        .map_err(|e| bad(e.to_string()))?;
+    for n in std::mem::take(&mut loaded.notes) {
+        note!("calibrate: warning: {n}");
+    }
+    Ok(loaded)
+}
+
 /// The separate recording of `--validate`, if given.
 fn load_validation(args: &Args, robot: &RobotFile) -> Result<Option<Dataset>> {
     if args.validate.is_empty() {
         return Ok(None);
     }
-    let loaded = load_inputs_in(
-        &args.validate,
-        &limits_of(robot),
-        args.rederive,
-        csv_format(args),
-    )
-    .map_err(|e| bad(e.to_string()))?;
-    for n in loaded.notes {
-        note!("calibrate: warning: {n}");
-    }
-    Ok(Some(loaded.data))
+    Ok(Some(read_inputs(args, &args.validate, robot)?.data))
 }
 
 /// The terminal report: identifiability, selection, metrics, timings and parameters.

@@ -80,6 +80,14 @@ pub fn split_path(first: &Path, index: u32) -> PathBuf {
     first.with_file_name(format!("{stem}-{index:03}.mcap"))
 }
 
+/// The directory a file is in (`.` for a bare name).
+pub fn directory_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 /// Directory syncs done by this process (for tests: a sync cannot be seen otherwise).
 static DIR_SYNCS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
@@ -91,13 +99,10 @@ pub fn dir_syncs() -> u64 {
 /// Syncs the directory holding `path`, so that a power cut cannot lose the file's creation
 /// or its rename.
 pub fn sync_parent(path: &Path) -> Result<(), RecordError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    File::open(dir)
+    let dir = directory_of(path);
+    File::open(&dir)
         .and_then(|d| d.sync_all())
-        .map_err(|e| err(dir, format!("cannot sync the directory: {e}")))?;
+        .map_err(|e| err(&dir, format!("cannot sync the directory: {e}")))?;
     DIR_SYNCS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     Ok(())
 }
@@ -113,10 +118,7 @@ pub fn existing_logs(first: &Path) -> Vec<PathBuf> {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "acq".into());
-    let dir = match first.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = directory_of(first);
     let Ok(entries) = std::fs::read_dir(&dir) else {
         return out;
     };

@@ -16,8 +16,10 @@ pub const CONFIRM_JUMP: u32 = 50;
 /// What to do with one datagram.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Admit<T> {
-    /// Pass these on, in order (a held datagram, once confirmed, comes first).
-    Pass(Vec<T>),
+    /// Pass this on.
+    Pass(T),
+    /// Pass the held datagram, now confirmed, and then this one.
+    Confirmed(T, T),
     /// From another port than the pinned one while it is live: refused.
     WrongPort,
     /// Held until the next datagram says whether it belongs to the stream.
@@ -74,7 +76,7 @@ impl<T> Gate<T> {
         if let Some((held_seq, held)) = self.held.take() {
             if ahead(held_seq, seq).is_some_and(|d| d <= CONFIRM_JUMP) {
                 self.last_seq = Some(seq);
-                return Admit::Pass(vec![held, item]);
+                return Admit::Confirmed(held, item);
             }
             self.unconfirmed += 1;
         }
@@ -86,7 +88,7 @@ impl<T> Gate<T> {
         if jump.is_some() || self.last_seq.is_none() {
             self.last_seq = Some(seq);
         }
-        Admit::Pass(vec![item])
+        Admit::Pass(item)
     }
 }
 
@@ -106,14 +108,14 @@ mod tests {
         for s in 1..=10u32 {
             assert_eq!(
                 g.admit(addr(6511), s, u64::from(s) * 4 * MS, s),
-                Admit::Pass(vec![s])
+                Admit::Pass(s)
             );
         }
         // A forged datagram 900 ahead, from the controller's address and port.
         assert_eq!(g.admit(addr(6511), 910, 41 * MS, 910), Admit::Held);
         // The real stream continues: the forgery is dropped, the stream passes.
-        assert_eq!(g.admit(addr(6511), 11, 44 * MS, 11), Admit::Pass(vec![11]));
-        assert_eq!(g.admit(addr(6511), 12, 48 * MS, 12), Admit::Pass(vec![12]));
+        assert_eq!(g.admit(addr(6511), 11, 44 * MS, 11), Admit::Pass(11));
+        assert_eq!(g.admit(addr(6511), 12, 48 * MS, 12), Admit::Pass(12));
         assert_eq!(g.unconfirmed, 1);
     }
 
@@ -124,12 +126,9 @@ mod tests {
         assert_eq!(g.admit(addr(6511), 500, 4 * MS, 500), Admit::Held);
         assert_eq!(
             g.admit(addr(6511), 501, 8 * MS, 501),
-            Admit::Pass(vec![500, 501])
+            Admit::Confirmed(500, 501)
         );
-        assert_eq!(
-            g.admit(addr(6511), 502, 12 * MS, 502),
-            Admit::Pass(vec![502])
-        );
+        assert_eq!(g.admit(addr(6511), 502, 12 * MS, 502), Admit::Pass(502));
         assert_eq!(g.unconfirmed, 0);
     }
 
@@ -138,22 +137,19 @@ mod tests {
         let mut g = Gate::default();
         g.admit(addr(6511), 1, 0, 1);
         assert_eq!(g.admit(addr(40000), 2, 4 * MS, 2), Admit::WrongPort);
-        assert_eq!(g.admit(addr(6511), 2, 8 * MS, 2), Admit::Pass(vec![2]));
+        assert_eq!(g.admit(addr(6511), 2, 8 * MS, 2), Admit::Pass(2));
         // The controller restarts and streams from a new port, from sequence 0.
         let later = 8 * MS + REPIN_AFTER_NS + MS;
-        assert_eq!(g.admit(addr(40001), 0, later, 0), Admit::Pass(vec![0]));
-        assert_eq!(
-            g.admit(addr(40001), 1, later + 4 * MS, 1),
-            Admit::Pass(vec![1])
-        );
+        assert_eq!(g.admit(addr(40001), 0, later, 0), Admit::Pass(0));
+        assert_eq!(g.admit(addr(40001), 1, later + 4 * MS, 1), Admit::Pass(1));
     }
 
     #[test]
     fn small_gaps_and_repeats_pass_to_the_sequence_tracker() {
         let mut g = Gate::default();
         g.admit(addr(6511), 1, 0, 1);
-        assert_eq!(g.admit(addr(6511), 5, MS, 5), Admit::Pass(vec![5]));
-        assert_eq!(g.admit(addr(6511), 5, 2 * MS, 5), Admit::Pass(vec![5]));
-        assert_eq!(g.admit(addr(6511), 3, 3 * MS, 3), Admit::Pass(vec![3]));
+        assert_eq!(g.admit(addr(6511), 5, MS, 5), Admit::Pass(5));
+        assert_eq!(g.admit(addr(6511), 5, 2 * MS, 5), Admit::Pass(5));
+        assert_eq!(g.admit(addr(6511), 3, 3 * MS, 3), Admit::Pass(3));
     }
 }

@@ -126,7 +126,8 @@ impl EgmReceiver {
                         from,
                     };
                     match self.gate.admit(from, seq, received.mono_ns, r) {
-                        Admit::Pass(items) => self.ready.extend(items),
+                        Admit::Pass(r) => self.ready.push_back(r),
+                        Admit::Confirmed(held, r) => self.ready.extend([held, r]),
                         Admit::WrongPort => self.stats.wrong_source += 1,
                         Admit::Held => {}
                     }

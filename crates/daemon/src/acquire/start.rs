@@ -10,7 +10,7 @@ use super::config::{AcquireFile, DEFAULT_PATH, RobotConfig, SIM};
 use super::observe::Console;
 use super::plan;
 use super::run::{Devices, RunError, RunSetup, RunSummary, run};
-use super::settings::AcquireTable;
+use super::settings::{AcquireTable, PlanTable};
 use crate::error::AcquireError;
 use crate::sim::cell::SimCell;
 use crate::sim::options::SimTable;
@@ -18,7 +18,7 @@ use abb_egm::EgmReceiver;
 use abb_rws::client::{RwsClient, RwsOptions};
 use cablecal_log::measure::WindowOptions;
 use cablecal_log::reader::read_log;
-use cablecal_log::recorder::{FileHead, RecorderOptions};
+use cablecal_log::recorder::{FileHead, RecorderOptions, directory_of};
 use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 use drawstring::{Indicator, IndicatorConfig};
 use serde::Serialize;
@@ -80,12 +80,12 @@ fn session_id() -> String {
 
 /// The configuration, read and validated once.
 struct Loaded {
-    file: AcquireFile,
     origin: String,
     text: String,
     indicator: IndicatorConfig,
     robot_cfg: RobotConfig,
     acq: AcquireTable,
+    plan: PlanTable,
     sim: SimTable,
     robot: RobotFile,
     robot_toml: String,
@@ -111,15 +111,15 @@ fn load_configuration(args: &RunArgs) -> Result<Loaded, AcquireError> {
     };
     let indicator = file.indicator(&origin).map_err(bad)?;
     let robot_cfg = file.robot(&origin).map_err(bad)?;
-    let (acq, _, sim) = file.run_tables(&origin).map_err(bad)?;
+    let (acq, plan, sim) = file.run_tables(&origin).map_err(bad)?;
     let (robot, robot_toml) = load_robot_file(&acq, &origin)?;
     Ok(Loaded {
-        file,
         origin,
         text,
         indicator,
         robot_cfg,
         acq,
+        plan,
         sim,
         robot,
         robot_toml,
@@ -142,7 +142,7 @@ fn load_robot_file(acq: &AcquireTable, origin: &str) -> Result<(RobotFile, Strin
 }
 
 fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
-    let (acq, plan_table, _) = cfg.file.run_tables(&cfg.origin).map_err(bad)?;
+    let (acq, plan_table) = (&cfg.acq, &cfg.plan);
     if let Some(log) = &args.resume {
         let planned = resumed_plan(log)?;
         let name = log.display().to_string();
@@ -150,7 +150,7 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
         plan::check_all(
             &cfg.robot,
             rest,
-            &plan_table,
+            plan_table,
             acq.tool_mm,
             acq.anchor_mm,
             &name,
@@ -176,7 +176,7 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
             plan::check_all(
                 &cfg.robot,
                 &poses,
-                &plan_table,
+                plan_table,
                 acq.tool_mm,
                 acq.anchor_mm,
                 &name,
@@ -188,10 +188,10 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
             if n == 0 {
                 return Err(bad("--points must be at least 1"));
             }
-            plan::generate(&cfg.robot, &plan_table, acq.tool_mm, acq.anchor_mm, n).map_err(bad)?
+            plan::generate(&cfg.robot, plan_table, acq.tool_mm, acq.anchor_mm, n).map_err(bad)?
         }
     };
-    let dir = parent_dir(&output_path(args, acq.output_dir.as_deref()));
+    let dir = directory_of(&output_path(args, acq.output_dir.as_deref()));
     if args.resume_unfinished
         && let Some(log) = unfinished_log_of(&dir, &poses)
     {
@@ -250,7 +250,7 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
     let bytes = std::fs::read(log).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
     let contents = read_log(&bytes, false).map_err(|e| bad(format!("{name}: {e}")))?;
     let run = contents.run.expect("read_log refuses logs without /run");
-    let tares = super::tare::count(&parent_dir(log));
+    let tares = super::tare::count(&directory_of(log));
     let session = super::tare::session_after(&run.session, run.tares, tares);
     if session != run.session {
         tracing::warn!(old = %run.session, new = %session, "the indicator was tared since the log began: a new session");
@@ -269,14 +269,6 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
         first_pose,
         resumed_from: Some(name),
     })
-}
-
-/// The directory a file is in (`.` for a bare name).
-fn parent_dir(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
 }
 
 /// The directory logs go to by default (`[acquire] output_dir`, `$STATE_DIRECTORY` or
@@ -319,10 +311,7 @@ fn refuse_existing_output(output: &Path) -> Result<(), AcquireError> {
 /// The output's directory exists (or is made) and takes a new file: found out before the
 /// devices are opened, as bad input (exit 2), not after as a failure worth a restart.
 fn check_writable(output: &Path) -> Result<(), AcquireError> {
-    let dir = match output.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = directory_of(output);
     let refuse = |what: &str, e: std::io::Error| {
         bad(format!(
             "{}: {what}: {e} (the log's directory)",
