@@ -1,6 +1,7 @@
 //! One integration-test binary (fewer link steps on a small CI machine).
 
 mod common;
+mod coverage;
 
 mod acquire_cli;
 mod acquire_run;

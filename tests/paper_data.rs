@@ -61,3 +61,40 @@ fn d1_every_method_beats_before_and_meets_the_targets() {
         ]
     );
 }
+
+/// Splits of `doc`'s first result on which the method's test RMSE is below the nominal
+/// robot's, and the number of splits.
+fn splits_better_than_before(doc: &Value) -> (usize, usize) {
+    let repeats = doc["results"][0]["repeats"].as_array().unwrap();
+    let rmse = |r: &Value, which: &str| r[which]["test"]["rmse"].as_f64().unwrap();
+    let better = repeats
+        .iter()
+        .filter(|r| rmse(r, "after") < rmse(r, "before"))
+        .count();
+    (better, repeats.len())
+}
+
+#[test]
+fn d1_the_ekf_starts_where_the_others_start_and_beats_before_on_the_splits() {
+    let path = d1();
+    for seed in ["42", "1000"] {
+        let out = calibrate(&[
+            path.to_str().unwrap(),
+            "--method",
+            "ekf",
+            "--repeats",
+            "20",
+            "--seed",
+            seed,
+            "--json",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let (better, splits) = splits_better_than_before(&doc);
+        assert_eq!(splits, 20);
+        assert!(
+            better >= 19,
+            "seeds from {seed}: EKF better than before on {better} of 20 splits"
+        );
+    }
+}

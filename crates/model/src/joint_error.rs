@@ -14,16 +14,22 @@
 //! Everything here is pure; the regressors depend on the nominal model and the recorded
 //! angles only, so a model precomputes them once per point.
 
+use super::kinematics::links_of;
 use super::kinematics::{Link, joint_frames};
 use super::rng::Rng;
+use super::robot::RobotFile;
 use nalgebra::Vector3;
 
 /// Number of random poses that decide whether a joint's axis stays horizontal.
 const AXIS_PROBES: usize = 64;
+/// How far from horizontal a joint's axis may tilt and still count as horizontal: a real
+/// (calibrated, simulated) arm's twists are a fraction of a degree off the nominal right
+/// angles, and its shoulder still carries the arm's weight.
+const AXIS_TILT_LIMIT_DEG: f64 = 2.0;
 
 /// Joints (0-based) whose axis is horizontal (perpendicular to the base z axis, along
-/// which gravity acts) in every pose of the joint ranges: those that carry a gravity torque
-/// whatever the arm does. For a vertical 6R arm like the IRB 120 these are joints 2 and 3;
+/// which gravity acts, within [`AXIS_TILT_LIMIT_DEG`]) in every pose of the joint ranges:
+/// those that carry a gravity torque whatever the arm does. For a vertical 6R arm like the IRB 120 these are joints 2 and 3;
 /// for a UR arm 2, 3 and 4.
 pub fn compliant_joints(nominal: &[Link]) -> Vec<usize> {
     let mut rng = Rng::new(0x6a);
@@ -35,11 +41,12 @@ pub fn compliant_joints(nominal: &[Link]) -> Vec<usize> {
                 .collect()
         })
         .collect();
+    let limit = AXIS_TILT_LIMIT_DEG.to_radians().sin();
     (0..nominal.len())
         .filter(|&j| {
             probes.iter().all(|q| {
                 let (axis, _, _) = joint_frames(nominal, q)[j];
-                axis.z.abs() < 1e-9
+                axis.z.abs() < limit
             })
         })
         .collect()
@@ -68,6 +75,33 @@ pub struct JointErrors {
 }
 
 impl JointErrors {
+    /// The joint errors a robot file describes (its joints' `compliance_mdeg_per_m`,
+    /// `harmonic_sin_deg` and `harmonic_cos_deg`): a simulated arm's truth.
+    pub fn of_robot(robot: &RobotFile) -> JointErrors {
+        let links = links_of(robot);
+        JointErrors {
+            compliance: compliant_joints(&links)
+                .into_iter()
+                .map(|j| {
+                    (
+                        j,
+                        (robot.joints[j].compliance_mdeg_per_m * 1e-3).to_radians(),
+                    )
+                })
+                .collect(),
+            harmonic: robot
+                .joints
+                .iter()
+                .map(|j| {
+                    [
+                        j.harmonic_sin_deg.to_radians(),
+                        j.harmonic_cos_deg.to_radians(),
+                    ]
+                })
+                .collect(),
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.compliance.iter().all(|c| c.1 == 0.0)
             && self.harmonic.iter().all(|h| h[0] == 0.0 && h[1] == 0.0)
@@ -102,6 +136,18 @@ mod tests {
     #[test]
     fn irb120_bends_at_shoulder_and_elbow() {
         assert_eq!(compliant_joints(&irb120()), vec![1, 2]);
+    }
+
+    #[test]
+    fn a_real_arm_with_twists_off_by_a_fraction_of_a_degree_bends_there_too() {
+        let table4 = RobotFile::parse(crate::robot::IRB120_TABLE4, "table4").unwrap();
+        assert_eq!(compliant_joints(&links_of(&table4)), vec![1, 2]);
+        let mut bending = table4.clone();
+        bending.joints[1].compliance_mdeg_per_m = 50.0;
+        let errors = JointErrors::of_robot(&bending);
+        assert_eq!(errors.compliance.len(), 2);
+        assert!((errors.compliance[0].1 - 50e-3f64.to_radians()).abs() < 1e-15);
+        assert!(!errors.is_empty());
     }
 
     #[test]

@@ -107,6 +107,11 @@ impl Method {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MethodSettings {
     pub lm: LmOptions,
+    /// The EKF's settings: the paper's P0 of 1 mm / 1 mrad where no prior is given, a
+    /// static state (Q = 0: the robot does not change between two points; the paper's
+    /// process noise let the covariance of poorly excited directions grow until the last
+    /// cluster of points pulled the estimate off, worse than the start on some D1
+    /// splits) and the start's residual level as the measurement noise.
     pub ekf: EkfOptions,
     /// The UKF's filter settings. Its parameters are truly static (Q = 0) with a 1 mm
     /// measurement sigma: with the EKF's Q, the covariance grows along poorly excited
@@ -130,7 +135,11 @@ impl Default for MethodSettings {
     fn default() -> Self {
         MethodSettings {
             lm: LmOptions::default(),
-            ekf: EkfOptions::default(),
+            ekf: EkfOptions {
+                q: 0.0,
+                r_from_start: true,
+                ..EkfOptions::default()
+            },
             ukf: EkfOptions {
                 q: 0.0,
                 r: 1e-6,

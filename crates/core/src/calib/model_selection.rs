@@ -16,8 +16,9 @@ use super::plausible::implausible;
 use super::prior::PriorSettings;
 use super::selection::data_identifiable;
 use super::solve::lm::LmOptions;
-use super::split::{Split, folds};
+use super::split::{Fold, Split, folds};
 use cablecal_model::point::Dataset;
+use rayon::prelude::*;
 
 /// The optional model parts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -152,8 +153,8 @@ pub struct Context<'a> {
     pub x_nom: &'a [f64],
     /// The anchor and offset parameters the "before" fit may move.
     pub setup: &'a [usize],
-    /// The structurally free parameters of each term set.
-    pub free_of: &'a dyn Fn(Terms) -> Vec<usize>,
+    /// The structurally free parameters of each term set of the candidates.
+    pub free_of: &'a [(Terms, Vec<usize>)],
     pub pinned: &'a [PinnedParameter],
     pub lm: LmOptions,
     pub seed: u64,
@@ -181,51 +182,69 @@ fn inner_split(train: &Dataset) -> (Split, String) {
     }
 }
 
+/// One candidate on one inner fold: the held-out (sum of squares, count) and the number
+/// of implausible DH values of the fit.
+type FoldScore = ((f64, usize), usize);
+
+/// Scores every candidate on one inner fold of `train`, each term set's fits warm-started
+/// from its previous (stronger-prior) fit. `None` when the fold's points are too few.
+fn score_fold(
+    ctx: &Context<'_>,
+    train: &Dataset,
+    fold: &Fold,
+    candidates: &[Candidate],
+) -> Option<Vec<FoldScore>> {
+    let fit_set = train.subset(&fold.train);
+    let held = train.subset(&fold.test);
+    let fit_model = ctx.spec.build(&fit_set.points);
+    let held_model = ctx.spec.build(&held.points);
+    let seen = sessions_seen(&fit_set.points, train.sessions.len());
+    let before = before_fit(&fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
+    // Per term set: the columns these points identify (they do not depend on the prior)
+    // and the last fit, the warm start of the next (weaker) prior.
+    let mut by_terms: Vec<(Terms, Vec<usize>, Vec<f64>)> = Vec::new();
+    let mut out = Vec::with_capacity(candidates.len());
+    for cand in candidates {
+        let k = match by_terms.iter().position(|w| w.0 == cand.terms) {
+            Some(k) => k,
+            None => {
+                let free = ctx.free_of.iter().find(|f| f.0 == cand.terms)?;
+                let cols = data_identifiable(&fit_model, &before, &free.1);
+                by_terms.push((cand.terms, cols, before.clone()));
+                by_terms.len() - 1
+            }
+        };
+        let (_, cols, start) = &by_terms[k];
+        if fit_set.points.len() <= cols.len() {
+            return None;
+        }
+        let x = lm_fit(&fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
+        let r = held_out_residuals(&held_model, &x, &seen);
+        let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
+        out.push(((r.iter().map(|v| v * v).sum::<f64>(), r.len()), bad));
+        by_terms[k].2 = x;
+    }
+    Some(out)
+}
+
 /// Scores every candidate on `train` and chooses one. `None` when the training points are
-/// too few to cross-validate.
+/// too few to cross-validate. The inner folds run in parallel; their scores are combined
+/// in fold order, so the choice does not depend on the number of threads.
 pub fn select(ctx: &Context<'_>, train: &Dataset, candidates: &[Candidate]) -> Option<Selection> {
     let (split, criterion) = inner_split(train);
     let groups: Vec<usize> = train.points.iter().map(|p| p.group).collect();
     let inner = folds(split, &groups, 0.8, ctx.seed, 1).ok()?;
-    let mut sq = vec![Vec::with_capacity(inner.len()); candidates.len()];
-    let mut implausible_max = vec![0usize; candidates.len()];
-    for fold in &inner {
-        let fit_set = train.subset(&fold.train);
-        let held = train.subset(&fold.test);
-        let fit_model = ctx.spec.build(&fit_set.points);
-        let held_model = ctx.spec.build(&held.points);
-        let seen = sessions_seen(&fit_set.points, train.sessions.len());
-        let before = before_fit(&fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
-        // Per term set: the columns these points identify (they do not depend on the prior)
-        // and the last fit, the warm start of the next (weaker) prior.
-        let mut by_terms: Vec<(Terms, Vec<usize>, Vec<f64>)> = Vec::new();
-        for (c, cand) in candidates.iter().enumerate() {
-            let k = match by_terms.iter().position(|w| w.0 == cand.terms) {
-                Some(k) => k,
-                None => {
-                    let cols = data_identifiable(&fit_model, &before, &(ctx.free_of)(cand.terms));
-                    by_terms.push((cand.terms, cols, before.clone()));
-                    by_terms.len() - 1
-                }
-            };
-            let (_, cols, start) = &by_terms[k];
-            if fit_set.points.len() <= cols.len() {
-                return None;
-            }
-            let x = lm_fit(&fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
-            let r = held_out_residuals(&held_model, &x, &seen);
-            sq[c].push((r.iter().map(|v| v * v).sum::<f64>(), r.len()));
-            let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
-            implausible_max[c] = implausible_max[c].max(bad);
-            by_terms[k].2 = x;
-        }
-    }
+    let per_fold: Vec<Vec<FoldScore>> = inner
+        .par_iter()
+        .map(|fold| score_fold(ctx, train, fold, candidates))
+        .collect::<Option<_>>()?;
     let scored: Vec<Scored> = candidates
         .iter()
-        .zip(&sq)
-        .zip(&implausible_max)
-        .map(|((&candidate, folds), &implausible)| {
-            let (rmse, standard_error) = pooled_score(folds);
+        .enumerate()
+        .map(|(c, &candidate)| {
+            let folds: Vec<(f64, usize)> = per_fold.iter().map(|f| f[c].0).collect();
+            let implausible = per_fold.iter().map(|f| f[c].1).max().unwrap_or(0);
+            let (rmse, standard_error) = pooled_score(&folds);
             Scored {
                 candidate,
                 rmse,

@@ -25,6 +25,8 @@ use cablecal_model::kinematics::links_of;
 use cablecal_model::point::{Dataset, Point};
 use cablecal_model::robot::RobotFile;
 use nalgebra::Vector3;
+use rayon::prelude::*;
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// How LM's prior toward the nominal robot is set.
@@ -197,7 +199,7 @@ struct Setup<'a> {
     /// The groups held whatever the terms.
     fixed: Vec<Group>,
     /// Structural analysis and free set of each term set, computed on first use.
-    structural: std::cell::RefCell<Vec<(Terms, Analysis, Vec<usize>)>>,
+    structural: Mutex<Vec<(Terms, Analysis, Vec<usize>)>>,
 }
 
 impl Setup<'_> {
@@ -216,8 +218,14 @@ impl Setup<'_> {
     }
 
     fn structural(&self, terms: Terms) -> (Analysis, Vec<usize>) {
-        if let Some((_, a, f)) = self.structural.borrow().iter().find(|s| s.0 == terms) {
-            return (a.clone(), f.clone());
+        let cached = |s: &Mutex<Vec<(Terms, Analysis, Vec<usize>)>>| {
+            let list = s.lock().unwrap_or_else(|e| e.into_inner());
+            list.iter()
+                .find(|s| s.0 == terms)
+                .map(|(_, a, f)| (a.clone(), f.clone()))
+        };
+        if let Some(found) = cached(&self.structural) {
+            return found;
         }
         let (a, f) = identify::structural(
             self.layout,
@@ -228,7 +236,8 @@ impl Setup<'_> {
             self.settings.seed,
         );
         self.structural
-            .borrow_mut()
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
             .push((terms, a.clone(), f.clone()));
         (a, f)
     }
@@ -352,7 +361,7 @@ pub fn calibrate_and_validate(
             settings.anchor_xyz,
         )?,
         fixed,
-        structural: std::cell::RefCell::new(Vec::new()),
+        structural: Mutex::new(Vec::new()),
     };
     let groups: Vec<usize> = train_all.points.iter().map(|p| p.group).collect();
     let fold_list = folds(
@@ -362,10 +371,13 @@ pub fn calibrate_and_validate(
         settings.seed,
         settings.repeats,
     )?;
-    let mut results = Vec::with_capacity(fold_list.len());
-    for (r, fold) in fold_list.iter().enumerate() {
-        results.push(run_fold(&setup, &train_all, fold, r)?);
-    }
+    // Folds are independent (each with its own seeds): they run in parallel and are
+    // collected in order, so the result does not depend on the number of threads.
+    let mut results = fold_list
+        .par_iter()
+        .enumerate()
+        .map(|(r, fold)| run_fold(&setup, &train_all, fold, r))
+        .collect::<Result<Vec<_>, _>>()?;
     if validation.is_some() {
         let held = all.subset(&(data.points.len()..all.points.len()).collect::<Vec<_>>());
         validate_runs(&setup, &train_all, &held, &mut results[0]);
@@ -415,7 +427,13 @@ fn choose_model(
     if cands.len() == 1 {
         return (cands[0], None);
     }
-    let free_of = |t: Terms| setup.structural(t).1;
+    // The structural free set of every term set, looked up by the parallel inner folds.
+    let mut free_of: Vec<(Terms, Vec<usize>)> = Vec::new();
+    for c in &cands {
+        if !free_of.iter().any(|f| f.0 == c.terms) {
+            free_of.push((c.terms, setup.structural(c.terms).1));
+        }
+    }
     let (base, _) = setup.structural(Terms::default());
     let ctx = Context {
         spec: setup.spec(),

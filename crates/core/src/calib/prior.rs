@@ -50,6 +50,30 @@ impl PriorSettings {
     }
 }
 
+/// The filters' initial variances over `cols`, in the SI units of their state (metres,
+/// radians): the DH and tool parameters get the prior's own spread, so the EKF starts
+/// from the same belief about the nominal robot that LM's prior expresses; everything
+/// the prior leaves free (anchor, offsets, gain, joint-error terms) gets `free`.
+pub fn initial_variances(
+    prior: Option<&PriorSettings>,
+    layout: &Layout,
+    cols: &[usize],
+    free: f64,
+) -> Vec<f64> {
+    cols.iter()
+        .map(|&c| {
+            let info = &layout.params[c];
+            match (prior, info.group) {
+                (Some(p), Group::Dh | Group::Tool) if info.is_angle => {
+                    p.sigma_deg.to_radians().powi(2)
+                }
+                (Some(p), Group::Dh | Group::Tool) => (p.sigma_mm * 1e-3).powi(2),
+                _ => free,
+            }
+        })
+        .collect()
+}
+
 /// LM with the prior, weighed against the fit's own residual level: the prior's noise
 /// figure starts at the configured value and is replaced by the training RMSE until the
 /// two agree within 10%, so exact data are fitted exactly and noisy data keep the prior.

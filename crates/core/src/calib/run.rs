@@ -3,7 +3,11 @@
 
 use super::method::{Method, MethodSettings};
 use super::params::{Group, Layout};
-use super::prior::lm_with_prior;
+use super::prior::{initial_variances, lm_with_prior};
+
+/// Smallest measurement variance of the EKF, m² (1 µm): exact data would otherwise give a
+/// filter that trusts every point infinitely.
+const MIN_R: f64 = 1e-12;
 use super::residual::CableModel;
 use super::solve::anneal::anneal;
 use super::solve::bas::beetle_search;
@@ -93,12 +97,25 @@ impl Context<'_> {
         }
     }
 
+    /// The EKF from `x0`, starting from the belief the prior expresses (the same free set
+    /// and centre LM uses) with the start's residual level as the measurement noise.
     fn ekf(&self, x0: &[f64]) -> Fit {
         let opts = EkfOptions {
             seed: self.seed,
             ..self.settings.ekf
         };
-        ekf(self.model, x0, self.cols, &opts)
+        let mut opts = opts;
+        if opts.r_from_start {
+            // The measurement variance is what the start leaves unexplained, in m².
+            opts.r = (self.model.cost(x0).sqrt() * 1e-3).powi(2).max(MIN_R);
+        }
+        let p0 = initial_variances(
+            self.settings.prior.as_ref(),
+            self.model.layout,
+            self.cols,
+            opts.p0,
+        );
+        ekf(self.model, x0, self.cols, &opts, &p0)
     }
 
     /// A population or trajectory search over the space around `x0`; `search` gives its

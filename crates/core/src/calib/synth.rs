@@ -1,8 +1,10 @@
 //! Synthetic measurements from a "true" robot: wide random poses within the joint limits,
-//! exact cable lengths from the true kinematics, anchor, tool and offsets, plus optional
+//! exact cable lengths from the true kinematics (with the joint errors its robot file
+//! describes: gravity compliance, harmonics), anchor, tool and offsets, plus optional
 //! Gaussian noise on the lengths and on the recorded joint angles.
 
 use cablecal_model::cluster::wrist_groups;
+use cablecal_model::joint_error::JointErrors;
 use cablecal_model::kinematics::flange_pose;
 use cablecal_model::kinematics::links_of;
 use cablecal_model::point::{Dataset, Point};
@@ -47,6 +49,7 @@ impl Default for SynthSpec {
 pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -> Dataset {
     let links = links_of(truth);
     let believed = links_of(controller);
+    let errors = JointErrors::of_robot(truth);
     let mut rng = Rng::new(spec.seed);
     let anchor = Vector3::from(spec.anchor);
     let tool = Vector3::from(spec.tool);
@@ -71,7 +74,8 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
             .collect();
         let session = i * sessions / spec.points.max(1);
         let offset = spec.offsets.get(session).copied().unwrap_or(0.0);
-        let length = (flange_pose(&links, &q).transform(&tool) - anchor).norm()
+        let moved = errors.apply(&believed, &q);
+        let length = (flange_pose(&links, &moved).transform(&tool) - anchor).norm()
             + offset
             + spec.length_noise_mm * rng.normal();
         let xyz = flange_pose(&believed, &q).origin;

@@ -3,7 +3,7 @@
 //! anchor and attachment point, and so the true cable length at any joint angles.
 
 use crate::error::KeyError;
-use cablecal_model::joint_error::{JointErrors, compliant_joints};
+use cablecal_model::joint_error::JointErrors;
 use cablecal_model::kinematics::links_of;
 use cablecal_model::kinematics::{Link, flange_pose};
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
@@ -18,32 +18,6 @@ pub struct TrueRobot {
     errors: JointErrors,
     pub anchor: Vector3<f64>,
     pub tool: Vector3<f64>,
-}
-
-/// The joint errors a robot file describes.
-pub fn joint_errors_of(robot: &RobotFile) -> JointErrors {
-    let links = links_of(robot);
-    JointErrors {
-        compliance: compliant_joints(&links)
-            .into_iter()
-            .map(|j| {
-                (
-                    j,
-                    (robot.joints[j].compliance_mdeg_per_m * 1e-3).to_radians(),
-                )
-            })
-            .collect(),
-        harmonic: robot
-            .joints
-            .iter()
-            .map(|j| {
-                [
-                    j.harmonic_sin_deg.to_radians(),
-                    j.harmonic_cos_deg.to_radians(),
-                ]
-            })
-            .collect(),
-    }
 }
 
 impl TrueRobot {
@@ -62,7 +36,7 @@ impl TrueRobot {
     pub fn of(robot: RobotFile, anchor: [f64; 3], tool: [f64; 3]) -> TrueRobot {
         TrueRobot {
             links: links_of(&robot),
-            errors: joint_errors_of(&robot),
+            errors: JointErrors::of_robot(&robot),
             robot,
             anchor: Vector3::from(anchor),
             tool: Vector3::from(tool),

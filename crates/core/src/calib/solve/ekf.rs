@@ -4,9 +4,11 @@
 //! predict/update step with the cable length as the measurement; a pass over all points is
 //! one iteration, and every pass starts again from the initial covariance (Algorithm 1,
 //! lines 4–6), visiting the points in a seeded random order. For the cable the state is
-//! kept in SI units (metres, radians), the units of the authors' published code, so the
-//! default P, Q and R of 1e-6 I, 1e-6 I and 1e-4 I mean a prior of 1 mm or 1 mrad per
-//! parameter and a measurement sigma of 10 mm.
+//! kept in SI units (metres, radians), the units of the authors' published code; their
+//! defaults of P, Q and R (1e-6 I, 1e-6 I and 1e-4 I: 1 mm or 1 mrad per parameter and a
+//! 10 mm measurement sigma) are this type's defaults. The calibration's EKF (see
+//! `MethodSettings`) starts instead from the prior's variances, with Q = 0 and the start's
+//! residual variance as R.
 
 use super::Fit;
 use super::problem::{CableSequence, Sequential};
@@ -23,6 +25,9 @@ pub struct EkfOptions {
     pub q: f64,
     /// Measurement noise variance (m^2).
     pub r: f64,
+    /// Replace `r` by the residual variance at the start (the calibration's EKF: its
+    /// measurement noise is what the "before" fit leaves unexplained).
+    pub r_from_start: bool,
     /// Passes over the training points (the paper's I1).
     pub passes: usize,
     /// Visit the points in a fresh seeded order each pass. A filter with process noise
@@ -38,6 +43,7 @@ impl Default for EkfOptions {
             p0: 1e-6,
             q: 1e-6,
             r: 1e-4,
+            r_from_start: false,
             passes: 20,
             shuffle: true,
             seed: 1,
@@ -69,17 +75,23 @@ impl PassOrder {
     }
 }
 
-/// Runs the EKF on sequential measurements from `z = 0`; returns the state and the RMSE
-/// history (start, then after each pass).
-pub fn ekf_sequential(problem: &impl Sequential, opts: &EkfOptions) -> (Vec<f64>, Vec<f64>) {
+/// Runs the EKF on sequential measurements from `z = 0`, every pass starting from the
+/// diagonal covariance `p0` (one variance per state, SI units); returns the state and the
+/// RMSE history (start, then after each pass).
+pub fn ekf_sequential(
+    problem: &impl Sequential,
+    opts: &EkfOptions,
+    p0: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
     let k = problem.dim();
+    assert_eq!(p0.len(), k, "one initial variance per state");
     let mut z = vec![0.0; k];
     let mut history = vec![problem.report_rmse(&z)];
     let mut grad = vec![0.0; k];
     let mut order = PassOrder::new(problem.len(), opts.shuffle, opts.seed);
     for _ in 0..opts.passes {
         // Algorithm 1, line 5: every pass starts from the initial covariance.
-        let mut p = DMatrix::identity(k, k) * opts.p0;
+        let mut p = DMatrix::from_diagonal(&DVector::from_column_slice(p0));
         for &i in order.next_pass() {
             // Prediction (equations 7-8): the state is static, the covariance grows by Q.
             for d in 0..k {
@@ -123,9 +135,24 @@ pub fn filter_fit(
     }
 }
 
-/// Runs the EKF from `x0` over the free parameters `cols` of the cable model.
-pub fn ekf(model: &CableModel<'_>, x0: &[f64], cols: &[usize], opts: &EkfOptions) -> Fit {
-    filter_fit(|s, o| ekf_sequential(s, o), model, x0, cols, opts)
+/// Runs the EKF from `x0` over the free parameters `cols` of the cable model, every pass
+/// starting from the initial variances `p0` (SI units, one per column).
+pub fn ekf(
+    model: &CableModel<'_>,
+    x0: &[f64],
+    cols: &[usize],
+    opts: &EkfOptions,
+    p0: &[f64],
+) -> Fit {
+    let seq = CableSequence::new(model, x0, cols);
+    let (z, history) = ekf_sequential(&seq, opts, p0);
+    Fit {
+        x: seq.params(&z),
+        iterations: opts.passes,
+        history,
+        correction: None,
+        prior: None,
+    }
 }
 
 #[cfg(test)]
@@ -144,7 +171,7 @@ mod tests {
             passes: 3,
             ..EkfOptions::default()
         };
-        let (z, history) = ekf_sequential(&problem, &opts);
+        let (z, history) = ekf_sequential(&problem, &opts, &vec![opts.p0; problem.dim()]);
         for (a, b) in z.iter().zip(&truth) {
             assert!((a - b).abs() < 1e-4, "{z:?}");
         }

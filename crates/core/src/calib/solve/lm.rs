@@ -148,6 +148,29 @@ pub fn levenberg_marquardt(
     minimise(&problem, x0, opts)
 }
 
+/// The singular values `s` and right singular vectors `v_t` of the tall matrix `a`, with
+/// `uᵀ r` for its left singular vectors `u`, without forming `u`: a Householder QR first
+/// (`a = Q R`, `Qᵀ r` applied in place), then the SVD of the small square `R`. Same
+/// precision as the SVD of `a` itself, at a fraction of the work for the long thin
+/// Jacobians of a calibration. `None` if the SVD fails to converge.
+fn thin_svd_solve(
+    a: DMatrix<f64>,
+    r: &[f64],
+) -> Option<(DVector<f64>, DMatrix<f64>, DVector<f64>)> {
+    let (rows, cols) = a.shape();
+    if rows < cols {
+        let svd = a.svd(true, true);
+        let u_t_r = svd.u.as_ref()?.transpose() * DVector::from_column_slice(r);
+        return Some((u_t_r, svd.v_t?, svd.singular_values));
+    }
+    let qr = a.qr();
+    let mut q_t_r = DVector::from_column_slice(r);
+    qr.q_tr_mul(&mut q_t_r);
+    let svd = qr.r().svd(true, true);
+    let u_t_r = svd.u.as_ref()?.transpose() * q_t_r.rows(0, cols);
+    Some((u_t_r, svd.v_t?, svd.singular_values))
+}
+
 /// The SVD of the column-scaled Jacobian at the current point, from which the step for any
 /// damping follows without refactorising.
 struct Factored {
@@ -170,13 +193,11 @@ impl Factored {
         for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
             c /= d;
         }
-        let svd = scaled.svd(true, true);
-        let (u, v_t, s) = (svd.u?, svd.v_t?, svd.singular_values);
+        let (u_t_r, v_t, s) = thin_svd_solve(scaled, r)?;
         let smax = s.max();
         if smax <= 0.0 {
             return None;
         }
-        let u_t_r = u.transpose() * DVector::from_column_slice(r);
         Some(Factored {
             u_t_r,
             v_t,
