@@ -1,5 +1,7 @@
-//! Speed of whole calibrations (identifiability, the "before" fit and the method), one
-//! core, release build: `cargo bench --bench calibration`.
+//! Speed of whole calibrations (identifiability, the model selection, the "before" fit and
+//! the method), release build, every core the machine has (the folds run in parallel):
+//! `cargo bench --bench calibration`. The `process` group times the whole `calibrate`
+//! command as a user runs it (start, reading the file, the calibration, the tables).
 
 use cablecal_core::calib::method::Method;
 use cablecal_core::calib::pipeline::{Settings, calibrate};
@@ -9,6 +11,7 @@ use cablecal_core::input::parse_csv;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use std::process::Command;
 
 const D1: &str = include_str!("../fixtures/robotcali/RobotCali_Sheet1_120pts.csv");
 
@@ -60,6 +63,24 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(calibrate(&robot, &sim, &lm_all).unwrap()))
     });
     group.finish();
+
+    let mut process = c.benchmark_group("process");
+    process.sample_size(20);
+    let d1_path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/robotcali/RobotCali_Sheet1_120pts.csv"
+    );
+    process.bench_function("calibrate_d1_default", |b| {
+        b.iter(|| {
+            let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+                .arg(d1_path)
+                .output()
+                .expect("runs calibrate");
+            assert!(out.status.success());
+            black_box(out)
+        })
+    });
+    process.finish();
 }
 
 criterion_group!(benches, bench);

@@ -27,8 +27,37 @@ fn refused(args: &[&str], needle: &str) {
 #[test]
 fn blocks_hold_out_each_wrist_cluster_and_report_pooled_figures() {
     let path = d1();
-    let doc = json_of(&[path.to_str().unwrap(), "--split", "blocks", "--json"]);
+    let dir = tempfile::tempdir().unwrap();
+    let points = dir.path().join("points.csv");
+    let doc = json_of(&[
+        path.to_str().unwrap(),
+        "--split",
+        "blocks",
+        "--json",
+        "--export-points",
+        points.to_str().unwrap(),
+    ]);
     assert_eq!(doc["split"]["folds"], 8, "D1 has 8 wrist blocks");
+    // The per-point export: every point in every fold, each held out in exactly one.
+    let text = fs::read_to_string(&points).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 8 * 120);
+    let mut held: Vec<&str> = rows
+        .iter()
+        .filter(|r| r[4] == "test")
+        .map(|r| r[1])
+        .collect();
+    held.sort_unstable();
+    held.dedup();
+    assert_eq!(held.len(), 120);
+    assert!(
+        text.starts_with("fold,point,session,group,role,q1,"),
+        "{text:.80}"
+    );
     let r = &doc["results"][0];
     let pooled = &r["pooled"];
     assert_eq!(pooled["folds"], 8);

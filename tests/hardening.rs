@@ -356,8 +356,11 @@ fn write_log(
     };
     let head = FileHead {
         metadata: Vec::new(),
-        config_name: "sim.toml".into(),
-        config_toml: String::new(),
+        attachments: vec![cablecal_log::recorder::HeadAttachment {
+            name: "sim.toml".into(),
+            media_type: "application/toml".into(),
+            text: String::new(),
+        }],
     };
     let mut w = cablecal_log::writer::LogWriter::start(path, opts, head, run).unwrap();
     for p in points {

@@ -1,10 +1,15 @@
 //! The robot drivers against independent implementations: abb_robot_client (PyPI, a widely
 //! used PC-side EGM/RWS client) reads joints from the simulated controller over EGM and RWS
 //! 1.0, and a robot-side sender built on that library's protobuf messages feeds the
-//! project's EGM receiver. Python and the package are installed by the README's test
+//! project's EGM receiver; yourdfpy (PyPI) reads the exported URDFs and must agree with the
+//! project's forward kinematics. Python and the packages are installed by the README's test
 //! command (`tests/independent/requirements.txt`).
 
 use crate::common::{free_udp_port, start_sim_robot, stderr};
+use cablecal_model::kinematics::{flange_pose, links_of};
+use cablecal_model::rng::Rng;
+use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
+use nalgebra::Vector3;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -81,5 +86,90 @@ fn the_egm_receiver_reads_an_independent_robot_side_sender() {
             l["robot_time_s"].as_f64().unwrap(),
             1_700_000_000.0 + seq as f64 + 0.25
         );
+    }
+}
+
+/// The flange, cable point and anchor positions (metres) the project computes for `robot`.
+fn project_positions(robot: &RobotFile, q: &[f64]) -> Vec<(&'static str, Vector3<f64>)> {
+    let pose = flange_pose(&links_of(robot), q);
+    let tool = Vector3::from(robot.cable.tool_mm);
+    let mut out = vec![
+        ("flange", pose.origin / 1000.0),
+        ("cable_point", pose.transform(&tool) / 1000.0),
+    ];
+    if let Some(a) = robot.cable.anchor_mm {
+        out.push(("cable_anchor", Vector3::from(a) / 1000.0));
+    }
+    out
+}
+
+/// Largest distance (m) between the project's frames and yourdfpy's reading of `urdf`
+/// over `vectors`.
+fn urdf_disagreement(robot: &RobotFile, urdf: &Path, vectors: &[Vec<f64>], dir: &Path) -> f64 {
+    let joints = dir.join("joints.json");
+    std::fs::write(&joints, serde_json::to_string(vectors).unwrap()).unwrap();
+    let out = Command::new(crate::common::python())
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/urdf_check.py"))
+        .args([urdf, &joints])
+        .output()
+        .expect("python3 runs");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["joints"][0], "joint_1");
+    let mut worst: f64 = 0.0;
+    for (q, theirs) in vectors.iter().zip(doc["positions"].as_array().unwrap()) {
+        for (frame, ours) in project_positions(robot, q) {
+            let p = &theirs[frame];
+            let v = Vector3::new(
+                p[0].as_f64().unwrap(),
+                p[1].as_f64().unwrap(),
+                p[2].as_f64().unwrap(),
+            );
+            worst = worst.max((v - ours).norm());
+        }
+    }
+    worst
+}
+
+#[test]
+fn yourdfpy_reads_the_nominal_and_calibrated_urdf_with_the_projects_kinematics() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cal_toml, cal_urdf, nom_urdf) = (
+        dir.path().join("cal.toml"),
+        dir.path().join("cal.urdf"),
+        dir.path().join("nominal.urdf"),
+    );
+    let out = crate::common::calibrate(&[
+        "--synthetic",
+        "300",
+        "--json",
+        "--output",
+        cal_toml.to_str().unwrap(),
+        "--output-urdf",
+        cal_urdf.to_str().unwrap(),
+        "--nominal-urdf",
+        nom_urdf.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let calibrated = RobotFile::load(&cal_toml).unwrap();
+    let nominal = RobotFile::parse(IRB120_NOMINAL, "nominal").unwrap();
+    assert!(
+        calibrated.cable.anchor_mm.is_some(),
+        "the calibrated file has its anchor"
+    );
+    let mut rng = Rng::new(11);
+    let vectors: Vec<Vec<f64>> = (0..50)
+        .map(|_| {
+            nominal
+                .joints
+                .iter()
+                .map(|j| rng.range(j.min_deg, j.max_deg).to_radians())
+                .collect()
+        })
+        .collect();
+    for (robot, urdf) in [(&nominal, &nom_urdf), (&calibrated, &cal_urdf)] {
+        let worst = urdf_disagreement(robot, urdf, &vectors, dir.path());
+        eprintln!("{}: largest disagreement {worst:e} m", urdf.display());
+        assert!(worst < 1e-9, "{}: {worst} m apart", urdf.display());
     }
 }

@@ -5,7 +5,8 @@ use cablecal_daemon::acquire::commission::{
     read_indicator, read_robot, read_rws_joints, run_sim_indicator, tare_indicator,
 };
 use cablecal_daemon::acquire::config::{AcquireFile, DEFAULT_PATH, EXAMPLE};
-use cablecal_daemon::acquire::start::{RunArgs, acquire};
+use cablecal_daemon::acquire::plan_export;
+use cablecal_daemon::acquire::start::{RunArgs, acquire, plan_of};
 use cablecal_daemon::error::AcquireError;
 use cablecal_daemon::sim::robot::run_sim_robot;
 use clap::{Parser, Subcommand};
@@ -113,6 +114,23 @@ enum Command {
     },
     /// Run the simulated indicator standalone and print its serial port's path.
     SimIndicator,
+    /// Write the pose plan `acquire --points N` would run (same configuration, same poses,
+    /// same order) as CSV (read back by --poses) or as a RAPID module to review in
+    /// RobotStudio; nothing moves.
+    Plan {
+        /// Poses to plan (as the run's --points).
+        #[arg(short = 'n', long)]
+        points: usize,
+        /// The built-in simulated cell's configuration (as the run's --sim).
+        #[arg(long)]
+        sim: bool,
+        /// Plan from these poses instead of generating them (as the run's --poses).
+        #[arg(long)]
+        poses: Option<PathBuf>,
+        /// Where to write the plan: FILE.csv or FILE.mod.
+        #[arg(long, value_name = "FILE")]
+        export: PathBuf,
+    },
 }
 
 /// The configuration file of a subcommand that needs one.
@@ -383,6 +401,24 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             .await
         }
         Some(Command::SimIndicator) => sim_indicator(config.as_deref(), shutdown).await,
+        Some(Command::Plan {
+            points,
+            sim,
+            poses,
+            export,
+        }) => {
+            let args = RunArgs {
+                config,
+                sim,
+                points: Some(points),
+                poses,
+                ..RunArgs::default()
+            };
+            let plan = plan_of(&args)?;
+            plan_export::export(&plan, &export)?;
+            say!("wrote {} poses to {}", plan.poses.len(), export.display());
+            Ok(())
+        }
     }
 }
 

@@ -12,6 +12,7 @@ use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, synthesize, to_csv};
 use cablecal_core::input::{CsvFormat, Dataset, Loaded, load_inputs_in};
 use cablecal_core::report;
+use cablecal_export::urdf;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use clap::Parser;
 use std::path::PathBuf;
@@ -184,6 +185,18 @@ struct Args {
     /// Write the calibrated robot (first method, first fold) as a robot TOML file.
     #[arg(long, help_heading = "Output")]
     output: Option<PathBuf>,
+    /// Write the calibrated robot (the one --output writes) as URDF: one revolute joint per
+    /// DH row, metres and radians, the cable point and anchor as fixed frames.
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    output_urdf: Option<PathBuf>,
+    /// Write the nominal robot (--robot, or the built-in IRB 120) as URDF.
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    nominal_urdf: Option<PathBuf>,
+    /// Write every point of every fold as CSV: fold, point, session, group, role
+    /// (train/test), joints (deg), measured length, and the residual (model minus
+    /// measurement, mm) before and after each method.
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    export_points: Option<PathBuf>,
     /// Write SVG plots into this directory.
     #[arg(long, help_heading = "Output")]
     report: Option<PathBuf>,
@@ -421,6 +434,19 @@ fn print_tables(cal: &Calibration, summary: &report::Summary) {
     }
 }
 
+/// The calibrated robot of the first method and fold, named after it.
+fn calibrated_robot(cal: &Calibration, robot: &RobotFile) -> Result<RobotFile> {
+    let run = &cal.folds[0].runs[0];
+    if !run.method.is_kinematic() {
+        return Err(bad(format!(
+            "--output and --output-urdf need a kinematic method first in --method; {} learns an error model, not a robot",
+            run.method.name()
+        )));
+    }
+    let name = format!("{} calibrated by {}", robot.name, run.method.name());
+    Ok(cal.layout.robot_file(&run.x, robot, &name))
+}
+
 /// `--output`: the calibrated robot file of the first method, with its sigmas as comments.
 fn write_robot_file(
     path: &std::path::Path,
@@ -428,15 +454,8 @@ fn write_robot_file(
     robot: &RobotFile,
     inputs: &[String],
 ) -> Result<()> {
+    let file = calibrated_robot(cal, robot)?;
     let run = &cal.folds[0].runs[0];
-    if !run.method.is_kinematic() {
-        return Err(bad(format!(
-            "--output needs a kinematic method first in --method; {} learns an error model, not a robot",
-            run.method.name()
-        )));
-    }
-    let name = format!("{} calibrated by {}", robot.name, run.method.name());
-    let file = cal.layout.robot_file(&run.x, robot, &name);
     let mut comment = format!(
         "Calibrated robot written by calibrate {} from {}\nmethod {}, model {}, {} points",
         env!("CARGO_PKG_VERSION"),
@@ -457,8 +476,32 @@ fn write_robot_file(
             ));
         }
     }
-    std::fs::write(path, file.to_toml(&comment))
-        .with_context(|| format!("{}: cannot write", path.display()))
+    write_text(path, &file.to_toml(&comment))
+}
+
+fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// The URDF outputs: the calibrated robot and the nominal one, as asked.
+fn write_urdfs(args: &Args, cal: &Calibration, robot: &RobotFile) -> Result<()> {
+    if let Some(path) = &args.output_urdf {
+        let calibrated = calibrated_robot(cal, robot)?;
+        write_text(path, &urdf::urdf(&calibrated, &urdf_name(&calibrated.name)))?;
+    }
+    if let Some(path) = &args.nominal_urdf {
+        write_text(path, &urdf::urdf(robot, &urdf_name(&robot.name)))?;
+    }
+    Ok(())
+}
+
+/// A robot name as a URDF name: letters, digits and underscores.
+fn urdf_name(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    s.trim_matches('_').to_string()
 }
 
 fn run(args: &Args) -> Result<()> {
@@ -484,6 +527,11 @@ fn run(args: &Args) -> Result<()> {
     }
     if let Some(path) = &args.output {
         write_robot_file(path, &cal, &robot, &inputs)?;
+    }
+    write_urdfs(args, &cal, &robot)?;
+    if let Some(path) = &args.export_points {
+        let text = report::points_csv(&cal, &data).context("--export-points")?;
+        write_text(path, &text)?;
     }
     if let Some(dir) = &args.report {
         let files = report::write_report(&cal, dir)?;

@@ -57,7 +57,9 @@ fn a_simulated_run_is_read_by_calibrate_and_by_an_independent_mcap_reader() {
             "{py}"
         );
     }
-    assert_eq!(py["attachments"][0], "sim.toml");
+    // The configuration as written and the nominal robot as URDF (sorted by name).
+    assert_eq!(py["attachments"][0], "robot.urdf", "{py}");
+    assert_eq!(py["attachments"][1], "sim.toml", "{py}");
     let total: u64 = py["counts"]
         .as_object()
         .unwrap()

@@ -1,11 +1,13 @@
 //! The acquisition daemon end to end on the simulated cell: a run's log read by
 //! `calibrate` and by the official MCAP Python library (`log`), SIGKILL and `--resume`,
 //! SIGTERM and systemd's notifications (`stop`), injected faults and split files
-//! (`faults`), bad configuration, missing devices and the systemd unit (`config`).
+//! (`faults`), bad configuration, missing devices and the systemd unit (`config`), and the
+//! exported pose plan (`plan`).
 
 mod config;
 mod faults;
 mod log;
+mod plan;
 mod stop;
 
 use crate::common::calibrate;

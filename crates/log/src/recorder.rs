@@ -28,9 +28,18 @@ pub struct RecorderOptions {
 pub struct FileHead {
     /// Metadata records: name → key/value map.
     pub metadata: Vec<(String, BTreeMap<String, String>)>,
-    /// The configuration file as written (attached as `application/toml`).
-    pub config_name: String,
-    pub config_toml: String,
+    /// Files attached to every file of the run: the configuration as written, the robot
+    /// as URDF, ...
+    pub attachments: Vec<HeadAttachment>,
+}
+
+/// A text file attached at the head of every log file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeadAttachment {
+    pub name: String,
+    /// Its media type (`application/toml`, `application/xml`).
+    pub media_type: String,
+    pub text: String,
 }
 
 /// A write failure, naming the file.
@@ -206,15 +215,17 @@ impl Recorder {
                 })
                 .map_err(|e| failed(&active, &e))?;
         }
-        writer
-            .attach(&Attachment {
-                log_time: now_ns,
-                create_time: now_ns,
-                name: head.config_name.clone(),
-                media_type: "application/toml".into(),
-                data: std::borrow::Cow::Borrowed(head.config_toml.as_bytes()),
-            })
-            .map_err(|e| failed(&active, &e))?;
+        for a in &head.attachments {
+            writer
+                .attach(&Attachment {
+                    log_time: now_ns,
+                    create_time: now_ns,
+                    name: a.name.clone(),
+                    media_type: a.media_type.clone(),
+                    data: std::borrow::Cow::Borrowed(a.text.as_bytes()),
+                })
+                .map_err(|e| failed(&active, &e))?;
+        }
         Ok(Recorder {
             opts,
             writer: Some(writer),
@@ -332,8 +343,7 @@ mod tests {
     fn head() -> FileHead {
         FileHead {
             metadata: Vec::new(),
-            config_name: "acquire.toml".into(),
-            config_toml: String::new(),
+            attachments: Vec::new(),
         }
     }
 

@@ -193,8 +193,11 @@ fn options() -> RecorderOptions {
 fn head() -> FileHead {
     FileHead {
         metadata: vec![("cablecal".into(), [("k".into(), "v".into())].into())],
-        config_name: "acquire.toml".into(),
-        config_toml: "[acquire]\n".into(),
+        attachments: vec![cablecal_log::recorder::HeadAttachment {
+            name: "acquire.toml".into(),
+            media_type: "application/toml".into(),
+            text: "[acquire]\n".to_string(),
+        }],
     }
 }
 

@@ -1,14 +1,17 @@
 //! Presenting a calibration: a summary over folds, the paper-style terminal tables, the
-//! JSON object of the command-line contract, the calibrated robot file and SVG plots.
+//! JSON object of the command-line contract, the calibrated robot file, SVG plots and the
+//! per-point CSV.
 
 mod json;
 mod plots;
+mod points;
 mod summary;
 mod table;
 mod warnings;
 
 pub use json::to_json;
 pub use plots::write_report;
+pub use points::points_csv;
 pub use summary::{MethodSummary, Summary, summarise};
 pub use table::{
     dh_table, identifiability_text, metrics_table, pooled_text, selection_text, timing_table,

@@ -9,6 +9,7 @@ pub mod commission;
 pub mod config;
 pub mod observe;
 pub mod plan;
+pub mod plan_export;
 pub mod run;
 pub mod settings;
 pub mod start;

@@ -16,9 +16,10 @@ use crate::sim::cell::SimCell;
 use crate::sim::options::SimTable;
 use abb_egm::EgmReceiver;
 use abb_rws::client::{RwsClient, RwsOptions};
+use cablecal_export::urdf;
 use cablecal_log::measure::WindowOptions;
 use cablecal_log::reader::read_log;
-use cablecal_log::recorder::{FileHead, RecorderOptions, directory_of};
+use cablecal_log::recorder::{FileHead, HeadAttachment, RecorderOptions, directory_of};
 use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 use drawstring::{Indicator, IndicatorConfig};
 use serde::Serialize;
@@ -563,15 +564,35 @@ fn recorder_options(acq: &AcquireTable) -> RecorderOptions {
     }
 }
 
+/// The configuration as written, and the nominal robot (with the configured cable point
+/// and anchor guess) as URDF, attached to every file of the run.
+fn head_attachments(cfg: &Loaded) -> Vec<HeadAttachment> {
+    let config_name = Path::new(&cfg.origin)
+        .file_name()
+        .map_or("acquire.toml".into(), |n| n.to_string_lossy().into_owned());
+    let mut robot = cfg.robot.clone();
+    robot.cable.tool_mm = cfg.acq.tool_mm;
+    robot.cable.anchor_mm = Some(cfg.acq.anchor_mm);
+    vec![
+        HeadAttachment {
+            name: config_name,
+            media_type: "application/toml".into(),
+            text: cfg.text.clone(),
+        },
+        HeadAttachment {
+            name: "robot.urdf".into(),
+            media_type: "application/xml".into(),
+            text: urdf::urdf(&robot, "nominal"),
+        },
+    ]
+}
+
 /// Everything the run loop needs besides the devices.
 fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> RunSetup {
     let groups = plan_groups(&cfg.robot, &planned);
     let head = FileHead {
         metadata: metadata(args, &cfg, &planned),
-        config_name: Path::new(&cfg.origin)
-            .file_name()
-            .map_or("acquire.toml".into(), |n| n.to_string_lossy().into_owned()),
-        config_toml: cfg.text,
+        attachments: head_attachments(&cfg),
     };
     let acq = cfg.acq;
     RunSetup {
@@ -606,6 +627,25 @@ fn plan_groups(robot: &RobotFile, planned: &Planned) -> Vec<usize> {
     }
     let spans: Vec<f64> = robot.joints.iter().map(|j| j.max_deg - j.min_deg).collect();
     cablecal_model::cluster::wrist_groups(&planned.poses, &spans, 1)
+}
+
+/// The fresh plan `acquire` would run with these arguments (`acquire plan`), with its pose
+/// groups and the configuration it came from.
+pub fn plan_of(args: &RunArgs) -> Result<super::plan_export::PlanPreview, AcquireError> {
+    if args.resume.is_some() || args.resume_unfinished {
+        return Err(bad(
+            "acquire plan: a resumed run has no new plan; give --points N",
+        ));
+    }
+    let cfg = load_configuration(args)?;
+    let planned = plan_run(args, &cfg)?;
+    let groups = plan_groups(&cfg.robot, &planned);
+    Ok(super::plan_export::PlanPreview {
+        poses: planned.poses,
+        groups,
+        origin: cfg.origin,
+        robot: cfg.robot.name,
+    })
 }
 
 /// Runs `acquire` with these arguments until the plan is done or `shutdown`.

@@ -1,0 +1,146 @@
+//! `acquire plan --export`: the pose plan a run would measure, as CSV (read back unchanged
+//! by `acquire --poses`) or as a RAPID module of `CONST jointtarget` declarations and a
+//! routine that visits them with `MoveAbsJ`, to check reach and collisions in RobotStudio
+//! before the first real run.
+
+use crate::error::AcquireError;
+use cablecal_export::rapid::{JointTarget, Visit, module};
+use std::path::Path;
+
+/// A plan as `acquire` would run it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanPreview {
+    /// Joint angles in degrees, in run order.
+    pub poses: Vec<Vec<f64>>,
+    /// The pose group of each pose.
+    pub groups: Vec<usize>,
+    /// The configuration the plan came from.
+    pub origin: String,
+    /// The robot file's name.
+    pub robot: String,
+}
+
+impl PlanPreview {
+    fn describe(&self) -> String {
+        format!(
+            "Pose plan of acquire (cablecal {}): {} poses of {} from {}, joint angles in degrees, in run order",
+            env!("CARGO_PKG_VERSION"),
+            self.poses.len(),
+            self.robot,
+            self.origin
+        )
+    }
+}
+
+/// The plan as CSV: comment lines, a `q1,...,qN` header, one pose per line, each angle
+/// written so that it reads back to the same number.
+pub fn to_csv(plan: &PlanPreview) -> String {
+    let joints = plan.poses.first().map_or(0, Vec::len);
+    let mut out = format!(
+        "# {}.\n# Read back unchanged by `acquire --poses FILE --points {}`.\n",
+        plan.describe(),
+        plan.poses.len()
+    );
+    let header: Vec<String> = (1..=joints).map(|j| format!("q{j}")).collect();
+    out.push_str(&header.join(","));
+    out.push('\n');
+    for q in &plan.poses {
+        let row: Vec<String> = q.iter().map(|v| format!("{v}")).collect();
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// The plan as the RAPID module `CalibPlan`: targets `cal_0001`, ... and the routine
+/// `VisitPlan` that moves to each in turn (`v200`, `fine`, `tool0`).
+pub fn to_rapid(plan: &PlanPreview) -> String {
+    let targets: Vec<JointTarget> = plan
+        .poses
+        .iter()
+        .enumerate()
+        .map(|(k, q)| JointTarget {
+            name: format!("cal_{:04}", k + 1),
+            joints_deg: q.clone(),
+            external: Vec::new(),
+            line: 0,
+        })
+        .collect();
+    let groups = plan.groups.iter().max().map_or(0, |g| g + 1);
+    let header = [
+        plan.describe(),
+        format!("{groups} pose groups; VisitPlan moves through every target with MoveAbsJ."),
+    ];
+    let visit = Visit {
+        routine: "VisitPlan".into(),
+        speed: "v200".into(),
+        zone: "fine".into(),
+        tool: "tool0".into(),
+    };
+    module("CalibPlan", &header, &targets, Some(&visit))
+}
+
+/// Writes `plan` to `path` in the format its extension names (`.csv` or `.mod`).
+pub fn export(plan: &PlanPreview, path: &Path) -> Result<(), AcquireError> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let text = match ext.as_deref() {
+        Some("csv") => to_csv(plan),
+        Some("mod") => to_rapid(plan),
+        _ => {
+            return Err(AcquireError::bad(format!(
+                "--export {}: the file name must end in .csv or .mod",
+                path.display()
+            )));
+        }
+    };
+    std::fs::write(path, text)
+        .map_err(|e| AcquireError::failed(format!("--export {}: cannot write", path.display()), e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cablecal_export::rapid::parse_joint_targets;
+
+    fn plan() -> PlanPreview {
+        PlanPreview {
+            poses: vec![vec![0.1 + 0.2, -45.0, 12.345678901234, 0.0, 30.0, -1e-7]; 3],
+            groups: vec![0, 1, 1],
+            origin: "sim.toml".into(),
+            robot: "IRB 120".into(),
+        }
+    }
+
+    #[test]
+    fn the_csv_holds_every_angle_exactly() {
+        let text = to_csv(&plan());
+        let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+        assert_eq!(rows[0], "q1,q2,q3,q4,q5,q6");
+        let back: Vec<f64> = rows[1].split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(back, plan().poses[0]);
+        assert_eq!(rows.len(), 4);
+    }
+
+    #[test]
+    fn the_rapid_module_declares_and_visits_every_pose() {
+        let text = to_rapid(&plan());
+        let targets = parse_joint_targets(&text, "CalibPlan.mod").unwrap();
+        assert_eq!(targets.len(), 3);
+        assert_eq!(targets[2].name, "cal_0003");
+        for (t, q) in targets.iter().zip(&plan().poses) {
+            for (a, b) in t.joints_deg.iter().zip(q) {
+                assert!((a - b).abs() <= 5e-7, "{a} vs {b}");
+            }
+        }
+        assert_eq!(text.matches("MoveAbsJ cal_").count(), 3);
+        assert!(text.contains("PROC VisitPlan()") && text.contains("2 pose groups"));
+    }
+
+    #[test]
+    fn other_extensions_are_refused() {
+        let e = export(&plan(), Path::new("/nonexistent/plan.txt")).unwrap_err();
+        assert!(e.to_string().contains(".csv or .mod"), "{e}");
+    }
+}

@@ -1,0 +1,203 @@
+//! A robot file as URDF.
+//!
+//! Link i of the robot file maps frame i−1 to frame i by
+//! `Rz(θᵢ + qᵢ) Tz(dᵢ) Tx(aᵢ) Rx(αᵢ) Ry(βᵢ)`. In the URDF, frame i−1 is link `link_{i−1}`
+//! (`base_link` for frame 0), and revolute joint `joint_i` turns about its own z axis after
+//! the fixed origin `Tz(dᵢ₋₁) Tx(aᵢ₋₁) Rx(αᵢ₋₁) Ry(βᵢ₋₁) Rz(θᵢ)` (only `Rz(θ₁)` for the
+//! first), so its child `link_i` is DH frame i. A fixed joint adds the last row's
+//! `Tz Tx Rx Ry` up to `flange`, and fixed frames carry the cable attachment point
+//! (`cable_point`, in the flange) and the cable anchor (`cable_anchor`, in the base).
+//! Metres and radians; numbers are written so they read back to the same `f64`.
+//!
+//! Gravity compliance and harmonic joint errors have no URDF form: a robot file that
+//! carries them says so in a comment of the output, and the URDF holds the geometry only.
+
+use cablecal_model::kinematics::{Link, links_of};
+use cablecal_model::robot::RobotFile;
+use nalgebra::{Matrix4, Rotation3, Vector3};
+use std::fmt::Write as _;
+
+/// Millimetres per metre.
+const MM: f64 = 1000.0;
+
+/// A homogeneous transform's URDF `<origin>`: xyz in metres and roll-pitch-yaw (URDF's
+/// fixed-axis X, Y, Z convention, `R = Rz(yaw) Ry(pitch) Rx(roll)`).
+fn origin(t: &Matrix4<f64>) -> String {
+    let r = Rotation3::from_matrix_unchecked(t.fixed_view::<3, 3>(0, 0).into_owned());
+    let (roll, pitch, yaw) = r.euler_angles();
+    // Adding +0.0 turns a negative zero into zero (no "-0" in the file).
+    let v = |x: f64| x + 0.0;
+    format!(
+        "<origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/>",
+        v(t[(0, 3)] / MM),
+        v(t[(1, 3)] / MM),
+        v(t[(2, 3)] / MM),
+        v(roll),
+        v(pitch),
+        v(yaw)
+    )
+}
+
+fn rot(axis: Vector3<f64>, angle: f64) -> Matrix4<f64> {
+    Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle).to_homogeneous()
+}
+
+fn translate(x: f64, y: f64, z: f64) -> Matrix4<f64> {
+    Matrix4::new_translation(&Vector3::new(x, y, z))
+}
+
+/// The fixed part of a link after its joint turns: `Tz(d) Tx(a) Rx(α) Ry(β)`, mm.
+fn after_joint(l: &Link) -> Matrix4<f64> {
+    translate(0.0, 0.0, l.d)
+        * translate(l.a, 0.0, 0.0)
+        * rot(Vector3::x(), l.alpha)
+        * rot(Vector3::y(), l.beta)
+}
+
+fn fixed_joint(out: &mut String, name: &str, parent: &str, child: &str, t: &Matrix4<f64>) {
+    let _ = writeln!(out, "  <link name=\"{child}\"/>");
+    let _ = writeln!(
+        out,
+        "  <joint name=\"{name}\" type=\"fixed\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n  </joint>",
+        origin(t)
+    );
+}
+
+/// Escapes the five XML special characters of a name or comment.
+fn xml_text(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+        .replace('\'', "&apos;")
+        .replace("--", "- -")
+}
+
+/// The URDF of `robot`, named `name`. Joint limits come from the robot file (effort and
+/// velocity are not in it and are written as 0, "not given").
+pub fn urdf(robot: &RobotFile, name: &str) -> String {
+    let links = links_of(robot);
+    let mut out = String::from("<?xml version=\"1.0\"?>\n");
+    let _ = writeln!(
+        out,
+        "<!-- {}: written by cablecal from a robot file; metres and radians. -->",
+        xml_text(&robot.name)
+    );
+    if has_joint_errors(robot) {
+        out.push_str("<!-- The robot file also carries gravity compliance or harmonic joint errors: URDF cannot express them, this file holds the geometry only. -->\n");
+    }
+    let _ = writeln!(out, "<robot name=\"{}\">", xml_text(name));
+    out.push_str("  <link name=\"base_link\"/>\n");
+    let mut parent = "base_link".to_string();
+    let mut before = Matrix4::identity();
+    for (i, (l, spec)) in links.iter().zip(&robot.joints).enumerate() {
+        let child = format!("link_{}", i + 1);
+        let o = before * rot(Vector3::z(), l.theta);
+        let _ = writeln!(out, "  <link name=\"{child}\"/>");
+        let _ = writeln!(
+            out,
+            "  <joint name=\"joint_{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"0\"/>\n  </joint>",
+            i + 1,
+            origin(&o),
+            spec.min_deg.to_radians(),
+            spec.max_deg.to_radians()
+        );
+        before = after_joint(l);
+        parent = child;
+    }
+    fixed_joint(&mut out, "flange_joint", &parent, "flange", &before);
+    let [tx, ty, tz] = robot.cable.tool_mm;
+    fixed_joint(
+        &mut out,
+        "cable_point_joint",
+        "flange",
+        "cable_point",
+        &translate(tx, ty, tz),
+    );
+    if let Some([ax, ay, az]) = robot.cable.anchor_mm {
+        fixed_joint(
+            &mut out,
+            "cable_anchor_joint",
+            "base_link",
+            "cable_anchor",
+            &translate(ax, ay, az),
+        );
+    }
+    out.push_str("</robot>\n");
+    out
+}
+
+fn has_joint_errors(robot: &RobotFile) -> bool {
+    robot.joints.iter().any(|j| {
+        j.compliance_mdeg_per_m != 0.0 || j.harmonic_sin_deg != 0.0 || j.harmonic_cos_deg != 0.0
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cablecal_model::kinematics::flange_pose;
+    use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4};
+
+    /// Reads the origins back from the URDF text and chains them with the joint angles,
+    /// as a URDF reader would (a deliberately naive reader: one attribute per origin).
+    fn chain(text: &str, q: &[f64], upto: &str) -> Matrix4<f64> {
+        let mut t = Matrix4::identity();
+        let mut k = 0;
+        for block in text.split("<joint ").skip(1) {
+            let attr = |key: &str| -> Vec<f64> {
+                let at = block.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+                let end = at + block[at..].find('"').unwrap();
+                block[at..end]
+                    .split(' ')
+                    .map(|v| v.parse().unwrap())
+                    .collect()
+            };
+            let (xyz, rpy) = (attr("xyz"), attr("rpy"));
+            let r = Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).to_homogeneous();
+            t = t * translate(xyz[0] * MM, xyz[1] * MM, xyz[2] * MM) * r;
+            if block.contains("type=\"revolute\"") {
+                t *= rot(Vector3::z(), q[k]);
+                k += 1;
+            }
+            if block.contains(&format!("<child link=\"{upto}\"/>")) {
+                break;
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn the_urdf_chain_is_the_robot_files_forward_kinematics() {
+        for text in [IRB120_NOMINAL, IRB120_TABLE4] {
+            let mut robot = RobotFile::parse(text, "r").unwrap();
+            robot.cable.tool_mm = [1.5, -2.0, 35.0];
+            robot.joints[1].beta_deg = 0.3;
+            let doc = urdf(&robot, "irb120");
+            let links = links_of(&robot);
+            for q in [[0.0; 6], [0.3, -0.7, 0.9, 1.2, -0.4, 2.0]] {
+                let pose = flange_pose(&links, &q);
+                let t = chain(&doc, &q, "cable_point");
+                let p = pose.transform(&Vector3::new(1.5, -2.0, 35.0));
+                let got = Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)]);
+                assert!((got - p).norm() < 1e-9, "{got} vs {p}");
+            }
+        }
+    }
+
+    #[test]
+    fn limits_anchor_and_a_warning_about_joint_errors_are_written() {
+        let mut robot = RobotFile::parse(IRB120_NOMINAL, "r").unwrap();
+        robot.cable.anchor_mm = Some([400.0, -300.0, 10.0]);
+        let doc = urdf(&robot, "a<b");
+        assert!(doc.contains("<robot name=\"a&lt;b\">"));
+        assert!(doc.contains(&format!("lower=\"{}\"", (-165f64).to_radians())));
+        assert!(
+            doc.contains("<origin xyz=\"0.4 -0.3 0.01\" rpy=\"0 0 0\"/>"),
+            "{doc}"
+        );
+        assert!(!doc.contains("cannot express"));
+        robot.joints[1].compliance_mdeg_per_m = 20.0;
+        assert!(urdf(&robot, "r").contains("cannot express"));
+    }
+}

@@ -1,0 +1,31 @@
+"""Forward kinematics of a URDF by an independent reader (yourdfpy, PyPI).
+
+Usage: urdf_check.py ROBOT.urdf JOINTS.json
+JOINTS.json holds a list of joint vectors (radians, joint_1..joint_N). Prints one JSON
+object: for every vector, the positions (metres, base_link frame) of the frames
+`flange` and `cable_point`, and of `cable_anchor` when the URDF has it.
+"""
+
+import json
+import sys
+
+import yourdfpy
+
+
+def main() -> None:
+    robot = yourdfpy.URDF.load(sys.argv[1], load_meshes=False, build_scene_graph=True)
+    with open(sys.argv[2], encoding="utf-8") as f:
+        vectors = json.load(f)
+    names = robot.actuated_joint_names
+    frames = ["flange", "cable_point"]
+    if "cable_anchor" in robot.link_map:
+        frames.append("cable_anchor")
+    out = []
+    for q in vectors:
+        robot.update_cfg(dict(zip(names, (float(v) for v in q))))
+        out.append({f: robot.get_transform(f, "base_link")[:3, 3].tolist() for f in frames})
+    print(json.dumps({"joints": names, "positions": out}))
+
+
+if __name__ == "__main__":
+    main()
