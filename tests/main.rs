@@ -1,6 +1,7 @@
 //! One integration-test binary (fewer link steps on a small CI machine).
 
 mod common;
+mod compensation;
 mod coverage;
 
 mod acquire_cli;

@@ -7,10 +7,13 @@
 //!   identification methods (EKF, UKF, PF, BAS, QIBAS, EKF-QIBAS, LM, GA, DE, PSO, SA, RBF),
 //!   grouped validation, model selection, uncertainty and the pipeline that runs them.
 //! - [`report`]: terminal tables, the JSON object of the command-line contract, the
-//!   calibrated robot file and SVG plots.
+//!   calibrated robot file, SVG plots and the per-point CSV.
+//! - [`compensate`]: corrected joint targets for a calibrated robot, read from and written
+//!   to CSV and RAPID.
 //!
 //! The data model (points, robot file, kinematics) is `cablecal-model`.
 
 pub mod calib;
+pub mod compensate;
 pub mod input;
 pub mod report;

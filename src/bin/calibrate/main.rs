@@ -19,8 +19,19 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[macro_use]
-#[path = "../console.rs"]
+#[path = "../../console.rs"]
 mod console;
+
+mod compensate;
+
+/// What `calibrate` does besides calibrating.
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Corrected joint targets: for each target (CSV or RAPID jointtargets), the joints at
+    /// which the calibrated robot puts the tool point where the nominal model (the
+    /// controller's) puts it at the original target; as CSV and a RAPID module.
+    Compensate(compensate::CompensateArgs),
+}
 
 /// Examples and exit codes, after the options in `--help`.
 const AFTER_HELP: &str = "\
@@ -31,6 +42,8 @@ Examples:
       calibrate a daemon log, check it on a second recording, write the robot file
   calibrate --synthetic 2000 --method all --json
       all twelve methods on simulated points of the built-in cell, as JSON
+  calibrate compensate --robot calibrated.toml Cell.mod --rapid CellCompensated.mod
+      corrected jointtargets of a RAPID module for the calibrated robot
 
 Exit codes:
   0  done
@@ -112,9 +125,13 @@ enum CoordinatesArg {
 #[command(
     version,
     about = "Calibrate a robot's kinematics from joint angles and drawstring cable lengths",
-    after_help = AFTER_HELP
+    after_help = AFTER_HELP,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
 )]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm) or MCAP logs of
     /// `acquire` (also cut-off .mcap.active files); sessions are matched by their ids.
     #[arg(required_unless_present = "synthetic")]
@@ -546,7 +563,11 @@ fn run(args: &Args) -> Result<()> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
+    let result = match &args.command {
+        Some(Command::Compensate(c)) => compensate::run(c),
+        None => run(&args),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             note!("calibrate: error: {e:#}");

@@ -1,0 +1,209 @@
+//! `calibrate compensate`: corrected joint targets for a calibrated robot.
+
+use super::{bad, write_text};
+use anyhow::Result;
+use cablecal_core::compensate::targets::{self, Target};
+use cablecal_core::compensate::{Compensated, Compensator, ORIENTATION_WEIGHT_MM};
+use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
+use std::path::PathBuf;
+
+/// A target is met when the corrected joints leave less than this, mm.
+const MET_MM: f64 = 1e-6;
+
+/// What a cable calibration cannot correct, said with every compensation.
+const UNSEEN: &str = "a cable calibration measures distances from one anchor to one point on the flange: \
+the arm's rotation about the base axis (joint 1's zero) and its height along it are absorbed by the anchor and \
+stay as nominal, and the tool orientation of the calibrated model is inferred from its geometry, never measured";
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct CompensateArgs {
+    /// Targets: CSV files of joint angles in degrees (an optional name column first; the
+    /// plan CSV of `acquire plan --export` reads as is) or RAPID modules (.mod, .modx,
+    /// .prg, .sys), whose jointtarget declarations are read.
+    #[arg(required = true)]
+    targets: Vec<PathBuf>,
+    /// The calibrated robot file (`calibrate --output`).
+    #[arg(long)]
+    robot: PathBuf,
+    /// The nominal robot file the controller uses (default: the built-in IRB 120).
+    #[arg(long)]
+    nominal: Option<PathBuf>,
+    /// The tool point the targets mean, in the nominal flange frame, mm (default: the
+    /// nominal file's `[cable] tool_mm`): the cable point, the only point a cable
+    /// calibration has measured.
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    tool: Option<Vec<f64>>,
+    /// Write the corrections as CSV here (default: standard output).
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Write the corrected targets as a RAPID module here, under their original names.
+    #[arg(long, value_name = "FILE.mod")]
+    rapid: Option<PathBuf>,
+    /// Also match the flange orientation the nominal model means (default: only the tool
+    /// point is put in place, with the smallest joint change; a cable calibration never
+    /// measures orientation, so matching its model's orientation can move joints by
+    /// degrees for nothing it has seen).
+    #[arg(long)]
+    keep_orientation: bool,
+}
+
+fn load_robot(path: Option<&PathBuf>) -> Result<RobotFile> {
+    match path {
+        Some(p) => RobotFile::load(p).map_err(|e| bad(e.to_string())),
+        None => {
+            RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml").map_err(|e| bad(e.to_string()))
+        }
+    }
+}
+
+/// Every target of every file, checked against the joint limits; names must be unique.
+fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
+    let joints = robot.joints.len();
+    let mut all: Vec<Target> = Vec::new();
+    for f in files {
+        let name = f.display().to_string();
+        let text =
+            std::fs::read_to_string(f).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+        let read = if targets::is_rapid(&name) {
+            targets::rapid_targets(&text, &name, joints)
+        } else {
+            targets::csv_targets(&text, &name, joints)
+        }
+        .map_err(|e| bad(e.to_string()))?;
+        for t in read {
+            for (k, (v, j)) in t.joints_deg.iter().zip(&robot.joints).enumerate() {
+                if *v < j.min_deg || *v > j.max_deg {
+                    return Err(bad(format!(
+                        "{name}: target {}: joint {} = {v} deg is outside its limits [{}, {}]",
+                        t.name,
+                        k + 1,
+                        j.min_deg,
+                        j.max_deg
+                    )));
+                }
+            }
+            if all.iter().any(|o| o.name == t.name) {
+                return Err(bad(format!("{name}: target {} is named twice", t.name)));
+            }
+            all.push(t);
+        }
+    }
+    Ok(all)
+}
+
+/// The summary and warnings on standard error.
+fn tell(targets: &[Target], results: &[Compensated]) {
+    let mut corrections: Vec<f64> = results.iter().map(|r| r.correction_mm).collect();
+    corrections.sort_by(f64::total_cmp);
+    let median = corrections
+        .get(corrections.len() / 2)
+        .copied()
+        .unwrap_or(0.0);
+    let worst = results.iter().map(|r| r.residual_mm).fold(0.0, f64::max);
+    let turned = results
+        .iter()
+        .map(|r| r.orientation_residual_deg)
+        .fold(0.0, f64::max);
+    note!(
+        "calibrate compensate: {} targets; position correction median {median:.3} mm, largest {:.3} mm; largest miss left {worst:.2e} mm; flange orientation off the nominal by up to {turned:.3} deg",
+        results.len(),
+        corrections.last().copied().unwrap_or(0.0)
+    );
+    for (t, r) in targets.iter().zip(results) {
+        if !r.outside_limits.is_empty() {
+            let joints: Vec<String> = r
+                .outside_limits
+                .iter()
+                .map(|j| (j + 1).to_string())
+                .collect();
+            note!(
+                "calibrate compensate: warning: {}: the correction puts joint {} outside its limits (kept, not clipped)",
+                t.name,
+                joints.join(", ")
+            );
+        }
+        if !r.converged || r.residual_mm > MET_MM {
+            note!(
+                "calibrate compensate: warning: {}: the calibrated arm cannot reach the intended point from here (miss left {:.2e} mm): the target is at or near a singular pose",
+                t.name,
+                r.residual_mm
+            );
+        }
+    }
+    note!("calibrate compensate: note: {UNSEEN}");
+}
+
+/// Runs the subcommand.
+pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
+    let calibrated = load_robot(Some(&args.robot))?;
+    let mut nominal = load_robot(args.nominal.as_ref())?;
+    if let Some(t) = &args.tool {
+        if t.len() != 3 || t.iter().any(|v| !v.is_finite()) {
+            return Err(bad(format!("--tool {t:?}: three finite numbers in mm")));
+        }
+        nominal.cable.tool_mm = [t[0], t[1], t[2]];
+    }
+    if nominal.joints.len() != calibrated.joints.len() {
+        return Err(bad(format!(
+            "{}: {} joints, the nominal robot has {}",
+            args.robot.display(),
+            calibrated.joints.len(),
+            nominal.joints.len()
+        )));
+    }
+    let targets = read_targets(&args.targets, &nominal)?;
+    let weight = if args.keep_orientation {
+        ORIENTATION_WEIGHT_MM
+    } else {
+        0.0
+    };
+    let comp = Compensator::of_robots(&nominal, &calibrated, weight);
+    let results: Vec<Compensated> = targets
+        .iter()
+        .map(|t| {
+            comp.compensate(
+                &t.joints_deg
+                    .iter()
+                    .map(|v| v.to_radians())
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .collect();
+    tell(&targets, &results);
+    let csv = targets::corrections_csv(&targets, &results);
+    match &args.csv {
+        Some(path) => write_text(path, &csv)?,
+        None => say_raw!("{csv}"),
+    }
+    if let Some(path) = &args.rapid {
+        let module = path
+            .file_stem()
+            .map(|s| {
+                s.to_string_lossy()
+                    .chars()
+                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                    .collect::<String>()
+            })
+            .filter(|s| s.starts_with(|c: char| c.is_ascii_alphabetic()))
+            .unwrap_or_else(|| "Compensated".to_string());
+        let header = [
+            format!(
+                "Targets corrected by calibrate {} for {} (nominal: {})",
+                env!("CARGO_PKG_VERSION"),
+                calibrated.name,
+                nominal.name
+            ),
+            format!("Note: {UNSEEN}."),
+        ];
+        write_text(
+            path,
+            &targets::corrected_module(&module, &header, &targets, &results),
+        )?;
+    }
+    Ok(())
+}

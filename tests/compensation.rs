@@ -1,0 +1,156 @@
+//! `calibrate compensate` on the simulated cell, where the truth is known: the true robot
+//! at the corrected joints puts the tool point where the nominal model meant it to be,
+//! to within the calibration's own accuracy; and the RAPID module it writes reads back.
+
+use crate::common::{calibrate, stderr};
+use cablecal_core::calib::pipeline::{Settings, calibrate as run_calibration};
+use cablecal_core::calib::synth::{SynthSpec, synthesize};
+use cablecal_core::compensate::Compensator;
+use cablecal_export::rapid::parse_joint_targets;
+use cablecal_model::kinematics::{flange_pose, links_of};
+use cablecal_model::rng::Rng;
+use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
+use nalgebra::{Rotation3, Vector3};
+
+/// The rotation about the base z axis and the shift along it that take the true base frame
+/// to the calibration's: the part of the arm's placement a cable cannot see (the anchor
+/// absorbs it), read off the true and the estimated anchor.
+fn unseen_placement(
+    true_anchor: &Vector3<f64>,
+    est_anchor: &Vector3<f64>,
+) -> (Rotation3<f64>, f64) {
+    let angle = est_anchor.y.atan2(est_anchor.x) - true_anchor.y.atan2(true_anchor.x);
+    (
+        Rotation3::from_axis_angle(&Vector3::z_axis(), angle),
+        est_anchor.z - true_anchor.z,
+    )
+}
+
+#[test]
+fn the_true_arm_at_the_compensated_joints_goes_where_the_nominal_model_meant() {
+    let mut nominal = RobotFile::parse(IRB120_NOMINAL, "nominal").unwrap();
+    let truth = RobotFile::parse(IRB120_TABLE4, "table4").unwrap();
+    // The cable point as configured (the true one): where a program means the tool point.
+    nominal.cable.tool_mm = [1.5, -2.0, 35.0];
+    let spec = SynthSpec {
+        points: 2000,
+        tool: nominal.cable.tool_mm,
+        length_noise_mm: 0.01,
+        joint_noise_deg: 0.001,
+        seed: 21,
+        ..SynthSpec::default()
+    };
+    let cal = run_calibration(
+        &nominal,
+        &synthesize(&truth, &nominal, &spec),
+        &Settings::default(),
+    )
+    .unwrap();
+    let run = &cal.folds[0].runs[0];
+    let test_rmse = run.after.test.unwrap().rmse;
+    let calibrated = cal.layout.robot_file(&run.x, &nominal, "calibrated");
+    let comp = Compensator::of_robots(&nominal, &calibrated, 0.0);
+    let (turn, lift) = unseen_placement(&Vector3::from(spec.anchor), &cal.layout.anchor(&run.x));
+    let (true_links, tool) = (links_of(&truth), Vector3::from(spec.tool));
+
+    let mut rng = Rng::new(4);
+    let (mut sq, mut worst, mut sq_before) = (0.0, 0.0f64, 0.0);
+    let n = 1000;
+    for _ in 0..n {
+        let q0: Vec<f64> = comp
+            .limits
+            .iter()
+            .map(|(lo, hi)| rng.range(0.8 * lo, 0.8 * hi))
+            .collect();
+        let out = comp.compensate(&q0);
+        let intended = flange_pose(&comp.nominal, &q0).transform(&tool);
+        let reach =
+            |q: &[f64]| turn * flange_pose(&true_links, q).transform(&tool) + Vector3::z() * lift;
+        let miss = (reach(&out.q) - intended).norm();
+        sq += miss * miss;
+        worst = worst.max(miss);
+        sq_before += (reach(&q0) - intended).norm_squared();
+    }
+    let (rms, before) = ((sq / n as f64).sqrt(), (sq_before / n as f64).sqrt());
+    eprintln!(
+        "compensated: RMS {rms:.4} mm, MAX {worst:.4} mm over {n} targets (uncompensated RMS {before:.2} mm); calibration test RMSE {test_rmse:.4} mm"
+    );
+    assert!(
+        rms <= 3.0 * test_rmse,
+        "RMS {rms} mm against a test RMSE of {test_rmse} mm"
+    );
+    assert!(before > 100.0 * rms, "the uncompensated error {before} mm");
+}
+
+#[test]
+fn compensate_writes_a_rapid_module_that_reads_back_and_refuses_bad_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let out = calibrate(&[
+        "--synthetic",
+        "400",
+        "--json",
+        "--output",
+        &path("cal.toml"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let module = "MODULE Cell\n  ! taught\n  CONST jointtarget home:=[[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n  CONST jointtarget p2:=[[20,-10,15,5,45,-30],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n";
+    std::fs::write(path("Cell.mod"), module).unwrap();
+    let out = calibrate(&[
+        "compensate",
+        "--robot",
+        &path("cal.toml"),
+        &path("Cell.mod"),
+        "--rapid",
+        &path("CellFixed.mod"),
+        "--csv",
+        &path("fixed.csv"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("cannot see") || stderr(&out).contains("absorbed by the anchor"));
+    let fixed = std::fs::read_to_string(path("CellFixed.mod")).unwrap();
+    assert!(fixed.starts_with("MODULE CellFixed\n"), "{fixed}");
+    let targets = parse_joint_targets(&fixed, "CellFixed.mod").unwrap();
+    let names: Vec<&str> = targets.iter().map(|t| t.name.as_str()).collect();
+    assert_eq!(names, ["home", "p2"]);
+    // The module holds the corrected joints of the CSV (to RAPID's micro-degree).
+    let csv = std::fs::read_to_string(path("fixed.csv")).unwrap();
+    for (line, t) in csv.lines().skip(1).zip(&targets) {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields[0], t.name);
+        for (k, q) in t.joints_deg.iter().enumerate() {
+            let from_csv: f64 = fields[1 + k].parse().unwrap();
+            assert!(
+                (from_csv - q).abs() <= 5e-7,
+                "{}: {from_csv} vs {q}",
+                t.name
+            );
+        }
+        assert_eq!(t.external, [9e9; 6]);
+    }
+
+    std::fs::write(
+        path("far.csv"),
+        "name,q1,q2,q3,q4,q5,q6\nfar,0,0,0,0,130,0\n",
+    )
+    .unwrap();
+    let out = calibrate(&["compensate", "--robot", &path("cal.toml"), &path("far.csv")]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("target far: joint 5 = 130 deg is outside its limits"),
+        "{}",
+        stderr(&out)
+    );
+    std::fs::write(
+        path("bad.mod"),
+        "MODULE m\nCONST jointtarget x:=[[1,2,3],[9E9]];\nENDMODULE\n",
+    )
+    .unwrap();
+    let out = calibrate(&["compensate", "--robot", &path("cal.toml"), &path("bad.mod")]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("bad.mod:2: x has 3 robot axes"),
+        "{}",
+        stderr(&out)
+    );
+}
