@@ -114,6 +114,15 @@ enum Command {
     },
     /// Run the simulated indicator standalone and print its serial port's path.
     SimIndicator,
+    /// Write a log's joint stream (sensor_msgs/msg/JointState, radians) and cable length
+    /// (std_msgs/msg/Float64, metres) as a ROS 2 bag in MCAP (CDR, ros2msg schemas), for
+    /// `ros2 bag info/play`; `calibrate` reads such a bag back.
+    ExportRos2 {
+        /// The log of `acquire` (.mcap, also a cut-off .mcap.active).
+        log: PathBuf,
+        /// The bag to write (refused if it exists).
+        out: PathBuf,
+    },
     /// Write the pose plan `acquire --points N` would run (same configuration, same poses,
     /// same order) as CSV (read back by --poses) or as a RAPID module to review in
     /// RobotStudio; nothing moves.
@@ -148,6 +157,43 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
     load_file(path)?
         .indicator(&path.display().to_string())
         .map_err(AcquireError::bad)
+}
+
+/// `acquire export-ros2`: the log's streams as a ROS 2 bag.
+fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
+    let bytes = std::fs::read(log)
+        .map_err(|e| AcquireError::bad(format!("{}: cannot read: {e}", log.display())))?;
+    let names: Vec<String> = (1..=16).map(|k| format!("joint_{k}")).collect();
+    let (bag, counts) = cablecal_log::ros2::export(&bytes, &names)
+        .map_err(|e| AcquireError::bad(format!("{}: {e}", log.display())))?;
+    if counts.joint_states == 0 {
+        return Err(AcquireError::bad(format!(
+            "{}: no EGM messages to export",
+            log.display()
+        )));
+    }
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(out)
+        .map_err(|e| AcquireError::bad(format!("{}: cannot create: {e}", out.display())))?;
+    std::io::Write::write_all(&mut file, &bag)
+        .and_then(|()| file.sync_all())
+        .map_err(|e| AcquireError::failed(format!("{}: cannot write", out.display()), e))?;
+    say!(
+        "wrote {}: {} joint states on {}, {} cable lengths on {}{}",
+        out.display(),
+        counts.joint_states,
+        cablecal_log::ros2::JOINT_TOPIC,
+        counts.lengths,
+        cablecal_log::ros2::LENGTH_TOPIC,
+        if counts.skipped > 0 {
+            format!(" ({} unreadable messages skipped)", counts.skipped)
+        } else {
+            String::new()
+        }
+    );
+    Ok(())
 }
 
 /// The closing summary: on standard error when standard output carries JSON lines.
@@ -401,6 +447,7 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             .await
         }
         Some(Command::SimIndicator) => sim_indicator(config.as_deref(), shutdown).await,
+        Some(Command::ExportRos2 { log, out }) => export_ros2(&log, &out),
         Some(Command::Plan {
             points,
             sim,

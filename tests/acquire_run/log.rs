@@ -68,9 +68,35 @@ fn a_simulated_run_is_read_by_calibrate_and_by_an_independent_mcap_reader() {
         .sum();
     assert_eq!(py["statistics_messages"].as_u64().unwrap(), total);
 
+    // Foxglove's channels: the published schemas, every message valid against them (the
+    // checker's count of problems above), the robot, the plan and the moving robot.
+    for topic in ["/joint_states", "/tf", "/scene", "/robot_description"] {
+        assert!(
+            py["counts"][topic].as_u64().unwrap_or(0) > 0,
+            "{topic} empty: {py}"
+        );
+    }
+    for schema in [
+        "foxglove.JointStates",
+        "foxglove.FrameTransforms",
+        "foxglove.SceneUpdate",
+        "foxglove.Log",
+        "foxglove.RobotDescription",
+    ] {
+        assert!(
+            py["schemas"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|s| s == schema),
+            "{schema}: {py}"
+        );
+    }
+
     // Full-precision joints, and the calibration recovers the simulated robot to within
     // 1.5x the sensor noise (0.01 mm).
     let contents = log(&file, false);
+    invalid_foxglove_messages_are_caught(dir.path(), contents.run.as_ref().unwrap());
     assert_eq!(contents.points.len(), 120);
     assert!(
         contents
@@ -132,4 +158,50 @@ fn damaged_logs_are_read_up_to_the_damage_or_refused_never_a_crash() {
         *codes.entry(code).or_insert(0) += 1;
     }
     assert!(codes.contains_key(&Some(0)), "{codes:?}");
+}
+
+/// The independent check is not a formality: a log whose Foxglove messages break the
+/// published schemas is reported.
+fn invalid_foxglove_messages_are_caught(
+    dir: &std::path::Path,
+    run: &cablecal_log::records::RunMsg,
+) {
+    use cablecal_log::recorder::{FileHead, RecorderOptions};
+    use cablecal_log::records::Topic;
+    let path = dir.join("broken.mcap");
+    let opts = RecorderOptions {
+        compression: None,
+        flush_interval: std::time::Duration::from_millis(100),
+        split_bytes: None,
+        split_after: None,
+    };
+    let head = FileHead {
+        metadata: Vec::new(),
+        attachments: Vec::new(),
+    };
+    let mut w = cablecal_log::writer::LogWriter::start(&path, opts, head, run).unwrap();
+    let no_level = serde_json::json!({"timestamp": {"sec": 1, "nsec": 0}, "message": "m", "name": "n", "file": "", "line": 0});
+    w.write(Topic::Log, 1, 1, &no_level).unwrap();
+    let text_position = serde_json::json!({"timestamp": {"sec": 1, "nsec": 0}, "joints": [{"name": "joint_1", "position": "0.5"}]});
+    w.write(Topic::JointStates, 2, 2, &text_position).unwrap();
+    w.finish().unwrap();
+    let py = python_check(&[path.to_str().unwrap()]);
+    let problems: Vec<&str> = py["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p.as_str())
+        .collect();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.starts_with("/log: 'level' is a required property")),
+        "{problems:?}"
+    );
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.starts_with("/joint_states: '0.5' is not of type 'number'")),
+        "{problems:?}"
+    );
 }

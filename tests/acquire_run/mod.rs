@@ -2,12 +2,13 @@
 //! `calibrate` and by the official MCAP Python library (`log`), SIGKILL and `--resume`,
 //! SIGTERM and systemd's notifications (`stop`), injected faults and split files
 //! (`faults`), bad configuration, missing devices and the systemd unit (`config`), and the
-//! exported pose plan (`plan`).
+//! exported pose plan (`plan`) and the ROS 2 bag export (`ros2`).
 
 mod config;
 mod faults;
 mod log;
 mod plan;
+mod ros2;
 mod stop;
 
 use crate::common::calibrate;

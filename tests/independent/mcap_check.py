@@ -4,12 +4,31 @@ Usage: mcap_check.py FILE.mcap            (a finished file: summary, every messa
        mcap_check.py --linear FILE        (any file, also cut off: linear scan)
 
 Every message's schema must be a JSON Schema object, and every message must be JSON that
-has each property its schema names. The summary counts messages per topic.
+has each property its schema names. The channels with Foxglove's own schemas (foxglove.*)
+must carry the schema Foxglove publishes, byte for byte (the copies under
+crates/log/schemas/foxglove, see SOURCE.md there), and every message on them must validate
+against it (jsonschema). The summary counts messages per topic.
 """
 import json
+import pathlib
 import sys
 
+import jsonschema
 from mcap.reader import NonSeekingReader, make_reader
+
+PUBLISHED = pathlib.Path(__file__).resolve().parents[2] / "crates/log/schemas/foxglove"
+VALIDATORS = {}
+
+
+def foxglove_validator(schema, problems):
+    """The validator of a foxglove.* schema, after checking it is the published one."""
+    if schema.id not in VALIDATORS:
+        published = PUBLISHED / (schema.name.removeprefix("foxglove.") + ".json")
+        if not published.exists() or published.read_bytes() != bytes(schema.data):
+            problems.append(f"{schema.name}: not the schema Foxglove publishes")
+        js = json.loads(schema.data)
+        VALIDATORS[schema.id] = jsonschema.validators.validator_for(js)(js)
+    return VALIDATORS[schema.id]
 
 
 def check(schema, channel, message, problems):
@@ -20,6 +39,10 @@ def check(schema, channel, message, problems):
     if js.get("type") != "object":
         problems.append(f"{channel.topic}: schema is not an object")
     data = json.loads(message.data)
+    if schema.name.startswith("foxglove."):
+        for e in foxglove_validator(schema, problems).iter_errors(data):
+            problems.append(f"{channel.topic}: {e.message} at {list(e.absolute_path)}")
+        return
     missing = [k for k in js.get("properties", {}) if k not in data]
     if missing:
         problems.append(f"{channel.topic}: message lacks {missing}")

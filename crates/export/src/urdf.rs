@@ -54,6 +54,24 @@ fn after_joint(l: &Link) -> Matrix4<f64> {
         * rot(Vector3::y(), l.beta)
 }
 
+/// The fixed origin of every revolute joint of the URDF chain, in its parent link's frame
+/// (mm), and the flange's in the last link's: joint i turns about its origin's z axis, so
+/// link i sits at `origin_i · Rz(q_i)` in link i−1. `/tf` uses the same frames.
+pub fn chain_origins(links: &[Link]) -> (Vec<Matrix4<f64>>, Matrix4<f64>) {
+    let mut before = Matrix4::identity();
+    let mut origins = Vec::with_capacity(links.len());
+    for l in links {
+        origins.push(before * rot(Vector3::z(), l.theta));
+        before = after_joint(l);
+    }
+    (origins, before)
+}
+
+/// The rotation of `t` about z by `angle` (a joint turning), mm units unchanged.
+pub fn turned(t: &Matrix4<f64>, angle: f64) -> Matrix4<f64> {
+    t * rot(Vector3::z(), angle)
+}
+
 fn fixed_joint(out: &mut String, name: &str, parent: &str, child: &str, t: &Matrix4<f64>) {
     let _ = writeln!(out, "  <link name=\"{child}\"/>");
     let _ = writeln!(
@@ -89,23 +107,21 @@ pub fn urdf(robot: &RobotFile, name: &str) -> String {
     let _ = writeln!(out, "<robot name=\"{}\">", xml_text(name));
     out.push_str("  <link name=\"base_link\"/>\n");
     let mut parent = "base_link".to_string();
-    let mut before = Matrix4::identity();
-    for (i, (l, spec)) in links.iter().zip(&robot.joints).enumerate() {
+    let (origins, flange) = chain_origins(&links);
+    for (i, (o, spec)) in origins.iter().zip(&robot.joints).enumerate() {
         let child = format!("link_{}", i + 1);
-        let o = before * rot(Vector3::z(), l.theta);
         let _ = writeln!(out, "  <link name=\"{child}\"/>");
         let _ = writeln!(
             out,
             "  <joint name=\"joint_{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"0\"/>\n  </joint>",
             i + 1,
-            origin(&o),
+            origin(o),
             spec.min_deg.to_radians(),
             spec.max_deg.to_radians()
         );
-        before = after_joint(l);
         parent = child;
     }
-    fixed_joint(&mut out, "flange_joint", &parent, "flange", &before);
+    fixed_joint(&mut out, "flange_joint", &parent, "flange", &flange);
     let [tx, ty, tz] = robot.cable.tool_mm;
     fixed_joint(
         &mut out,

@@ -50,6 +50,24 @@ pub struct WindowOptions {
     pub target_tolerance_deg: f64,
 }
 
+impl Default for WindowOptions {
+    /// The daemon's `[acquire]` defaults (a real cell: half a second of standstill, then a
+    /// one-second window), also what a ROS 2 bag without its own settings is read with.
+    fn default() -> Self {
+        WindowOptions {
+            settle_spread_deg: 0.01,
+            settle_window_ns: 500_000_000,
+            window_ns: 1_000_000_000,
+            max_length_std_mm: 0.05,
+            max_stream_gap_ns: 200_000_000,
+            min_egm_samples: 50,
+            min_readings: 10,
+            joints: 0,
+            target_tolerance_deg: 0.2,
+        }
+    }
+}
+
 /// Why a window was not stored.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -19,10 +19,16 @@ pub enum Topic {
     Diagnostics,
     Clock,
     Progress,
+    /// Foxglove's channels (see [`crate::foxglove`]).
+    JointStates,
+    Tf,
+    Scene,
+    Log,
+    RobotDescription,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 10] = [
+    pub const ALL: [Topic; 15] = [
         Topic::Run,
         Topic::Egm,
         Topic::Length,
@@ -33,6 +39,11 @@ impl Topic {
         Topic::Diagnostics,
         Topic::Clock,
         Topic::Progress,
+        Topic::JointStates,
+        Topic::Tf,
+        Topic::Scene,
+        Topic::Log,
+        Topic::RobotDescription,
     ];
 
     pub fn name(self) -> &'static str {
@@ -47,6 +58,11 @@ impl Topic {
             Topic::Diagnostics => "/diagnostics",
             Topic::Clock => "/robot/clock",
             Topic::Progress => "/progress",
+            Topic::JointStates => "/joint_states",
+            Topic::Tf => "/tf",
+            Topic::Scene => "/scene",
+            Topic::Log => "/log",
+            Topic::RobotDescription => "/robot_description",
         }
     }
 
@@ -67,13 +83,26 @@ impl Topic {
             Topic::Diagnostics => "cablecal.Diagnostics",
             Topic::Clock => "cablecal.ClockEstimate",
             Topic::Progress => "cablecal.Progress",
+            Topic::JointStates => "foxglove.JointStates",
+            Topic::Tf => "foxglove.FrameTransforms",
+            Topic::Scene => "foxglove.SceneUpdate",
+            Topic::Log => "foxglove.Log",
+            Topic::RobotDescription => "foxglove.RobotDescription",
         }
     }
 
-    /// Schema name and JSON Schema text (draft 2020-12, every subschema inline so that
-    /// viewers without `$ref` support read it), derived from the message type itself so
-    /// that the two cannot drift apart.
+    /// Whether the topic carries one of Foxglove's own message types.
+    pub fn is_foxglove(self) -> bool {
+        self.schema_name().starts_with("foxglove.")
+    }
+
+    /// Schema name and JSON Schema text. The project's own topics: draft 2020-12, every
+    /// subschema inline so that viewers without `$ref` support read it, derived from the
+    /// message type itself so that the two cannot drift apart. Foxglove's: the schema as
+    /// Foxglove publishes it.
     pub fn schema(self) -> (&'static str, String) {
+        use crate::foxglove as fx;
+        let published = |text: &str| (self.schema_name(), text.to_string());
         let schema = match self {
             Topic::Run => schema_of::<RunMsg>(),
             Topic::Egm => schema_of::<EgmMsg>(),
@@ -85,6 +114,11 @@ impl Topic {
             Topic::Diagnostics => schema_of::<DiagnosticsMsg>(),
             Topic::Clock => schema_of::<ClockMsg>(),
             Topic::Progress => schema_of::<ProgressMsg>(),
+            Topic::JointStates => return published(fx::JOINT_STATES_SCHEMA),
+            Topic::Tf => return published(fx::FRAME_TRANSFORMS_SCHEMA),
+            Topic::Scene => return published(fx::SCENE_UPDATE_SCHEMA),
+            Topic::Log => return published(fx::LOG_SCHEMA),
+            Topic::RobotDescription => return published(fx::ROBOT_DESCRIPTION_SCHEMA),
         };
         let mut value = schema.to_value();
         if let Some(object) = value.as_object_mut() {

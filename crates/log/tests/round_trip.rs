@@ -141,6 +141,83 @@ fn progress() -> ProgressMsg {
 
 const DISTURBANCE: Disturbance = Disturbance::LengthSpread { std_mm: 0.2 };
 
+/// One message of each of Foxglove's channels.
+fn foxglove_messages() -> Vec<(Topic, Value)> {
+    use cablecal_log::foxglove::*;
+    let t = Time::from_ns(1_765_000_000_123_456_789);
+    let v3 = Vector3::from_mm([1.0, 2.0, 3.0]);
+    let color = Color {
+        r: 1.0,
+        g: 0.5,
+        b: 0.0,
+        a: 1.0,
+    };
+    let pose = Pose {
+        position: v3,
+        orientation: Quaternion::IDENTITY,
+    };
+    let mut entity = SceneEntity::new(t, "base_link", "cable");
+    entity.spheres.push(SpherePrimitive {
+        pose,
+        size: v3,
+        color,
+    });
+    entity.lines.push(LinePrimitive {
+        kind: 0,
+        pose,
+        thickness: 0.002,
+        scale_invariant: false,
+        points: vec![v3, v3],
+        color,
+        colors: Vec::new(),
+        indices: Vec::new(),
+    });
+    entity.metadata.push(KeyValuePair {
+        key: "k".into(),
+        value: "v".into(),
+    });
+    let value = |m: &dyn erased::Json| m.value();
+    vec![
+        (
+            Topic::JointStates,
+            value(&JointStates {
+                timestamp: t,
+                joints: vec![JointState {
+                    name: "joint_1".into(),
+                    position: 0.5,
+                }],
+            }),
+        ),
+        (
+            Topic::Tf,
+            value(&FrameTransforms {
+                transforms: vec![FrameTransform {
+                    timestamp: t,
+                    parent_frame_id: "base_link".into(),
+                    child_frame_id: "link_1".into(),
+                    translation: v3,
+                    rotation: Quaternion::IDENTITY,
+                }],
+            }),
+        ),
+        (
+            Topic::Scene,
+            value(&SceneUpdate {
+                deletions: [],
+                entities: vec![entity],
+            }),
+        ),
+        (
+            Topic::Log,
+            value(&Log::new(1, LogLevel::Warning, "pose 3 given up")),
+        ),
+        (
+            Topic::RobotDescription,
+            value(&RobotDescription::urdf("<robot name=\"r\"/>")),
+        ),
+    ]
+}
+
 /// One message of every topic (the run message aside), as the daemon serialises them.
 fn every_message() -> Vec<(Topic, Value)> {
     let v = |m: &dyn erased::Json| m.value();
@@ -160,6 +237,8 @@ fn every_message() -> Vec<(Topic, Value)> {
         (Topic::Clock, v(&clock())),
         (Topic::Progress, v(&progress())),
     ];
+    let mut out = out;
+    out.extend(foxglove_messages());
     let mut topics: Vec<Topic> = out.iter().map(|(t, _)| *t).collect();
     topics.push(Topic::Run);
     topics.sort();
@@ -367,8 +446,12 @@ fn every_message_conforms_to_its_channel_schema_and_the_schema_names_no_absent_f
             topic.name()
         );
         conforms(&schema, &value, topic.name()).unwrap();
-        // Every property of the schema appears in the message: the reader of a log can
-        // rely on it (the independent MCAP check does).
+        // Every property of the project's own schemas appears in the message: the reader of
+        // a log can rely on it (the independent MCAP check does). Foxglove's schemas have
+        // optional fields the project does not fill.
+        if topic.is_foxglove() {
+            continue;
+        }
         for key in schema["properties"].as_object().unwrap().keys() {
             assert!(value.get(key).is_some(), "{}: {key} missing", topic.name());
         }

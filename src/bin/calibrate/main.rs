@@ -10,7 +10,7 @@ use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_valida
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, synthesize, to_csv};
-use cablecal_core::input::{CsvFormat, Dataset, Loaded, load_inputs_in};
+use cablecal_core::input::{BagTopics, CsvFormat, Dataset, Loaded, load_inputs_in};
 use cablecal_core::report;
 use cablecal_export::urdf;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
@@ -132,8 +132,9 @@ enum CoordinatesArg {
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm) or MCAP logs of
-    /// `acquire` (also cut-off .mcap.active files); sessions are matched by their ids.
+    /// Input files: RobotCali CSV (x,y,z,q1..qN,L[,session]; degrees and mm), MCAP logs of
+    /// `acquire` (also cut-off .mcap.active files; sessions are matched by their ids) or
+    /// ROS 2 bags in MCAP (points found in the joint and length streams by the window logic).
     #[arg(required_unless_present = "synthetic")]
     inputs: Vec<String>,
     /// Methods (the paper's M1-M12), comma-separated, or all.
@@ -236,6 +237,12 @@ struct Args {
     /// the daemon's settle and window logic, instead of reading the stored points.
     #[arg(long, help_heading = "Input")]
     rederive: bool,
+    /// With ROS 2 bags (MCAP, CDR): the sensor_msgs/msg/JointState topic.
+    #[arg(long, default_value = "/joint_states", help_heading = "Input")]
+    joint_topic: String,
+    /// With ROS 2 bags: the std_msgs/msg/Float64 topic of the cable length, metres.
+    #[arg(long, default_value = "/cable_length", help_heading = "Input")]
+    length_topic: String,
     /// Also save the --synthetic points as CSV.
     #[arg(long, help_heading = "Synthetic data")]
     write_data: Option<PathBuf>,
@@ -407,8 +414,18 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
 /// Reads `paths` as the flags say (CSV format, re-derivation), telling the notes (a cut-off
 /// log, repeated inputs) as warnings.
 fn read_inputs(args: &Args, paths: &[String], robot: &RobotFile) -> Result<Loaded> {
-    let mut loaded = load_inputs_in(paths, &limits_of(robot), args.rederive, csv_format(args))
-        .map_err(|e| bad(e.to_string()))?;
+    let topics = BagTopics {
+        joint: args.joint_topic.clone(),
+        length: args.length_topic.clone(),
+    };
+    let mut loaded = load_inputs_in(
+        paths,
+        &limits_of(robot),
+        args.rederive,
+        csv_format(args),
+        &topics,
+    )
+    .map_err(|e| bad(e.to_string()))?;
     for n in std::mem::take(&mut loaded.notes) {
         note!("calibrate: warning: {n}");
     }

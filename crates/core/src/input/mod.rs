@@ -1,10 +1,12 @@
 //! Measurement points for the calibration, and the one seam through which every input
-//! format (RobotCali CSV today, MCAP logs from the acquisition daemon) delivers them.
+//! format (RobotCali CSV, MCAP logs from the acquisition daemon, ROS 2 bags) delivers them.
 
 mod csv;
 pub mod mcap_log;
+pub mod ros2_bag;
 
 pub use csv::{CsvFormat, STUCK_SENSOR_MM, parse_csv, parse_csv_with};
+pub use ros2_bag::BagTopics;
 
 use std::path::Path;
 
@@ -54,15 +56,27 @@ pub fn load_inputs_with(
     limits_deg: &[(f64, f64)],
     rederive: bool,
 ) -> Result<Loaded, InputError> {
-    load_inputs_in(paths, limits_deg, rederive, CsvFormat::default())
+    load_inputs_in(
+        paths,
+        limits_deg,
+        rederive,
+        CsvFormat::default(),
+        &BagTopics::default(),
+    )
 }
 
-/// As [`load_inputs_with`], reading CSV files in `format`.
+/// Whether the MCAP file at `path` is a ROS 2 bag (`ros2msg` schemas) rather than a log.
+fn is_bag(path: &str) -> bool {
+    std::fs::read(path).is_ok_and(|b| cablecal_log::ros2::is_ros2_bag(&b))
+}
+
+/// As [`load_inputs_with`], reading CSV files in `format` and ROS 2 bags from `topics`.
 pub fn load_inputs_in(
     paths: &[String],
     limits_deg: &[(f64, f64)],
     rederive: bool,
     format: CsvFormat,
+    topics: &BagTopics,
 ) -> Result<Loaded, InputError> {
     let joints = limits_deg.len();
     let mut all = Dataset::default();
@@ -86,6 +100,13 @@ pub fn load_inputs_in(
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
                 parse_csv_with(&text, path, limits_deg, &format!("file{}", k + 1), format)?
+            }
+            "mcap" | "active" if is_bag(path) => {
+                let bytes = std::fs::read(path)
+                    .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+                let mut bag = ros2_bag::load(path, &bytes, topics, limits_deg)?;
+                notes.append(&mut bag.notes);
+                bag.data
             }
             "mcap" | "active" => {
                 let mut log = mcap_log::load(path, rederive)?;

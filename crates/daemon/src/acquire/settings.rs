@@ -51,10 +51,16 @@ pub struct AcquireTable {
     pub pose_timeout_s: f64,
     /// Shortest interval between RWS requests (the controller allows about 20 per second).
     pub rws_min_interval_ms: f64,
+    /// Rate of the Foxglove channels that follow the robot (`/joint_states`, `/tf`, the
+    /// cable in `/scene`), Hz; the EGM stream itself is always logged in full. 0 = off.
+    pub foxglove_hz: f64,
 }
 
 impl Default for AcquireTable {
     fn default() -> Self {
+        // The window logic's defaults are the log format's own (one definition of a point).
+        let w = WindowOptions::default();
+        let ms = |ns: u64| ns as f64 / 1e6;
         AcquireTable {
             output_dir: None,
             session: None,
@@ -65,17 +71,18 @@ impl Default for AcquireTable {
             robot_file: None,
             tool_mm: [0.0, 0.0, 0.0],
             anchor_mm: [400.0, -400.0, 0.0],
-            settle_spread_deg: 0.01,
-            settle_window_ms: 500.0,
-            window_ms: 1000.0,
-            max_length_std_mm: 0.05,
-            max_stream_gap_ms: 200.0,
-            min_egm_samples: 50,
-            min_readings: 10,
-            target_tolerance_deg: 0.2,
+            settle_spread_deg: w.settle_spread_deg,
+            settle_window_ms: ms(w.settle_window_ns),
+            window_ms: ms(w.window_ns),
+            max_length_std_mm: w.max_length_std_mm,
+            max_stream_gap_ms: ms(w.max_stream_gap_ns),
+            min_egm_samples: w.min_egm_samples,
+            min_readings: w.min_readings,
+            target_tolerance_deg: w.target_tolerance_deg,
             move_timeout_s: 60.0,
             pose_timeout_s: 180.0,
             rws_min_interval_ms: 55.0,
+            foxglove_hz: 10.0,
         }
     }
 }
@@ -171,6 +178,7 @@ impl AcquireTable {
         for (k, v, lo, hi) in [
             ("split_size_mb", self.split_size_mb, 0.01, 1e6),
             ("split_duration_s", self.split_duration_s, 0.1, 1e6),
+            ("foxglove_hz", self.foxglove_hz, 0.01, 250.0),
         ] {
             if v != 0.0 {
                 within(&format!("[acquire] {k} (0 = never)"), v, lo, hi)?;

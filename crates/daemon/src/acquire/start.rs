@@ -9,6 +9,7 @@
 use super::config::{AcquireFile, DEFAULT_PATH, RobotConfig, SIM};
 use super::observe::Console;
 use super::plan;
+use super::run::view::View;
 use super::run::{Devices, RunError, RunSetup, RunSummary, run};
 use super::settings::{AcquireTable, PlanTable};
 use crate::error::AcquireError;
@@ -616,6 +617,7 @@ fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> 
         anchor_mm: acq.anchor_mm,
         tares: planned.tares,
         groups,
+        view: View::new(&cfg.robot, acq.tool_mm, acq.anchor_mm, acq.foxglove_hz),
     }
 }
 

@@ -43,6 +43,8 @@ pub struct RunSetup {
     pub tares: u64,
     /// The pose group of each pose (see `RunMsg::pose_groups`).
     pub groups: Vec<usize>,
+    /// What the Foxglove channels show (the nominal robot, cable point and anchor guess).
+    pub view: view::View,
 }
 
 /// The connected devices, with names for error messages.
@@ -100,6 +102,7 @@ pub trait RunObserver {
 }
 
 mod state;
+pub mod view;
 
 use state::{Run, run_msg};
 
@@ -128,6 +131,7 @@ fn new_run<'a>(
         started: Instant::now(),
         events_seen: (0, 0),
         readings: 0,
+        view: setup.view.clone(),
     }
 }
 
@@ -173,6 +177,7 @@ pub async fn run(
     let rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
     let mut run = new_run(setup, rec, counters, cmd_tx);
     let result = async {
+        run.foxglove_head()?;
         for ev in early {
             run.on_event(ev)?;
         }

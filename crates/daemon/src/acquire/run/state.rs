@@ -1,10 +1,12 @@
 //! The run loop's state and what it does with each event: log it, feed the window logic,
 //! follow the pose stepper, store points and give poses up.
 
+use super::view::View;
 use super::{RunObserver, RunSetup};
 use crate::acquire::clock::ClockSync;
 use crate::acquire::streams::{Counters, Event, StepEvent};
 use abb_egm::SeqEvent;
+use cablecal_log::foxglove::{Log as FoxgloveLog, LogLevel};
 use cablecal_log::measure::{Disturbance, EgmSample, LengthSample, Measurer, Outcome};
 use cablecal_log::recorder::{RecordError, split_path};
 use cablecal_log::records::{
@@ -36,6 +38,7 @@ pub(super) struct Run<'a> {
     pub(super) started: Instant,
     pub(super) events_seen: (u64, u64),
     pub(super) readings: u64,
+    pub(super) view: View,
 }
 
 /// The `/run` message at the head of file `file_index`, whose first pose is `first_pose`.
@@ -128,6 +131,10 @@ impl Run<'_> {
 
     pub(super) fn give_up(&mut self, why: &str) -> Result<(), RecordError> {
         tracing::warn!(pose = self.pose, reason = why, "pose given up");
+        self.foxglove_log(
+            LogLevel::Error,
+            format!("pose {} given up: {why}", self.pose),
+        )?;
         self.step_msg(
             self.pose,
             0,
@@ -164,6 +171,7 @@ impl Run<'_> {
                     .map_or(r.received.wall_ns, |t| (t * 1e9) as u64);
                 self.rec
                     .write(Topic::Egm, r.received.wall_ns, publish, &msg)?;
+                self.foxglove_pose(r.received.wall_ns, publish, &msg.joints_deg)?;
                 if let Some(t) = s.robot_time_s {
                     self.clock.push(r.received.wall_ns as f64 / 1e9, t);
                 }
@@ -212,6 +220,8 @@ impl Run<'_> {
                     to_mono_ns: to.mono_ns,
                 };
                 self.log(Topic::Fault, to, &msg)?;
+                let text = format!("indicator fault ({kind}): {}", msg.message);
+                self.foxglove_log(LogLevel::Warning, text)?;
                 self.measurer
                     .push_fault(from.mono_ns, to.mono_ns, kind.into());
             }
@@ -240,6 +250,10 @@ impl Run<'_> {
             }
             StepEvent::Failed { pose, at, message } => {
                 tracing::warn!(pose, error = %message, "pose command failed; retrying");
+                self.foxglove_log(
+                    LogLevel::Warning,
+                    format!("pose {pose}: the command failed ({message}); retrying"),
+                )?;
                 self.step_msg(pose, 0, Logged::Failed, at, Some(message))?;
                 if pose == self.pose {
                     self.retry_at = Some(Instant::now() + Duration::from_millis(200));
@@ -298,6 +312,13 @@ impl Run<'_> {
                         deviation_deg,
                         "robot is not at the commanded target; commanding it again"
                     );
+                    self.foxglove_log(
+                        LogLevel::Warning,
+                        format!(
+                            "pose {}: joint {joint} is {deviation_deg:.3} deg off the commanded target; commanding it again",
+                            self.pose
+                        ),
+                    )?;
                     self.measurer.cancel();
                     self.command();
                 }
@@ -368,6 +389,47 @@ impl Run<'_> {
         self.file_index += 1;
         let next = split_path(&self.setup.output, self.file_index);
         self.rec.split(&next, &self.run_msg())?;
-        Ok(())
+        self.foxglove_head()
+    }
+
+    /// What every file starts with for Foxglove: the robot and the plan.
+    pub(super) fn foxglove_head(&mut self) -> Result<(), RecordError> {
+        let now = Stamp::now();
+        self.log(Topic::RobotDescription, now, &self.view.description())?;
+        let plan = self.view.plan(now.wall_ns, &self.setup.poses);
+        self.log(Topic::Scene, now, &plan)
+    }
+
+    /// A warning or error of the run on `/log`, as Foxglove's Log panel shows it.
+    pub(super) fn foxglove_log(
+        &mut self,
+        level: LogLevel,
+        message: String,
+    ) -> Result<(), RecordError> {
+        let now = Stamp::now();
+        self.log(
+            Topic::Log,
+            now,
+            &FoxgloveLog::new(now.wall_ns, level, message),
+        )
+    }
+
+    /// The robot at `joints_deg` on the moving Foxglove channels, when they are due.
+    fn foxglove_pose(
+        &mut self,
+        wall_ns: u64,
+        publish_ns: u64,
+        joints_deg: &[f64],
+    ) -> Result<(), RecordError> {
+        if !self.view.due(publish_ns) {
+            return Ok(());
+        }
+        let js = self.view.joint_states(publish_ns, joints_deg);
+        self.rec
+            .write(Topic::JointStates, wall_ns, publish_ns, &js)?;
+        let tf = self.view.frames(publish_ns, joints_deg);
+        self.rec.write(Topic::Tf, wall_ns, publish_ns, &tf)?;
+        let cable = self.view.cable(publish_ns, joints_deg);
+        self.rec.write(Topic::Scene, wall_ns, publish_ns, &cable)
     }
 }

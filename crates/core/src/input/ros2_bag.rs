@@ -1,0 +1,161 @@
+//! ROS 2 bags as input: a joint stream (`sensor_msgs/msg/JointState`) and a cable length
+//! (`std_msgs/msg/Float64`, metres), with no plan and no "move done" events. Points are
+//! found the way the daemon finds them, by the same window logic: whenever the robot has
+//! moved (a joint by more than [`MOVED_DEG`] since the last point) a window is armed, and
+//! it measures once the joints have stood still for the settle time. The settings are the
+//! bag's own (a bag of `acquire export-ros2` carries its run's) or the daemon's defaults.
+
+use super::{InputError, Loaded};
+use cablecal_log::measure::{EgmSample, LengthSample, Measured, Measurer, Outcome, WindowOptions};
+use cablecal_log::ros2::{BagStreams, read_bag};
+use cablecal_model::cluster::wrist_groups;
+use cablecal_model::point::{Dataset, Point};
+
+/// A joint that moves more than this (degrees) from where the last point was measured
+/// means a new pose.
+pub const MOVED_DEG: f64 = 0.1;
+
+/// The topics a bag is read from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BagTopics {
+    pub joint: String,
+    pub length: String,
+}
+
+impl Default for BagTopics {
+    fn default() -> Self {
+        BagTopics {
+            joint: cablecal_log::ros2::JOINT_TOPIC.into(),
+            length: cablecal_log::ros2::LENGTH_TOPIC.into(),
+        }
+    }
+}
+
+/// The samples of both streams merged in time order (joints in degrees, lengths in mm).
+enum Sample<'a> {
+    Joints(u64, &'a [f64]),
+    Length(u64, f64),
+}
+
+fn merged(s: &BagStreams) -> Vec<Sample<'_>> {
+    let mut out: Vec<Sample<'_>> = s
+        .joints
+        .iter()
+        .map(|(t, q)| Sample::Joints(*t, q))
+        .collect();
+    out.extend(
+        s.lengths
+            .iter()
+            .map(|(t, v)| Sample::Length(*t, v * 1000.0)),
+    );
+    out.sort_by_key(|x| match x {
+        Sample::Joints(t, _) | Sample::Length(t, _) => *t,
+    });
+    out
+}
+
+/// The points of a bag's streams, by the window logic with `opts`.
+pub fn points(s: &BagStreams, opts: WindowOptions) -> Vec<Measured> {
+    let mut m = Measurer::new(opts);
+    let (mut out, mut last): (Vec<Measured>, Option<Vec<f64>>) = (Vec::new(), None);
+    let mut armed = false;
+    for (seq, sample) in merged(s).into_iter().enumerate() {
+        let now = match sample {
+            Sample::Joints(t, q) => {
+                let deg: Vec<f64> = q.iter().map(|v| v.to_degrees()).collect();
+                let moved = last
+                    .as_ref()
+                    .is_none_or(|l| l.iter().zip(&deg).any(|(a, b)| (a - b).abs() > MOVED_DEG));
+                if moved && !armed {
+                    m.begin(t);
+                    armed = true;
+                }
+                m.push_egm(EgmSample {
+                    mono_ns: t,
+                    seq: seq as u32,
+                    gap_before: false,
+                    joints_deg: deg,
+                    robot_time_s: None,
+                });
+                t
+            }
+            Sample::Length(t, v) => {
+                m.push_length(LengthSample {
+                    mono_ns: t,
+                    value: v,
+                });
+                t
+            }
+        };
+        match m.poll(now) {
+            Some(Outcome::Point(p)) => {
+                last = Some(p.joints_deg.clone());
+                out.push(p);
+                armed = false;
+            }
+            Some(Outcome::Disturbed(_)) => m.begin(now),
+            None => {}
+        }
+    }
+    out
+}
+
+/// A bag read as one session (labelled by the file), its points grouped by wrist
+/// orientation as the daemon groups its plans.
+pub fn load(
+    path: &str,
+    bytes: &[u8],
+    topics: &BagTopics,
+    limits_deg: &[(f64, f64)],
+) -> Result<Loaded, InputError> {
+    let streams = read_bag(bytes, &topics.joint, &topics.length)
+        .map_err(|e| InputError::file(path, e.to_string()))?;
+    let joints = streams.joints[0].1.len();
+    let opts = WindowOptions {
+        joints,
+        target_tolerance_deg: 0.0,
+        ..streams.window.unwrap_or_default()
+    };
+    let found = points(&streams, opts);
+    let mut notes = vec![format!(
+        "{path}: a ROS 2 bag: {} joint states, {} cable lengths, {} points found by the window logic{}",
+        streams.joints.len(),
+        streams.lengths.len(),
+        found.len(),
+        if streams.window.is_some() {
+            " with the run's settings"
+        } else {
+            " with the default settings"
+        }
+    )];
+    if streams.skipped > 0 {
+        notes.push(format!(
+            "{path}: {} messages did not decode and were skipped",
+            streams.skipped
+        ));
+    }
+    let poses: Vec<Vec<f64>> = found.iter().map(|p| p.joints_deg.clone()).collect();
+    let spans: Vec<f64> = limits_deg.iter().map(|(lo, hi)| hi - lo).collect();
+    let groups = if poses.is_empty() {
+        Vec::new()
+    } else {
+        wrist_groups(&poses, &spans, 1)
+    };
+    let mut data = Dataset::default();
+    let session = data.session_index(path);
+    for (p, g) in found.iter().zip(groups) {
+        let group = data.group_index(&format!("{path}:g{g}"));
+        data.points.push(Point {
+            q: p.joints_deg.iter().map(|v| v.to_radians()).collect(),
+            length: p.length,
+            session,
+            xyz: None,
+            group,
+        });
+    }
+    Ok(Loaded {
+        data,
+        notes,
+        tool_mm: None,
+    })
+}

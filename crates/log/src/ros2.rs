@@ -1,0 +1,430 @@
+//! ROS 2 bags in MCAP (the `ros2` profile): the joint stream as `sensor_msgs/msg/JointState`
+//! and the cable length as `std_msgs/msg/Float64`, CDR-encoded with `ros2msg` schemas, so
+//! `ros2 bag info/play` and ROS tools read a cell's recording; and the reading of such a
+//! bag back into timed joint and length samples.
+//!
+//! Units are ROS's (REP 103): joint positions in radians, the cable length in metres.
+//! CDR here is XCDR1 little-endian (encapsulation `00 01 00 00`), each primitive aligned to
+//! its size from the start of the payload after the encapsulation header.
+
+use crate::records::{EgmMsg, LengthMsg, Topic};
+use std::collections::BTreeMap;
+use std::io::Cursor;
+
+pub const JOINT_STATE: &str = "sensor_msgs/msg/JointState";
+pub const FLOAT64: &str = "std_msgs/msg/Float64";
+/// The topics `export` writes.
+pub const JOINT_TOPIC: &str = "/joint_states";
+pub const LENGTH_TOPIC: &str = "/cable_length";
+
+/// `sensor_msgs/msg/JointState` with the definitions it depends on, as `ros2msg`.
+const JOINT_STATE_DEFINITION: &str = "std_msgs/Header header\n\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n\n================================================================================\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n\n================================================================================\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+const FLOAT64_DEFINITION: &str = "float64 data\n";
+const ENCAPSULATION: [u8; 4] = [0, 1, 0, 0];
+
+/// A ROS 2 bag that cannot be written or read; the message says what and where.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct Ros2Error(pub String);
+
+/// A CDR payload being written.
+struct CdrWriter(Vec<u8>);
+
+impl CdrWriter {
+    fn new() -> Self {
+        CdrWriter(ENCAPSULATION.to_vec())
+    }
+    fn align(&mut self, n: usize) {
+        while !(self.0.len() - 4).is_multiple_of(n) {
+            self.0.push(0);
+        }
+    }
+    fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn i32(&mut self, v: i32) {
+        self.align(4);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.align(8);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn string(&mut self, s: &str) {
+        self.u32(s.len() as u32 + 1);
+        self.0.extend_from_slice(s.as_bytes());
+        self.0.push(0);
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        self.u32(v.len() as u32);
+        for x in v {
+            self.f64(*x);
+        }
+    }
+}
+
+/// A CDR payload being read; every read checks the bounds.
+struct CdrReader<'a> {
+    data: &'a [u8],
+    at: usize,
+}
+
+impl<'a> CdrReader<'a> {
+    fn new(data: &'a [u8]) -> Result<Self, String> {
+        match data.get(..4) {
+            Some([0, 1, _, _]) => Ok(CdrReader { data, at: 4 }),
+            Some(h) => Err(format!("not little-endian CDR (encapsulation {h:?})")),
+            None => Err("shorter than a CDR header".into()),
+        }
+    }
+    fn take(&mut self, align: usize, n: usize) -> Result<&'a [u8], String> {
+        while !(self.at - 4).is_multiple_of(align) {
+            self.at += 1;
+        }
+        let end = self.at.checked_add(n).filter(|&e| e <= self.data.len());
+        let end = end.ok_or_else(|| format!("ends inside a field at byte {}", self.at))?;
+        let out = &self.data[self.at..end];
+        self.at = end;
+        Ok(out)
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(
+            self.take(4, 4)?.try_into().unwrap_or([0; 4]),
+        ))
+    }
+    fn i32(&mut self) -> Result<i32, String> {
+        Ok(i32::from_le_bytes(
+            self.take(4, 4)?.try_into().unwrap_or([0; 4]),
+        ))
+    }
+    fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(
+            self.take(8, 8)?.try_into().unwrap_or([0; 8]),
+        ))
+    }
+    fn count(&mut self) -> Result<usize, String> {
+        let n = self.u32()? as usize;
+        // Every element takes at least one byte: a count beyond the payload is corrupt.
+        if n > self.data.len() {
+            return Err(format!(
+                "a sequence of {n} elements in {} bytes",
+                self.data.len()
+            ));
+        }
+        Ok(n)
+    }
+    fn string(&mut self) -> Result<String, String> {
+        let n = self.count()?;
+        let bytes = self.take(1, n)?;
+        let text = bytes.strip_suffix(&[0]).unwrap_or(bytes);
+        String::from_utf8(text.to_vec()).map_err(|_| "a string that is not UTF-8".to_string())
+    }
+    fn f64s(&mut self) -> Result<Vec<f64>, String> {
+        let n = self.count()?;
+        (0..n).map(|_| self.f64()).collect()
+    }
+}
+
+/// A decoded `sensor_msgs/msg/JointState` (velocity and effort dropped).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointStateMsg {
+    pub stamp_ns: u64,
+    pub frame_id: String,
+    pub names: Vec<String>,
+    /// Radians.
+    pub positions: Vec<f64>,
+}
+
+/// CDR of a `sensor_msgs/msg/JointState` (no velocities or efforts).
+pub fn encode_joint_state(stamp_ns: u64, names: &[String], positions_rad: &[f64]) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    w.i32((stamp_ns / 1_000_000_000) as i32);
+    w.u32((stamp_ns % 1_000_000_000) as u32);
+    w.string("");
+    w.u32(names.len() as u32);
+    for n in names {
+        w.string(n);
+    }
+    w.f64s(positions_rad);
+    w.f64s(&[]);
+    w.f64s(&[]);
+    w.0
+}
+
+pub fn decode_joint_state(data: &[u8]) -> Result<JointStateMsg, String> {
+    let mut r = CdrReader::new(data)?;
+    let sec = r.i32()?;
+    let nanosec = r.u32()?;
+    let frame_id = r.string()?;
+    let n = r.count()?;
+    let names = (0..n).map(|_| r.string()).collect::<Result<Vec<_>, _>>()?;
+    let positions = r.f64s()?;
+    // Velocities and efforts: read to know the message is whole, then dropped.
+    r.f64s()?;
+    r.f64s()?;
+    if sec < 0 || nanosec >= 1_000_000_000 {
+        return Err(format!("stamp {sec} s {nanosec} ns is not a time"));
+    }
+    Ok(JointStateMsg {
+        stamp_ns: sec as u64 * 1_000_000_000 + nanosec as u64,
+        frame_id,
+        names,
+        positions,
+    })
+}
+
+/// CDR of a `std_msgs/msg/Float64`.
+pub fn encode_float64(v: f64) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    w.f64(v);
+    w.0
+}
+
+pub fn decode_float64(data: &[u8]) -> Result<f64, String> {
+    CdrReader::new(data)?.f64()
+}
+
+/// Metres per unit of the indicator's reading.
+fn metres_per(unit: &str) -> Result<f64, Ros2Error> {
+    match unit {
+        "mm" => Ok(1e-3),
+        "m" => Ok(1.0),
+        "um" | "µm" => Ok(1e-6),
+        other => Err(Ros2Error(format!(
+            "cable length in unit {other:?}: mm, m or um expected"
+        ))),
+    }
+}
+
+/// Channel metadata key of the window settings (`WindowOptions` as JSON).
+pub const WINDOW_KEY: &str = "cablecal.window";
+
+/// The window settings of the log's `/run` message, if it has one.
+fn run_window(log: &[u8]) -> Option<crate::measure::WindowOptions> {
+    let stream =
+        mcap::MessageStream::new_with_options(log, mcap::read::Options::IgnoreEndMagic.into())
+            .ok()?;
+    stream
+        .flatten()
+        .find(|m| m.channel.topic == Topic::Run.name())
+        .and_then(|m| serde_json::from_slice::<crate::records::RunMsg>(&m.data).ok())
+        .map(|r| r.window)
+}
+
+/// What `export` wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExportCounts {
+    pub joint_states: u64,
+    pub lengths: u64,
+    /// Messages of the log that did not parse (counted, skipped).
+    pub skipped: u64,
+}
+
+fn mcap_err(e: mcap::McapError) -> Ros2Error {
+    Ros2Error(e.to_string())
+}
+
+/// The ROS 2 bag of an `acquire` log (its bytes): every EGM message as a JointState stamped
+/// with the time it was received, every indicator reading as a Float64 (metres) stamped
+/// with its sample time. `joint_names` names the joints (the URDF's `joint_1`, ...).
+pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCounts), Ros2Error> {
+    let sound = &log[..crate::validate::check(log).sound.max(8.min(log.len()))];
+    let stream =
+        mcap::MessageStream::new_with_options(sound, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
+    let window = run_window(sound);
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
+        .create(Cursor::new(Vec::new()))
+        .map_err(mcap_err)?;
+    let js = w
+        .add_schema(JOINT_STATE, "ros2msg", JOINT_STATE_DEFINITION.as_bytes())
+        .map_err(mcap_err)?;
+    let fs = w
+        .add_schema(FLOAT64, "ros2msg", FLOAT64_DEFINITION.as_bytes())
+        .map_err(mcap_err)?;
+    let jc = w
+        .add_channel(js, JOINT_TOPIC, "cdr", &BTreeMap::new())
+        .map_err(mcap_err)?;
+    // The run's window settings travel with the length channel, so that `calibrate` finds
+    // the same points in the bag as the daemon did in the run.
+    let mut meta = BTreeMap::new();
+    if let Some(win) = window {
+        meta.insert(
+            WINDOW_KEY.to_string(),
+            serde_json::to_string(&win).unwrap_or_default(),
+        );
+    }
+    let lc = w
+        .add_channel(fs, LENGTH_TOPIC, "cdr", &meta)
+        .map_err(mcap_err)?;
+    let mut counts = ExportCounts::default();
+    for m in stream {
+        let Ok(m) = m else { break };
+        let (channel, data, publish) = match Topic::from_name(&m.channel.topic) {
+            Some(Topic::Egm) => match serde_json::from_slice::<EgmMsg>(&m.data) {
+                Ok(e) => {
+                    let rad: Vec<f64> = e.joints_deg.iter().map(|d| d.to_radians()).collect();
+                    let names = &joint_names[..joint_names.len().min(rad.len())];
+                    counts.joint_states += 1;
+                    (jc, encode_joint_state(m.log_time, names, &rad), m.log_time)
+                }
+                Err(_) => {
+                    counts.skipped += 1;
+                    continue;
+                }
+            },
+            Some(Topic::Length) => match serde_json::from_slice::<LengthMsg>(&m.data) {
+                Ok(l) => {
+                    counts.lengths += 1;
+                    (
+                        lc,
+                        encode_float64(l.value * metres_per(&l.unit)?),
+                        m.publish_time,
+                    )
+                }
+                Err(_) => {
+                    counts.skipped += 1;
+                    continue;
+                }
+            },
+            _ => continue,
+        };
+        let seq = (counts.joint_states + counts.lengths) as u32;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: seq,
+            log_time: publish,
+            publish_time: publish,
+        };
+        w.write_to_known_channel(&header, &data).map_err(mcap_err)?;
+    }
+    w.finish().map_err(mcap_err)?;
+    Ok((w.into_inner().into_inner(), counts))
+}
+
+/// Timed samples of a bag: joints (rad) and cable lengths (m), in the bag's time order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BagStreams {
+    pub joints: Vec<(u64, Vec<f64>)>,
+    pub lengths: Vec<(u64, f64)>,
+    /// Messages on the two topics that did not decode (counted, skipped).
+    pub skipped: u64,
+    /// The window settings the bag carries (a bag of `acquire export-ros2`), if any.
+    pub window: Option<crate::measure::WindowOptions>,
+}
+
+/// Whether `bytes` is an MCAP file with ROS 2 (`ros2msg`) schemas.
+pub fn is_ros2_bag(bytes: &[u8]) -> bool {
+    let Ok(stream) =
+        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+    else {
+        return false;
+    };
+    stream.take(16).flatten().any(|m| {
+        m.channel
+            .schema
+            .as_ref()
+            .is_some_and(|s| s.encoding == "ros2msg")
+    })
+}
+
+/// The joint and length samples of a ROS 2 bag from `joint_topic` (JointState, positions
+/// in the order of their names) and `length_topic` (Float64); timed by the JointState
+/// stamp and by the Float64's log time.
+pub fn read_bag(
+    bytes: &[u8],
+    joint_topic: &str,
+    length_topic: &str,
+) -> Result<BagStreams, Ros2Error> {
+    let stream =
+        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
+    let mut out = BagStreams::default();
+    let mut order: Option<Vec<String>> = None;
+    for m in stream {
+        let Ok(m) = m else { break };
+        let schema = m.channel.schema.as_ref().map(|s| s.name.as_str());
+        if m.channel.topic == joint_topic {
+            if schema != Some(JOINT_STATE) {
+                return Err(Ros2Error(format!(
+                    "{joint_topic}: schema {schema:?}, {JOINT_STATE} expected"
+                )));
+            }
+            match decode_joint_state(&m.data) {
+                Ok(js) if order.as_ref().is_none_or(|o| *o == js.names) => {
+                    order.get_or_insert_with(|| js.names.clone());
+                    out.joints.push((js.stamp_ns, js.positions));
+                }
+                _ => out.skipped += 1,
+            }
+        } else if m.channel.topic == length_topic {
+            if schema != Some(FLOAT64) {
+                return Err(Ros2Error(format!(
+                    "{length_topic}: schema {schema:?}, {FLOAT64} expected"
+                )));
+            }
+            if out.window.is_none() {
+                out.window = m
+                    .channel
+                    .metadata
+                    .get(WINDOW_KEY)
+                    .and_then(|j| serde_json::from_str(j).ok());
+            }
+            match decode_float64(&m.data) {
+                Ok(v) if v.is_finite() => out.lengths.push((m.log_time, v)),
+                _ => out.skipped += 1,
+            }
+        }
+    }
+    if out.joints.is_empty() || out.lengths.is_empty() {
+        return Err(Ros2Error(format!(
+            "no {} on {joint_topic} or no {} on {length_topic} (give --joint-topic / --length-topic)",
+            JOINT_STATE, FLOAT64
+        )));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_states_round_trip_through_cdr_with_the_alignment_ros_uses() {
+        let names: Vec<String> = (1..=6).map(|k| format!("joint_{k}")).collect();
+        let q = [0.1, -0.2, 0.3, 1e-9, -3.0, 2.5];
+        let bytes = encode_joint_state(1_765_000_000_123_456_789, &names, &q);
+        // Header: sec, nanosec, frame_id "" (length 1, a NUL), then 6 names.
+        assert_eq!(&bytes[..4], &ENCAPSULATION);
+        assert_eq!(u32::from_le_bytes(bytes[12..16].try_into().unwrap()), 1);
+        let back = decode_joint_state(&bytes).unwrap();
+        assert_eq!(back.stamp_ns, 1_765_000_000_123_456_789);
+        assert_eq!(back.names, names);
+        assert_eq!(back.positions, q);
+        // Doubles start at a multiple of 8 from the payload start.
+        let payload = &bytes[4..];
+        let at = payload
+            .windows(8)
+            .position(|w| w == 0.1f64.to_le_bytes())
+            .unwrap();
+        assert_eq!(at % 8, 0);
+        assert_eq!(decode_float64(&encode_float64(0.5125)).unwrap(), 0.5125);
+    }
+
+    #[test]
+    fn damaged_payloads_are_errors_not_panics() {
+        let names = vec!["a".to_string()];
+        let bytes = encode_joint_state(5, &names, &[1.0]);
+        for cut in 0..bytes.len() {
+            assert!(decode_joint_state(&bytes[..cut]).is_err(), "cut at {cut}");
+        }
+        let mut huge = bytes.clone();
+        huge[16..20].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(decode_joint_state(&huge).is_err());
+        assert!(decode_float64(&[0, 0, 0, 0, 1]).is_err());
+        assert!(metres_per("furlong").is_err());
+    }
+}

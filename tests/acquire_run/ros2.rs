@@ -1,0 +1,92 @@
+//! `acquire export-ros2`: a run's streams as a ROS 2 bag, read by the official MCAP ROS 2
+//! decoder, and read back by `calibrate` into the same calibration.
+
+use super::{acquire, log, test_rmse};
+use crate::common::stderr;
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn ros2_check(bag: &Path) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/ros2_check.py");
+    let out = Command::new(crate::common::python())
+        .arg(script)
+        .arg(bag)
+        .output()
+        .expect("python3 runs");
+    assert!(out.status.success(), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).expect("the checker prints JSON")
+}
+
+#[test]
+fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let (file, bag) = (
+        dir.path().join("cell.mcap"),
+        dir.path().join("cell.ros2.mcap"),
+    );
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "60",
+        "--output",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let out = acquire(&["export-ros2", file.to_str().unwrap(), bag.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+
+    let py = ros2_check(&bag);
+    assert_eq!(py["profile"], "ros2");
+    let joints = &py["channels"]["/joint_states"];
+    assert_eq!(joints["schema"], "sensor_msgs/msg/JointState");
+    assert_eq!(joints["schema_encoding"], "ros2msg");
+    assert_eq!(joints["message_encoding"], "cdr");
+    assert_eq!(
+        py["channels"]["/cable_length"]["schema"],
+        "std_msgs/msg/Float64"
+    );
+    // Every EGM message and reading, with the log's own values in ROS units.
+    let raw = log(&file, true);
+    assert_eq!(
+        py["counts"]["/joint_states"].as_u64(),
+        raw.counts.get("/robot/egm").copied()
+    );
+    assert_eq!(
+        py["counts"]["/cable_length"].as_u64(),
+        raw.counts.get("/indicator/length").copied()
+    );
+    let first_egm = raw.raw.iter().find_map(|e| match e {
+        cablecal_log::reader::RawEvent::Egm(m) => Some(m.joints_deg.clone()),
+        _ => None,
+    });
+    let position: Vec<f64> = py["joint_state"]["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let expect: Vec<f64> = first_egm.unwrap().iter().map(|d| d.to_radians()).collect();
+    assert_eq!(position, expect);
+    assert_eq!(py["joint_state"]["name"][0], "joint_1");
+
+    // calibrate finds the points in the bag and calibrates as well as from the log.
+    let (from_log, _) = test_rmse(&[file.to_str().unwrap()]);
+    let (from_bag, doc) = test_rmse(&[bag.to_str().unwrap()]);
+    let points = doc["points"].as_u64().unwrap();
+    assert!(
+        (54..=60).contains(&points),
+        "{points} points found in the bag"
+    );
+    assert!(
+        from_bag < 0.015 && from_log < 0.015,
+        "bag {from_bag} mm, log {from_log} mm"
+    );
+
+    // An existing output is never overwritten; a wrong topic is named.
+    let out = acquire(&["export-ros2", file.to_str().unwrap(), bag.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = crate::common::calibrate(&[bag.to_str().unwrap(), "--length-topic", "/nothing"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("/nothing"), "{}", stderr(&out));
+}
