@@ -33,12 +33,19 @@ pub struct LengthSample {
 /// Thresholds of the window logic (from `[acquire]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct WindowOptions {
+    /// The robot stands still when no joint moves more than this, degrees.
     pub settle_spread_deg: f64,
+    /// How long it must stand still before a window opens, nanoseconds.
     pub settle_window_ns: u64,
+    /// Length of the averaging window, nanoseconds.
     pub window_ns: u64,
+    /// Largest standard deviation of the cable length in a good window, mm.
     pub max_length_std_mm: f64,
+    /// Longest pause of either stream inside a good window, nanoseconds.
     pub max_stream_gap_ns: u64,
+    /// Fewest EGM messages in a good window.
     pub min_egm_samples: usize,
+    /// Fewest indicator readings in a good window.
     pub min_readings: usize,
     /// Joints every EGM sample must carry (the robot file's); 0 accepts any (logs written
     /// before the check).
@@ -72,35 +79,54 @@ impl Default for WindowOptions {
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Disturbance {
+    /// A joint moved during the window.
     Motion {
+        /// The joint (0-based).
         joint: usize,
+        /// Its spread over the window, degrees.
         spread_deg: f64,
     },
+    /// EGM messages were lost inside the window.
     EgmGap {
+        /// Sequence number after the gap.
         seq: u32,
     },
+    /// A stream paused longer than allowed.
     StreamGap {
+        /// `egm` or `indicator`.
         stream: &'static str,
+        /// The pause, milliseconds.
         gap_ms: f64,
     },
+    /// The indicator failed a poll inside the window.
     IndicatorFault {
+        /// The fault kind.
         fault: String,
     },
+    /// The cable length spread more than allowed.
     LengthSpread {
+        /// Its standard deviation over the window, mm.
         std_mm: f64,
     },
+    /// Too few samples in the window.
     TooFewSamples {
+        /// EGM messages in it.
         egm: usize,
+        /// Indicator readings in it.
         readings: usize,
     },
     /// An EGM sample with another number of joints than the robot has.
     WrongJointCount {
+        /// The robot's joints.
         expected: usize,
+        /// The sample's.
         found: usize,
     },
     /// The robot stands still, but not at the commanded target.
     OffTarget {
+        /// The joint (0-based) farthest off.
         joint: usize,
+        /// How far, degrees.
         deviation_deg: f64,
     },
 }
@@ -108,15 +134,25 @@ pub enum Disturbance {
 /// A stored measurement: means, spreads, counts and the window's times.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Measured {
+    /// Mean joint angles over the window, degrees.
     pub joints_deg: Vec<f64>,
+    /// Their standard deviations, degrees.
     pub joints_std_deg: Vec<f64>,
+    /// Mean cable length, in the indicator's unit (mm).
     pub length: f64,
+    /// Its standard deviation, same unit.
     pub length_std: f64,
+    /// EGM messages averaged.
     pub egm_samples: usize,
+    /// Indicator readings averaged.
     pub readings: usize,
+    /// Start of the window, host monotonic clock, nanoseconds.
     pub start_mono_ns: u64,
+    /// End of the window, nanoseconds (monotonic).
     pub end_mono_ns: u64,
+    /// EGM sequence number of the window's first message.
     pub first_seq: u32,
+    /// And of its last.
     pub last_seq: u32,
     /// Controller time range of the window's EGM messages, s.
     pub robot_time_s: Option<[f64; 2]>,

@@ -139,19 +139,27 @@ fn schema_of<T: JsonSchema>() -> schemars::Schema {
 /// `/run`: the first message of every file, so that a cut-off file still says what it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RunMsg {
+    /// Session id: one tare of the cable sensor, whose zero the calibration identifies once.
     pub session: String,
+    /// Version of the cablecal software that wrote the file.
     pub software_version: String,
+    /// Index of this file in its run (0 for the first; a split starts the next).
     pub file_index: u32,
     /// Index in `poses_deg` of the first pose this file measures (after a resume).
     pub first_pose: usize,
+    /// The whole pose plan: joint angles of each pose, degrees, in run order.
     pub poses_deg: Vec<Vec<f64>>,
+    /// The window logic that defined every point of the run.
     pub window: crate::measure::WindowOptions,
+    /// The log this run resumed, if any.
     pub resumed_from: Option<String>,
+    /// The nominal robot file (TOML) the run planned with.
     pub robot_toml: String,
     /// The configured guesses of the cable attachment point (flange frame) and anchor
     /// (base frame), mm: starting values for the calibration.
     #[serde(default)]
     pub tool_mm: Option<[f64; 3]>,
+    /// The configured guess of the cable anchor in the base frame, mm.
     #[serde(default)]
     pub anchor_mm: Option<[f64; 3]>,
     /// Tares of the indicator counted in the log directory when the run started (a resume
@@ -167,47 +175,74 @@ pub struct RunMsg {
 /// `/robot/egm`: one feedback message.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct EgmMsg {
+    /// EGM sequence number of the feedback message.
     pub seq: u32,
+    /// Controller's EGM time stamp, milliseconds (wraps).
     pub tm_ms: u32,
+    /// Receive time on the host monotonic clock, nanoseconds.
     pub t_mono_ns: u64,
+    /// Controller's clock, seconds, when the message carries it.
     pub robot_time_s: Option<f64>,
+    /// Measured joint angles, degrees.
     pub joints_deg: Vec<f64>,
+    /// Planned (commanded) joint angles, degrees; empty when not sent.
     pub planned_deg: Vec<f64>,
+    /// Motor state as the controller reports it.
     pub motor: String,
+    /// RAPID execution state.
     pub rapid: String,
+    /// EGM (motion correction interface) state.
     pub mci: String,
+    /// Sequence numbers were lost (or the sequence restarted) just before this message.
     pub gap_before: bool,
 }
 
 /// `/indicator/length`: one reading.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LengthMsg {
+    /// Poll number of the reading.
     pub seq: u64,
+    /// Cable length in `unit`.
     pub value: f64,
+    /// Unit of `value` (the indicator configuration's, normally mm).
     pub unit: String,
+    /// The raw holding registers the value was decoded from.
     pub registers: Vec<u16>,
+    /// When the request was sent, host monotonic clock, nanoseconds.
     pub sent_mono_ns: u64,
+    /// When the reply was complete, host monotonic clock, nanoseconds.
     pub received_mono_ns: u64,
+    /// Best estimate of when the indicator sampled the value, nanoseconds (monotonic).
     pub sample_mono_ns: u64,
 }
 
 /// `/indicator/fault`: one failed poll.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct FaultMsg {
+    /// timeout, bad_crc, decode, exception, invalid_status or port_lost.
     pub kind: String,
+    /// The fault in words.
     pub message: String,
+    /// When the failed poll started, host monotonic clock, nanoseconds.
     pub from_mono_ns: u64,
+    /// When it was known to have failed, nanoseconds (monotonic).
     pub to_mono_ns: u64,
 }
 
 /// `/robot/step`: a pose commanded, reached, or not.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct StepMsg {
+    /// Index of the pose in the plan.
     pub pose_index: usize,
+    /// Command number written to the controller (0 when none was).
     pub command: u64,
+    /// What happened.
     pub event: StepEvent,
+    /// The commanded joint angles, degrees.
     pub target_deg: Vec<f64>,
+    /// When it happened, host monotonic clock, nanoseconds.
     pub t_mono_ns: u64,
+    /// Why, for a failure or a pose given up.
     pub message: Option<String>,
 }
 
@@ -230,14 +265,18 @@ pub enum StepEvent {
 /// `/sync/point`: a stored measurement point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PointMsg {
+    /// Index of the point in the run (0, 1, ...).
     pub index: usize,
+    /// Index of its pose in the plan.
     pub pose_index: usize,
+    /// Session id (see `/run`).
     pub session: String,
     /// Windows measured at this pose before this one was good.
     pub attempt: u32,
     /// The plan's pose group of this pose (see `RunMsg::pose_groups`); absent in older logs.
     #[serde(default)]
     pub group: Option<usize>,
+    /// The averaged window: joints, cable length, their spreads and time span.
     #[serde(flatten)]
     pub measured: Measured,
 }
@@ -245,17 +284,24 @@ pub struct PointMsg {
 /// `/sync/disturbance`: a window that was measured again.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct DisturbanceMsg<'a> {
+    /// Index of the pose in the plan.
     pub pose_index: usize,
+    /// Window number at this pose (1 for the first).
     pub attempt: u32,
+    /// Why the window was not stored.
     pub reason: &'a crate::measure::Disturbance,
 }
 
 /// `/progress`.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct ProgressMsg {
+    /// Points stored so far.
     pub done: usize,
+    /// Points planned.
     pub total: usize,
+    /// Points per second over the run so far.
     pub rate_per_s: f64,
+    /// Estimated seconds to the end of the plan.
     pub eta_s: Option<f64>,
 }
 
@@ -263,8 +309,11 @@ pub struct ProgressMsg {
 /// every file split and at the end.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct DiagnosticsMsg {
+    /// EGM stream counters.
     pub egm: EgmCounts,
+    /// Indicator counters.
     pub indicator: IndicatorCounts,
+    /// RWS client counters.
     pub rws: RwsCounts,
     /// Points stored so far.
     pub points: usize,
@@ -301,7 +350,9 @@ pub struct EgmCounts {
 /// Indicator (Modbus RTU) counters.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct IndicatorCounts {
+    /// Polls without a reply in time.
     pub timeouts: u64,
+    /// Replies with a wrong CRC (dropped).
     pub bad_crc: u64,
     /// Modbus exception replies.
     pub exceptions: u64,
@@ -325,6 +376,7 @@ pub struct IndicatorCounts {
 /// RWS (HTTP) counters.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RwsCounts {
+    /// HTTP requests sent.
     pub requests: u64,
     /// Authentication handshakes (logins).
     pub handshakes: u64,

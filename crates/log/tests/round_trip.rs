@@ -560,3 +560,43 @@ fn rederivation_ignores_a_stale_done_as_the_live_loop_did() {
         "no window begins on a stale done"
     );
 }
+
+/// Every property of `schema` (recursively) that lacks a description, and every array
+/// without `items`; a serde tag (a `const`) explains itself.
+fn undocumented(schema: &Value, at: &str, out: &mut Vec<String>) {
+    if let Some(props) = schema.get("properties").and_then(Value::as_object) {
+        for (k, v) in props {
+            if v.get("description").is_none() && v.get("const").is_none() {
+                out.push(format!("{at}.{k}"));
+            }
+            undocumented(v, &format!("{at}.{k}"), out);
+        }
+    }
+    if schema.get("type") == Some(&json!("array"))
+        && schema.get("items").is_none()
+        && schema.get("prefixItems").is_none()
+    {
+        out.push(format!("{at}: an array without items"));
+    }
+    for key in ["items", "oneOf", "anyOf"] {
+        match schema.get(key) {
+            Some(Value::Array(subs)) => subs.iter().for_each(|s| undocumented(s, at, out)),
+            Some(sub) => undocumented(sub, &format!("{at}[]"), out),
+            None => {}
+        }
+    }
+}
+
+#[test]
+fn every_field_of_the_projects_schemas_says_what_it_is_and_its_unit() {
+    let mut missing = Vec::new();
+    for topic in Topic::ALL.into_iter().filter(|t| !t.is_foxglove()) {
+        let (_, text) = topic.schema();
+        undocumented(
+            &serde_json::from_str(&text).unwrap(),
+            topic.name(),
+            &mut missing,
+        );
+    }
+    assert!(missing.is_empty(), "undocumented: {missing:?}");
+}
