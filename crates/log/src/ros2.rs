@@ -229,7 +229,7 @@ fn mcap_err(e: mcap::McapError) -> Ros2Error {
 /// with the time it was received, every indicator reading as a Float64 (metres) stamped
 /// with its sample time. `joint_names` names the joints (the URDF's `joint_1`, ...).
 pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCounts), Ros2Error> {
-    let sound = &log[..crate::validate::check(log).sound.max(8.min(log.len()))];
+    let sound = sound_part(log);
     let stream =
         mcap::MessageStream::new_with_options(sound, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
@@ -316,8 +316,15 @@ pub struct BagStreams {
     pub window: Option<crate::measure::WindowOptions>,
 }
 
+/// The part of a file that is sound MCAP (see `validate`): a damaged length field must not
+/// make the parser allocate what it claims.
+fn sound_part(bytes: &[u8]) -> &[u8] {
+    &bytes[..crate::validate::check(bytes).sound.max(8.min(bytes.len()))]
+}
+
 /// Whether `bytes` is an MCAP file with ROS 2 (`ros2msg`) schemas.
 pub fn is_ros2_bag(bytes: &[u8]) -> bool {
+    let bytes = sound_part(bytes);
     let Ok(stream) =
         mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
     else {
@@ -335,10 +342,11 @@ pub fn is_ros2_bag(bytes: &[u8]) -> bool {
 /// in the order of their names) and `length_topic` (Float64); timed by the JointState
 /// stamp and by the Float64's log time.
 pub fn read_bag(
-    bytes: &[u8],
+    whole: &[u8],
     joint_topic: &str,
     length_topic: &str,
 ) -> Result<BagStreams, Ros2Error> {
+    let bytes = sound_part(whole);
     let stream =
         mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;

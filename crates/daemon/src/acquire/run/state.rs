@@ -5,7 +5,7 @@ use super::view::View;
 use super::{RunObserver, RunSetup};
 use crate::acquire::clock::ClockSync;
 use crate::acquire::streams::{Counters, Event, StepEvent};
-use abb_egm::SeqEvent;
+use abb_egm::{Received, SeqEvent};
 use cablecal_log::foxglove::{Log as FoxgloveLog, LogLevel};
 use cablecal_log::measure::{Disturbance, EgmSample, LengthSample, Measurer, Outcome};
 use cablecal_log::recorder::{RecordError, split_path};
@@ -150,39 +150,7 @@ impl Run<'_> {
 
     pub(super) fn on_event(&mut self, ev: Event) -> Result<(), RecordError> {
         match ev {
-            Event::Egm(r) => {
-                self.events_seen.0 += 1;
-                let s = &r.sample;
-                let msg = EgmMsg {
-                    seq: s.seqno,
-                    tm_ms: s.tm_ms,
-                    t_mono_ns: r.received.mono_ns,
-                    robot_time_s: s.robot_time_s,
-                    joints_deg: s.joints_deg.clone(),
-                    planned_deg: s.planned_deg.clone(),
-                    motor: format!("{:?}", s.motor),
-                    rapid: format!("{:?}", s.rapid),
-                    mci: format!("{:?}", s.mci),
-                    gap_before: matches!(r.event, SeqEvent::Gap(_) | SeqEvent::Reset),
-                };
-                let publish = s
-                    .robot_time_s
-                    .filter(|t| t.is_finite() && *t > 0.0)
-                    .map_or(r.received.wall_ns, |t| (t * 1e9) as u64);
-                self.rec
-                    .write(Topic::Egm, r.received.wall_ns, publish, &msg)?;
-                self.foxglove_pose(r.received.wall_ns, publish, &msg.joints_deg)?;
-                if let Some(t) = s.robot_time_s {
-                    self.clock.push(r.received.wall_ns as f64 / 1e9, t);
-                }
-                self.measurer.push_egm(EgmSample {
-                    mono_ns: r.received.mono_ns,
-                    seq: s.seqno,
-                    gap_before: msg.gap_before,
-                    joints_deg: msg.joints_deg,
-                    robot_time_s: s.robot_time_s,
-                });
-            }
+            Event::Egm(r) => self.on_egm(r)?,
             Event::Reading(r) => {
                 self.events_seen.1 += 1;
                 self.readings += 1;
@@ -227,6 +195,43 @@ impl Run<'_> {
             }
             Event::Step(step) => self.on_step(step)?,
         }
+        Ok(())
+    }
+
+    /// An EGM message: logged, shown on the Foxglove channels, fed to the clock estimate
+    /// and the window logic.
+    fn on_egm(&mut self, r: Received) -> Result<(), RecordError> {
+        self.events_seen.0 += 1;
+        let s = &r.sample;
+        let msg = EgmMsg {
+            seq: s.seqno,
+            tm_ms: s.tm_ms,
+            t_mono_ns: r.received.mono_ns,
+            robot_time_s: s.robot_time_s,
+            joints_deg: s.joints_deg.clone(),
+            planned_deg: s.planned_deg.clone(),
+            motor: format!("{:?}", s.motor),
+            rapid: format!("{:?}", s.rapid),
+            mci: format!("{:?}", s.mci),
+            gap_before: matches!(r.event, SeqEvent::Gap(_) | SeqEvent::Reset),
+        };
+        let publish = s
+            .robot_time_s
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .map_or(r.received.wall_ns, |t| (t * 1e9) as u64);
+        self.rec
+            .write(Topic::Egm, r.received.wall_ns, publish, &msg)?;
+        self.foxglove_pose(r.received.wall_ns, publish, &msg.joints_deg)?;
+        if let Some(t) = s.robot_time_s {
+            self.clock.push(r.received.wall_ns as f64 / 1e9, t);
+        }
+        self.measurer.push_egm(EgmSample {
+            mono_ns: r.received.mono_ns,
+            seq: s.seqno,
+            gap_before: msg.gap_before,
+            joints_deg: msg.joints_deg,
+            robot_time_s: s.robot_time_s,
+        });
         Ok(())
     }
 
