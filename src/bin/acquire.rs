@@ -163,7 +163,15 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
 fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
     let bytes = std::fs::read(log)
         .map_err(|e| AcquireError::bad(format!("{}: cannot read: {e}", log.display())))?;
-    let names: Vec<String> = (1..=16).map(|k| format!("joint_{k}")).collect();
+    // The joints as the run's robot file names them (joint_1, ... by default).
+    let names: Vec<String> = cablecal_log::reader::read_log(&bytes, false)
+        .ok()
+        .and_then(|l| l.run)
+        .and_then(|r| {
+            cablecal_model::robot::RobotFile::parse(&r.robot_toml, "the log's robot file").ok()
+        })
+        .map(|r| r.joint_names())
+        .unwrap_or_else(|| (1..=16).map(|k| format!("joint_{k}")).collect());
     let (bag, counts) = cablecal_log::ros2::export(&bytes, &names)
         .map_err(|e| AcquireError::bad(format!("{}: {e}", log.display())))?;
     if counts.joint_states == 0 {

@@ -2,7 +2,8 @@
 //!
 //! Link i of the robot file maps frame i−1 to frame i by
 //! `Rz(θᵢ + qᵢ) Tz(dᵢ) Tx(aᵢ) Rx(αᵢ) Ry(βᵢ)`. In the URDF, frame i−1 is link `link_{i−1}`
-//! (`base_link` for frame 0), and revolute joint `joint_i` turns about its own z axis after
+//! (`base_link` for frame 0), and revolute joint i (named as the robot file names it,
+//! `joint_i` by default) turns about its own z axis after
 //! the fixed origin `Tz(dᵢ₋₁) Tx(aᵢ₋₁) Rx(αᵢ₋₁) Ry(βᵢ₋₁) Rz(θᵢ)` (only `Rz(θ₁)` for the
 //! first), so its child `link_i` is DH frame i. A fixed joint adds the last row's
 //! `Tz Tx Rx Ry` up to `flange`, and fixed frames carry the cable attachment point
@@ -108,13 +109,14 @@ pub fn urdf(robot: &RobotFile, name: &str) -> String {
     out.push_str("  <link name=\"base_link\"/>\n");
     let mut parent = "base_link".to_string();
     let (origins, flange) = chain_origins(&links);
+    let names = robot.joint_names();
     for (i, (o, spec)) in origins.iter().zip(&robot.joints).enumerate() {
         let child = format!("link_{}", i + 1);
         let _ = writeln!(out, "  <link name=\"{child}\"/>");
         let _ = writeln!(
             out,
-            "  <joint name=\"joint_{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"0\"/>\n  </joint>",
-            i + 1,
+            "  <joint name=\"{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"0\"/>\n  </joint>",
+            names[i],
             origin(o),
             spec.min_deg.to_radians(),
             spec.max_deg.to_radians()

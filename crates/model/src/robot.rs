@@ -8,6 +8,10 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
+    /// The joint's name (URDF joint, `/joint_states`, ROS 2 bags); default `joint_N`.
+    /// Letters, digits, `_` and `-`, unique in the file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
     pub alpha_deg: f64,
     pub a_mm: f64,
     pub d_mm: f64,
@@ -103,6 +107,38 @@ impl RobotFile {
         Self::parse(&text, &origin)
     }
 
+    /// The name of every joint: its `name`, or `joint_N` (1-based).
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| j.name.clone().unwrap_or_else(|| format!("joint_{}", i + 1)))
+            .collect()
+    }
+
+    /// Names must be usable as URDF and ROS names, and unique.
+    fn validate_names(&self, origin: &str) -> Result<(), RobotFileError> {
+        let names = self.joint_names();
+        for (i, n) in names.iter().enumerate() {
+            let usable = !n.is_empty()
+                && n.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            let message = if !usable {
+                format!("name {n:?}: letters, digits, '_' and '-' only")
+            } else if names[..i].contains(n) {
+                format!("name {n:?} is used by another joint")
+            } else {
+                continue;
+            };
+            return Err(RobotFileError::Invalid {
+                path: origin.to_string(),
+                joint: i + 1,
+                message,
+            });
+        }
+        Ok(())
+    }
+
     fn validate(&self, origin: &str) -> Result<(), RobotFileError> {
         if self.joints.is_empty() {
             return Err(RobotFileError::Parse {
@@ -140,6 +176,7 @@ impl RobotFile {
                 });
             }
         }
+        self.validate_names(origin)?;
         self.validate_cable(origin)
     }
 
@@ -200,6 +237,25 @@ mod tests {
         assert_eq!(nominal.joints[1].theta_deg, -90.0);
         let t4 = RobotFile::parse(IRB120_TABLE4, "irb120_table4.toml").unwrap();
         assert_eq!(t4.joints[5].d_mm, 72.7831);
+    }
+
+    #[test]
+    fn joints_are_named_as_the_file_says_or_joint_n_and_names_are_checked() {
+        let nominal = RobotFile::parse(IRB120_NOMINAL, "n.toml").unwrap();
+        assert_eq!(nominal.joint_names()[5], "joint_6");
+        let named = IRB120_NOMINAL.replacen("[[joint]]", "[[joint]]\nname = \"base-turn\"", 1);
+        let r = RobotFile::parse(&named, "n.toml").unwrap();
+        assert_eq!(r.joint_names()[..2], ["base-turn", "joint_2"]);
+        assert!(r.to_toml("").contains("name = \"base-turn\""));
+        for bad in ["a b", "", "joint_2"] {
+            let text =
+                IRB120_NOMINAL.replacen("[[joint]]", &format!("[[joint]]\nname = {bad:?}"), 1);
+            let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
+            assert!(
+                err.contains("n.toml: joint ") && err.contains("name"),
+                "{bad:?}: {err}"
+            );
+        }
     }
 
     #[test]

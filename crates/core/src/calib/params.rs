@@ -330,6 +330,7 @@ impl Layout {
             .iter()
             .enumerate()
             .map(|(i, j)| JointSpec {
+                name: j.name.clone(),
                 alpha_deg: x[self.link_param(i, 0)].to_degrees(),
                 a_mm: x[self.link_param(i, 1)],
                 d_mm: x[self.link_param(i, 2)],

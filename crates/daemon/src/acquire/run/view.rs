@@ -40,6 +40,8 @@ const PLANNED: Color = Color {
 #[derive(Debug, Clone)]
 pub struct View {
     links: Vec<Link>,
+    /// Joint names from the robot file.
+    names: Vec<String>,
     robot: RobotFile,
     tool_mm: [f64; 3],
     anchor_mm: [f64; 3],
@@ -79,6 +81,7 @@ impl View {
         robot.cable.anchor_mm = Some(anchor_mm);
         View {
             links: links_of(&robot),
+            names: robot.joint_names(),
             robot,
             tool_mm,
             anchor_mm,
@@ -115,7 +118,11 @@ impl View {
                 .iter()
                 .enumerate()
                 .map(|(i, q)| JointState {
-                    name: format!("joint_{}", i + 1),
+                    name: self
+                        .names
+                        .get(i)
+                        .cloned()
+                        .unwrap_or_else(|| format!("joint_{}", i + 1)),
                     position: q.to_radians(),
                 })
                 .collect(),
