@@ -115,7 +115,10 @@ fn urdf_disagreement(robot: &RobotFile, urdf: &Path, vectors: &[Vec<f64>], dir: 
         .expect("python3 runs");
     assert!(out.status.success(), "{}", stderr(&out));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(doc["joints"][0], "joint_1");
+    assert_eq!(
+        doc["joints"][0].as_str(),
+        robot.joint_names().first().map(String::as_str)
+    );
     let mut worst: f64 = 0.0;
     for (q, theirs) in vectors.iter().zip(doc["positions"].as_array().unwrap()) {
         for (frame, ours) in project_positions(robot, q) {
@@ -167,9 +170,69 @@ fn yourdfpy_reads_the_nominal_and_calibrated_urdf_with_the_projects_kinematics()
                 .collect()
         })
         .collect();
-    for (robot, urdf) in [(&nominal, &nom_urdf), (&calibrated, &cal_urdf)] {
+    // Another arm from its robot file alone: the UR10, joint names from the file.
+    let ur10 =
+        RobotFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robots/ur10.toml"))
+            .unwrap();
+    let ur10_urdf = dir.path().join("ur10.urdf");
+    std::fs::write(&ur10_urdf, cablecal_export::urdf::urdf(&ur10, "ur10")).unwrap();
+    for (robot, urdf) in [
+        (&nominal, &nom_urdf),
+        (&calibrated, &cal_urdf),
+        (&ur10, &ur10_urdf),
+    ] {
         let worst = urdf_disagreement(robot, urdf, &vectors, dir.path());
         eprintln!("{}: largest disagreement {worst:e} m", urdf.display());
         assert!(worst < 1e-9, "{}: {worst} m apart", urdf.display());
     }
+}
+
+#[test]
+fn the_forward_kinematics_of_the_irb120_and_ur10_agree_with_an_independent_implementation() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for file in [
+        "config/robots/irb120.toml",
+        "config/robots/irb120_table4.toml",
+        "config/robots/ur10.toml",
+    ] {
+        let path = root.join(file);
+        let robot = RobotFile::load(&path).unwrap();
+        let links = links_of(&robot);
+        let mut rng = Rng::new(17);
+        let cases: Vec<serde_json::Value> = (0..200)
+            .map(|_| {
+                let q: Vec<f64> = robot.joints.iter().map(|j| rng.range(j.min_deg, j.max_deg).to_radians()).collect();
+                let pose = flange_pose(&links, &q);
+                let r = pose.rotation;
+                let rows: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| r[(i, j)]).collect()).collect();
+                serde_json::json!({"q": q, "position": [pose.origin.x, pose.origin.y, pose.origin.z], "rotation": rows})
+            })
+            .collect();
+        let cases_path = dir.path().join("cases.json");
+        std::fs::write(&cases_path, serde_json::to_string(&cases).unwrap()).unwrap();
+        let out = Command::new(crate::common::python())
+            .arg(root.join("tests/independent/dh_check.py"))
+            .args([&path, &cases_path])
+            .output()
+            .expect("python3 runs");
+        assert!(out.status.success(), "{}", stderr(&out));
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let (p, r) = (
+            doc["position_m"].as_f64().unwrap(),
+            doc["rotation"].as_f64().unwrap(),
+        );
+        eprintln!(
+            "{file}: {} cases, position {p:e} m, rotation {r:e}",
+            doc["cases"]
+        );
+        assert!(p < 1e-9 && r < 1e-12, "{file}: {p} m, {r}");
+    }
+    // A published pose: the UR10 at all joints zero has its flange at x = a2 + a3,
+    // y = -(d4 + d6), z = d1 - d5 (the arm stretched out along -x).
+    let ur10 = RobotFile::load(&root.join("config/robots/ur10.toml")).unwrap();
+    let zero = flange_pose(&links_of(&ur10), &[0.0; 6]).origin;
+    let expect = Vector3::new(-612.0 - 572.3, -(163.941 + 92.2), 127.3 - 115.7);
+    assert!((zero - expect).norm() < 1e-9, "{zero}");
+    assert_eq!(ur10.joint_names()[0], "shoulder_pan_joint");
 }

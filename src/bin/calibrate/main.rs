@@ -9,7 +9,7 @@ use cablecal_core::calib::pipeline::Calibration;
 use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
-use cablecal_core::calib::synth::{SynthSpec, synthesize, to_csv};
+use cablecal_core::calib::synth::{SynthSpec, perturbed, synthesize, to_csv};
 use cablecal_core::input::{BagTopics, CsvFormat, Dataset, Loaded, load_inputs_in};
 use cablecal_core::report;
 use cablecal_export::urdf;
@@ -218,7 +218,9 @@ struct Args {
     /// Write SVG plots into this directory.
     #[arg(long, help_heading = "Output")]
     report: Option<PathBuf>,
-    /// Instead of inputs, simulate N points of the built-in cell (true robot: Table IV).
+    /// Instead of inputs, simulate N points of the built-in cell (true robot: Table IV; with
+    /// --robot FILE, that robot with every DH length and angle moved by a seeded error of
+    /// 0.5 mm / 0.05 deg).
     #[arg(long, value_name = "N", help_heading = "Synthetic data")]
     synthetic: Option<usize>,
     /// Cable noise of --synthetic, mm (standard deviation).
@@ -384,8 +386,13 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
         if !args.inputs.is_empty() {
             return Err(bad("give either inputs or --synthetic, not both"));
         }
-        let truth =
-            RobotFile::parse(IRB120_TABLE4, "built-in Table IV").map_err(|e| bad(e.to_string()))?;
+        // The built-in cell's arm truly is Table IV; any other robot file gets a perturbed
+        // twin, so a synthetic run never fits one arm's data with another's model.
+        let truth = match &args.robot {
+            None => RobotFile::parse(IRB120_TABLE4, "built-in Table IV")
+                .map_err(|e| bad(e.to_string()))?,
+            Some(_) => perturbed(robot, args.seed),
+        };
         let spec = SynthSpec {
             points: n,
             length_noise_mm: args.noise_mm,

@@ -44,6 +44,25 @@ impl Default for SynthSpec {
     }
 }
 
+/// Standard deviations of [`perturbed`]: lengths, mm, and angles, degrees.
+pub const PERTURBATION: (f64, f64) = (0.5, 0.05);
+
+/// A "true" robot for a nominal one that has no published calibrated twin: every DH
+/// length and angle of `nominal` moved by a seeded normal error of [`PERTURBATION`].
+pub fn perturbed(nominal: &RobotFile, seed: u64) -> RobotFile {
+    let mut rng = Rng::new(seed ^ 0x7e57);
+    let (mm, deg) = PERTURBATION;
+    let mut truth = nominal.clone();
+    truth.name = format!("{} perturbed (seed {seed})", nominal.name);
+    for j in &mut truth.joints {
+        j.alpha_deg += deg * rng.normal();
+        j.a_mm += mm * rng.normal();
+        j.d_mm += mm * rng.normal();
+        j.theta_deg += deg * rng.normal();
+    }
+    truth
+}
+
 /// Measurements of `truth` as specified. The `xyz` of each point is the flange position
 /// that `controller` (the model the controller believes) computes at the true angles.
 pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -> Dataset {
