@@ -28,6 +28,13 @@ fn unseen_placement(
 
 #[test]
 fn the_true_arm_at_the_compensated_joints_goes_where_the_nominal_model_meant() {
+    // Three simulated cells (noise and poses from three seeds), each with its own targets.
+    for seed in [21, 22, 23] {
+        compensated_cell(seed);
+    }
+}
+
+fn compensated_cell(seed: u64) {
     let mut nominal = RobotFile::parse(IRB120_NOMINAL, "nominal").unwrap();
     let truth = RobotFile::parse(IRB120_TABLE4, "table4").unwrap();
     // The cable point as configured (the true one): where a program means the tool point.
@@ -37,7 +44,7 @@ fn the_true_arm_at_the_compensated_joints_goes_where_the_nominal_model_meant() {
         tool: nominal.cable.tool_mm,
         length_noise_mm: 0.01,
         joint_noise_deg: 0.001,
-        seed: 21,
+        seed,
         ..SynthSpec::default()
     };
     let cal = run_calibration(
@@ -53,7 +60,7 @@ fn the_true_arm_at_the_compensated_joints_goes_where_the_nominal_model_meant() {
     let (turn, lift) = unseen_placement(&Vector3::from(spec.anchor), &cal.layout.anchor(&run.x));
     let (true_links, tool) = (links_of(&truth), Vector3::from(spec.tool));
 
-    let mut rng = Rng::new(4);
+    let mut rng = Rng::new(seed + 100);
     let (mut sq, mut worst, mut sq_before) = (0.0, 0.0f64, 0.0);
     let n = 1000;
     for _ in 0..n {
@@ -73,10 +80,15 @@ fn the_true_arm_at_the_compensated_joints_goes_where_the_nominal_model_meant() {
     }
     let (rms, before) = ((sq / n as f64).sqrt(), (sq_before / n as f64).sqrt());
     eprintln!(
-        "compensated: RMS {rms:.4} mm, MAX {worst:.4} mm over {n} targets (uncompensated RMS {before:.2} mm); calibration test RMSE {test_rmse:.4} mm"
+        "seed {seed}: compensated: RMS {rms:.4} mm, MAX {worst:.4} mm over {n} targets (uncompensated RMS {before:.2} mm); calibration test RMSE {test_rmse:.4} mm"
+    );
+    // Every target, not only on average, within 3x the calibration's own test RMSE.
+    assert!(
+        worst <= 3.0 * test_rmse,
+        "MAX {worst} mm against a test RMSE of {test_rmse} mm"
     );
     assert!(
-        rms <= 3.0 * test_rmse,
+        rms <= test_rmse,
         "RMS {rms} mm against a test RMSE of {test_rmse} mm"
     );
     assert!(before > 100.0 * rms, "the uncompensated error {before} mm");
