@@ -201,6 +201,12 @@ fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
             String::new()
         }
     );
+    if let Some(why) = &counts.cut_off {
+        note!(
+            "acquire: warning: {}: {why}; exported what came before",
+            log.display()
+        );
+    }
     Ok(())
 }
 

@@ -83,6 +83,30 @@ fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
         "bag {from_bag} mm, log {from_log} mm"
     );
 
+    // A cut-off log exports what came before the cut, and says so.
+    let bytes = std::fs::read(&file).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let cut_bag = dir.path().join("cut.ros2.mcap");
+    let out = acquire(&[
+        "export-ros2",
+        cut.to_str().unwrap(),
+        cut_bag.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("the log ends early"),
+        "{}",
+        stderr(&out)
+    );
+    let partial = ros2_check(&cut_bag)["counts"]["/joint_states"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        partial > 0 && partial < raw.counts["/robot/egm"],
+        "{partial}"
+    );
+
     // An existing output is never overwritten; a wrong topic is named.
     let out = acquire(&["export-ros2", file.to_str().unwrap(), bag.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));

@@ -213,12 +213,14 @@ fn run_window(log: &[u8]) -> Option<crate::measure::WindowOptions> {
 }
 
 /// What `export` wrote.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct ExportCounts {
     pub joint_states: u64,
     pub lengths: u64,
     /// Messages of the log that did not parse (counted, skipped).
     pub skipped: u64,
+    /// Where and why the log ended early (a cut-off or damaged file), if it did.
+    pub cut_off: Option<String>,
 }
 
 fn mcap_err(e: mcap::McapError) -> Ros2Error {
@@ -230,6 +232,14 @@ fn mcap_err(e: mcap::McapError) -> Ros2Error {
 /// with its sample time. `joint_names` names the joints (the URDF's `joint_1`, ...).
 pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCounts), Ros2Error> {
     let sound = sound_part(log);
+    let mut counts = ExportCounts::default();
+    if sound.len() < log.len() {
+        counts.cut_off = Some(format!(
+            "the log ends early: {} of {} bytes are sound MCAP",
+            sound.len(),
+            log.len()
+        ));
+    }
     let stream =
         mcap::MessageStream::new_with_options(sound, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
@@ -260,9 +270,14 @@ pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCoun
     let lc = w
         .add_channel(fs, LENGTH_TOPIC, "cdr", &meta)
         .map_err(mcap_err)?;
-    let mut counts = ExportCounts::default();
     for m in stream {
-        let Ok(m) = m else { break };
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                counts.cut_off = Some(e.to_string());
+                break;
+            }
+        };
         let (channel, data, publish) = match Topic::from_name(&m.channel.topic) {
             Some(Topic::Egm) => match serde_json::from_slice::<EgmMsg>(&m.data) {
                 Ok(e) => {
