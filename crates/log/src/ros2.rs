@@ -227,6 +227,101 @@ fn mcap_err(e: mcap::McapError) -> Ros2Error {
     Ros2Error(e.to_string())
 }
 
+/// A bag being written, with its two channels.
+struct BagWriter {
+    w: mcap::Writer<Cursor<Vec<u8>>>,
+    joints: u16,
+    lengths: u16,
+}
+
+impl BagWriter {
+    /// A new bag; the run's window settings (if known) travel with the length channel, so
+    /// that `calibrate` finds the same points in the bag as the daemon did in the run.
+    fn new(window: Option<crate::measure::WindowOptions>) -> Result<BagWriter, Ros2Error> {
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
+            .create(Cursor::new(Vec::new()))
+            .map_err(mcap_err)?;
+        let js = w
+            .add_schema(JOINT_STATE, "ros2msg", JOINT_STATE_DEFINITION.as_bytes())
+            .map_err(mcap_err)?;
+        let fs = w
+            .add_schema(FLOAT64, "ros2msg", FLOAT64_DEFINITION.as_bytes())
+            .map_err(mcap_err)?;
+        let joints = w
+            .add_channel(js, JOINT_TOPIC, "cdr", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        let mut meta = BTreeMap::new();
+        if let Some(win) = window {
+            let json = serde_json::to_string(&win).unwrap_or_default();
+            meta.insert(WINDOW_KEY.to_string(), json);
+        }
+        let lengths = w
+            .add_channel(fs, LENGTH_TOPIC, "cdr", &meta)
+            .map_err(mcap_err)?;
+        Ok(BagWriter { w, joints, lengths })
+    }
+
+    fn write(
+        &mut self,
+        channel: u16,
+        seq: u32,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), Ros2Error> {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: seq,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.w
+            .write_to_known_channel(&header, data)
+            .map_err(mcap_err)
+    }
+
+    fn finish(mut self) -> Result<Vec<u8>, Ros2Error> {
+        self.w.finish().map_err(mcap_err)?;
+        Ok(self.w.into_inner().into_inner())
+    }
+}
+
+/// One log message as a bag message (channel, CDR payload, time), counted in `counts`;
+/// `None` for the log's other topics and for messages that do not parse (counted).
+fn bag_message(
+    m: &mcap::Message<'_>,
+    bag: &BagWriter,
+    joint_names: &[String],
+    counts: &mut ExportCounts,
+) -> Result<Option<(u16, Vec<u8>, u64)>, Ros2Error> {
+    let out = match Topic::from_name(&m.channel.topic) {
+        Some(Topic::Egm) => serde_json::from_slice::<EgmMsg>(&m.data).ok().map(|e| {
+            let rad: Vec<f64> = e.joints_deg.iter().map(|d| d.to_radians()).collect();
+            let names = &joint_names[..joint_names.len().min(rad.len())];
+            counts.joint_states += 1;
+            (
+                bag.joints,
+                encode_joint_state(m.log_time, names, &rad),
+                m.log_time,
+            )
+        }),
+        Some(Topic::Length) => match serde_json::from_slice::<LengthMsg>(&m.data) {
+            Ok(l) => {
+                counts.lengths += 1;
+                let metres = l.value * metres_per(&l.unit)?;
+                Some((bag.lengths, encode_float64(metres), m.publish_time))
+            }
+            Err(_) => None,
+        },
+        _ => return Ok(None),
+    };
+    if out.is_none() {
+        counts.skipped += 1;
+    }
+    Ok(out)
+}
+
 /// The ROS 2 bag of an `acquire` log (its bytes): every EGM message as a JointState stamped
 /// with the time it was received, every indicator reading as a Float64 (metres) stamped
 /// with its sample time. `joint_names` names the joints (the URDF's `joint_1`, ...).
@@ -243,33 +338,7 @@ pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCoun
     let stream =
         mcap::MessageStream::new_with_options(sound, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
-    let window = run_window(sound);
-    let mut w = mcap::WriteOptions::new()
-        .profile("ros2")
-        .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
-        .create(Cursor::new(Vec::new()))
-        .map_err(mcap_err)?;
-    let js = w
-        .add_schema(JOINT_STATE, "ros2msg", JOINT_STATE_DEFINITION.as_bytes())
-        .map_err(mcap_err)?;
-    let fs = w
-        .add_schema(FLOAT64, "ros2msg", FLOAT64_DEFINITION.as_bytes())
-        .map_err(mcap_err)?;
-    let jc = w
-        .add_channel(js, JOINT_TOPIC, "cdr", &BTreeMap::new())
-        .map_err(mcap_err)?;
-    // The run's window settings travel with the length channel, so that `calibrate` finds
-    // the same points in the bag as the daemon did in the run.
-    let mut meta = BTreeMap::new();
-    if let Some(win) = window {
-        meta.insert(
-            WINDOW_KEY.to_string(),
-            serde_json::to_string(&win).unwrap_or_default(),
-        );
-    }
-    let lc = w
-        .add_channel(fs, LENGTH_TOPIC, "cdr", &meta)
-        .map_err(mcap_err)?;
+    let mut bag = BagWriter::new(run_window(sound))?;
     for m in stream {
         let m = match m {
             Ok(m) => m,
@@ -278,46 +347,12 @@ pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCoun
                 break;
             }
         };
-        let (channel, data, publish) = match Topic::from_name(&m.channel.topic) {
-            Some(Topic::Egm) => match serde_json::from_slice::<EgmMsg>(&m.data) {
-                Ok(e) => {
-                    let rad: Vec<f64> = e.joints_deg.iter().map(|d| d.to_radians()).collect();
-                    let names = &joint_names[..joint_names.len().min(rad.len())];
-                    counts.joint_states += 1;
-                    (jc, encode_joint_state(m.log_time, names, &rad), m.log_time)
-                }
-                Err(_) => {
-                    counts.skipped += 1;
-                    continue;
-                }
-            },
-            Some(Topic::Length) => match serde_json::from_slice::<LengthMsg>(&m.data) {
-                Ok(l) => {
-                    counts.lengths += 1;
-                    (
-                        lc,
-                        encode_float64(l.value * metres_per(&l.unit)?),
-                        m.publish_time,
-                    )
-                }
-                Err(_) => {
-                    counts.skipped += 1;
-                    continue;
-                }
-            },
-            _ => continue,
-        };
-        let seq = (counts.joint_states + counts.lengths) as u32;
-        let header = mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence: seq,
-            log_time: publish,
-            publish_time: publish,
-        };
-        w.write_to_known_channel(&header, &data).map_err(mcap_err)?;
+        if let Some((channel, data, time)) = bag_message(&m, &bag, joint_names, &mut counts)? {
+            let seq = (counts.joint_states + counts.lengths) as u32;
+            bag.write(channel, seq, time, &data)?;
+        }
     }
-    w.finish().map_err(mcap_err)?;
-    Ok((w.into_inner().into_inner(), counts))
+    Ok((bag.finish()?, counts))
 }
 
 /// Timed samples of a bag: joints (rad) and cable lengths (m), in the bag's time order.

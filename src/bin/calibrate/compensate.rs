@@ -157,6 +157,15 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         )));
     }
     let targets = read_targets(&args.targets, &nominal)?;
+    note!(
+        "calibrate compensate: the targets mean the point {:?} mm of the nominal flange ({}); give --tool X,Y,Z if the cable point or tool centre point is elsewhere",
+        nominal.cable.tool_mm,
+        if args.tool.is_some() {
+            "--tool"
+        } else {
+            "the nominal robot file's [cable] tool_mm"
+        }
+    );
     let weight = if args.keep_orientation {
         ORIENTATION_WEIGHT_MM
     } else {
