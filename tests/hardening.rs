@@ -347,22 +347,7 @@ fn write_log(
     run: &cablecal_log::records::RunMsg,
     points: &[cablecal_log::records::PointMsg],
 ) {
-    use cablecal_log::recorder::{FileHead, RecorderOptions};
-    let opts = RecorderOptions {
-        compression: None,
-        flush_interval: Duration::from_millis(100),
-        split_bytes: None,
-        split_after: None,
-    };
-    let head = FileHead {
-        metadata: Vec::new(),
-        attachments: vec![cablecal_log::recorder::HeadAttachment {
-            name: "sim.toml".into(),
-            media_type: "application/toml".into(),
-            text: String::new(),
-        }],
-    };
-    let mut w = cablecal_log::writer::LogWriter::start(path, opts, head, run).unwrap();
+    let mut w = crate::common::log_writer(path, run);
     for p in points {
         w.write(cablecal_log::records::Topic::Point, 1, 1, p)
             .unwrap();
@@ -372,7 +357,6 @@ fn write_log(
 
 #[test]
 fn a_resume_after_a_tare_continues_in_a_new_session() {
-    use cablecal_log::reader::read_log;
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole.mcap");
     let out = acquire(&[
@@ -383,7 +367,7 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
         whole.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let log = read_log(&std::fs::read(&whole).unwrap(), false).unwrap();
+    let log = crate::acquire_run::log(&whole, false);
     let run = log.run.clone().unwrap();
     assert_eq!(run.tares, Some(0));
     // The same run cut after its second point.
@@ -400,7 +384,7 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
         rest.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let resumed = read_log(&std::fs::read(&rest).unwrap(), false).unwrap();
+    let resumed = crate::acquire_run::log(&rest, false);
     let new_session = resumed.run.unwrap().session;
     assert_eq!(new_session, format!("{}-tare1", run.session));
     assert!(resumed.points.iter().all(|p| p.session == new_session));
@@ -411,7 +395,6 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
 /// unfinished log of its plan and continues it instead of starting over.
 #[test]
 fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
-    use cablecal_log::reader::read_log;
     let dir = tempfile::tempdir().unwrap();
     let quoted = format!("{:?}", dir.path().to_str().unwrap());
     let cfg = sim_with(dir.path(), "acquire", "output_dir", &quoted);
@@ -427,7 +410,7 @@ fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
         whole.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let log = read_log(&std::fs::read(&whole).unwrap(), false).unwrap();
+    let log = crate::acquire_run::log(&whole, false);
     // A crash after the first point: the run's .active file with one point.
     let crashed = dir.path().join("crashed.mcap");
     write_log(&crashed, log.run.as_ref().unwrap(), &log.points[..1]);
@@ -453,7 +436,7 @@ fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
         .filter(|p| !before.contains(p) && p.extension().is_some_and(|e| e == "mcap"))
         .collect();
     assert_eq!(new.len(), 1, "{new:?}");
-    let resumed = read_log(&std::fs::read(&new[0]).unwrap(), false).unwrap();
+    let resumed = crate::acquire_run::log(&new[0], false);
     let run = resumed.run.unwrap();
     let from = run.resumed_from.clone();
     assert!(
@@ -480,7 +463,6 @@ fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
 /// every point, and `calibrate --split blocks` holds them out one by one.
 #[test]
 fn a_daemon_log_carries_the_plans_pose_groups_for_grouped_validation() {
-    use cablecal_log::reader::read_log;
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("grouped.mcap");
     let out = acquire(&[
@@ -491,7 +473,7 @@ fn a_daemon_log_carries_the_plans_pose_groups_for_grouped_validation() {
         file.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let log = read_log(&std::fs::read(&file).unwrap(), false).unwrap();
+    let log = crate::acquire_run::log(&file, false);
     let run = log.run.unwrap();
     assert_eq!(run.pose_groups.len(), 64);
     let groups: std::collections::BTreeSet<usize> = run.pose_groups.iter().copied().collect();

@@ -166,20 +166,9 @@ fn invalid_foxglove_messages_are_caught(
     dir: &std::path::Path,
     run: &cablecal_log::records::RunMsg,
 ) {
-    use cablecal_log::recorder::{FileHead, RecorderOptions};
     use cablecal_log::records::Topic;
     let path = dir.join("broken.mcap");
-    let opts = RecorderOptions {
-        compression: None,
-        flush_interval: std::time::Duration::from_millis(100),
-        split_bytes: None,
-        split_after: None,
-    };
-    let head = FileHead {
-        metadata: Vec::new(),
-        attachments: Vec::new(),
-    };
-    let mut w = cablecal_log::writer::LogWriter::start(&path, opts, head, run).unwrap();
+    let mut w = crate::common::log_writer(&path, run);
     let no_level = serde_json::json!({"timestamp": {"sec": 1, "nsec": 0}, "message": "m", "name": "n", "file": "", "line": 0});
     w.write(Topic::Log, 1, 1, &no_level).unwrap();
     let text_position = serde_json::json!({"timestamp": {"sec": 1, "nsec": 0}, "joints": [{"name": "joint_1", "position": "0.5"}]});

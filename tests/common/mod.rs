@@ -121,3 +121,27 @@ pub(crate) fn start_sim_indicator() -> (Killed, String) {
         .expect("the simulator prints its port");
     (Killed(child), line.trim().to_string())
 }
+
+/// A log writer for `path` that starts with `run` (uncompressed, flushed every 100 ms, the
+/// simulated cell's configuration attached): for tests that write their own logs.
+pub(crate) fn log_writer(
+    path: &Path,
+    run: &cablecal_log::records::RunMsg,
+) -> cablecal_log::writer::LogWriter {
+    use cablecal_log::recorder::{FileHead, HeadAttachment, RecorderOptions};
+    let opts = RecorderOptions {
+        compression: None,
+        flush_interval: std::time::Duration::from_millis(100),
+        split_bytes: None,
+        split_after: None,
+    };
+    let head = FileHead {
+        metadata: Vec::new(),
+        attachments: vec![HeadAttachment {
+            name: "sim.toml".into(),
+            media_type: "application/toml".into(),
+            text: String::new(),
+        }],
+    };
+    cablecal_log::writer::LogWriter::start(path, opts, head, run).expect("the log starts")
+}

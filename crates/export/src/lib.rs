@@ -1,10 +1,12 @@
 //! What a calibration hands to the tools around the cell, and the robot programs it reads:
 //!
+//! - [`joints_csv`]: joint angles from CSV (pose plans, compensation targets);
 //! - [`rapid`]: `jointtarget` declarations of ABB RAPID modules, read and written, and a
 //!   module that visits a list of targets with `MoveAbsJ`;
 //! - [`urdf`]: the robot file as a URDF (one revolute joint per DH row, metres and radians).
 //!
 //! Everything here is text in, text out: no files, no clocks.
 
+pub mod joints_csv;
 pub mod rapid;
 pub mod urdf;

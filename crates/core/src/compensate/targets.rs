@@ -3,6 +3,7 @@
 //! RAPID module with the corrected targets under their original names).
 
 use super::Compensated;
+use cablecal_export::joints_csv::{JointCsvError, joint_rows};
 use cablecal_export::rapid::{self, JointTarget};
 
 /// One target to compensate.
@@ -56,57 +57,29 @@ pub fn rapid_targets(text: &str, origin: &str, joints: usize) -> Result<Vec<Targ
 /// header row; each row is an optional name followed by `joints` angles in degrees
 /// (unnamed rows are called `row_LINE`). The plan CSV of `acquire plan --export` reads as is.
 pub fn csv_targets(text: &str, origin: &str, joints: usize) -> Result<Vec<Target>, TargetError> {
-    let first = text
-        .lines()
-        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
-        .unwrap_or("");
-    let semicolon = first.contains(';');
-    let mut reader = csv::ReaderBuilder::new()
-        .delimiter(if semicolon { b';' } else { b',' })
-        .has_headers(false)
-        .flexible(true)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let number = |f: &str| {
-        let f = f.trim();
-        let f = if semicolon {
-            f.replace(',', ".")
-        } else {
-            f.to_string()
-        };
-        f.parse::<f64>().ok().filter(|v| v.is_finite())
+    let expected = |line: u64, text: &str| {
+        TargetError(format!(
+            "{origin}:{line}: expected {joints} joint angles in degrees (optionally after a name), found {text:?}"
+        ))
     };
-    let mut out = Vec::new();
-    for (k, rec) in reader.records().enumerate() {
-        let rec = rec.map_err(|e| TargetError(format!("{origin}: not CSV: {e}")))?;
-        let line = rec.position().map_or(0, |p| p.line());
-        let fields: Vec<&str> = rec.iter().collect();
-        if fields.iter().all(|f| f.trim().is_empty()) {
-            continue;
+    let rows = joint_rows(text, true).map_err(|e| match e {
+        JointCsvError::NotCsv { line, message } => {
+            TargetError(format!("{origin}:{line}: not CSV: {message}"))
         }
-        let named = fields.len() == joints + 1;
-        let values: Option<Vec<f64>> = fields[usize::from(named)..]
-            .iter()
-            .map(|f| number(f))
-            .collect();
-        match values {
-            Some(q) if q.len() == joints => out.push(Target {
-                name: if named {
-                    fields[0].trim().to_string()
-                } else {
-                    format!("row_{line}")
-                },
-                joints_deg: q,
-                external: Vec::new(),
-            }),
-            _ if k == 0 && out.is_empty() => continue, // the header
-            _ => {
-                return Err(TargetError(format!(
-                    "{origin}:{line}: expected {joints} joint angles in degrees (optionally after a name), found {:?}",
-                    fields.join(",")
-                )));
-            }
+        JointCsvError::NotNumbers { line, text } => expected(line, &text),
+    })?;
+    let mut out = Vec::with_capacity(rows.len());
+    for row in rows {
+        if row.values.len() != joints || !row.values.iter().all(|v| v.is_finite()) {
+            let mut fields: Vec<String> = row.name.iter().cloned().collect();
+            fields.extend(row.values.iter().map(f64::to_string));
+            return Err(expected(row.line, &fields.join(",")));
         }
+        out.push(Target {
+            name: row.name.unwrap_or_else(|| format!("row_{}", row.line)),
+            joints_deg: row.values,
+            external: Vec::new(),
+        });
     }
     if out.is_empty() {
         return Err(TargetError(format!("{origin}: no targets")));

@@ -61,17 +61,22 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
             Some(g) => data.group_index(&format!("plan{plan:016x}:g{g}")),
             None => data.group_index(&format!("{path}:all")),
         };
-        data.points.push(Point {
-            q: m.joints_deg.iter().map(|v| v.to_radians()).collect(),
-            length: m.length,
-            session,
-            xyz: None,
-            group,
-        });
+        data.points.push(point_of(&m, session, group));
     }
     Ok(Loaded {
         data,
         notes,
         tool_mm: tool,
     })
+}
+
+/// The calibration point of a measured window (joints to radians) in `session` and `group`.
+pub fn point_of(m: &Measured, session: usize, group: usize) -> Point {
+    Point {
+        q: m.joints_deg.iter().map(|v| v.to_radians()).collect(),
+        length: m.length,
+        session,
+        xyz: None,
+        group,
+    }
 }

@@ -5,11 +5,12 @@
 //! it measures once the joints have stood still for the settle time. The settings are the
 //! bag's own (a bag of `acquire export-ros2` carries its run's) or the daemon's defaults.
 
+use super::mcap_log::point_of;
 use super::{InputError, Loaded};
 use cablecal_log::measure::{EgmSample, LengthSample, Measured, Measurer, Outcome, WindowOptions};
 use cablecal_log::ros2::{BagStreams, read_bag};
 use cablecal_model::cluster::wrist_groups;
-use cablecal_model::point::{Dataset, Point};
+use cablecal_model::point::Dataset;
 
 /// A joint that moves more than this (degrees) from where the last point was measured
 /// means a new pose.
@@ -145,13 +146,7 @@ pub fn load(
     let session = data.session_index(path);
     for (p, g) in found.iter().zip(groups) {
         let group = data.group_index(&format!("{path}:g{g}"));
-        data.points.push(Point {
-            q: p.joints_deg.iter().map(|v| v.to_radians()).collect(),
-            length: p.length,
-            session,
-            xyz: None,
-            group,
-        });
+        data.points.push(point_of(p, session, group));
     }
     Ok(Loaded {
         data,

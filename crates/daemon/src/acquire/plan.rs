@@ -3,6 +3,7 @@
 //! that consecutive moves are short.
 
 use super::settings::PlanTable;
+use cablecal_export::joints_csv::{JointCsvError, JointRow, joint_rows};
 use cablecal_model::kinematics::flange_pose;
 use cablecal_model::kinematics::links_of;
 use cablecal_model::rng::Rng;
@@ -223,47 +224,19 @@ fn tour(mut poses: Vec<Vec<f64>>, start: &[f64]) -> Vec<Vec<f64>> {
 /// `,` or `;` (found from the first line; with `;`, decimal commas). Errors name the line.
 pub fn read_csv(text: &str, origin: &str, robot: &RobotFile) -> Result<Vec<Vec<f64>>, PlanError> {
     let joints = robot.joints.len();
-    let first = text
-        .lines()
-        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
-        .unwrap_or("");
-    let semicolon = first.contains(';') && !first.contains(',');
-    let mut reader = csv::ReaderBuilder::new()
-        .delimiter(if semicolon { b';' } else { b',' })
-        .has_headers(false)
-        .flexible(true)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let mut poses = Vec::new();
-    for (k, rec) in reader.records().enumerate() {
-        let rec = rec.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            PlanError(format!("{origin}:{line}: not CSV: {e}"))
-        })?;
-        let line = rec.position().map_or(0, |p| p.line());
-        if rec.iter().all(|f| f.trim().is_empty()) {
-            continue;
+    let rows = joint_rows(text, false).map_err(|e| match e {
+        JointCsvError::NotCsv { line, message } => {
+            PlanError(format!("{origin}:{line}: not CSV: {message}"))
         }
-        let number = |f: &str| {
-            let f = f.trim();
-            if semicolon {
-                f.replace(',', ".").parse::<f64>()
-            } else {
-                f.parse::<f64>()
-            }
-        };
-        let values: Result<Vec<f64>, _> = rec.iter().map(number).collect();
-        let Ok(q) = values else {
-            if poses.is_empty() && k == 0 {
-                continue; // header
-            }
-            let text: Vec<&str> = rec.iter().collect();
-            return Err(format!(
-                "{origin}:{line}: not {joints} numbers: {:?}",
-                text.join(",")
-            )
-            .into());
-        };
+        JointCsvError::NotNumbers { line, text } => {
+            PlanError(format!("{origin}:{line}: not {joints} numbers: {text:?}"))
+        }
+    })?;
+    let mut poses = Vec::new();
+    for JointRow {
+        line, values: q, ..
+    } in rows
+    {
         if q.len() != joints {
             return Err(format!(
                 "{origin}:{line}: {} values, the robot has {joints} joints",

@@ -113,12 +113,10 @@ pub fn ekf_sequential(
     (z, history)
 }
 
-/// A Kalman-type filter over sequential measurements (the EKF or the UKF).
-pub type Filter = fn(&CableSequence<'_>, &EkfOptions) -> (Vec<f64>, Vec<f64>);
-
-/// Runs `filter` from `x0` over the free parameters `cols` of the cable model, in SI units.
+/// Runs `filter` (a Kalman-type filter over sequential measurements: the EKF or the UKF)
+/// from `x0` over the free parameters `cols` of the cable model, in SI units.
 pub fn filter_fit(
-    filter: Filter,
+    filter: impl Fn(&CableSequence<'_>, &EkfOptions) -> (Vec<f64>, Vec<f64>),
     model: &CableModel<'_>,
     x0: &[f64],
     cols: &[usize],
@@ -144,15 +142,7 @@ pub fn ekf(
     opts: &EkfOptions,
     p0: &[f64],
 ) -> Fit {
-    let seq = CableSequence::new(model, x0, cols);
-    let (z, history) = ekf_sequential(&seq, opts, p0);
-    Fit {
-        x: seq.params(&z),
-        iterations: opts.passes,
-        history,
-        correction: None,
-        prior: None,
-    }
+    filter_fit(|s, o| ekf_sequential(s, o, p0), model, x0, cols, opts)
 }
 
 #[cfg(test)]
