@@ -70,6 +70,26 @@ fn bench(c: &mut Criterion) {
         env!("CARGO_MANIFEST_DIR"),
         "/fixtures/robotcali/RobotCali_Sheet1_120pts.csv"
     );
+    let ur10 = concat!(env!("CARGO_MANIFEST_DIR"), "/config/robots/ur10.toml");
+    let mapping = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/mappings/ipa-ur10-tracker.toml"
+    );
+    let tracker = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/ipa-ur10-tracker/measurements_joint_configurations.csv"
+    );
+    // A full pose calibration of the 1495 poses: default selection, 80/20 split.
+    process.bench_function("calibrate_ur10_pose_default", |b| {
+        b.iter(|| {
+            let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+                .args(["--robot", ur10, "--mapping", mapping, tracker])
+                .output()
+                .expect("runs calibrate");
+            assert!(out.status.success());
+            black_box(out)
+        })
+    });
     process.bench_function("calibrate_d1_default", |b| {
         b.iter(|| {
             let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))

@@ -15,3 +15,4 @@ mod paper_data;
 mod pose_stepping;
 mod recovery;
 mod rws2;
+mod tracker;

@@ -182,6 +182,30 @@ pub fn tool_point_with_derivatives_trig(
     tool: &Vector3<f64>,
     d_point: &mut [Vector3<f64>],
 ) -> (Vector3<f64>, Pose) {
+    tool_derivatives(links, q, tool, d_point, None)
+}
+
+/// As [`tool_point_with_derivatives_trig`], with the rotation axis (base frame) of every
+/// link parameter in `d_axis`, in the same order: a change `dp` of parameter k turns the
+/// flange by `d_axis[k] * dp` radians (zero for the lengths a and d). With it, the
+/// derivative of the flange rotation R is `[d_axis[k]]x R`.
+pub fn tool_pose_with_derivatives_trig(
+    links: &[LinkTrig],
+    q: &[JointTrig],
+    tool: &Vector3<f64>,
+    d_point: &mut [Vector3<f64>],
+    d_axis: &mut [Vector3<f64>],
+) -> (Vector3<f64>, Pose) {
+    tool_derivatives(links, q, tool, d_point, Some(d_axis))
+}
+
+fn tool_derivatives(
+    links: &[LinkTrig],
+    q: &[JointTrig],
+    tool: &Vector3<f64>,
+    d_point: &mut [Vector3<f64>],
+    mut d_axis: Option<&mut [Vector3<f64>]>,
+) -> (Vector3<f64>, Pose) {
     let n = links.len().min(MAX_LINKS);
     debug_assert!(d_point.len() >= LINK_PARAMS * n);
     let zero = Vector3::zeros();
@@ -214,6 +238,13 @@ pub fn tool_point_with_derivatives_trig(
         d_point[base + 2] = fr.z_prev;
         d_point[base + 3] = fr.z_prev.cross(&(p - fr.o_prev));
         d_point[base + 4] = fr.y_mid.cross(&lever);
+        if let Some(axes) = d_axis.as_deref_mut() {
+            axes[base] = fr.x_mid;
+            axes[base + 1] = zero;
+            axes[base + 2] = zero;
+            axes[base + 3] = fr.z_prev;
+            axes[base + 4] = fr.y_mid;
+        }
     }
     (p, pose)
 }
@@ -274,6 +305,40 @@ mod tests {
             beta: 0.0,
         })
         .collect()
+    }
+
+    #[test]
+    fn rotation_axes_match_finite_differences_of_the_flange_rotation() {
+        let mut links = irb120();
+        links[1].beta = 0.01;
+        let q = [0.3, -0.4, 0.5, 0.7, -0.6, 0.2];
+        let trig = joint_trig(&q);
+        let lt: Vec<LinkTrig> = links.iter().map(LinkTrig::of).collect();
+        let mut dp = [Vector3::zeros(); LINK_PARAMS * 6];
+        let mut da = [Vector3::zeros(); LINK_PARAMS * 6];
+        let (_, pose) =
+            tool_pose_with_derivatives_trig(&lt, &trig, &Vector3::zeros(), &mut dp, &mut da);
+        for i in 0..6 {
+            for k in 0..LINK_PARAMS {
+                let shifted = |h: f64| {
+                    let mut l = links.clone();
+                    let link = &mut l[i];
+                    match k {
+                        0 => link.alpha += h,
+                        1 => link.a += h,
+                        2 => link.d += h,
+                        3 => link.theta += h,
+                        _ => link.beta += h,
+                    }
+                    flange_pose(&l, &q).rotation
+                };
+                let h = 1e-7;
+                let fd = (shifted(h) - shifted(-h)) / (2.0 * h);
+                let w = da[LINK_PARAMS * i + k];
+                let analytic = w.cross_matrix() * pose.rotation;
+                assert!((fd - analytic).norm() < 1e-6, "link {i} param {k}");
+            }
+        }
     }
 
     #[test]

@@ -20,6 +20,23 @@ pub struct Point {
     /// Dense pose-group index into `Dataset::groups`: points that were recorded around one
     /// pose cluster (grouped validation holds out whole groups).
     pub group: usize,
+    /// What an external tracker measured of a target on the flange (point and pose
+    /// calibrations); `None` for a cable reading.
+    pub target: Option<Target>,
+}
+
+/// A tracker's reading of a target fixed to the flange, in the tracker's own frame (a
+/// setup: one placement of the tracker is one session).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// Position, mm.
+    pub position: [f64; 3],
+    /// Orientation as a rotation matrix (rows), when the tracker measures it.
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// The reading's own position standard deviation, mm, when the file gives one.
+    pub sigma_mm: Option<f64>,
+    /// The reading's own orientation standard deviation, degrees, when the file gives one.
+    pub sigma_deg: Option<f64>,
 }
 
 /// Points from one or more inputs, with the sessions they belong to.
@@ -85,6 +102,10 @@ impl Dataset {
             k.push(p.length.to_bits());
             k.push(p.session as u64);
             k.extend(p.xyz.iter().flatten().map(|v| v.to_bits()));
+            if let Some(t) = &p.target {
+                k.extend(t.position.iter().map(|v| v.to_bits()));
+                k.extend(t.rotation.iter().flatten().flatten().map(|v| v.to_bits()));
+            }
             k
         };
         let mut seen = std::collections::HashSet::new();

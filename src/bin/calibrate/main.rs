@@ -4,12 +4,13 @@
 use anyhow::{Context, Result};
 use cablecal_core::calib::method::{Method, PriorSettings};
 use cablecal_core::calib::model_selection::Terms;
-use cablecal_core::calib::params::{Group, ModelKind};
+use cablecal_core::calib::params::{Group, Measurement, ModelKind, TrackerSigma};
 use cablecal_core::calib::pipeline::Calibration;
 use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
-use cablecal_core::calib::synth::{SynthSpec, perturbed, synthesize, to_csv};
+use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize, to_csv};
+use cablecal_core::input::tracker_csv::Mapping;
 use cablecal_core::input::{BagTopics, CsvFormat, Dataset, Loaded, load_inputs_in};
 use cablecal_core::report;
 use cablecal_export::urdf;
@@ -248,6 +249,86 @@ struct Args {
     /// Also save the --synthetic points as CSV.
     #[arg(long, help_heading = "Synthetic data")]
     write_data: Option<PathBuf>,
+    /// What the inputs measure: cable (drawstring lengths), point (a tracker's 3-D target
+    /// positions) or pose (positions and orientations). Default: from --mapping (pose when
+    /// it maps an orientation, else point), else cable.
+    #[arg(long, value_parser = ["cable", "point", "pose"], help_heading = "Model")]
+    measurement: Option<String>,
+    /// A TOML column mapping for tracker exports (CSV): which columns are the joints, the
+    /// position, the orientation, their units and conventions (see config/mappings/).
+    #[arg(long, value_name = "FILE", help_heading = "Input")]
+    mapping: Option<PathBuf>,
+    /// Tracker rows without deviations of their own weigh as readings of this standard
+    /// deviation: position mm, orientation degrees.
+    #[arg(long, value_name = "MM,DEG", help_heading = "Model")]
+    sigma: Option<String>,
+    /// Orientation noise of a --synthetic pose measurement, degrees (standard deviation
+    /// per axis; --noise-mm is then the position noise per axis).
+    #[arg(long, default_value_t = 0.001, help_heading = "Synthetic data")]
+    noise_deg: f64,
+}
+
+/// The mapping file of `--mapping`, if given.
+fn mapping_of(args: &Args) -> Result<Option<Mapping>> {
+    let Some(path) = &args.mapping else {
+        return Ok(None);
+    };
+    let origin = path.display().to_string();
+    let text =
+        std::fs::read_to_string(path).map_err(|e| bad(format!("{origin}: cannot read: {e}")))?;
+    Mapping::parse(&text, &origin)
+        .map(Some)
+        .map_err(|e| bad(e.to_string()))
+}
+
+/// `--measurement`, or what the mapping implies.
+fn measurement_of(args: &Args, mapping: Option<&Mapping>) -> Result<Measurement> {
+    let inferred = match mapping {
+        Some(m) if m.has_orientation() => Measurement::Pose,
+        Some(_) => Measurement::Point,
+        None => Measurement::Cable,
+    };
+    let Some(text) = &args.measurement else {
+        return Ok(inferred);
+    };
+    let m =
+        Measurement::parse(text).ok_or_else(|| bad(format!("unknown --measurement {text:?}")))?;
+    let real_inputs = !args.inputs.is_empty();
+    if real_inputs && m.is_tracker() && mapping.is_none() {
+        return Err(bad(format!(
+            "--measurement {text} needs --mapping FILE naming the tracker columns"
+        )));
+    }
+    if real_inputs && m == Measurement::Pose && inferred == Measurement::Point {
+        return Err(bad(
+            "--measurement pose needs a mapping with an [orientation] section",
+        ));
+    }
+    if real_inputs && m == Measurement::Cable && mapping.is_some() {
+        return Err(bad(
+            "--mapping reads tracker exports: use --measurement point or pose",
+        ));
+    }
+    Ok(m)
+}
+
+/// `--sigma MM,DEG`.
+fn sigma_of(text: &str) -> Result<TrackerSigma> {
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v > 0.0)
+    };
+    match text.split(',').collect::<Vec<_>>().as_slice() {
+        [mm, deg] => match (parse(mm), parse(deg)) {
+            (Some(mm), Some(deg)) => Ok(TrackerSigma { mm, deg }),
+            _ => Err(bad(format!(
+                "--sigma {text:?}: expected two positive numbers"
+            ))),
+        },
+        _ => Err(bad(format!("--sigma {text:?}: expected MM,DEG"))),
+    }
 }
 
 /// Errors of the user's making (exit code 2) as opposed to failures (exit code 1).
@@ -302,6 +383,10 @@ fn settings(args: &Args) -> Result<Settings> {
         "auto" => PriorChoice::Auto,
         text => PriorChoice::Given(parse_prior(text)?),
     };
+    s.measurement = measurement_of(args, mapping_of(args)?.as_ref())?;
+    if let Some(text) = &args.sigma {
+        s.sigma = sigma_of(text)?;
+    }
     if let Some(p) = args.ekf_passes {
         s.method.ekf.passes = p;
     }
@@ -393,11 +478,23 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
                 .map_err(|e| bad(e.to_string()))?,
             Some(_) => perturbed(robot, args.seed),
         };
+        let measurement = measurement_of(args, None)?;
+        let tracker = measurement.is_tracker().then(|| TrackerSynth {
+            position_noise_mm: args.noise_mm,
+            orientation_noise_deg: args.noise_deg,
+            ..TrackerSynth::standard(measurement, 1)
+        });
         let spec = SynthSpec {
             points: n,
             length_noise_mm: args.noise_mm,
             joint_noise_deg: args.joint_noise_deg,
             seed: args.seed,
+            tool: if measurement.is_tracker() {
+                [30.0, -20.0, 95.0]
+            } else {
+                [0.0; 3]
+            },
+            tracker,
             ..SynthSpec::default()
         };
         let data = synthesize(&truth, robot, &spec);
@@ -425,12 +522,14 @@ fn read_inputs(args: &Args, paths: &[String], robot: &RobotFile) -> Result<Loade
         joint: args.joint_topic.clone(),
         length: args.length_topic.clone(),
     };
+    let mapping = mapping_of(args)?;
     let mut loaded = load_inputs_in(
         paths,
         &limits_of(robot),
         args.rederive,
         csv_format(args),
         &topics,
+        mapping.as_ref(),
     )
     .map_err(|e| bad(e.to_string()))?;
     for n in std::mem::take(&mut loaded.notes) {

@@ -4,7 +4,7 @@
 
 use super::params::Layout;
 use super::prior::{PriorSettings, lm_with_prior};
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
 use super::solve::lm::{LmOptions, levenberg_marquardt};
 use super::solve::{Fit, solver_scale};
@@ -22,11 +22,11 @@ pub struct ModelSpec<'a> {
 
 impl<'a> ModelSpec<'a> {
     /// The model of `points`.
-    pub fn build(&self, points: &'a [Point]) -> CableModel<'a> {
+    pub fn build(&self, points: &'a [Point]) -> MeasurementModel<'a> {
         if self.anchor_xyz {
-            CableModel::anchored(self.layout, points, self.links)
+            MeasurementModel::anchored(self.layout, points, self.links)
         } else {
-            CableModel::new(self.layout, points)
+            MeasurementModel::new(self.layout, points)
         }
     }
 }
@@ -34,7 +34,7 @@ impl<'a> ModelSpec<'a> {
 /// The nominal robot with only `setup` (the anchor and the offsets, as far as these points
 /// can identify them) fitted, from `x_nom`.
 pub fn before_fit(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     x_nom: &[f64],
     setup: &[usize],
     opts: &LmOptions,
@@ -46,7 +46,7 @@ pub fn before_fit(
 
 /// LM over `cols` from `x0`, under `prior` toward `nominal` (or plain least squares).
 pub fn lm_fit(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     nominal: &[f64],
     x0: &[f64],
     cols: &[usize],
@@ -91,11 +91,47 @@ pub fn sessions_seen(points: &[Point], sessions: usize) -> Vec<bool> {
 }
 
 /// Residuals at held-out points of the estimate `x` fitted to points from the sessions
-/// `seen` (see [`remove_unseen_zeros`]).
-pub fn held_out_residuals(model: &CableModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
+/// `seen`: a cable session no training point saw loses its mean (see
+/// [`remove_unseen_zeros`]); a tracker setup no training point saw has its transform
+/// refitted on its own points (see [`refit_unseen_setups`]). Tracker rows come back
+/// unweighted (mm and radians).
+pub fn held_out_residuals(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
+    if model.measurement().is_tracker() {
+        let x = refit_unseen_setups(model, x, seen);
+        let mut r = model.residual_vec(&x);
+        model.unweighted(&mut r);
+        return r;
+    }
     let mut r = model.residual_vec(x);
     remove_unseen_zeros(model.points, &mut r, seen);
     r
+}
+
+/// The transform parameters of every tracker setup among `model`'s points that `seen`
+/// does not mark.
+pub fn unseen_setup_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<usize> {
+    let layout = model.layout;
+    let mut present = vec![false; layout.sessions];
+    for p in model.points {
+        present[p.session] = true;
+    }
+    (0..layout.sessions)
+        .filter(|&s| present[s] && !seen.get(s).copied().unwrap_or(false))
+        .flat_map(|s| (0..6).map(move |k| layout.setup_index(s, k)))
+        .collect()
+}
+
+/// `x` with the transform of every tracker setup that `seen` does not mark fitted to
+/// `model`'s points, everything else held: how a tracker placement that no calibration
+/// point saw is located before the calibrated arm is judged in it.
+pub fn refit_unseen_setups(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
+    let cols = unseen_setup_cols(model, seen);
+    if cols.is_empty() {
+        return x.to_vec();
+    }
+    let cols = data_identifiable(model, x, &cols);
+    let scale = solver_scale(model.layout, &cols);
+    levenberg_marquardt(model, x, &cols, &scale, &LmOptions::default(), None).x
 }
 
 #[cfg(test)]
@@ -109,6 +145,7 @@ mod tests {
             session,
             xyz: None,
             group: 0,
+            target: None,
         }
     }
 

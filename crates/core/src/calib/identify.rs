@@ -9,7 +9,7 @@
 //! direction the measurement cannot see.
 
 use super::params::{Group, Layout};
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 use cablecal_model::point::Point;
 use cablecal_model::rng::Rng;
 use nalgebra::DMatrix;
@@ -166,10 +166,13 @@ fn combination(v: impl Iterator<Item = f64>, names: &[String], rel: f64) -> Null
     }
 }
 
-/// Priority of a group when choosing which of two redundant parameters stays free.
-fn priority(g: Group) -> usize {
+/// Priority of a group when choosing which of two redundant parameters stays free. A
+/// tracker's target (a fact of the cell, like its setup) comes before the DH table, so the
+/// nominal arm with its setup and target fitted is the tracker's "before".
+fn priority(g: Group, tracker: bool) -> usize {
     match g {
-        Group::P0 => 0,
+        Group::Tool if tracker => 1,
+        Group::P0 | Group::Setup => 0,
         Group::Offsets => 1,
         Group::Dh => 2,
         Group::Tool => 3,
@@ -298,7 +301,8 @@ pub fn candidates(layout: &Layout, fixed: &[Group]) -> Vec<usize> {
     let mut c: Vec<usize> = (0..layout.len())
         .filter(|&j| layout.params[j].modelled && !fixed.contains(&layout.params[j].group))
         .collect();
-    c.sort_by_key(|&j| (priority(layout.params[j].group), j));
+    let tracker = layout.measurement.is_tracker();
+    c.sort_by_key(|&j| (priority(layout.params[j].group, tracker), j));
     c
 }
 
@@ -320,12 +324,17 @@ pub fn random_poses(limits: &[(f64, f64)], sessions: usize, count: usize, seed: 
             session: i % sessions.max(1),
             xyz: None,
             group: 0,
+            target: None,
         })
         .collect()
 }
 
 /// Normalised Jacobian of `model` at `x` over `cols`.
-pub fn normalised_jacobian(model: &CableModel<'_>, x: &[f64], cols: &[usize]) -> DMatrix<f64> {
+pub fn normalised_jacobian(
+    model: &MeasurementModel<'_>,
+    x: &[f64],
+    cols: &[usize],
+) -> DMatrix<f64> {
     let mut r = vec![0.0; model.len()];
     let mut jac = DMatrix::zeros(model.len(), cols.len());
     model.jacobian(x, cols, &vec![1.0; cols.len()], &mut r, &mut jac);
@@ -348,7 +357,7 @@ pub fn structural(
     // Parameters already free stay first, so a re-selection only ever adds to them.
     cand.sort_by_key(|j| !keep.contains(j));
     let poses = random_poses(limits, layout.sessions, 10 * cand.len().max(8), seed);
-    let model = CableModel::new(layout, &poses);
+    let model = MeasurementModel::new(layout, &poses);
     let jac = normalised_jacobian(&model, x, &cand);
     let names: Vec<String> = cand
         .iter()

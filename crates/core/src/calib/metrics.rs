@@ -1,5 +1,7 @@
-//! Accuracy metrics of equation (25) on cable-length residuals, all in mm.
+//! Accuracy metrics of equation (25) on residuals, in mm: of cable lengths, or of the
+//! distances between measured and modelled tracker positions; orientation errors in degrees.
 
+use crate::calib::params::Measurement;
 use serde::Serialize;
 
 /// RMSE, the paper's "STD" (mean absolute residual, as equation 25 defines it), the true
@@ -28,6 +30,37 @@ impl Metrics {
             std: var.sqrt(),
             max: residuals.iter().fold(0.0, |m, r| m.max(r.abs())),
         })
+    }
+
+    /// Metrics of unweighted residual rows of `measurement` (see
+    /// [`crate::calib::residual::MeasurementModel::unweighted`]): the rows themselves for a
+    /// cable, the length of each point's position error for a tracker.
+    pub fn of_rows(measurement: Measurement, rows: &[f64]) -> Option<Metrics> {
+        if !measurement.is_tracker() {
+            return Metrics::of(rows);
+        }
+        let norms: Vec<f64> = rows
+            .chunks(measurement.rows())
+            .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+            .collect();
+        // Of the sizes: RMSE and MAX of the distances, their mean as the paper's STD.
+        Metrics::of(&norms)
+    }
+
+    /// Orientation metrics (degrees) of unweighted `pose` rows: the angle of each point's
+    /// orientation error. `None` for the other measurements.
+    pub fn orientation_of_rows(measurement: Measurement, rows: &[f64]) -> Option<Metrics> {
+        if measurement != Measurement::Pose {
+            return None;
+        }
+        let angles: Vec<f64> = rows
+            .chunks(6)
+            .map(|c| {
+                let s = (c[3] * c[3] + c[4] * c[4] + c[5] * c[5]).sqrt();
+                s.min(1.0).asin().to_degrees()
+            })
+            .collect();
+        Metrics::of(&angles)
     }
 
     /// Element-wise mean of several metrics.

@@ -17,6 +17,7 @@ pub mod selection;
 pub mod solve;
 pub mod split;
 pub mod synth;
+pub mod tracker_start;
 pub mod uncertainty;
 pub mod validation;
 

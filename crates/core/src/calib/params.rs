@@ -4,12 +4,61 @@
 //! Order: for each link alpha, a, d, theta (and beta for Hayati links); then the cable
 //! anchor P0 (x, y, z), the tool point (x, y, z), one cable offset per session, the cable
 //! gain, a gravity compliance per compliant joint and a sine and cosine harmonic per joint.
+//! A tracker calibration (`point`, `pose`) holds the anchor, offsets and gain (they are
+//! not modelled), reads the tool point as the target point on the flange, and appends
+//! the target's turn in the flange (three small angles, modelled for `pose`) and one
+//! base-to-tracker transform per session (translation x, y, z, then three small angles).
 //! Internal units: millimetres and radians (compliance: radians per metre of lever arm).
 
 use cablecal_model::joint_error::{JointErrors, compliant_joints};
 use cablecal_model::kinematics::{LINK_PARAMS, Link};
 use cablecal_model::robot::{CableSpec, JointSpec, RobotFile};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
+
+/// What an input measures of the arm: the contract names of `--measurement`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Measurement {
+    /// A drawstring's length from a fixed anchor to a point on the flange.
+    #[default]
+    Cable,
+    /// The 3-D position of a target on the flange, in a tracker's frame.
+    Point,
+    /// Position and orientation of that target.
+    Pose,
+}
+
+impl Measurement {
+    pub fn parse(s: &str) -> Option<Measurement> {
+        match s {
+            "cable" => Some(Measurement::Cable),
+            "point" => Some(Measurement::Point),
+            "pose" => Some(Measurement::Pose),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Measurement::Cable => "cable",
+            Measurement::Point => "point",
+            Measurement::Pose => "pose",
+        }
+    }
+
+    /// Residual rows per measured point: a length, a position, or a position and a turn.
+    pub fn rows(self) -> usize {
+        match self {
+            Measurement::Cable => 1,
+            Measurement::Point => 3,
+            Measurement::Pose => 6,
+        }
+    }
+
+    /// Whether the measurement is a tracker's (in a frame of its own).
+    pub fn is_tracker(self) -> bool {
+        self != Measurement::Cable
+    }
+}
 
 /// Which kinematic parametrisation is used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,6 +68,22 @@ pub enum ModelKind {
     /// Standard DH plus a Hayati beta (rotation about y) on every link whose nominal twist is
     /// zero (parallel consecutive joint axes); that link's d is held at its nominal value.
     Hayati,
+}
+
+/// How a tracker's rows are weighed: the standard deviation of a position reading and of
+/// an orientation reading that have none of their own in the file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerSigma {
+    pub mm: f64,
+    pub deg: f64,
+}
+
+impl Default for TrackerSigma {
+    /// 0.1 mm and 0.01°: the size of what a geometric model leaves unexplained on an arm
+    /// measured by a laser tracker, in both position and orientation.
+    fn default() -> Self {
+        TrackerSigma { mm: 0.1, deg: 0.01 }
+    }
 }
 
 /// Parameter groups that `--fix` can pin.
@@ -34,6 +99,8 @@ pub enum Group {
     Compliance,
     /// First-harmonic joint angle errors (`--model ...+harmonic`).
     Harmonic,
+    /// The base-to-tracker transform of every session (tracker measurements).
+    Setup,
 }
 
 impl Group {
@@ -46,6 +113,7 @@ impl Group {
             "gain" => Some(Group::Gain),
             "compliance" => Some(Group::Compliance),
             "harmonic" => Some(Group::Harmonic),
+            "setup" => Some(Group::Setup),
             _ => None,
         }
     }
@@ -59,6 +127,7 @@ impl Group {
             Group::Gain => "gain",
             Group::Compliance => "compliance",
             Group::Harmonic => "harmonic",
+            Group::Setup => "setup",
         }
     }
 }
@@ -76,6 +145,10 @@ pub enum Kind {
     Compliance(usize),
     /// Harmonic error of a joint (0-based): 0 for the sine, 1 for the cosine term.
     Harmonic(usize, usize),
+    /// The target's turn in the flange: a small angle about x, y or z.
+    TargetTurn(usize),
+    /// Base-to-tracker transform of a session: 0..3 translation, 3..6 small angles.
+    Setup(usize, usize),
 }
 
 /// Description of one parameter.
@@ -107,6 +180,18 @@ pub struct Layout {
     harmonic0: usize,
     /// The nominal links the joint-error regressors are computed from.
     nominal: Vec<Link>,
+    pub measurement: Measurement,
+    /// The weights of a tracker's rows.
+    pub sigma: TrackerSigma,
+    /// Index of the target's turn angles and of the first session's transform (tracker
+    /// measurements only; both `params.len()` for a cable).
+    turn0: usize,
+    setup0: usize,
+    /// The rotation each session's small angles turn from (tracker to base, roughly), and
+    /// the one the target's turn starts from: set from the data by the first guess, so
+    /// the identified angles stay small and far from any gimbal lock.
+    setup_frames: Vec<Matrix3<f64>>,
+    target_frame: Matrix3<f64>,
 }
 
 const LINK_NAMES: [&str; LINK_PARAMS] = ["alpha", "a", "d", "theta", "beta"];
@@ -136,9 +221,66 @@ fn link_params(model: ModelKind, nominal: &[Link]) -> Vec<ParamInfo> {
     params
 }
 
+/// For a tracker measurement: holds the cable's own parameters (anchor, offsets, gain),
+/// names the tool point the target, and appends the target's turn and each session's
+/// transform. Returns their first indices (`params.len()` for a cable).
+fn tracker_params(
+    params: &mut Vec<ParamInfo>,
+    measurement: Measurement,
+    sessions: usize,
+) -> (usize, usize) {
+    if !measurement.is_tracker() {
+        return (params.len(), params.len());
+    }
+    for p in params.iter_mut() {
+        match p.kind {
+            Kind::Anchor(_) | Kind::Offset(_) | Kind::Gain => p.modelled = false,
+            Kind::Tool(k) => p.name = format!("target_{}", ["x", "y", "z"][k]),
+            _ => {}
+        }
+    }
+    let entry = |kind, group, is_angle, name: String, modelled| ParamInfo {
+        kind,
+        group,
+        is_angle,
+        name,
+        modelled,
+    };
+    let turn0 = params.len();
+    for (k, axis) in ["rx", "ry", "rz"].iter().enumerate() {
+        let pose = measurement == Measurement::Pose;
+        params.push(entry(
+            Kind::TargetTurn(k),
+            Group::Tool,
+            true,
+            format!("target_{axis}"),
+            pose,
+        ));
+    }
+    let setup0 = params.len();
+    for s in 0..sessions {
+        for (k, axis) in ["x", "y", "z", "rx", "ry", "rz"].iter().enumerate() {
+            let name = format!("setup_s{s}_{axis}");
+            params.push(entry(Kind::Setup(s, k), Group::Setup, k >= 3, name, true));
+        }
+    }
+    (turn0, setup0)
+}
+
 impl Layout {
-    /// Builds the layout for a robot with nominal links `nominal` and `sessions` sessions.
+    /// Builds the layout of a cable calibration for a robot with nominal links `nominal`
+    /// and `sessions` sessions.
     pub fn new(model: ModelKind, nominal: &[Link], sessions: usize) -> Self {
+        Self::for_measurement(model, nominal, sessions, Measurement::Cable)
+    }
+
+    /// Builds the layout for `measurement`.
+    pub fn for_measurement(
+        model: ModelKind,
+        nominal: &[Link],
+        sessions: usize,
+        measurement: Measurement,
+    ) -> Self {
         let n = nominal.len();
         let mut params = link_params(model, nominal);
         let link_index = (0..params.len()).collect();
@@ -188,6 +330,7 @@ impl Layout {
                 });
             }
         }
+        let (turn0, setup0) = tracker_params(&mut params, measurement, sessions);
         Layout {
             model,
             links: n,
@@ -201,7 +344,40 @@ impl Layout {
             compliance,
             harmonic0,
             nominal: nominal.to_vec(),
+            measurement,
+            sigma: TrackerSigma::default(),
+            turn0,
+            setup0,
+            setup_frames: vec![Matrix3::identity(); sessions],
+            target_frame: Matrix3::identity(),
         }
+    }
+
+    /// Index of the target's turn angle `k` (tracker measurements).
+    pub fn turn_index(&self, k: usize) -> usize {
+        self.turn0 + k
+    }
+
+    /// Index of entry `k` (x, y, z, then three angles) of session `s`'s transform.
+    pub fn setup_index(&self, s: usize, k: usize) -> usize {
+        self.setup0 + 6 * s + k
+    }
+
+    /// The rotation session `s`'s small angles turn from.
+    pub fn setup_frame(&self, s: usize) -> &Matrix3<f64> {
+        &self.setup_frames[s]
+    }
+
+    /// The rotation the target's turn angles start from.
+    pub fn target_frame(&self) -> &Matrix3<f64> {
+        &self.target_frame
+    }
+
+    /// Sets the rotations the small angles turn from (from a first guess of the data).
+    pub fn set_frames(&mut self, setup: Vec<Matrix3<f64>>, target: Matrix3<f64>) {
+        debug_assert_eq!(setup.len(), self.sessions);
+        self.setup_frames = setup;
+        self.target_frame = target;
     }
 
     /// The compliant joints (0-based) and the index of each one's compliance parameter.

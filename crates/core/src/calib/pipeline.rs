@@ -6,14 +6,15 @@
 
 use super::anchor::trilaterate;
 use super::fitting::{
-    ModelSpec, before_fit, held_out_residuals, remove_unseen_zeros, sessions_seen,
+    ModelSpec, before_fit, held_out_residuals, refit_unseen_setups, remove_unseen_zeros,
+    sessions_seen,
 };
 use super::identify::{self, Analysis};
 use super::method::{Method, MethodSettings, PriorSettings};
 use super::metrics::Metrics;
 use super::model_selection::{self, Candidate, Context, Selection, Terms};
-use super::params::{Group, Layout, ModelKind};
-use super::residual::CableModel;
+use super::params::{Group, Layout, Measurement, ModelKind, TrackerSigma};
+use super::residual::MeasurementModel;
 use super::run::run_method;
 use super::selection::{data_identifiable, refined};
 use super::solve::Fit;
@@ -55,6 +56,10 @@ pub struct Settings {
     pub anchor_xyz: bool,
     /// Identify a gain error of the cable sensor as well (off by default).
     pub cable_gain: bool,
+    /// What the inputs measure.
+    pub measurement: Measurement,
+    /// How a tracker's rows are weighed against each other.
+    pub sigma: TrackerSigma,
     pub method: MethodSettings,
 }
 
@@ -72,6 +77,8 @@ impl Default for Settings {
             repeats: 1,
             anchor_xyz: false,
             cable_gain: false,
+            measurement: Measurement::Cable,
+            sigma: TrackerSigma::default(),
             method: MethodSettings::default(),
         }
     }
@@ -93,17 +100,35 @@ pub enum CalibError {
     NoAnchor,
     #[error("no points to calibrate")]
     NoPoints,
+    #[error("a {0} calibration needs a measured target {1} in every point")]
+    MissingTarget(&'static str, &'static str),
+    #[error("tracker setup {0} has too few points (or all on one line) to be placed")]
+    NoSetup(String),
     #[error(transparent)]
     Split(#[from] SplitError),
     #[error("invalid setting: {0}")]
     Setting(String),
 }
 
-/// Train and test metrics of one parameter vector.
+/// Train and test metrics of one parameter vector (for a tracker, of the positions), and
+/// of the orientations of a `pose` calibration (degrees).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SplitMetrics {
     pub train: Metrics,
     pub test: Option<Metrics>,
+    pub orientation: Option<(Metrics, Option<Metrics>)>,
+}
+
+impl SplitMetrics {
+    /// The metrics of unweighted train and test rows of `m`.
+    fn of(m: Measurement, train: &[f64], test: &[f64]) -> Self {
+        SplitMetrics {
+            train: Metrics::of_rows(m, train).unwrap_or_default(),
+            test: Metrics::of_rows(m, test),
+            orientation: Metrics::orientation_of_rows(m, train)
+                .map(|t| (t, Metrics::orientation_of_rows(m, test))),
+        }
+    }
 }
 
 /// One method on one fold.
@@ -170,20 +195,21 @@ pub struct Calibration {
     pub sessions: Vec<String>,
 }
 
-fn metrics_of(model: &CableModel<'_>, x: &[f64]) -> (Option<Metrics>, Vec<f64>) {
-    let r = model.residual_vec(x);
-    (Metrics::of(&r), r)
-}
-
-/// Residuals of a fit at the points of `model` (fitted to the sessions `seen`), with its
-/// learned error model when it has one.
-fn residuals_with(model: &CableModel<'_>, fit: &super::solve::Fit, seen: &[bool]) -> Vec<f64> {
+/// Unweighted residuals of a fit at the points of `model` (fitted to the sessions
+/// `seen`), with its learned error model when it has one.
+fn residuals_with(
+    model: &MeasurementModel<'_>,
+    fit: &super::solve::Fit,
+    seen: &[bool],
+) -> Vec<f64> {
     match &fit.correction {
         None => held_out_residuals(model, &fit.x, seen),
         Some(net) => {
+            let x = refit_unseen_setups(model, &fit.x, seen);
             let mut r = vec![0.0; model.len()];
-            model.residuals_with(&fit.x, &|q| net.correction(q), &mut r);
+            model.residuals_with(&x, &|q| net.correction(q), &mut r);
             remove_unseen_zeros(model.points, &mut r, seen);
+            model.unweighted(&mut r);
             r
         }
     }
@@ -242,11 +268,17 @@ impl Setup<'_> {
         (a, f)
     }
 
-    /// The anchor and offset parameters of the base model.
+    /// What "before" fits of the base model: the cable's anchor and offsets, or each
+    /// tracker setup's transform and the target on the flange.
     fn setup_cols(&self) -> Vec<usize> {
         let (_, free) = self.structural(Terms::default());
+        let tracker = self.layout.measurement.is_tracker();
         free.into_iter()
-            .filter(|&j| matches!(self.layout.params[j].group, Group::P0 | Group::Offsets))
+            .filter(|&j| match self.layout.params[j].group {
+                Group::P0 | Group::Offsets | Group::Setup => true,
+                Group::Tool => tracker,
+                _ => false,
+            })
             .collect()
     }
 }
@@ -264,6 +296,14 @@ fn validate(robot: &RobotFile, data: &Dataset, settings: &Settings) -> Result<()
     }
     if settings.anchor_xyz && data.points.iter().any(|p| p.xyz.is_none()) {
         return Err(CalibError::MissingXyz);
+    }
+    let m = settings.measurement;
+    if m.is_tracker() && data.points.iter().any(|p| p.target.is_none()) {
+        return Err(CalibError::MissingTarget(m.name(), "position"));
+    }
+    let no_turn = |p: &Point| p.target.is_some_and(|t| t.rotation.is_none());
+    if m == Measurement::Pose && data.points.iter().any(no_turn) {
+        return Err(CalibError::MissingTarget(m.name(), "orientation"));
     }
     if !(settings.train_fraction > 0.0 && settings.train_fraction <= 1.0) {
         return Err(CalibError::Setting(format!(
@@ -312,6 +352,81 @@ fn initial_vector(
     Ok(x)
 }
 
+/// The nominal vector of a tracker calibration, with the layout's frames set from the
+/// first guess: the setups and the target from `train`, the setup of a session only
+/// `all` has (a separate recording) from its own points with that target.
+fn initial_tracker_vector(
+    robot: &RobotFile,
+    layout: &mut Layout,
+    links: &[Link],
+    train: &Dataset,
+    all: &Dataset,
+) -> Result<Vec<f64>, CalibError> {
+    use super::tracker_start::{guess, rigid_fit};
+    let sessions = layout.sessions;
+    let tool = Vector3::from(robot.cable.tool_mm);
+    let g = guess(links, &train.points, sessions, tool)
+        .ok_or_else(|| CalibError::NoSetup(train.sessions.join(", ")))?;
+    let mut setups = g.setups.clone();
+    for (s, setup) in setups.iter_mut().enumerate() {
+        if train.points.iter().any(|p| p.session == s) {
+            continue;
+        }
+        let (a, b): (Vec<_>, Vec<_>) = all
+            .points
+            .iter()
+            .filter(|p| p.session == s)
+            .filter_map(|p| {
+                let f = cablecal_model::kinematics::flange_pose(links, &p.q);
+                Some((f.transform(&g.target), Vector3::from(p.target?.position)))
+            })
+            .unzip();
+        if !a.is_empty() {
+            let label = all.sessions.get(s).cloned().unwrap_or_default();
+            *setup = rigid_fit(&a, &b).ok_or(CalibError::NoSetup(label))?;
+        }
+    }
+    layout.set_frames(setups.iter().map(|s| s.0).collect(), g.turn);
+    let mut x = layout.vector_from(robot, Vector3::zeros(), &[]);
+    for k in 0..3 {
+        x[layout.tool_index() + k] = g.target[k];
+        for (s, (_, u)) in setups.iter().enumerate() {
+            x[layout.setup_index(s, k)] = u[k];
+        }
+    }
+    Ok(x)
+}
+
+/// The layout of the calibration (with a tracker's frames from the first guess) and the
+/// nominal vector it starts from.
+fn layout_and_start(
+    robot: &RobotFile,
+    links: &[Link],
+    train_all: &Dataset,
+    all: &Dataset,
+    settings: &Settings,
+) -> Result<(Layout, Vec<f64>), CalibError> {
+    let mut layout = Layout::for_measurement(
+        settings.model,
+        links,
+        all.sessions.len(),
+        settings.measurement,
+    );
+    layout.sigma = settings.sigma;
+    let x_nom = if settings.measurement.is_tracker() {
+        initial_tracker_vector(robot, &mut layout, links, train_all, all)?
+    } else {
+        initial_vector(
+            robot,
+            &layout,
+            links,
+            &train_all.points,
+            settings.anchor_xyz,
+        )?
+    };
+    Ok((layout, x_nom))
+}
+
 /// Runs the calibration of `data` against the nominal `robot`.
 pub fn calibrate(
     robot: &RobotFile,
@@ -339,7 +454,7 @@ pub fn calibrate_and_validate(
     }
     let train_all = all.subset(&(0..data.points.len()).collect::<Vec<_>>());
     let links = links_of(robot);
-    let layout = Layout::new(settings.model, &links, all.sessions.len());
+    let (layout, x_nom) = layout_and_start(robot, &links, &train_all, &all, settings)?;
     let mut fixed = settings.fixed.clone();
     if !settings.cable_gain {
         fixed.push(Group::Gain);
@@ -353,13 +468,7 @@ pub fn calibrate_and_validate(
             .iter()
             .map(|j| (j.min_deg.to_radians(), j.max_deg.to_radians()))
             .collect(),
-        x_nom: initial_vector(
-            robot,
-            &layout,
-            &links,
-            &train_all.points,
-            settings.anchor_xyz,
-        )?,
+        x_nom,
         fixed,
         structural: Mutex::new(Vec::new()),
     };
@@ -402,13 +511,24 @@ fn candidates(setup: &Setup<'_>) -> Vec<Candidate> {
     let terms: Vec<Terms> = match s.terms {
         Some(t) => vec![t],
         None if setup.layout.compliance().is_empty() => vec![Terms::default()],
-        None => vec![
-            Terms::default(),
-            Terms {
-                compliance: true,
-                harmonic: false,
-            },
-        ],
+        None => {
+            let mut t = vec![
+                Terms::default(),
+                Terms {
+                    compliance: true,
+                    harmonic: false,
+                },
+            ];
+            // A tracker's three or six rows per pose can carry the harmonic joint errors
+            // too (two per joint); a cable's one length per pose is left the smaller set.
+            if setup.layout.measurement.is_tracker() {
+                t.push(Terms {
+                    compliance: true,
+                    harmonic: true,
+                });
+            }
+            t
+        }
     };
     let priors = match s.prior {
         PriorChoice::Given(p) => vec![p],
@@ -486,7 +606,8 @@ fn run_fold(
         &identify::normalised_jacobian(&train_model, &before_x, &fold_free),
         &names,
     );
-    let (btr, btr_r) = metrics_of(&train_model, &before_x);
+    let all_seen = vec![true; setup.layout.sessions];
+    let btr_r = held_out_residuals(&train_model, &before_x, &all_seen);
     let bte_r = held_out_residuals(&test_model, &before_x, &seen);
     let mut method_settings = settings.method;
     method_settings.prior = candidate.prior;
@@ -519,10 +640,7 @@ fn run_fold(
         free: fold_free,
         data: data_analysis,
         before_x,
-        before: SplitMetrics {
-            train: btr.unwrap_or_default(),
-            test: Metrics::of(&bte_r),
-        },
+        before: SplitMetrics::of(setup.layout.measurement, &btr_r, &bte_r),
         before_train_residuals: btr_r,
         before_test_residuals: bte_r,
         selection,
@@ -533,8 +651,8 @@ fn run_fold(
 
 /// The models of one fold's training and test points.
 struct FoldModels<'a> {
-    train: &'a CableModel<'a>,
-    test: &'a CableModel<'a>,
+    train: &'a MeasurementModel<'a>,
+    test: &'a MeasurementModel<'a>,
     seen: &'a [bool],
     candidate: Candidate,
 }
@@ -638,10 +756,7 @@ fn assess(
         seconds,
         iterations: fit.iterations,
         iterations_to_converge: fit.iterations_to_converge(),
-        after: SplitMetrics {
-            train: Metrics::of(&tr_r).unwrap_or_default(),
-            test: Metrics::of(&te_r),
-        },
+        after: SplitMetrics::of(setup.layout.measurement, &tr_r, &te_r),
         x: fit.x,
         history: fit.history,
         test_residuals: te_r,
@@ -660,11 +775,11 @@ fn validate_runs(setup: &Setup<'_>, train: &Dataset, held: &Dataset, fold: &mut 
     let spec = setup.spec();
     let model = spec.build(&held.points);
     let trained = sessions_seen(&train.subset(&fold.train).points, setup.layout.sessions);
-    let anchor: Vec<usize> = (0..3).map(|k| setup.layout.anchor_index() + k).collect();
+    let cols = validation::setup_cols(&model, &trained);
     let lm = setup.settings.method.lm;
-    let before = validation::evaluate(&model, &fold.before_x, &anchor, &trained, &lm);
+    let before = validation::evaluate(&model, &fold.before_x, &cols, &lm);
     for run in fold.runs.iter_mut().filter(|r| r.method.is_kinematic()) {
-        let after = validation::evaluate(&model, &run.x, &anchor, &trained, &lm);
+        let after = validation::evaluate(&model, &run.x, &cols, &lm);
         run.validation = Some(Validation {
             points: held.points.len(),
             before: before.clone(),

@@ -1,7 +1,7 @@
 //! The LM prior toward the nominal robot, and LM run under it.
 
 use super::params::{Group, Layout};
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 use super::solve::Fit;
 use super::solve::lm::{LmOptions, Prior, levenberg_marquardt};
 
@@ -29,15 +29,18 @@ impl Default for PriorSettings {
 }
 
 impl PriorSettings {
-    /// The LM prior over `cols`: DH and tool parameters pulled toward `nominal`; the anchor
-    /// and the offsets are left free of any prior.
+    /// The LM prior over `cols`: DH and cable tool parameters pulled toward `nominal`; the
+    /// anchor, the offsets, a tracker's setups and its target (whose nominal is only a
+    /// guess from the data) are left free of any prior.
     pub fn prior(&self, layout: &Layout, nominal: &[f64], cols: &[usize]) -> Prior {
+        let tracker = layout.measurement.is_tracker();
         let weight = cols
             .iter()
             .map(|&c| {
                 let info = &layout.params[c];
                 match info.group {
-                    Group::P0 | Group::Offsets | Group::Gain => 0.0,
+                    Group::P0 | Group::Offsets | Group::Gain | Group::Setup => 0.0,
+                    Group::Tool if tracker => 0.0,
                     _ if info.is_angle => self.noise_mm / (self.sigma_deg.to_radians() / 1e-3),
                     _ => self.noise_mm / self.sigma_mm,
                 }
@@ -60,10 +63,12 @@ pub fn initial_variances(
     cols: &[usize],
     free: f64,
 ) -> Vec<f64> {
+    let tracker = layout.measurement.is_tracker();
     cols.iter()
         .map(|&c| {
             let info = &layout.params[c];
             match (prior, info.group) {
+                (_, Group::Tool) if tracker => free,
                 (Some(p), Group::Dh | Group::Tool) if info.is_angle => {
                     p.sigma_deg.to_radians().powi(2)
                 }
@@ -78,7 +83,7 @@ pub fn initial_variances(
 /// figure starts at the configured value and is replaced by the training RMSE until the
 /// two agree within 10%, so exact data are fitted exactly and noisy data keep the prior.
 pub fn lm_with_prior(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     nominal: &[f64],
     x0: &[f64],
     cols: &[usize],

@@ -1,4 +1,7 @@
-//! The cable-length measurement model and its analytic Jacobian.
+//! The measurement models and their analytic Jacobian: the cable length here, the
+//! tracker's point and pose in [`tracker`]. Every model is a vector of residual rows,
+//! [`Measurement::rows`] per point, in millimetres (or millimetre equivalents): the
+//! identification methods see rows and never which measurement made them.
 //!
 //! For point i in session s: `r_i = (1 + g) |T(q_i + Δq_i) * tool + a_i - P0| + c_s - L_i`,
 //! where g is the sensor's gain error (held at zero unless freed), `Δq_i` the joint errors
@@ -9,7 +12,11 @@
 //! A joint error enters only through its joint's angle, so its Jacobian column is the θ
 //! column of that joint times the error's regressor (lever arm, sin q or cos q).
 
-use super::params::Layout;
+mod tracker;
+
+pub use tracker::{small_turn, vee_skew};
+
+use super::params::{Layout, Measurement};
 use cablecal_model::joint_error::gravity_lever;
 use cablecal_model::kinematics::{
     JointTrig, LINK_PARAMS, Link, LinkTrig, MAX_LINKS, flange_pose, flange_pose_trig,
@@ -18,9 +25,9 @@ use cablecal_model::kinematics::{
 use cablecal_model::point::Point;
 use nalgebra::{DMatrix, Vector3};
 
-/// Residuals of a dataset under a parameter layout.
+/// Residual rows of a dataset under a parameter layout.
 #[derive(Debug, Clone)]
-pub struct CableModel<'a> {
+pub struct MeasurementModel<'a> {
     pub layout: &'a Layout,
     pub points: &'a [Point],
     /// Per-point additive position correction (xyz-anchored variant), or empty.
@@ -30,6 +37,8 @@ pub struct CableModel<'a> {
     joints: usize,
     /// Gravity lever arm (m) of every compliant joint, `layout.compliance().len()` per point.
     levers: Vec<f64>,
+    /// Row weights of every point (position, orientation; tracker measurements only).
+    weights: Vec<[f64; 2]>,
 }
 
 /// Link trigonometry, anchor, tool and gain of one parameter vector.
@@ -66,17 +75,51 @@ fn levers_of(layout: &Layout, points: &[Point]) -> Vec<f64> {
         .collect()
 }
 
-impl<'a> CableModel<'a> {
+/// The row weights of every point of a tracker measurement (see [`tracker`]).
+fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
+    if !layout.measurement.is_tracker() {
+        return Vec::new();
+    }
+    let (mm, deg) = (layout.sigma.mm, layout.sigma.deg);
+    points
+        .iter()
+        .map(|p| {
+            let t = p.target.as_ref();
+            let own_mm = t.and_then(|t| t.sigma_mm).unwrap_or(mm);
+            let own_deg = t.and_then(|t| t.sigma_deg).unwrap_or(deg);
+            [mm / own_mm, mm / own_deg.to_radians()]
+        })
+        .collect()
+}
+
+impl<'a> MeasurementModel<'a> {
     pub fn new(layout: &'a Layout, points: &'a [Point]) -> Self {
         let (trig, joints) = joint_trig_of(points);
-        CableModel {
+        MeasurementModel {
             layout,
             points,
             anchoring: Vec::new(),
             trig,
             joints,
             levers: levers_of(layout, points),
+            weights: weights_of(layout, points),
         }
+    }
+
+    /// Residual rows per point.
+    pub fn rows(&self) -> usize {
+        self.layout.measurement.rows()
+    }
+
+    /// The measurement of this model.
+    pub fn measurement(&self) -> Measurement {
+        self.layout.measurement
+    }
+
+    /// The row weights (position, orientation) of point `i` of a tracker measurement: a
+    /// row divided by its weight is in mm (position) or radians (orientation).
+    pub fn weights(&self, i: usize) -> [f64; 2] {
+        self.weights.get(i).copied().unwrap_or([1.0, 1.0])
     }
 
     /// The xyz-anchored variant: positions are the recorded x, y, z plus the change of the
@@ -91,18 +134,35 @@ impl<'a> CableModel<'a> {
             })
             .collect();
         let (trig, joints) = joint_trig_of(points);
-        CableModel {
+        MeasurementModel {
             layout,
             points,
             anchoring,
             trig,
             joints,
             levers: levers_of(layout, points),
+            weights: weights_of(layout, points),
         }
     }
 
+    /// Divides every tracker row by its weight, so positions are in mm and orientations
+    /// in radians (the form [`crate::calib::metrics::Metrics::of_rows`] reads); a cable's
+    /// rows are left as they are.
+    pub fn unweighted(&self, rows: &mut [f64]) {
+        if !self.layout.measurement.is_tracker() {
+            return;
+        }
+        for (i, chunk) in rows.chunks_mut(self.rows()).enumerate() {
+            let [wp, wo] = self.weights(i);
+            for (k, v) in chunk.iter_mut().enumerate() {
+                *v /= if k < 3 { wp } else { wo };
+            }
+        }
+    }
+
+    /// Number of residual rows.
     pub fn len(&self) -> usize {
-        self.points.len()
+        self.points.len() * self.rows()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -213,26 +273,38 @@ impl<'a> CableModel<'a> {
         e.gain * cable.norm() + x[self.layout.offset_index(p.session)] - p.length
     }
 
-    /// Residuals (model minus measurement, mm) into `out`.
+    /// The residual rows of point `i`.
+    fn point_rows(&self, x: &[f64], e: &Evaluator, i: usize) -> tracker::Rows {
+        if self.layout.measurement.is_tracker() {
+            return self.tracker_rows(x, e, i);
+        }
+        let mut out = [0.0; 6];
+        out[0] = self.residual_of_cable(x, e, i, &self.cable(e, i, Vector3::zeros()));
+        out
+    }
+
+    /// Residual rows (model minus measurement, mm) into `out`.
     pub fn residuals(&self, x: &[f64], out: &mut [f64]) {
         let e = self.evaluator(x);
-        for (i, r) in out.iter_mut().enumerate().take(self.len()) {
-            *r = self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()));
+        let m = self.rows();
+        for (i, chunk) in out.chunks_mut(m).enumerate().take(self.points.len()) {
+            chunk.copy_from_slice(&self.point_rows(x, &e, i)[..m]);
         }
     }
 
-    /// Residual of point `i` (mm).
+    /// Residual row `i` (mm).
     pub fn residual_at(&self, x: &[f64], i: usize) -> f64 {
         let mut out = [0.0];
         self.residuals_of(x, &[i], &mut out);
         out[0]
     }
 
-    /// Residuals of the points `idx` (mm) into `out`.
+    /// Residual rows `idx` (mm) into `out`.
     pub fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
         let e = self.evaluator(x);
+        let m = self.rows();
         for (&i, r) in idx.iter().zip(out.iter_mut()) {
-            *r = self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()));
+            *r = self.point_rows(x, &e, i / m)[i % m];
         }
     }
 
@@ -248,13 +320,18 @@ impl<'a> CableModel<'a> {
         out.copy_from_slice(&res);
     }
 
-    /// Unit vector from the anchor to each point's cable attachment, times the gain (how a
-    /// position error changes the cable length), and the residuals, at `x` with `extra`.
+    /// How each residual row changes with a position error of its point (base frame):
+    /// for a cable the unit vector from the anchor to the attachment times the gain, for a
+    /// tracker the row of the setup rotation (zero for orientation rows); and the rows, at
+    /// `x` with `extra`.
     pub fn directions_with(
         &self,
         x: &[f64],
         extra: &dyn Fn(&[f64]) -> Vector3<f64>,
     ) -> (Vec<Vector3<f64>>, Vec<f64>) {
+        if self.layout.measurement.is_tracker() {
+            return self.tracker_directions_with(x, extra);
+        }
         let e = self.evaluator(x);
         let mut dirs = Vec::with_capacity(self.len());
         let mut res = Vec::with_capacity(self.len());
@@ -278,19 +355,22 @@ impl<'a> CableModel<'a> {
         r
     }
 
-    /// Mean squared residual (the paper's objective, equation 5), mm².
+    /// Mean squared residual row (the paper's objective, equation 5), mm².
     pub fn cost(&self, x: &[f64]) -> f64 {
         if self.points.is_empty() {
             return 0.0;
         }
         let e = self.evaluator(x);
-        let sum: f64 = (0..self.len())
+        let m = self.rows();
+        let sum: f64 = (0..self.points.len())
             .map(|i| {
-                self.residual_of_cable(x, &e, i, &self.cable(&e, i, Vector3::zeros()))
-                    .powi(2)
+                self.point_rows(x, &e, i)[..m]
+                    .iter()
+                    .map(|r| r * r)
+                    .sum::<f64>()
             })
             .sum();
-        sum / self.points.len() as f64
+        sum / self.len() as f64
     }
 
     /// Residuals and the Jacobian with respect to the parameters `cols` (full-vector
@@ -307,6 +387,9 @@ impl<'a> CableModel<'a> {
         if jac.nrows() != n || jac.ncols() != cols.len() {
             *jac = DMatrix::zeros(n, cols.len());
         }
+        if self.layout.measurement.is_tracker() {
+            return self.tracker_jacobian(x, cols, scale, residuals, jac);
+        }
         let mut row = vec![0.0; self.layout.len()];
         let (links, n_links) = self.link_trig(x);
         let errors = self.joint_error_params(x);
@@ -318,8 +401,39 @@ impl<'a> CableModel<'a> {
         }
     }
 
-    /// Residual of point `i` and its gradient with respect to every parameter.
+    fn tracker_jacobian(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+        jac: &mut DMatrix<f64>,
+    ) {
+        let m = self.rows();
+        let e = self.evaluator(x);
+        let mut grad = vec![[0.0; 6]; self.layout.len()];
+        for i in 0..self.points.len() {
+            let rows = self.tracker_gradient(x, &e, i, &mut grad);
+            residuals[m * i..m * (i + 1)].copy_from_slice(&rows[..m]);
+            for (k, (&c, &s)) in cols.iter().zip(scale).enumerate() {
+                for r in 0..m {
+                    jac[(m * i + r, k)] = grad[c][r] * s;
+                }
+            }
+        }
+    }
+
+    /// Residual row `i` and its gradient with respect to every parameter.
     pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+        if self.layout.measurement.is_tracker() {
+            let m = self.rows();
+            let mut all = vec![[0.0; 6]; self.layout.len()];
+            let rows = self.tracker_gradient(x, &self.evaluator(x), i / m, &mut all);
+            for (g, a) in grad.iter_mut().zip(&all) {
+                *g = a[i % m];
+            }
+            return rows[i % m];
+        }
         let (links, n_links) = self.link_trig(x);
         self.gradient_with(&links[..n_links], &self.joint_error_params(x), x, i, grad)
     }
@@ -407,17 +521,35 @@ impl<'a> CableModel<'a> {
         (pos + self.correction(i), out)
     }
 
-    /// The joint-error columns from the θ columns already in `grad`.
-    fn joint_error_gradient(&self, i: usize, grad: &mut [f64]) {
+    /// The joint-error columns from the θ columns already in `grad` (one entry, or one
+    /// array of rows, per parameter).
+    fn joint_error_gradient<T: Scaled>(&self, i: usize, grad: &mut [T]) {
         let layout = self.layout;
         for (&(j, c), lever) in layout.compliance().iter().zip(self.point_levers(i)) {
-            grad[c] = grad[layout.link_param(j, 3)] * lever;
+            grad[c] = grad[layout.link_param(j, 3)].times(*lever);
         }
         for (k, &(cq, sq)) in self.point_trig(i).iter().enumerate().take(layout.links) {
             let d_theta = grad[layout.link_param(k, 3)];
-            grad[layout.harmonic_index(k, 0)] = d_theta * sq;
-            grad[layout.harmonic_index(k, 1)] = d_theta * cq;
+            grad[layout.harmonic_index(k, 0)] = d_theta.times(sq);
+            grad[layout.harmonic_index(k, 1)] = d_theta.times(cq);
         }
+    }
+}
+
+/// A gradient entry that can be scaled: one row's value, or the rows of a point.
+trait Scaled: Copy {
+    fn times(self, k: f64) -> Self;
+}
+
+impl Scaled for f64 {
+    fn times(self, k: f64) -> Self {
+        self * k
+    }
+}
+
+impl Scaled for tracker::Rows {
+    fn times(self, k: f64) -> Self {
+        self.map(|v| v * k)
     }
 }
 
@@ -438,6 +570,7 @@ mod tests {
                     session: i % 2,
                     xyz: None,
                     group: 0,
+                    target: None,
                 }
             })
             .collect()
@@ -452,7 +585,7 @@ mod tests {
             *v += 1e-3 * ((j as f64) * 1.3).cos();
         }
         let pts = points();
-        let m = CableModel::new(&layout, &pts);
+        let m = MeasurementModel::new(&layout, &pts);
         let cols: Vec<usize> = (0..layout.len()).collect();
         let scale = vec![1.0; cols.len()];
         for i in [0, 5] {
@@ -495,7 +628,7 @@ mod tests {
             }
             let x = x;
             let pts = points();
-            let m = CableModel::new(&layout, &pts);
+            let m = MeasurementModel::new(&layout, &pts);
             let cols: Vec<usize> = (0..layout.len()).collect();
             let scale = vec![1.0; cols.len()];
             let mut r = vec![0.0; pts.len()];

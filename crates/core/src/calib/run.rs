@@ -8,7 +8,7 @@ use super::prior::{initial_variances, lm_with_prior};
 /// Smallest measurement variance of the EKF, m² (1 µm): exact data would otherwise give a
 /// filter that trusts every point infinitely.
 const MIN_R: f64 = 1e-12;
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 use super::solve::anneal::anneal;
 use super::solve::bas::beetle_search;
 use super::solve::ekf::{EkfOptions, ekf};
@@ -25,7 +25,8 @@ use super::solve::{Fit, solver_scale};
 /// Box bounds of the free parameters (solver units, relative to `x0`): DH lengths within
 /// 10 mm and DH angles within 2 degrees of `nominal`, the tool within 50 mm of `nominal`,
 /// the anchor and the offsets within 200 mm of `x0`, the gain within 1%, joint harmonics
-/// within 2 degrees and compliances within 2 degrees per metre of lever arm.
+/// within 2 degrees and compliances within 2 degrees per metre of lever arm; a tracker's
+/// setup within 50 mm and 2 degrees of `x0`, the target's turn within 5 degrees of `nominal`.
 pub fn bounds(
     layout: &Layout,
     nominal: &[f64],
@@ -40,7 +41,10 @@ pub fn bounds(
         let (centre, half) = match info.group {
             Group::Dh if info.is_angle => (nominal[c], 2f64.to_radians()),
             Group::Dh => (nominal[c], 10.0),
+            Group::Tool if info.is_angle => (nominal[c], 5f64.to_radians()),
             Group::Tool => (nominal[c], 50.0),
+            Group::Setup if info.is_angle => (x0[c], 2f64.to_radians()),
+            Group::Setup => (x0[c], 50.0),
             Group::P0 | Group::Offsets => (x0[c], 200.0),
             Group::Gain => (nominal[c], 0.01),
             Group::Compliance | Group::Harmonic => (nominal[c], 2f64.to_radians()),
@@ -64,7 +68,7 @@ fn from_search(space: &SearchSpace<'_>, res: SearchResult, iterations: usize) ->
 /// What every method run shares: the training model, the nominal vector that anchors the
 /// bounds and the prior, the free columns and their solver units, the settings and the seed.
 struct Context<'a> {
-    model: &'a CableModel<'a>,
+    model: &'a MeasurementModel<'a>,
     nominal: &'a [f64],
     cols: &'a [usize],
     scale: Vec<f64>,
@@ -169,7 +173,7 @@ impl Context<'_> {
 /// `seed` drives the stochastic methods.
 pub fn run_method(
     method: Method,
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     nominal: &[f64],
     x0: &[f64],
     cols: &[usize],

@@ -2,14 +2,14 @@
 //! particular set of training points can tell apart.
 
 use super::identify;
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 
 /// Least share of a newly freed parameter's (unit) data column that must lie outside the
 /// span of the parameters already free, for the data to tell it apart from them.
 const NEW_PARAMETER_VISIBILITY: f64 = 3e-3;
 
 /// The subset of `cols` that the points of `model` can identify at `x`.
-pub fn data_identifiable(model: &CableModel<'_>, x: &[f64], cols: &[usize]) -> Vec<usize> {
+pub fn data_identifiable(model: &MeasurementModel<'_>, x: &[f64], cols: &[usize]) -> Vec<usize> {
     if cols.is_empty() || model.is_empty() {
         return cols.to_vec();
     }
@@ -23,7 +23,7 @@ pub fn data_identifiable(model: &CableModel<'_>, x: &[f64], cols: &[usize]) -> V
 /// Of `candidates` (a re-selection at `x` that keeps `free` first), those the training data
 /// can identify and, beyond `free`, tell apart from `free`.
 pub fn refined(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     x: &[f64],
     free: &[usize],
     candidates: &[usize],

@@ -1,16 +1,20 @@
 //! Synthetic measurements from a "true" robot: wide random poses within the joint limits,
 //! exact cable lengths from the true kinematics (with the joint errors its robot file
 //! describes: gravity compliance, harmonics), anchor, tool and offsets, plus optional
-//! Gaussian noise on the lengths and on the recorded joint angles.
+//! Gaussian noise on the lengths and on the recorded joint angles; or, for a tracker, the
+//! target's position (and orientation) in the frame of a hidden tracker setup per session.
 
+use crate::calib::params::Measurement;
+use crate::calib::residual::small_turn;
 use cablecal_model::cluster::wrist_groups;
 use cablecal_model::joint_error::JointErrors;
 use cablecal_model::kinematics::flange_pose;
 use cablecal_model::kinematics::links_of;
+use cablecal_model::point::Target;
 use cablecal_model::point::{Dataset, Point};
 use cablecal_model::rng::Rng;
 use cablecal_model::robot::RobotFile;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// What to synthesise.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +31,80 @@ pub struct SynthSpec {
     /// Fraction of each joint's range that poses are drawn from (centred).
     pub range_fraction: f64,
     pub seed: u64,
+    /// A tracker's readings instead of cable lengths (`tool` is then the target point).
+    pub tracker: Option<TrackerSynth>,
+}
+
+/// A hidden tracker cell: what a tracker calibration has to find besides the arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerSynth {
+    /// `point` or `pose`.
+    pub measurement: Measurement,
+    /// Per session: the base-to-tracker rotation `Rz(c) Ry(b) Rx(a)` as (a, b, c) in
+    /// degrees, and translation in mm. Points are spread evenly over the sessions.
+    pub setups: Vec<([f64; 3], [f64; 3])>,
+    /// The target's turn in the flange, the same angles, degrees.
+    pub turn_deg: [f64; 3],
+    /// Standard deviation of the position noise per axis, mm.
+    pub position_noise_mm: f64,
+    /// Standard deviation of the orientation noise per axis, degrees.
+    pub orientation_noise_deg: f64,
+}
+
+impl TrackerSynth {
+    /// A tracker about 3 m from the base, turned well away from the base frame, with a
+    /// target turned in the flange: nothing about the cell lines up with the robot.
+    pub fn standard(measurement: Measurement, sessions: usize) -> Self {
+        TrackerSynth {
+            measurement,
+            setups: (0..sessions.max(1))
+                .map(|s| {
+                    let k = s as f64;
+                    (
+                        [-90.0 + 7.0 * k, 20.0 - 3.0 * k, 175.0 - 40.0 * k],
+                        [400.0 * k - 200.0, -3100.0, 150.0],
+                    )
+                })
+                .collect(),
+            turn_deg: [12.0, -30.0, 95.0],
+            position_noise_mm: 0.0,
+            orientation_noise_deg: 0.0,
+        }
+    }
+
+    fn turn(angles: [f64; 3]) -> Matrix3<f64> {
+        small_turn(
+            angles[0].to_radians(),
+            angles[1].to_radians(),
+            angles[2].to_radians(),
+        )
+        .0
+    }
+
+    /// The reading of the target at flange pose `pose` in session `s`.
+    fn reading(
+        &self,
+        pose: &cablecal_model::kinematics::Pose,
+        tool: &Vector3<f64>,
+        s: usize,
+        rng: &mut Rng,
+    ) -> Target {
+        let (angles, u) = self.setups[s % self.setups.len()];
+        let r = Self::turn(angles);
+        let n = self.position_noise_mm;
+        let noise = Vector3::new(n * rng.normal(), n * rng.normal(), n * rng.normal());
+        let position = r * pose.transform(tool) + Vector3::from(u) + noise;
+        let o = self.orientation_noise_deg;
+        let wobble = Self::turn([o * rng.normal(), o * rng.normal(), o * rng.normal()]);
+        let y = wobble * r * pose.rotation * Self::turn(self.turn_deg);
+        Target {
+            position: position.into(),
+            rotation: (self.measurement == Measurement::Pose)
+                .then(|| std::array::from_fn(|a| std::array::from_fn(|b| y[(a, b)]))),
+            sigma_mm: None,
+            sigma_deg: None,
+        }
+    }
 }
 
 impl Default for SynthSpec {
@@ -40,6 +118,7 @@ impl Default for SynthSpec {
             joint_noise_deg: 0.0,
             range_fraction: 0.8,
             seed: 7,
+            tracker: None,
         }
     }
 }
@@ -72,7 +151,10 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
     let mut rng = Rng::new(spec.seed);
     let anchor = Vector3::from(spec.anchor);
     let tool = Vector3::from(spec.tool);
-    let sessions = spec.offsets.len().max(1);
+    let sessions = match &spec.tracker {
+        Some(t) => t.setups.len().max(1),
+        None => spec.offsets.len().max(1),
+    };
     let mut data = Dataset {
         points: Vec::with_capacity(spec.points),
         sessions: (0..sessions).map(|s| s.to_string()).collect(),
@@ -98,6 +180,10 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
             + offset
             + spec.length_noise_mm * rng.normal();
         let xyz = flange_pose(&believed, &q).origin;
+        let target = spec
+            .tracker
+            .as_ref()
+            .map(|t| t.reading(&flange_pose(&links, &moved), &tool, session, &mut rng));
         let recorded: Vec<f64> = q
             .iter()
             .map(|v| v + (spec.joint_noise_deg * rng.normal()).to_radians())
@@ -108,6 +194,7 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
             session,
             xyz: Some([xyz.x, xyz.y, xyz.z]),
             group: 0,
+            target,
         });
         true_q.push(q);
     }

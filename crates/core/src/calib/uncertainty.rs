@@ -8,7 +8,7 @@
 //! model cannot represent show up in `s`, not as bias.
 
 use super::identify::random_poses;
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 use super::solve::lm::Prior;
 use super::solve::solver_scale;
 use nalgebra::DMatrix;
@@ -38,7 +38,7 @@ pub struct Uncertainty {
 /// The covariance of the estimate `x` over the parameters `cols` of the training model,
 /// with the prior the fit used (if any). `None` when the normal matrix is singular.
 pub fn covariance(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     x: &[f64],
     cols: &[usize],
     prior: Option<&Prior>,
@@ -115,7 +115,7 @@ pub fn predict(
     seed: u64,
 ) -> Prediction {
     let poses = random_poses(limits, layout.sessions, PREDICTION_POSES, seed ^ 0x5eed);
-    let model = CableModel::new(layout, &poses);
+    let model = MeasurementModel::new(layout, &poses);
     let ones = vec![1.0; unc.free.len()];
     let mut total = 0.0;
     for i in 0..poses.len() {
@@ -131,7 +131,7 @@ pub fn predict(
 
 /// RMS over the points of `model` of the predicted standard deviation of the cable length
 /// that the parameter uncertainty alone causes, mm.
-pub fn length_sigma(model: &CableModel<'_>, x: &[f64], unc: &Uncertainty) -> f64 {
+pub fn length_sigma(model: &MeasurementModel<'_>, x: &[f64], unc: &Uncertainty) -> f64 {
     if model.is_empty() {
         return 0.0;
     }
@@ -172,7 +172,7 @@ mod tests {
         let x = layout.vector_from(&nominal, Vector3::new(250.0, -450.0, 10.0), &[0.0]);
         let cols = vec![layout.link_param(1, 1), layout.anchor_index() + 2];
         let s = |d: &cablecal_model::point::Dataset| {
-            covariance(&CableModel::new(&layout, &d.points), &x, &cols, None).unwrap()
+            covariance(&MeasurementModel::new(&layout, &d.points), &x, &cols, None).unwrap()
         };
         let (a, b) = (s(&small), s(&large));
         let ratio = a.sigma[0] / b.sigma[0];
@@ -181,7 +181,7 @@ mod tests {
             centre: x.clone(),
             weight: vec![1e3, 0.0],
         };
-        let model = CableModel::new(&layout, &small.points);
+        let model = MeasurementModel::new(&layout, &small.points);
         let c = covariance(&model, &x, &cols, Some(&tight)).unwrap();
         assert!(
             c.sigma[0] < 0.1 * a.sigma[0],

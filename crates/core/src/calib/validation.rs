@@ -1,10 +1,11 @@
 //! Validation on a separate recording: the calibrated robot is held, and only what
 //! belongs to the recording's setup is refitted on it — the cable anchor (the sensor may
-//! have been moved) and the zero of every session the calibration did not see. The rest of
-//! the residual is the robot's error at those poses.
+//! have been moved) and the zero of every session the calibration did not see, or for a
+//! tracker the transform of every setup in the recording. The rest of the residual is the
+//! robot's error at those poses.
 
 use super::metrics::Metrics;
-use super::residual::CableModel;
+use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
 use super::solve::lm::{LmOptions, levenberg_marquardt};
 use super::solve::solver_scale;
@@ -12,7 +13,10 @@ use super::solve::solver_scale;
 /// One estimate on the recording.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValidationFit {
+    /// Cable-length metrics, or a tracker's position metrics (mm).
     pub metrics: Metrics,
+    /// Orientation metrics of a pose calibration (degrees).
+    pub orientation: Option<Metrics>,
     pub residuals: Vec<f64>,
     /// The refitted anchor, mm.
     pub anchor_mm: [f64; 3],
@@ -26,30 +30,45 @@ pub struct Validation {
     pub after: ValidationFit,
 }
 
-/// Fits the setup of `model`'s points (the `anchor` parameters and the offsets of sessions
-/// that `trained` does not mark) with everything else of `x` held, and measures it.
-pub fn evaluate(
-    model: &CableModel<'_>,
-    x: &[f64],
-    anchor: &[usize],
-    trained: &[bool],
-    lm: &LmOptions,
-) -> ValidationFit {
+/// What is refitted on a recording: for a cable the anchor and the offsets of the sessions
+/// that `trained` does not mark, for a tracker the transform of every setup present (a
+/// tracker placement is a fact of the recording, not of the robot).
+pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> {
     let layout = model.layout;
-    let mut cols = anchor.to_vec();
+    let present = |s: usize| model.points.iter().any(|p| p.session == s);
+    if layout.measurement.is_tracker() {
+        return (0..layout.sessions)
+            .filter(|&s| present(s))
+            .flat_map(|s| (0..6).map(move |k| layout.setup_index(s, k)))
+            .collect();
+    }
+    let mut cols: Vec<usize> = (0..3).map(|k| layout.anchor_index() + k).collect();
     for s in 0..layout.sessions {
-        let present = model.points.iter().any(|p| p.session == s);
-        if present && !trained.get(s).copied().unwrap_or(false) {
+        if present(s) && !trained.get(s).copied().unwrap_or(false) {
             cols.push(layout.offset_index(s));
         }
     }
-    let cols = data_identifiable(model, x, &cols);
+    cols
+}
+
+/// Fits `cols` (see [`setup_cols`]) on `model`'s points with everything else of `x` held,
+/// and measures the result (for a tracker: positions, and orientations of a pose).
+pub fn evaluate(
+    model: &MeasurementModel<'_>,
+    x: &[f64],
+    cols: &[usize],
+    lm: &LmOptions,
+) -> ValidationFit {
+    let layout = model.layout;
+    let cols = data_identifiable(model, x, cols);
     let scale = solver_scale(layout, &cols);
     let fit = levenberg_marquardt(model, x, &cols, &scale, lm, None);
-    let residuals = model.residual_vec(&fit.x);
+    let mut residuals = model.residual_vec(&fit.x);
+    model.unweighted(&mut residuals);
     let a = layout.anchor(&fit.x);
     ValidationFit {
-        metrics: Metrics::of(&residuals).unwrap_or_default(),
+        metrics: Metrics::of_rows(layout.measurement, &residuals).unwrap_or_default(),
+        orientation: Metrics::orientation_of_rows(layout.measurement, &residuals),
         residuals,
         anchor_mm: [a.x, a.y, a.z],
     }

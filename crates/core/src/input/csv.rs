@@ -194,6 +194,7 @@ impl Row<'_> {
             session,
             xyz,
             group,
+            target: None,
         });
         Ok(())
     }

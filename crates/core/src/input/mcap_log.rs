@@ -78,5 +78,6 @@ pub fn point_of(m: &Measured, session: usize, group: usize) -> Point {
         session,
         xyz: None,
         group,
+        target: None,
     }
 }

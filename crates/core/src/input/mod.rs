@@ -4,6 +4,7 @@
 mod csv;
 pub mod mcap_log;
 pub mod ros2_bag;
+pub mod tracker_csv;
 
 pub use csv::{CsvFormat, STUCK_SENSOR_MM, parse_csv, parse_csv_with};
 pub use ros2_bag::BagTopics;
@@ -62,6 +63,7 @@ pub fn load_inputs_with(
         rederive,
         CsvFormat::default(),
         &BagTopics::default(),
+        None,
     )
 }
 
@@ -70,13 +72,15 @@ fn is_bag(path: &str) -> bool {
     std::fs::read(path).is_ok_and(|b| cablecal_log::ros2::is_ros2_bag(&b))
 }
 
-/// As [`load_inputs_with`], reading CSV files in `format` and ROS 2 bags from `topics`.
+/// As [`load_inputs_with`], reading CSV files in `format` (or, with `mapping`, as tracker
+/// exports) and ROS 2 bags from `topics`.
 pub fn load_inputs_in(
     paths: &[String],
     limits_deg: &[(f64, f64)],
     rederive: bool,
     format: CsvFormat,
     topics: &BagTopics,
+    mapping: Option<&tracker_csv::Mapping>,
 ) -> Result<Loaded, InputError> {
     let joints = limits_deg.len();
     let mut all = Dataset::default();
@@ -99,7 +103,11 @@ pub fn load_inputs_in(
             "csv" => {
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-                parse_csv_with(&text, path, limits_deg, &format!("file{}", k + 1), format)?
+                let label = format!("file{}", k + 1);
+                match mapping {
+                    Some(m) => tracker_csv::parse_tracker_csv(&text, path, m, limits_deg, &label)?,
+                    None => parse_csv_with(&text, path, limits_deg, &label, format)?,
+                }
             }
             "mcap" | "active" if is_bag(path) => {
                 let bytes = std::fs::read(path)

@@ -6,7 +6,7 @@
 use super::summary::summarise;
 use crate::calib::metrics::Metrics;
 use crate::calib::model_selection::{Candidate, Selection};
-use crate::calib::params::{Layout, ModelKind};
+use crate::calib::params::{Layout, Measurement, ModelKind};
 use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
 use crate::calib::plausible::{Implausible, implausible};
 use crate::calib::uncertainty::Uncertainty;
@@ -80,12 +80,32 @@ pub fn to_json(cal: &Calibration, input: &[String], split_name: &str) -> Value {
         "input": if input.len() == 1 { json!(input[0]) } else { json!(input) },
         "points": cal.points,
         "model": first.candidate.terms.name(cal.layout.model),
+        "measurement": cal.layout.measurement.name(),
         "position_model": if cal.anchor_xyz { "xyz-anchored" } else { "kinematic" },
         "split": {"kind": split_name, "folds": cal.folds.len(), "seeds": cal.folds.iter().map(|f| f.seed).collect::<Vec<_>>()},
         "identifiability": identifiability(cal),
         "selection": selection(first.selection.as_ref(), &first.candidate, cal.layout.model),
         "results": results,
         "warnings": super::warnings(cal),
+    })
+}
+
+/// A tracker's position metrics (mm; the same figures as `before`, `after` and `pooled`).
+fn tracker_position(summary: &super::Summary, m: &super::summary::MethodSummary) -> Value {
+    json!({
+        "before": {"train": metrics(Some(summary.before.train)), "test": metrics(summary.before.test), "pooled": metrics(summary.before.pooled_test)},
+        "after": {"train": metrics(Some(m.train)), "test": metrics(m.test), "pooled": metrics(m.pooled_test)},
+    })
+}
+
+/// A pose calibration's orientation metrics (degrees), before and after method `k`.
+fn tracker_orientation(cal: &Calibration, summary: &super::Summary, k: usize) -> Value {
+    let m = &summary.methods[k];
+    let train = |s: &SplitMetrics| s.orientation.map(|o| o.0);
+    let first = &cal.folds[0];
+    json!({
+        "before": {"train": metrics(train(&first.before)), "test": metrics(summary.before.orientation_test), "pooled": metrics(summary.before.orientation_pooled)},
+        "after": {"train": metrics(train(&first.runs[k].after)), "test": metrics(m.orientation_test), "pooled": metrics(m.orientation_pooled)},
     })
 }
 
@@ -119,6 +139,12 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
         "after".into(),
         json!({"train": metrics(Some(m.train)), "test": metrics(m.test)}),
     );
+    if cal.layout.measurement.is_tracker() {
+        obj.insert("position".into(), tracker_position(summary, m));
+    }
+    if cal.layout.measurement == Measurement::Pose {
+        obj.insert("orientation".into(), tracker_orientation(cal, summary, k));
+    }
     obj.insert("test_rmse_spread".into(), json!(m.rmse_spread));
     obj.insert(
         "pooled".into(),

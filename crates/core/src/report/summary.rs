@@ -19,6 +19,9 @@ pub struct MethodSummary {
     pub pooled_test: Option<Metrics>,
     /// Folds in which the test RMSE is worse than the nominal robot's ("before").
     pub folds_worse_than_before: usize,
+    /// Orientation metrics of a pose calibration (degrees): mean test, and pooled test.
+    pub orientation_test: Option<Metrics>,
+    pub orientation_pooled: Option<Metrics>,
 }
 
 /// Summary of a calibration.
@@ -47,10 +50,15 @@ fn mean_of(all: &[SplitMetrics]) -> (Metrics, Option<Metrics>, f64) {
 pub fn summarise(cal: &Calibration) -> Summary {
     let befores: Vec<SplitMetrics> = cal.folds.iter().map(|f| f.before).collect();
     let (train, test, rmse_spread) = mean_of(&befores);
-    let pooled = |r: &mut dyn Iterator<Item = &Vec<f64>>| {
-        let all: Vec<f64> = r.flat_map(|v| v.iter().copied()).collect();
-        Metrics::of(&all)
+    let m = cal.layout.measurement;
+    let gather = |r: &mut dyn Iterator<Item = &Vec<f64>>| -> Vec<f64> {
+        r.flat_map(|v| v.iter().copied()).collect()
     };
+    let orientation = |all: &[SplitMetrics]| {
+        let t: Vec<Metrics> = all.iter().filter_map(|s| s.orientation?.1).collect();
+        Metrics::mean(&t)
+    };
+    let before_rows = gather(&mut cal.folds.iter().map(|f| &f.before_test_residuals));
     let before = MethodSummary {
         method: None,
         train,
@@ -59,8 +67,10 @@ pub fn summarise(cal: &Calibration) -> Summary {
         seconds: 0.0,
         iterations: 0.0,
         iterations_to_converge: 0.0,
-        pooled_test: pooled(&mut cal.folds.iter().map(|f| &f.before_test_residuals)),
+        pooled_test: Metrics::of_rows(m, &before_rows),
         folds_worse_than_before: 0,
+        orientation_test: orientation(&befores),
+        orientation_pooled: Metrics::orientation_of_rows(m, &before_rows),
     };
     let n_methods = cal.folds.first().map_or(0, |f| f.runs.len());
     let methods = (0..n_methods)
@@ -69,6 +79,7 @@ pub fn summarise(cal: &Calibration) -> Summary {
             let n = runs.len() as f64;
             let after: Vec<SplitMetrics> = runs.iter().map(|r| r.after).collect();
             let (train, test, rmse_spread) = mean_of(&after);
+            let rows = gather(&mut runs.iter().map(|r| &r.test_residuals));
             MethodSummary {
                 method: Some(runs[0].method),
                 train,
@@ -81,7 +92,9 @@ pub fn summarise(cal: &Calibration) -> Summary {
                     .map(|r| r.iterations_to_converge as f64)
                     .sum::<f64>()
                     / n,
-                pooled_test: pooled(&mut runs.iter().map(|r| &r.test_residuals)),
+                pooled_test: Metrics::of_rows(m, &rows),
+                orientation_test: orientation(&after),
+                orientation_pooled: Metrics::orientation_of_rows(m, &rows),
                 folds_worse_than_before: cal
                     .folds
                     .iter()

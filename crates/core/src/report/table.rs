@@ -4,6 +4,7 @@
 use super::summary::Summary;
 use crate::calib::identify::Analysis;
 use crate::calib::metrics::Metrics;
+use crate::calib::params::Measurement;
 use crate::calib::params::{Layout, ModelKind};
 use crate::calib::pipeline::{FoldResult, MethodRun};
 use std::fmt::Write;
@@ -164,7 +165,15 @@ pub fn identifiability_text(
         data.condition_number
     );
     if !structural.pinned.is_empty() {
-        out.push_str("held at nominal, because a single cable length cannot tell them apart from the free ones:\n");
+        let what = match layout.measurement {
+            Measurement::Cable => "a single cable length",
+            Measurement::Point => "a tracked point (in a tracker frame of its own)",
+            Measurement::Pose => "a tracked pose (in a tracker frame of its own)",
+        };
+        let _ = writeln!(
+            out,
+            "held at nominal, because {what} cannot tell them apart from the free ones:"
+        );
         for p in &structural.pinned {
             let _ = writeln!(out, "  {}", p.describe());
         }
@@ -209,7 +218,7 @@ pub fn uncertainty_table(layout: &Layout, nominal: &[f64], run: &MethodRun) -> S
     if let Some(p) = &run.prediction {
         let _ = writeln!(
             out,
-            "predicted position uncertainty of the cable point at random poses within the limits: {:.4} mm (3-D RMS), {:.4} mm per axis",
+            "predicted position uncertainty of the measured point at random poses within the limits: {:.4} mm (3-D RMS), {:.4} mm per axis",
             p.position_sigma_mm, p.position_sigma_axis_mm
         );
     }

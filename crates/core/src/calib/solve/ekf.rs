@@ -11,8 +11,8 @@
 //! residual variance as R.
 
 use super::Fit;
-use super::problem::{CableSequence, Sequential};
-use crate::calib::residual::CableModel;
+use super::problem::{ModelSequence, Sequential};
+use crate::calib::residual::MeasurementModel;
 use cablecal_model::rng::Rng;
 use nalgebra::{DMatrix, DVector};
 
@@ -116,13 +116,13 @@ pub fn ekf_sequential(
 /// Runs `filter` (a Kalman-type filter over sequential measurements: the EKF or the UKF)
 /// from `x0` over the free parameters `cols` of the cable model, in SI units.
 pub fn filter_fit(
-    filter: impl Fn(&CableSequence<'_>, &EkfOptions) -> (Vec<f64>, Vec<f64>),
-    model: &CableModel<'_>,
+    filter: impl Fn(&ModelSequence<'_>, &EkfOptions) -> (Vec<f64>, Vec<f64>),
+    model: &MeasurementModel<'_>,
     x0: &[f64],
     cols: &[usize],
     opts: &EkfOptions,
 ) -> Fit {
-    let seq = CableSequence::new(model, x0, cols);
+    let seq = ModelSequence::new(model, x0, cols);
     let (z, history) = filter(&seq, opts);
     Fit {
         x: seq.params(&z),
@@ -136,7 +136,7 @@ pub fn filter_fit(
 /// Runs the EKF from `x0` over the free parameters `cols` of the cable model, every pass
 /// starting from the initial variances `p0` (SI units, one per column).
 pub fn ekf(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     x0: &[f64],
     cols: &[usize],
     opts: &EkfOptions,

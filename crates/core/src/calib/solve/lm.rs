@@ -7,7 +7,7 @@
 //! `noise / w_j` solver units per parameter.
 
 use super::{Fit, apply};
-use crate::calib::residual::CableModel;
+use crate::calib::residual::MeasurementModel;
 use nalgebra::{DMatrix, DVector};
 
 /// Settings of the LM solver.
@@ -69,7 +69,7 @@ pub trait LeastSquares {
 
 /// The cable model over the columns `cols` in solver units `scale`, with an optional prior.
 struct Stacked<'a> {
-    model: &'a CableModel<'a>,
+    model: &'a MeasurementModel<'a>,
     cols: &'a [usize],
     scale: &'a [f64],
     prior: Option<&'a Prior>,
@@ -132,7 +132,7 @@ impl LeastSquares for Stacked<'_> {
 /// Minimises the sum of squared residuals (plus the prior, if any) over the parameters
 /// `cols` in solver units `scale`. The history holds the data RMSE only.
 pub fn levenberg_marquardt(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     x0: &[f64],
     cols: &[usize],
     scale: &[f64],

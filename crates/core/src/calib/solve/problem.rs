@@ -7,7 +7,7 @@
 use super::apply;
 use super::space::SearchSpace;
 use crate::calib::params::{Group, Layout};
-use crate::calib::residual::CableModel;
+use crate::calib::residual::MeasurementModel;
 
 /// A cost to minimise over `dim()` variables; the start is the origin.
 pub trait Objective {
@@ -59,8 +59,8 @@ pub trait Sequential {
 /// The cable model as sequential measurements of the free parameters in SI units (metres,
 /// radians; the gain error as a plain ratio) with residuals in metres.
 #[derive(Debug, Clone)]
-pub struct CableSequence<'a> {
-    model: &'a CableModel<'a>,
+pub struct ModelSequence<'a> {
+    model: &'a MeasurementModel<'a>,
     x0: Vec<f64>,
     cols: Vec<usize>,
     si: Vec<f64>,
@@ -81,9 +81,9 @@ pub fn si_scale(layout: &Layout, cols: &[usize]) -> Vec<f64> {
         .collect()
 }
 
-impl<'a> CableSequence<'a> {
-    pub fn new(model: &'a CableModel<'a>, x0: &[f64], cols: &[usize]) -> Self {
-        CableSequence {
+impl<'a> ModelSequence<'a> {
+    pub fn new(model: &'a MeasurementModel<'a>, x0: &[f64], cols: &[usize]) -> Self {
+        ModelSequence {
             model,
             x0: x0.to_vec(),
             cols: cols.to_vec(),
@@ -97,7 +97,7 @@ impl<'a> CableSequence<'a> {
     }
 }
 
-impl Sequential for CableSequence<'_> {
+impl Sequential for ModelSequence<'_> {
     fn dim(&self) -> usize {
         self.cols.len()
     }
@@ -129,7 +129,7 @@ impl Sequential for CableSequence<'_> {
 #[derive(Debug, Clone)]
 pub struct SpaceSequence<'a> {
     pub space: &'a SearchSpace<'a>,
-    pub model: &'a CableModel<'a>,
+    pub model: &'a MeasurementModel<'a>,
 }
 
 impl Sequential for SpaceSequence<'_> {

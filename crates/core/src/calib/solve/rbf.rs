@@ -6,7 +6,7 @@
 //! metric as every other method. The kinematic parameters stay at their start values.
 
 use super::Fit;
-use crate::calib::residual::CableModel;
+use crate::calib::residual::MeasurementModel;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Settings of the RBF network.
@@ -87,7 +87,7 @@ fn width_of(centres: &[Vec<f64>]) -> f64 {
 }
 
 /// Trains the network on the training model at the kinematic parameters `x0`.
-pub fn rbf(model: &CableModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
+pub fn rbf(model: &MeasurementModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
     let joints: Vec<Vec<f64>> = model.points.iter().map(|p| p.q.clone()).collect();
     let k = if opts.centres == 0 {
         (joints.len() / 10).max(4)
@@ -114,7 +114,8 @@ pub fn rbf(model: &CableModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
     for _ in 0..opts.iterations {
         let (dirs, r) = model.directions_with(x0, &|q| net.correction(q));
         let mut a = DMatrix::zeros(n, dim);
-        for (i, p) in model.points.iter().enumerate() {
+        for i in 0..n {
+            let p = &model.points[i / model.rows()];
             for (c, phi) in net.basis(&p.q).enumerate() {
                 for d in 0..3 {
                     a[(i, 3 * c + d)] = dirs[i][d] * phi;
@@ -165,7 +166,7 @@ mod tests {
         let data = synthesize(&truth, &nominal, &spec);
         let layout = Layout::new(ModelKind::Dh, &links_of(&nominal), 1);
         let x0 = layout.vector_from(&nominal, Vector3::from(spec.anchor), &[0.0]);
-        let model = CableModel::new(&layout, &data.points);
+        let model = MeasurementModel::new(&layout, &data.points);
         let opts = RbfOptions {
             centres: 40,
             ridge: 1e-12,

@@ -10,7 +10,7 @@
 //! projection clips in parameter space and maps back.
 
 use super::apply;
-use crate::calib::residual::CableModel;
+use crate::calib::residual::MeasurementModel;
 use nalgebra::{DMatrix, DVector};
 
 /// Coordinates of the search.
@@ -23,7 +23,7 @@ pub enum Coordinates {
 /// A bounded search space over the free parameters of a cable model.
 #[derive(Debug, Clone)]
 pub struct SearchSpace<'a> {
-    model: &'a CableModel<'a>,
+    model: &'a MeasurementModel<'a>,
     x0: Vec<f64>,
     cols: Vec<usize>,
     scale: Vec<f64>,
@@ -36,7 +36,7 @@ pub struct SearchSpace<'a> {
 impl<'a> SearchSpace<'a> {
     /// `lo`/`hi` bound each free parameter in solver units relative to `x0`.
     pub fn new(
-        model: &'a CableModel<'a>,
+        model: &'a MeasurementModel<'a>,
         x0: &[f64],
         cols: &[usize],
         scale: &[f64],
@@ -98,7 +98,7 @@ impl<'a> SearchSpace<'a> {
 const WEAKEST_GAIN: f64 = 0.01;
 
 fn whitening(
-    model: &CableModel<'_>,
+    model: &MeasurementModel<'_>,
     x0: &[f64],
     cols: &[usize],
     scale: &[f64],

@@ -6,7 +6,7 @@
 use super::Fit;
 use super::ekf::{EkfOptions, PassOrder, filter_fit};
 use super::problem::Sequential;
-use crate::calib::residual::CableModel;
+use crate::calib::residual::MeasurementModel;
 use nalgebra::{DMatrix, DVector};
 
 const ALPHA: f64 = 1e-2;
@@ -78,7 +78,7 @@ pub fn ukf_sequential(problem: &impl Sequential, opts: &EkfOptions) -> (Vec<f64>
 }
 
 /// Runs the UKF from `x0` over the free parameters `cols` of the cable model.
-pub fn ukf(model: &CableModel<'_>, x0: &[f64], cols: &[usize], opts: &EkfOptions) -> Fit {
+pub fn ukf(model: &MeasurementModel<'_>, x0: &[f64], cols: &[usize], opts: &EkfOptions) -> Fit {
     filter_fit(|s, o| ukf_sequential(s, o), model, x0, cols, opts)
 }
 

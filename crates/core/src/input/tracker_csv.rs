@@ -1,0 +1,504 @@
+//! Tracker export files: a CSV whose columns a small TOML mapping file names (see
+//! config/mappings/ for ready ones and the README for every key).
+//!
+//! ```toml
+//! delimiter = ";"            # or ","
+//! decimal_comma = true       # numbers written as 12,5
+//! [joints]
+//! columns = ["q1", "q2", "q3", "q4", "q5", "q6"]
+//! unit = "rad"               # or "deg"; or units = ["rad", ..., "deg"] per joint
+//! [position]
+//! columns = ["x", "y", "z"]
+//! unit = "mm"                # or "m"
+//! [orientation]              # optional: makes the measurement a pose
+//! columns = ["rx", "ry", "rz"]
+//! convention = "euler"       # or "quaternion" (columns x, y, z, w)
+//! sequence = "xyz"           # lower case: about fixed axes; upper case (XYZ): moving axes
+//! unit = "deg"               # or "rad" (Euler angles)
+//! [std]                      # optional: the rows' own standard deviations
+//! position = ["sx", "sy", "sz"]     # same unit as the position; combined as their RMS
+//! orientation = ["srx", "sry", "srz"]
+//! [labels]                   # optional
+//! session = "setup"          # a tracker placement; default: one per file
+//! group = ["gx", "gy", "gz"] # a pose group: rows with equal values in these columns
+//! ```
+//!
+//! A row with an empty or unreadable field in a mapped column is refused naming its line
+//! and column: a tracker reading with a hole in it is not a measurement.
+
+use super::{Dataset, InputError, Point};
+use cablecal_model::point::Target;
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+/// A column mapping file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mapping {
+    #[serde(default = "comma")]
+    pub delimiter: String,
+    #[serde(default)]
+    pub decimal_comma: bool,
+    pub joints: Joints,
+    pub position: Position,
+    pub orientation: Option<Orientation>,
+    #[serde(default)]
+    pub std: Deviations,
+    #[serde(default)]
+    pub labels: Labels,
+}
+
+fn comma() -> String {
+    ",".into()
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Joints {
+    pub columns: Vec<String>,
+    /// One unit for all joints (`rad` or `deg`).
+    pub unit: Option<String>,
+    /// Or one per joint.
+    pub units: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Position {
+    pub columns: [String; 3],
+    #[serde(default = "mm")]
+    pub unit: String,
+}
+
+fn mm() -> String {
+    "mm".into()
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Orientation {
+    pub columns: Vec<String>,
+    pub convention: String,
+    pub sequence: Option<String>,
+    pub unit: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Deviations {
+    pub position: Option<Vec<String>>,
+    pub orientation: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Labels {
+    pub session: Option<String>,
+    pub group: Option<GroupColumns>,
+}
+
+/// One column or several whose values together name a group.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum GroupColumns {
+    One(String),
+    Many(Vec<String>),
+}
+
+/// How an orientation is written, resolved from the mapping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Turn {
+    /// Axes (0, 1, 2 for x, y, z) in the order written; about fixed axes or moving ones;
+    /// radians per unit.
+    Euler([usize; 3], bool, f64),
+    /// Columns x, y, z, w.
+    Quaternion,
+}
+
+impl Mapping {
+    /// Parses a mapping file's text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Mapping, InputError> {
+        let m: Mapping =
+            toml::from_str(text).map_err(|e| InputError::file(origin, e.to_string()))?;
+        m.check(origin)?;
+        Ok(m)
+    }
+
+    fn check(&self, origin: &str) -> Result<(), InputError> {
+        let bad = |msg: String| Err(InputError::file(origin, msg));
+        if self.delimiter.len() != 1 {
+            return bad(format!(
+                "delimiter {:?} must be one character",
+                self.delimiter
+            ));
+        }
+        if self.joint_units().is_none() {
+            return bad("joints: give `unit` (rad or deg) or one of `units` per column".into());
+        }
+        if length_unit(&self.position.unit).is_none() {
+            return bad(format!(
+                "position.unit {:?}: expected mm or m",
+                self.position.unit
+            ));
+        }
+        if let Some(o) = &self.orientation {
+            turn_of(o).map_err(|m| InputError::file(origin, format!("orientation: {m}")))?;
+        }
+        Ok(())
+    }
+
+    /// Radians per unit of every joint.
+    fn joint_units(&self) -> Option<Vec<f64>> {
+        let j = &self.joints;
+        let units = match (&j.unit, &j.units) {
+            (Some(u), None) => vec![u.clone(); j.columns.len()],
+            (None, Some(us)) if us.len() == j.columns.len() => us.clone(),
+            _ => return None,
+        };
+        units.iter().map(|u| angle_unit(u)).collect()
+    }
+
+    /// Whether the mapping reads orientations (the measurement is then a pose).
+    pub fn has_orientation(&self) -> bool {
+        self.orientation.is_some()
+    }
+}
+
+fn angle_unit(u: &str) -> Option<f64> {
+    match u {
+        "rad" => Some(1.0),
+        "deg" => Some(1f64.to_radians()),
+        _ => None,
+    }
+}
+
+fn length_unit(u: &str) -> Option<f64> {
+    match u {
+        "mm" => Some(1.0),
+        "m" => Some(1000.0),
+        _ => None,
+    }
+}
+
+fn turn_of(o: &Orientation) -> Result<Turn, String> {
+    match o.convention.as_str() {
+        "quaternion" if o.columns.len() == 4 => Ok(Turn::Quaternion),
+        "quaternion" => Err("a quaternion needs 4 columns (x, y, z, w)".into()),
+        "euler" if o.columns.len() == 3 => {
+            let seq = o
+                .sequence
+                .as_deref()
+                .ok_or("euler needs a `sequence`, e.g. \"xyz\"")?;
+            let fixed = seq.chars().all(|c| c.is_ascii_lowercase());
+            let moving = seq.chars().all(|c| c.is_ascii_uppercase());
+            let axes: Vec<usize> = seq
+                .to_ascii_lowercase()
+                .chars()
+                .filter_map(|c| "xyz".find(c))
+                .collect();
+            let unit = o
+                .unit
+                .as_deref()
+                .map_or(Some(1f64.to_radians()), angle_unit);
+            match (axes.as_slice(), fixed || moving, unit) {
+                (&[a, b, c], true, Some(u)) if a != b && b != c => {
+                    Ok(Turn::Euler([a, b, c], fixed, u))
+                }
+                (_, _, None) => Err(format!("unit {:?}: expected deg or rad", o.unit)),
+                _ => Err(format!(
+                    "sequence {seq:?}: three axes of x, y, z, all lower or all upper case"
+                )),
+            }
+        }
+        "euler" => Err("euler needs 3 columns".into()),
+        c => Err(format!("convention {c:?}: expected euler or quaternion")),
+    }
+}
+
+/// The rotation of one row's orientation values.
+fn rotation_of(turn: Turn, v: &[f64]) -> Matrix3<f64> {
+    match turn {
+        Turn::Quaternion => {
+            UnitQuaternion::from_quaternion(Quaternion::new(v[3], v[0], v[1], v[2]))
+                .to_rotation_matrix()
+                .into_inner()
+        }
+        Turn::Euler(axes, fixed, unit) => {
+            let r = |k: usize| Rotation3::from_axis_angle(&Vector3::ith_axis(axes[k]), v[k] * unit);
+            let m = if fixed {
+                r(2) * r(1) * r(0)
+            } else {
+                r(0) * r(1) * r(2)
+            };
+            m.into_inner()
+        }
+    }
+}
+
+/// Where each mapped column is in the header.
+struct Columns {
+    q: Vec<usize>,
+    pos: Vec<usize>,
+    turn: Vec<usize>,
+    std_pos: Vec<usize>,
+    std_turn: Vec<usize>,
+    session: Option<usize>,
+    group: Vec<usize>,
+}
+
+fn locate(header: &csv::StringRecord, m: &Mapping, origin: &str) -> Result<Columns, InputError> {
+    let find = |name: &String| {
+        header.iter().position(|h| h.trim() == name).ok_or_else(|| {
+            InputError::file(
+                origin,
+                format!("the header has no column {name:?} (named by the mapping)"),
+            )
+        })
+    };
+    let all = |names: &[String]| names.iter().map(find).collect::<Result<Vec<_>, _>>();
+    let group = match &m.labels.group {
+        None => Vec::new(),
+        Some(GroupColumns::One(c)) => vec![find(c)?],
+        Some(GroupColumns::Many(cs)) => all(cs)?,
+    };
+    Ok(Columns {
+        q: all(&m.joints.columns)?,
+        pos: all(&m.position.columns)?,
+        turn: m
+            .orientation
+            .as_ref()
+            .map_or(Ok(Vec::new()), |o| all(&o.columns))?,
+        std_pos: m.std.position.as_deref().map_or(Ok(Vec::new()), all)?,
+        std_turn: m.std.orientation.as_deref().map_or(Ok(Vec::new()), all)?,
+        session: m.labels.session.as_ref().map(find).transpose()?,
+        group,
+    })
+}
+
+/// Reads a tracker export `text` (from `origin`) as `mapping` says. `default_session`
+/// labels the rows when no session column is mapped; group labels are prefixed with it.
+pub fn parse_tracker_csv(
+    text: &str,
+    origin: &str,
+    mapping: &Mapping,
+    limits_deg: &[(f64, f64)],
+    default_session: &str,
+) -> Result<Dataset, InputError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(mapping.delimiter.as_bytes()[0])
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let header = reader
+        .headers()
+        .map_err(|e| InputError::file(origin, format!("cannot read the header: {e}")))?
+        .clone();
+    let cols = locate(&header, mapping, origin)?;
+    if !limits_deg.is_empty() && cols.q.len() != limits_deg.len() {
+        let msg = format!(
+            "the mapping names {} joints, the robot has {}",
+            cols.q.len(),
+            limits_deg.len()
+        );
+        return Err(InputError::file(origin, msg));
+    }
+    let mut data = Dataset::default();
+    for (k, record) in reader.records().enumerate() {
+        let line = k + 2;
+        let record = record.map_err(|e| InputError {
+            line: Some(line),
+            ..InputError::file(origin, format!("unreadable row: {e}"))
+        })?;
+        if record.iter().all(str::is_empty) {
+            continue;
+        }
+        let row = Row {
+            record: &record,
+            header: &header,
+            origin,
+            line,
+            decimal_comma: mapping.decimal_comma,
+        };
+        let point = read_point(&row, mapping, &cols, limits_deg, &mut data, default_session)?;
+        data.points.push(point);
+    }
+    if data.points.is_empty() {
+        return Err(InputError::file(origin, "no data rows"));
+    }
+    Ok(data)
+}
+
+/// One data row and where it is.
+struct Row<'a> {
+    record: &'a csv::StringRecord,
+    header: &'a csv::StringRecord,
+    origin: &'a str,
+    line: usize,
+    decimal_comma: bool,
+}
+
+impl Row<'_> {
+    fn err(&self, c: usize, message: String) -> InputError {
+        InputError {
+            file: self.origin.to_string(),
+            line: Some(self.line),
+            column: Some(self.header.get(c).unwrap_or("?").to_string()),
+            message,
+        }
+    }
+
+    fn text(&self, c: usize) -> Result<&str, InputError> {
+        match self.record.get(c) {
+            Some(v) if !v.is_empty() => Ok(v),
+            _ => Err(self.err(c, "missing value".into())),
+        }
+    }
+
+    fn number(&self, c: usize) -> Result<f64, InputError> {
+        let raw = self.text(c)?;
+        let v = if self.decimal_comma {
+            raw.replace(',', ".")
+        } else {
+            raw.to_string()
+        };
+        match v.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(self.err(c, format!("{raw:?} is not a finite number"))),
+        }
+    }
+
+    fn numbers(&self, cols: &[usize]) -> Result<Vec<f64>, InputError> {
+        cols.iter().map(|&c| self.number(c)).collect()
+    }
+}
+
+fn rms(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
+}
+
+fn read_point(
+    row: &Row<'_>,
+    m: &Mapping,
+    cols: &Columns,
+    limits_deg: &[(f64, f64)],
+    data: &mut Dataset,
+    default_session: &str,
+) -> Result<Point, InputError> {
+    let units = m.joint_units().unwrap_or_default();
+    let mut q = Vec::with_capacity(cols.q.len());
+    for (j, (&c, u)) in cols.q.iter().zip(&units).enumerate() {
+        let v = row.number(c)? * u;
+        if let Some(&(lo, hi)) = limits_deg.get(j) {
+            let deg = v.to_degrees();
+            if deg < lo - 1e-9 || deg > hi + 1e-9 {
+                return Err(row.err(
+                    c,
+                    format!(
+                        "joint {} at {deg:.3} deg is outside its limits [{lo}, {hi}]",
+                        j + 1
+                    ),
+                ));
+            }
+        }
+        q.push(v);
+    }
+    let scale = length_unit(&m.position.unit).unwrap_or(1.0);
+    let p = row.numbers(&cols.pos)?;
+    let rotation = match &m.orientation {
+        Some(o) => {
+            let turn = turn_of(o).map_err(|e| row.err(cols.turn[0], e))?;
+            let r = rotation_of(turn, &row.numbers(&cols.turn)?);
+            Some(std::array::from_fn(|a| std::array::from_fn(|b| r[(a, b)])))
+        }
+        None => None,
+    };
+    let std_deg_unit = m
+        .orientation
+        .as_ref()
+        .and_then(|o| o.unit.as_deref())
+        .map_or(1.0, |u| if u == "rad" { 1f64.to_degrees() } else { 1.0 });
+    let sigma_mm = rms(&row.numbers(&cols.std_pos)?).map(|s| s * scale);
+    let sigma_deg = rms(&row.numbers(&cols.std_turn)?).map(|s| s * std_deg_unit);
+    let session = match cols.session {
+        Some(c) => row.text(c)?.to_string(),
+        None => default_session.to_string(),
+    };
+    let group: Vec<&str> = cols
+        .group
+        .iter()
+        .map(|&c| row.text(c))
+        .collect::<Result<_, _>>()?;
+    let group = format!("{default_session}:{}", group.join("/"));
+    Ok(Point {
+        q,
+        length: 0.0,
+        session: data.session_index(&session),
+        xyz: None,
+        group: data.group_index(&group),
+        target: Some(Target {
+            position: [p[0] * scale, p[1] * scale, p[2] * scale],
+            rotation,
+            sigma_mm: sigma_mm.filter(|s| *s > 0.0),
+            sigma_deg: sigma_deg.filter(|s| *s > 0.0),
+        }),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MAPPING: &str = r#"
+delimiter = ";"
+decimal_comma = true
+[joints]
+columns = ["a", "b"]
+unit = "rad"
+[position]
+columns = ["x", "y", "z"]
+unit = "m"
+[orientation]
+columns = ["rx", "ry", "rz"]
+convention = "euler"
+sequence = "XYZ"
+[labels]
+group = ["x", "y"]
+"#;
+
+    #[test]
+    fn reads_decimal_commas_units_and_an_intrinsic_euler_turn() {
+        let m = Mapping::parse(MAPPING, "map.toml").unwrap();
+        let text = "a;b;x;y;z;rx;ry;rz\n0,5;-1;1;2;0,25;90;0;0\n0;0;1;2;3;0;90;0\n";
+        let d = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap();
+        assert_eq!(d.points.len(), 2);
+        let t = d.points[0].target.unwrap();
+        assert_eq!(d.points[0].q, vec![0.5, -1.0]);
+        assert_eq!(t.position, [1000.0, 2000.0, 250.0]);
+        let r = t.rotation.unwrap();
+        // 90 degrees about x: y goes to z.
+        assert!((r[2][1] - 1.0).abs() < 1e-12 && r[1][1].abs() < 1e-12);
+        assert_eq!(d.points[0].group, d.points[1].group);
+    }
+
+    #[test]
+    fn refuses_a_row_with_a_hole_naming_its_line_and_column() {
+        let m = Mapping::parse(MAPPING, "map.toml").unwrap();
+        let text = "a;b;x;y;z;rx;ry;rz\n0;0;1;2;3;0;0;0\n0;;1;2;3;0;0;0\n";
+        let e = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("b")));
+        let bad = MAPPING.replace("\"XYZ\"", "\"XyZ\"");
+        assert!(
+            Mapping::parse(&bad, "map.toml")
+                .unwrap_err()
+                .to_string()
+                .contains("sequence")
+        );
+        let text = "a;b;x;y;zz\n";
+        assert!(
+            parse_tracker_csv(text, "t.csv", &m, &[], "f1")
+                .unwrap_err()
+                .message
+                .contains("\"z\"")
+        );
+    }
+}

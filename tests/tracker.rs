@@ -1,0 +1,233 @@
+//! Tracker calibrations (`point`, `pose`) on synthetic cells: a true arm, a hidden tracker
+//! setup per session and a hidden target on the flange, recovered from the nominal arm.
+
+use cablecal_core::calib::params::Measurement;
+use cablecal_core::calib::pipeline::{Calibration, Settings, calibrate};
+use cablecal_core::calib::residual::MeasurementModel;
+use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize};
+use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
+
+fn irb120() -> (RobotFile, RobotFile) {
+    (
+        RobotFile::parse(IRB120_NOMINAL, "nominal").unwrap(),
+        RobotFile::parse(IRB120_TABLE4, "table4").unwrap(),
+    )
+}
+
+fn ur10() -> (RobotFile, RobotFile) {
+    let text = std::fs::read_to_string("config/robots/ur10.toml").unwrap();
+    let nominal = RobotFile::parse(&text, "config/robots/ur10.toml").unwrap();
+    let truth = perturbed(&nominal, 5);
+    (nominal, truth)
+}
+
+fn tracker_spec(m: Measurement, points: usize, noise: (f64, f64), seed: u64) -> SynthSpec {
+    SynthSpec {
+        points,
+        tool: [30.0, -20.0, 95.0],
+        seed,
+        tracker: Some(TrackerSynth {
+            position_noise_mm: noise.0,
+            orientation_noise_deg: noise.1,
+            ..TrackerSynth::standard(m, 2)
+        }),
+        ..SynthSpec::default()
+    }
+}
+
+fn run(nominal: &RobotFile, truth: &RobotFile, spec: &SynthSpec) -> Calibration {
+    let data = synthesize(truth, nominal, spec);
+    let settings = Settings {
+        measurement: spec.tracker.as_ref().unwrap().measurement,
+        ..Settings::default()
+    };
+    calibrate(nominal, &data, &settings).unwrap()
+}
+
+#[test]
+fn exact_tracker_readings_are_fitted_exactly() {
+    for (name, (nominal, truth)) in [("irb120", irb120()), ("ur10", ur10())] {
+        for m in [Measurement::Point, Measurement::Pose] {
+            let cal = run(&nominal, &truth, &tracker_spec(m, 300, (0.0, 0.0), 11));
+            let fold = &cal.folds[0];
+            let run = &fold.runs[0];
+            let test = run.after.test.unwrap();
+            let before = fold.before.test.unwrap();
+            eprintln!(
+                "{name} {m:?}: before {:.4} mm, after {:.3e} mm",
+                before.rmse, test.rmse
+            );
+            assert!(test.rmse < 1e-6, "{name} {m:?}: test RMSE {} mm", test.rmse);
+            if m == Measurement::Pose {
+                let o = run.after.orientation.unwrap().1.unwrap();
+                eprintln!("  orientation after {:.3e} deg", o.rmse);
+                assert!(o.rmse < 1e-6, "{name}: orientation {} deg", o.rmse);
+            }
+            // Every identifiable combination is recovered: fresh poses over the whole
+            // joint ranges, read by the same hidden tracker, are predicted exactly.
+            let fresh = synthesize(
+                &truth,
+                &nominal,
+                &SynthSpec {
+                    seed: 99,
+                    range_fraction: 1.0,
+                    ..tracker_spec(m, 200, (0.0, 0.0), 11)
+                },
+            );
+            let model = MeasurementModel::new(&cal.layout, &fresh.points);
+            let worst = model
+                .residual_vec(&run.x)
+                .iter()
+                .fold(0.0f64, |w, r| w.max(r.abs()));
+            assert!(worst < 1e-5, "{name} {m:?}: fresh poses off by {worst}");
+        }
+    }
+}
+
+#[test]
+fn noisy_tracker_readings_are_fitted_to_their_noise() {
+    let (sigma_mm, sigma_deg) = (0.05, 0.005);
+    for (name, (nominal, truth)) in [("irb120", irb120()), ("ur10", ur10())] {
+        for (m, seed) in [(Measurement::Point, 3), (Measurement::Pose, 4)] {
+            let cal = run(
+                &nominal,
+                &truth,
+                &tracker_spec(m, 600, (sigma_mm, sigma_deg), seed),
+            );
+            let run = &cal.folds[0].runs[0];
+            // The 3-D size of per-axis noise of sigma is sigma times the square root of 3.
+            let floor = sigma_mm * 3f64.sqrt();
+            let test = run.after.test.unwrap().rmse;
+            eprintln!("{name} {m:?}: test {test:.4} mm, noise {floor:.4} mm");
+            assert!(
+                test < 1.5 * floor,
+                "{name} {m:?}: {test} mm against {floor}"
+            );
+            if m == Measurement::Pose {
+                let o = run.after.orientation.unwrap().1.unwrap().rmse;
+                let floor = sigma_deg * 3f64.sqrt();
+                eprintln!("  orientation {o:.5} deg, noise {floor:.5} deg");
+                assert!(o < 1.5 * floor, "{name}: {o} deg against {floor}");
+            }
+        }
+    }
+}
+
+const UR10: &str = "config/robots/ur10.toml";
+const MAPPING: &str = "config/mappings/ipa-ur10-tracker.toml";
+const SERIES_B: &str = "fixtures/ipa-ur10-tracker/measurements_joint_configurations.csv";
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = crate::common::calibrate(args);
+    assert!(out.status.success(), "{}", crate::common::stderr(&out));
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+#[test]
+fn the_ur10_tracker_series_calibrates_as_a_pose_and_as_points() {
+    let pose = json_of(&["--robot", UR10, "--mapping", MAPPING, SERIES_B, "--json"]);
+    assert_eq!(pose["measurement"], "pose");
+    let r = &pose["results"][0];
+    let (before, after) = (
+        &r["position"]["before"]["test"],
+        &r["position"]["after"]["test"],
+    );
+    let (b, a) = (
+        before["rmse"].as_f64().unwrap(),
+        after["rmse"].as_f64().unwrap(),
+    );
+    eprintln!("pose: position {b:.3} -> {a:.3} mm");
+    // The nominal arm is about a millimetre off; the calibrated one well under half that.
+    assert!(b > 0.9 && a < 0.5, "{b} -> {a}");
+    assert_eq!(
+        after, &r["after"]["test"],
+        "for a tracker `after` is the position"
+    );
+    let o = &r["orientation"]["after"]["test"]["rmse"];
+    assert!(o.as_f64().unwrap() < r["orientation"]["before"]["test"]["rmse"].as_f64().unwrap());
+    let point = json_of(&[
+        "--robot",
+        UR10,
+        "--mapping",
+        MAPPING,
+        SERIES_B,
+        "--json",
+        "--measurement",
+        "point",
+    ]);
+    assert_eq!(point["measurement"], "point");
+    assert!(point["results"][0].get("orientation").is_none());
+    let sigma = point["results"][0]["parameters"]["sigma"]
+        .as_object()
+        .unwrap();
+    assert!(
+        sigma.contains_key("setup_s0_x_mm") && sigma.contains_key("target_x_mm"),
+        "{sigma:?}"
+    );
+}
+
+#[test]
+fn tracker_inputs_with_holes_or_without_a_mapping_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(SERIES_B).unwrap();
+    let mut lines: Vec<String> = text.lines().take(40).map(str::to_string).collect();
+    // Empty the x of the 5th data row (line 6 of the file).
+    let mut cells: Vec<&str> = lines[5].split(';').collect();
+    cells[14] = "";
+    lines[5] = cells.join(";");
+    let holed = dir.path().join("holed.csv");
+    std::fs::write(&holed, lines.join("\n")).unwrap();
+    let holed = holed.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--robot", UR10, "--mapping", MAPPING, holed],
+            "holed.csv:6 (column measurement_x)",
+        ),
+        (
+            vec!["--robot", UR10, "--measurement", "pose", SERIES_B],
+            "needs --mapping",
+        ),
+        (
+            vec![
+                "--robot",
+                UR10,
+                "--mapping",
+                "config/robots/ur10.toml",
+                SERIES_B,
+            ],
+            "ur10.toml",
+        ),
+    ] {
+        let out = crate::common::calibrate(&args);
+        let err = crate::common::stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn synthetic_tracker_cells_from_the_command_line() {
+    for m in ["point", "pose"] {
+        let j = json_of(&[
+            "--synthetic",
+            "300",
+            "--measurement",
+            m,
+            "--robot",
+            UR10,
+            "--noise-mm",
+            "0",
+            "--joint-noise-deg",
+            "0",
+            "--noise-deg",
+            "0",
+            "--json",
+        ]);
+        let test = j["results"][0]["position"]["after"]["test"]["rmse"]
+            .as_f64()
+            .unwrap();
+        // Measured 1.2e-6 mm for both (the UR10 perturbed with seed 42, one setup): the
+        // fit stops a little short of the 1e-7 the library tests reach; a bound, not a goal.
+        assert!(test < 1e-5, "{m}: {test}");
+    }
+}
