@@ -231,3 +231,36 @@ fn synthetic_tracker_cells_from_the_command_line() {
         assert!(test < 1e-5, "{m}: {test}");
     }
 }
+
+#[test]
+fn a_later_tracker_recording_validates_with_only_its_setup_refitted() {
+    // The series cut in two: the first 1000 rows calibrate, the rest (another file, so
+    // another tracker setup) validate with the arm held and only their transform refitted.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(SERIES_B).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let (train, later) = (dir.path().join("train.csv"), dir.path().join("later.csv"));
+    std::fs::write(&train, lines[..1001].join("\n")).unwrap();
+    let mut rest = vec![lines[0]];
+    rest.extend(&lines[1001..]);
+    std::fs::write(&later, rest.join("\n")).unwrap();
+    let (train, later) = (train.to_str().unwrap(), later.to_str().unwrap());
+    let j = json_of(&[
+        "--robot",
+        UR10,
+        "--mapping",
+        MAPPING,
+        train,
+        "--validate",
+        later,
+        "--json",
+    ]);
+    let v = &j["results"][0]["validation"];
+    assert_eq!(v["points"], 495);
+    let (b, a) = (
+        v["before"]["rmse"].as_f64().unwrap(),
+        v["after"]["rmse"].as_f64().unwrap(),
+    );
+    eprintln!("validation on the later rows: {b:.3} -> {a:.3} mm");
+    assert!(a < 0.6 * b, "{b} -> {a}");
+}

@@ -11,7 +11,7 @@
 
 use super::fitting::{ModelSpec, before_fit, held_out_residuals, lm_fit, sessions_seen};
 use super::identify::PinnedParameter;
-use super::params::{Group, ModelKind};
+use super::params::{Group, Measurement, ModelKind};
 use super::plausible::implausible;
 use super::prior::PriorSettings;
 use super::selection::data_identifiable;
@@ -221,10 +221,25 @@ fn score_fold(
         let x = lm_fit(&fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
         let r = held_out_residuals(&held_model, &x, &seen);
         let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
-        out.push(((r.iter().map(|v| v * v).sum::<f64>(), r.len()), bad));
+        out.push((squares_of(ctx.spec.layout.measurement, &r), bad));
         by_terms[k].2 = x;
     }
     Some(out)
+}
+
+/// The (sum of squares, count) a candidate is scored by, in the figure its test metric
+/// reports: cable-length residuals, or for a tracker the 3-D distance of every point's
+/// position (the orientation rows of a pose are not scored; they weigh in the fit).
+fn squares_of(m: Measurement, unweighted: &[f64]) -> (f64, usize) {
+    if !m.is_tracker() {
+        return (unweighted.iter().map(|v| v * v).sum(), unweighted.len());
+    }
+    let rows = m.rows();
+    let sum = unweighted
+        .chunks(rows)
+        .map(|c| c[..3].iter().map(|v| v * v).sum::<f64>())
+        .sum();
+    (sum, unweighted.len() / rows)
 }
 
 /// Scores every candidate on `train` and chooses one. `None` when the training points are

@@ -51,6 +51,8 @@ struct Evaluator {
     /// The joint errors' parameters, when any is non-zero: compliance per compliant joint,
     /// then (sine, cosine) per joint.
     joint_errors: Option<(Vec<f64>, Vec<[f64; 2]>)>,
+    /// Every tracker setup's rotation, translation and target turn (empty for a cable).
+    setups: Vec<tracker::Frames>,
 }
 
 fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
@@ -246,6 +248,7 @@ impl<'a> MeasurementModel<'a> {
             tool: self.layout.tool(x),
             gain: 1.0 + x[self.layout.gain_index()],
             joint_errors: self.joint_error_params(x),
+            setups: self.setup_frames(x),
         }
     }
 
@@ -276,7 +279,7 @@ impl<'a> MeasurementModel<'a> {
     /// The residual rows of point `i`.
     fn point_rows(&self, x: &[f64], e: &Evaluator, i: usize) -> tracker::Rows {
         if self.layout.measurement.is_tracker() {
-            return self.tracker_rows(x, e, i);
+            return self.tracker_rows(e, i);
         }
         let mut out = [0.0; 6];
         out[0] = self.residual_of_cable(x, e, i, &self.cable(e, i, Vector3::zeros()));
@@ -413,7 +416,7 @@ impl<'a> MeasurementModel<'a> {
         let e = self.evaluator(x);
         let mut grad = vec![[0.0; 6]; self.layout.len()];
         for i in 0..self.points.len() {
-            let rows = self.tracker_gradient(x, &e, i, &mut grad);
+            let rows = self.tracker_gradient(&e, i, &mut grad);
             residuals[m * i..m * (i + 1)].copy_from_slice(&rows[..m]);
             for (k, (&c, &s)) in cols.iter().zip(scale).enumerate() {
                 for r in 0..m {
@@ -428,7 +431,7 @@ impl<'a> MeasurementModel<'a> {
         if self.layout.measurement.is_tracker() {
             let m = self.rows();
             let mut all = vec![[0.0; 6]; self.layout.len()];
-            let rows = self.tracker_gradient(x, &self.evaluator(x), i / m, &mut all);
+            let rows = self.tracker_gradient(&self.evaluator(x), i / m, &mut all);
             for (g, a) in grad.iter_mut().zip(&all) {
                 *g = a[i % m];
             }

@@ -49,8 +49,8 @@ pub fn vee_skew(a: &Matrix3<f64>) -> Vector3<f64> {
     )
 }
 
-/// The per-point quantities a tracker row needs.
-struct Frames {
+/// What a tracker row needs of one setup at one parameter vector.
+pub(super) struct Frames {
     /// Setup rotation, its three angle derivatives and translation.
     m: Matrix3<f64>,
     dm: [Matrix3<f64>; 3],
@@ -61,6 +61,16 @@ struct Frames {
 }
 
 impl MeasurementModel<'_> {
+    /// The frames of every session (none for a cable), once per parameter vector.
+    pub(super) fn setup_frames(&self, x: &[f64]) -> Vec<Frames> {
+        if !self.layout.measurement.is_tracker() {
+            return Vec::new();
+        }
+        (0..self.layout.sessions)
+            .map(|s| self.frames(x, s))
+            .collect()
+    }
+
     fn frames(&self, x: &[f64], session: usize) -> Frames {
         let l = self.layout;
         let v = |k| x[l.setup_index(session, k)];
@@ -80,25 +90,20 @@ impl MeasurementModel<'_> {
 
     /// The modelled target position and orientation of point `i` in its tracker's frame.
     pub fn tracker_prediction(&self, x: &[f64], i: usize) -> (Vector3<f64>, Matrix3<f64>) {
-        self.tracker_prediction_with(x, &self.evaluator(x), i)
+        self.tracker_prediction_with(&self.evaluator(x), i)
     }
 
     /// Residual rows of tracker point `i` (as many as the measurement has).
-    pub(super) fn tracker_rows(&self, x: &[f64], e: &Evaluator, i: usize) -> Rows {
-        let (pos, rot) = self.tracker_prediction_with(x, e, i);
+    pub(super) fn tracker_rows(&self, e: &Evaluator, i: usize) -> Rows {
+        let (pos, rot) = self.tracker_prediction_with(e, i);
         self.rows_of(i, &pos, &rot)
     }
 
-    fn tracker_prediction_with(
-        &self,
-        x: &[f64],
-        e: &Evaluator,
-        i: usize,
-    ) -> (Vector3<f64>, Matrix3<f64>) {
+    fn tracker_prediction_with(&self, e: &Evaluator, i: usize) -> (Vector3<f64>, Matrix3<f64>) {
         let trig = self.link_angle_trig(&e.joint_errors, i);
         let pose =
             cablecal_model::kinematics::flange_pose_trig(&e.links[..e.n_links], &trig[..e.n_links]);
-        let f = self.frames(x, self.points[i].session);
+        let f = &e.setups[self.points[i].session];
         (
             f.m * pose.transform(&e.tool) + f.u,
             f.m * pose.rotation * f.rt,
@@ -147,8 +152,8 @@ impl MeasurementModel<'_> {
         let mut dirs = Vec::with_capacity(self.len());
         let mut res = Vec::with_capacity(self.len());
         for (i, p) in self.points.iter().enumerate() {
-            let (pos, rot) = self.tracker_prediction_with(x, &e, i);
-            let f = self.frames(x, p.session);
+            let (pos, rot) = self.tracker_prediction_with(&e, i);
+            let f = &e.setups[p.session];
             let rows = self.rows_of(i, &(pos + f.m * extra(&p.q)), &rot);
             let wp = self.weights[i][0];
             for (r, &v) in rows.iter().enumerate().take(m) {
@@ -165,13 +170,7 @@ impl MeasurementModel<'_> {
 
     /// Residual rows of tracker point `i` and the column of every parameter in `grad`
     /// (one `Rows` per parameter of the layout).
-    pub(super) fn tracker_gradient(
-        &self,
-        x: &[f64],
-        e: &Evaluator,
-        i: usize,
-        grad: &mut [Rows],
-    ) -> Rows {
+    pub(super) fn tracker_gradient(&self, e: &Evaluator, i: usize, grad: &mut [Rows]) -> Rows {
         let layout = self.layout;
         let n_links = e.n_links;
         let trig = self.link_angle_trig(&e.joint_errors, i);
@@ -185,7 +184,7 @@ impl MeasurementModel<'_> {
             &mut d_axis,
         );
         let session = self.points[i].session;
-        let f = self.frames(x, session);
+        let f = &e.setups[session];
         let (pos, rot) = (f.m * p + f.u, f.m * pose.rotation * f.rt);
         let rows = self.rows_of(i, &pos, &rot);
         let (_, yr) = self.measured(i, &pos, &rot);
