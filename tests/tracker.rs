@@ -264,3 +264,31 @@ fn a_later_tracker_recording_validates_with_only_its_setup_refitted() {
     eprintln!("validation on the later rows: {b:.3} -> {a:.3} mm");
     assert!(a < 0.6 * b, "{b} -> {a}");
 }
+
+#[test]
+fn a_tracker_calibration_writes_the_arm_and_leaves_the_cable_cell_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ur10_calibrated.toml");
+    let out_s = out.to_str().unwrap();
+    let args = [
+        "--robot",
+        UR10,
+        "--mapping",
+        MAPPING,
+        SERIES_B,
+        "--measurement",
+        "point",
+        "--output",
+        out_s,
+        "--json",
+    ];
+    let _ = json_of(&args);
+    let written = RobotFile::load(&out).unwrap();
+    let nominal = ur10().0;
+    // No cable was measured: no anchor, tool or offsets are invented for one.
+    assert_eq!(written.cable, nominal.cable);
+    assert_ne!(
+        written.joints[1].a_mm, nominal.joints[1].a_mm,
+        "the arm is calibrated"
+    );
+}

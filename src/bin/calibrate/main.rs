@@ -314,6 +314,18 @@ fn measurement_of(args: &Args, mapping: Option<&Mapping>) -> Result<Measurement>
 
 /// `--sigma MM,DEG`.
 fn sigma_of(text: &str) -> Result<TrackerSigma> {
+    match two_positive(text) {
+        Some(Ok((mm, deg))) => Ok(TrackerSigma { mm, deg }),
+        Some(Err(())) => Err(bad(format!(
+            "--sigma {text:?}: expected two positive numbers"
+        ))),
+        None => Err(bad(format!("--sigma {text:?}: expected MM,DEG"))),
+    }
+}
+
+/// `A,B` as two positive finite numbers: `None` when it is not two comma-separated
+/// fields, `Some(Err(()))` when a field is not such a number.
+fn two_positive(text: &str) -> Option<Result<(f64, f64), ()>> {
     let parse = |s: &str| {
         s.trim()
             .parse::<f64>()
@@ -321,13 +333,8 @@ fn sigma_of(text: &str) -> Result<TrackerSigma> {
             .filter(|v| v.is_finite() && *v > 0.0)
     };
     match text.split(',').collect::<Vec<_>>().as_slice() {
-        [mm, deg] => match (parse(mm), parse(deg)) {
-            (Some(mm), Some(deg)) => Ok(TrackerSigma { mm, deg }),
-            _ => Err(bad(format!(
-                "--sigma {text:?}: expected two positive numbers"
-            ))),
-        },
-        _ => Err(bad(format!("--sigma {text:?}: expected MM,DEG"))),
+        [a, b] => Some(parse(a).zip(parse(b)).ok_or(())),
+        _ => None,
     }
 }
 
@@ -340,7 +347,7 @@ fn bad(msg: impl Into<String>) -> anyhow::Error {
     BadInput(msg.into()).into()
 }
 
-fn settings(args: &Args) -> Result<Settings> {
+fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
     let split = match (&args.split, args.validate.is_empty()) {
         (Some(s), _) => *s,
         (None, true) => Split::Random,
@@ -383,7 +390,7 @@ fn settings(args: &Args) -> Result<Settings> {
         "auto" => PriorChoice::Auto,
         text => PriorChoice::Given(parse_prior(text)?),
     };
-    s.measurement = measurement_of(args, mapping_of(args)?.as_ref())?;
+    s.measurement = measurement_of(args, mapping)?;
     if let Some(text) = &args.sigma {
         s.sigma = sigma_of(text)?;
     }
@@ -430,20 +437,16 @@ fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
     if text == "none" {
         return Ok(None);
     }
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let parse = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
-    match parts.as_slice() {
-        [mm, deg] => match (parse(mm), parse(deg)) {
-            (Some(sigma_mm), Some(sigma_deg)) => Ok(Some(PriorSettings {
-                sigma_mm,
-                sigma_deg,
-                ..PriorSettings::default()
-            })),
-            _ => Err(bad(format!(
-                "--prior {text:?}: expected two positive numbers, auto or none"
-            ))),
-        },
-        _ => Err(bad(format!(
+    match two_positive(text) {
+        Some(Ok((sigma_mm, sigma_deg))) => Ok(Some(PriorSettings {
+            sigma_mm,
+            sigma_deg,
+            ..PriorSettings::default()
+        })),
+        Some(Err(())) => Err(bad(format!(
+            "--prior {text:?}: expected two positive numbers, auto or none"
+        ))),
+        None => Err(bad(format!(
             "--prior {text:?}: expected SIGMA_MM,SIGMA_DEG, auto or none"
         ))),
     }
@@ -466,7 +469,11 @@ fn limits_of(robot: &RobotFile) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
+fn load(
+    args: &Args,
+    robot: &mut RobotFile,
+    mapping: Option<&Mapping>,
+) -> Result<(Dataset, Vec<String>)> {
     if let Some(n) = args.synthetic {
         if !args.inputs.is_empty() {
             return Err(bad("give either inputs or --synthetic, not both"));
@@ -504,7 +511,7 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
         }
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
-    let loaded = read_inputs(args, &args.inputs, robot)?;
+    let loaded = read_inputs(args, &args.inputs, robot, mapping)?;
     // A log carries the cell's guess of the cable attachment point; a robot file without
     // one takes it as the starting value.
     if let Some(tool) = loaded.tool_mm
@@ -517,19 +524,23 @@ fn load(args: &Args, robot: &mut RobotFile) -> Result<(Dataset, Vec<String>)> {
 
 /// Reads `paths` as the flags say (CSV format, re-derivation), telling the notes (a cut-off
 /// log, repeated inputs) as warnings.
-fn read_inputs(args: &Args, paths: &[String], robot: &RobotFile) -> Result<Loaded> {
+fn read_inputs(
+    args: &Args,
+    paths: &[String],
+    robot: &RobotFile,
+    mapping: Option<&Mapping>,
+) -> Result<Loaded> {
     let topics = BagTopics {
         joint: args.joint_topic.clone(),
         length: args.length_topic.clone(),
     };
-    let mapping = mapping_of(args)?;
     let mut loaded = load_inputs_in(
         paths,
         &limits_of(robot),
         args.rederive,
         csv_format(args),
         &topics,
-        mapping.as_ref(),
+        mapping,
     )
     .map_err(|e| bad(e.to_string()))?;
     for n in std::mem::take(&mut loaded.notes) {
@@ -539,11 +550,17 @@ fn read_inputs(args: &Args, paths: &[String], robot: &RobotFile) -> Result<Loade
 }
 
 /// The separate recording of `--validate`, if given.
-fn load_validation(args: &Args, robot: &RobotFile) -> Result<Option<Dataset>> {
+fn load_validation(
+    args: &Args,
+    robot: &RobotFile,
+    mapping: Option<&Mapping>,
+) -> Result<Option<Dataset>> {
     if args.validate.is_empty() {
         return Ok(None);
     }
-    Ok(Some(read_inputs(args, &args.validate, robot)?.data))
+    Ok(Some(
+        read_inputs(args, &args.validate, robot, mapping)?.data,
+    ))
 }
 
 /// The terminal report: identifiability, selection, metrics, timings and parameters.
@@ -645,14 +662,15 @@ fn urdf_name(name: &str) -> String {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let settings = settings(args)?;
+    let mapping = mapping_of(args)?;
+    let settings = settings(args, mapping.as_ref())?;
     let mut robot = match &args.robot {
         Some(p) => RobotFile::load(p).map_err(|e| bad(e.to_string()))?,
         None => RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")
             .map_err(|e| bad(e.to_string()))?,
     };
-    let (data, inputs) = load(args, &mut robot)?;
-    let validation = load_validation(args, &robot)?;
+    let (data, inputs) = load(args, &mut robot, mapping.as_ref())?;
+    let validation = load_validation(args, &robot, mapping.as_ref())?;
     let cal = calibrate_and_validate(&robot, &data, validation.as_ref(), &settings)
         .map_err(|e| bad(e.to_string()))?;
     let summary = report::summarise(&cal);

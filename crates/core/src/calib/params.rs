@@ -499,7 +499,8 @@ impl Layout {
         x
     }
 
-    /// Robot file carrying the parameters of `x` (joint limits and name from `template`).
+    /// Robot file carrying the parameters of `x` (joint limits and name from `template`;
+    /// for a tracker calibration also the template's cable section).
     pub fn robot_file(&self, x: &[f64], template: &RobotFile, name: &str) -> RobotFile {
         let joints = template
             .joints
@@ -525,14 +526,20 @@ impl Layout {
             .collect();
         let a = self.anchor(x);
         let t = self.tool(x);
-        RobotFile {
-            name: name.to_string(),
-            joints,
-            cable: CableSpec {
+        // A tracker calibration identifies no cable: the template's cell stays as it was.
+        let cable = if self.measurement.is_tracker() {
+            template.cable.clone()
+        } else {
+            CableSpec {
                 tool_mm: [t.x, t.y, t.z],
                 anchor_mm: Some([a.x, a.y, a.z]),
                 offsets_mm: (0..self.sessions).map(|s| x[self.offset0 + s]).collect(),
-            },
+            }
+        };
+        RobotFile {
+            name: name.to_string(),
+            joints,
+            cable,
         }
     }
 

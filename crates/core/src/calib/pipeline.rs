@@ -362,29 +362,20 @@ fn initial_tracker_vector(
     train: &Dataset,
     all: &Dataset,
 ) -> Result<Vec<f64>, CalibError> {
-    use super::tracker_start::{guess, rigid_fit};
+    use super::tracker_start::{guess, place_setups};
     let sessions = layout.sessions;
     let tool = Vector3::from(robot.cable.tool_mm);
     let g = guess(links, &train.points, sessions, tool)
         .ok_or_else(|| CalibError::NoSetup(train.sessions.join(", ")))?;
     let mut setups = g.setups.clone();
+    let placed = place_setups(links, &all.points, &g.target, sessions);
+    let has = |d: &Dataset, s: usize| d.points.iter().any(|p| p.session == s);
     for (s, setup) in setups.iter_mut().enumerate() {
-        if train.points.iter().any(|p| p.session == s) {
+        if has(train, s) || !has(all, s) {
             continue;
         }
-        let (a, b): (Vec<_>, Vec<_>) = all
-            .points
-            .iter()
-            .filter(|p| p.session == s)
-            .filter_map(|p| {
-                let f = cablecal_model::kinematics::flange_pose(links, &p.q);
-                Some((f.transform(&g.target), Vector3::from(p.target?.position)))
-            })
-            .unzip();
-        if !a.is_empty() {
-            let label = all.sessions.get(s).cloned().unwrap_or_default();
-            *setup = rigid_fit(&a, &b).ok_or(CalibError::NoSetup(label))?;
-        }
+        let label = all.sessions.get(s).cloned().unwrap_or_default();
+        *setup = placed[s].ok_or(CalibError::NoSetup(label))?;
     }
     layout.set_frames(setups.iter().map(|s| s.0).collect(), g.turn);
     let mut x = layout.vector_from(robot, Vector3::zeros(), &[]);

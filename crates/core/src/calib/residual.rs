@@ -14,7 +14,7 @@
 
 mod tracker;
 
-pub use tracker::{small_turn, vee_skew};
+pub use tracker::small_turn;
 
 use super::params::{Layout, Measurement};
 use cablecal_model::joint_error::gravity_lever;

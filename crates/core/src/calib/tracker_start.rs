@@ -63,8 +63,20 @@ fn measured(p: &Point) -> Vector3<f64> {
         .map_or_else(Vector3::zeros, |t| Vector3::from(t.position))
 }
 
+/// The setup of every session placed from the nominal `links` and a known target point:
+/// `None` for a session whose points cannot place it (none, too few, or collinear).
+pub fn place_setups(
+    links: &[Link],
+    points: &[Point],
+    target: &Vector3<f64>,
+    sessions: usize,
+) -> Vec<Option<(Matrix3<f64>, Vector3<f64>)>> {
+    let poses: Vec<Pose> = points.iter().map(|p| flange_pose(links, &p.q)).collect();
+    setups_for(points, &poses, target, sessions)
+}
+
 /// The setup of every session from flange poses `poses` and a target point: `None` for a
-/// session whose points cannot place it (it keeps `fallback`'s entry).
+/// session whose points cannot place it.
 fn setups_for(
     points: &[Point],
     poses: &[Pose],

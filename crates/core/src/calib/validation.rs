@@ -4,6 +4,7 @@
 //! tracker the transform of every setup in the recording. The rest of the residual is the
 //! robot's error at those poses.
 
+use super::fitting::unseen_setup_cols;
 use super::metrics::Metrics;
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
@@ -37,10 +38,8 @@ pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> 
     let layout = model.layout;
     let present = |s: usize| model.points.iter().any(|p| p.session == s);
     if layout.measurement.is_tracker() {
-        return (0..layout.sessions)
-            .filter(|&s| present(s))
-            .flat_map(|s| (0..6).map(move |k| layout.setup_index(s, k)))
-            .collect();
+        // As for a setup no calibration point saw: every one present is refitted.
+        return unseen_setup_cols(model, &[]);
     }
     let mut cols: Vec<usize> = (0..3).map(|k| layout.anchor_index() + k).collect();
     for s in 0..layout.sessions {

@@ -167,15 +167,19 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
     );
     obj.insert("prediction".into(), prediction(run0));
     if let Some(v) = &run0.validation {
-        obj.insert(
-            "validation".into(),
-            json!({
-                "points": v.points,
-                "before": metrics(Some(v.before.metrics)),
-                "after": metrics(Some(v.after.metrics)),
-                "anchor_mm": v.after.anchor_mm,
-            }),
-        );
+        let mut val = json!({
+            "points": v.points,
+            "before": metrics(Some(v.before.metrics)),
+            "after": metrics(Some(v.after.metrics)),
+            "anchor_mm": v.after.anchor_mm,
+        });
+        if cal.layout.measurement == Measurement::Pose {
+            val["orientation"] = json!({
+                "before": metrics(v.before.orientation),
+                "after": metrics(v.after.orientation),
+            });
+        }
+        obj.insert("validation".into(), val);
     }
     obj.insert("parameters".into(), run_parameters(cal, run0));
     if folds > 1 {

@@ -41,7 +41,7 @@ fn d_rot(k: usize, angle: f64) -> Matrix3<f64> {
 }
 
 /// `vee((A - A^T) / 2)`.
-pub fn vee_skew(a: &Matrix3<f64>) -> Vector3<f64> {
+fn vee_skew(a: &Matrix3<f64>) -> Vector3<f64> {
     0.5 * Vector3::new(
         a[(2, 1)] - a[(1, 2)],
         a[(0, 2)] - a[(2, 0)],
@@ -88,17 +88,13 @@ impl MeasurementModel<'_> {
         }
     }
 
-    /// The modelled target position and orientation of point `i` in its tracker's frame.
-    pub fn tracker_prediction(&self, x: &[f64], i: usize) -> (Vector3<f64>, Matrix3<f64>) {
-        self.tracker_prediction_with(&self.evaluator(x), i)
-    }
-
     /// Residual rows of tracker point `i` (as many as the measurement has).
     pub(super) fn tracker_rows(&self, e: &Evaluator, i: usize) -> Rows {
         let (pos, rot) = self.tracker_prediction_with(e, i);
         self.rows_of(i, &pos, &rot)
     }
 
+    /// The modelled target position and orientation of point `i` in its tracker's frame.
     fn tracker_prediction_with(&self, e: &Evaluator, i: usize) -> (Vector3<f64>, Matrix3<f64>) {
         let trig = self.link_angle_trig(&e.joint_errors, i);
         let pose =
