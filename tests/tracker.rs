@@ -207,7 +207,15 @@ fn tracker_inputs_with_holes_or_without_a_mapping_are_refused() {
 
 #[test]
 fn synthetic_tracker_cells_from_the_command_line() {
-    for m in ["point", "pose"] {
+    for (m, model, bound) in [
+        // Standard DH holds d3 and d4 of the UR10's parallel axes 2-4 (they act as d2 at
+        // the nominal), so the perturbed twists of those axes (seed 42) leave a floor of
+        // 1.2e-6 mm; the Hayati model, made for parallel axes, fits the same cell to 5e-13.
+        ("point", "dh", 1e-5),
+        ("pose", "dh", 1e-5),
+        ("point", "hayati", 1e-9),
+        ("pose", "hayati", 1e-9),
+    ] {
         let j = json_of(&[
             "--synthetic",
             "300",
@@ -215,6 +223,8 @@ fn synthetic_tracker_cells_from_the_command_line() {
             m,
             "--robot",
             UR10,
+            "--model",
+            model,
             "--noise-mm",
             "0",
             "--joint-noise-deg",
@@ -223,12 +233,17 @@ fn synthetic_tracker_cells_from_the_command_line() {
             "0",
             "--json",
         ]);
-        let test = j["results"][0]["position"]["after"]["test"]["rmse"]
+        let result = &j["results"][0];
+        let test = result["position"]["after"]["test"]["rmse"]
             .as_f64()
             .unwrap();
-        // Measured 1.2e-6 mm for both (the UR10 perturbed with seed 42, one setup): the
-        // fit stops a little short of the 1e-7 the library tests reach; a bound, not a goal.
-        assert!(test < 1e-5, "{m}: {test}");
+        assert!(test < bound, "{m} {model}: {test}");
+        if m == "pose" {
+            let deg = result["orientation"]["after"]["test"]["rmse"]
+                .as_f64()
+                .unwrap();
+            assert!(deg < 1e-6, "{m} {model}: {deg} deg");
+        }
     }
 }
 

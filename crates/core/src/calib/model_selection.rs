@@ -14,6 +14,7 @@ use super::identify::PinnedParameter;
 use super::params::{Group, Measurement, ModelKind};
 use super::plausible::implausible;
 use super::prior::PriorSettings;
+use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
 use super::solve::lm::LmOptions;
 use super::split::{Fold, Split, folds};
@@ -187,7 +188,8 @@ fn inner_split(train: &Dataset) -> (Split, String) {
 type FoldScore = ((f64, usize), usize);
 
 /// Scores every candidate on one inner fold of `train`, each term set's fits warm-started
-/// from its previous (stronger-prior) fit. `None` when the fold's points are too few.
+/// from its previous (stronger-prior) fit; the term sets run in parallel. `None` when the
+/// fold's points are too few.
 fn score_fold(
     ctx: &Context<'_>,
     train: &Dataset,
@@ -196,33 +198,71 @@ fn score_fold(
 ) -> Option<Vec<FoldScore>> {
     let fit_set = train.subset(&fold.train);
     let held = train.subset(&fold.test);
-    let fit_model = ctx.spec.build(&fit_set.points);
-    let held_model = ctx.spec.build(&held.points);
-    let seen = sessions_seen(&fit_set.points, train.sessions.len());
-    let before = before_fit(&fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
-    // Per term set: the columns these points identify (they do not depend on the prior)
-    // and the last fit, the warm start of the next (weaker) prior.
-    let mut by_terms: Vec<(Terms, Vec<usize>, Vec<f64>)> = Vec::new();
-    let mut out = Vec::with_capacity(candidates.len());
-    for cand in candidates {
-        let k = match by_terms.iter().position(|w| w.0 == cand.terms) {
-            Some(k) => k,
-            None => {
-                let free = ctx.free_of.iter().find(|f| f.0 == cand.terms)?;
-                let cols = data_identifiable(&fit_model, &before, &free.1);
-                by_terms.push((cand.terms, cols, before.clone()));
-                by_terms.len() - 1
-            }
-        };
-        let (_, cols, start) = &by_terms[k];
-        if fit_set.points.len() <= cols.len() {
-            return None;
+    let inner = InnerFold {
+        fit_model: ctx.spec.build(&fit_set.points),
+        held_model: ctx.spec.build(&held.points),
+        seen: sessions_seen(&fit_set.points, train.sessions.len()),
+        points: fit_set.points.len(),
+    };
+    let before = before_fit(&inner.fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
+    let mut terms: Vec<Terms> = Vec::new();
+    for c in candidates {
+        if !terms.contains(&c.terms) {
+            terms.push(c.terms);
         }
-        let x = lm_fit(&fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
-        let r = held_out_residuals(&held_model, &x, &seen);
-        let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
-        out.push((squares_of(ctx.spec.layout.measurement, &r), bad));
-        by_terms[k].2 = x;
+    }
+    let chains: Vec<Vec<(usize, FoldScore)>> = terms
+        .par_iter()
+        .map(|&t| score_chain(ctx, &inner, &before, t, candidates))
+        .collect::<Option<_>>()?;
+    let mut out = vec![((0.0, 0), 0); candidates.len()];
+    for (c, score) in chains.into_iter().flatten() {
+        out[c] = score;
+    }
+    Some(out)
+}
+
+/// The models of one inner fold.
+struct InnerFold<'a> {
+    fit_model: MeasurementModel<'a>,
+    held_model: MeasurementModel<'a>,
+    seen: Vec<bool>,
+    points: usize,
+}
+
+/// The candidates of one term set on one inner fold, in candidate order, each fit
+/// warm-started from the one before: (index into `candidates`, score) pairs.
+fn score_chain(
+    ctx: &Context<'_>,
+    fold: &InnerFold<'_>,
+    before: &[f64],
+    terms: Terms,
+    candidates: &[Candidate],
+) -> Option<Vec<(usize, FoldScore)>> {
+    let free = ctx.free_of.iter().find(|f| f.0 == terms)?;
+    let cols = data_identifiable(&fold.fit_model, before, &free.1);
+    if fold.points <= cols.len() {
+        return None;
+    }
+    let mut start = before.to_vec();
+    let mut out = Vec::new();
+    for (c, cand) in candidates.iter().enumerate() {
+        if cand.terms != terms {
+            continue;
+        }
+        let x = lm_fit(
+            &fold.fit_model,
+            ctx.x_nom,
+            &start,
+            &cols,
+            cand.prior,
+            &ctx.lm,
+        )
+        .x;
+        let r = held_out_residuals(&fold.held_model, &x, &fold.seen);
+        let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, &cols, ctx.pinned).len();
+        out.push((c, (squares_of(ctx.spec.layout.measurement, &r), bad)));
+        start = x;
     }
     Some(out)
 }

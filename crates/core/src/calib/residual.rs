@@ -23,7 +23,7 @@ use cablecal_model::kinematics::{
     tool_point_with_derivatives_trig,
 };
 use cablecal_model::point::Point;
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::{DMatrix, DMatrixViewMut, Vector3};
 
 /// Residual rows of a dataset under a parameter layout.
 #[derive(Debug, Clone)]
@@ -390,6 +390,20 @@ impl<'a> MeasurementModel<'a> {
         if jac.nrows() != n || jac.ncols() != cols.len() {
             *jac = DMatrix::zeros(n, cols.len());
         }
+        self.jacobian_into(x, cols, scale, residuals, &mut jac.as_view_mut());
+    }
+
+    /// As [`MeasurementModel::jacobian`], into the first `N` rows of `jac` (which has
+    /// `cols.len()` columns): a solver's Jacobian can hold further rows below.
+    pub fn jacobian_into(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+        jac: &mut DMatrixViewMut<'_, f64>,
+    ) {
+        let n = self.len();
         if self.layout.measurement.is_tracker() {
             return self.tracker_jacobian(x, cols, scale, residuals, jac);
         }
@@ -410,7 +424,7 @@ impl<'a> MeasurementModel<'a> {
         cols: &[usize],
         scale: &[f64],
         residuals: &mut [f64],
-        jac: &mut DMatrix<f64>,
+        jac: &mut DMatrixViewMut<'_, f64>,
     ) {
         let m = self.rows();
         let e = self.evaluator(x);

@@ -20,6 +20,11 @@ pub struct LmOptions {
     pub step_tolerance: f64,
     /// Directions whose singular value is below this fraction of the largest are held.
     pub truncation: f64,
+    /// τ: the first damping is `τ s_max²` (of the column-scaled Jacobian). Madsen, Nielsen
+    /// and Tingleff advise 1e-6 for a start believed close to the solution and 1e-3 or
+    /// more for one far from it; a rejected step doubles the damping (and its factor), so
+    /// a too small τ costs a few cheap cost evaluations, a too large one many Jacobians.
+    pub initial_damping: f64,
 }
 
 impl Default for LmOptions {
@@ -29,6 +34,8 @@ impl Default for LmOptions {
             cost_tolerance: 1e-12,
             step_tolerance: 1e-10,
             truncation: 1e-12,
+            // A calibration starts at the nominal robot or at a neighbouring fit.
+            initial_damping: 1e-6,
         }
     }
 }
@@ -107,11 +114,9 @@ impl LeastSquares for Stacked<'_> {
 
     fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>) {
         let n = self.model.len();
-        let mut data_jac = DMatrix::zeros(n, self.cols.len());
+        let mut data_jac = jac.view_mut((0, 0), (n, self.cols.len()));
         self.model
-            .jacobian(x, self.cols, self.scale, &mut r[..n], &mut data_jac);
-        jac.view_mut((0, 0), (n, self.cols.len()))
-            .copy_from(&data_jac);
+            .jacobian_into(x, self.cols, self.scale, &mut r[..n], &mut data_jac);
         if let Some(p) = self.prior {
             for k in 0..self.cols.len() {
                 jac[(n + k, k)] = p.weight[k];
@@ -171,6 +176,59 @@ fn thin_svd_solve(
     Some((u_t_r, svd.v_t?, svd.singular_values))
 }
 
+/// The smallest ratio of squared singular values (smallest over largest) for which the
+/// normal equations are trusted: their eigenvalues then keep at least six significant
+/// digits (the rounding error of an eigenvalue is about `ε s_max²`), and the iteration
+/// corrects what a slightly inexact step leaves, since residuals and gradient are exact.
+const NORMAL_EQUATIONS_MIN_RATIO: f64 = 1e-10;
+
+/// What [`thin_svd_solve`] returns for the column-scaled `a` (columns divided by their
+/// norms, which come back too), from the normal equations instead of a QR: the
+/// eigenvectors of `aᵀa` are the right singular vectors and its eigenvalues the squared
+/// singular values, and `uᵢᵀ r = vᵢᵀ aᵀ r / sᵢ`. Forming `aᵀa` is one blocked matrix
+/// product, several times cheaper than Householder QR of a long Jacobian. `None` when
+/// `a` is too ill-conditioned for that ([`NORMAL_EQUATIONS_MIN_RATIO`]) or not tall, and
+/// the caller falls back to the QR.
+fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
+    if a.nrows() < a.ncols() || a.ncols() == 0 {
+        return None;
+    }
+    let a_t = a.transpose();
+    let mut gram = &a_t * a;
+    let mut a_t_r = &a_t * DVector::from_column_slice(r);
+    let norms: Vec<f64> = (0..a.ncols())
+        .map(|k| gram[(k, k)].sqrt().max(f64::MIN_POSITIVE))
+        .collect();
+    for (i, &di) in norms.iter().enumerate() {
+        a_t_r[i] /= di;
+        for (j, &dj) in norms.iter().enumerate() {
+            gram[(i, j)] /= di * dj;
+        }
+    }
+    let eig = gram.symmetric_eigen();
+    let (top, low) = (eig.eigenvalues.max(), eig.eigenvalues.min());
+    if !(top > 0.0 && low >= NORMAL_EQUATIONS_MIN_RATIO * top) {
+        return None;
+    }
+    let s = eig.eigenvalues.map(f64::sqrt);
+    let v_t = eig.eigenvectors.transpose();
+    let mut u_t_r = &v_t * a_t_r;
+    for (g, &si) in u_t_r.iter_mut().zip(s.iter()) {
+        *g /= si;
+    }
+    Some((u_t_r, v_t, s, norms))
+}
+
+/// `uᵀ r`, `vᵀ`, the singular values and the column norms the matrix was scaled by.
+type SvdSolve = (DVector<f64>, DMatrix<f64>, DVector<f64>, Vec<f64>);
+
+/// The norm of every column, kept off zero.
+fn column_norms(a: &DMatrix<f64>) -> Vec<f64> {
+    a.column_iter()
+        .map(|c| c.norm().max(f64::MIN_POSITIVE))
+        .collect()
+}
+
 /// The SVD of the column-scaled Jacobian at the current point, from which the step for any
 /// damping follows without refactorising.
 struct Factored {
@@ -185,15 +243,18 @@ struct Factored {
 impl Factored {
     /// `None` when the Jacobian is zero.
     fn new(jac: &DMatrix<f64>, r: &[f64]) -> Option<Factored> {
-        let norms: Vec<f64> = jac
-            .column_iter()
-            .map(|c| c.norm().max(f64::MIN_POSITIVE))
-            .collect();
-        let mut scaled = jac.clone();
-        for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
-            c /= d;
-        }
-        let (u_t_r, v_t, s) = thin_svd_solve(scaled, r)?;
+        let (u_t_r, v_t, s, norms) = match normal_svd_solve(jac, r) {
+            Some(f) => f,
+            None => {
+                let norms = column_norms(jac);
+                let mut scaled = jac.clone();
+                for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
+                    c /= d;
+                }
+                let (u_t_r, v_t, s) = thin_svd_solve(scaled, r)?;
+                (u_t_r, v_t, s, norms)
+            }
+        };
         let smax = s.max();
         if smax <= 0.0 {
             return None;
@@ -254,7 +315,7 @@ impl Iterate {
     fn advance<P: LeastSquares>(&mut self, p: &P, f: &Factored, opts: &LmOptions) -> Stepped {
         let smax = f.smax;
         if self.lambda < 0.0 {
-            self.lambda = 1e-3 * smax * smax;
+            self.lambda = opts.initial_damping * smax * smax;
         }
         loop {
             let (step, predicted) = f.step(self.lambda, opts.truncation);
@@ -434,6 +495,55 @@ mod tests {
         let fit = minimise(&Linear { a, b }, &[], &LmOptions::default());
         assert_eq!(fit.iterations, 0);
         assert_eq!(fit.history.len(), 1);
+    }
+
+    /// A tall matrix of seeded normal entries whose last column is moved to column 0
+    /// plus `eps` times itself: the smaller `eps`, the worse the conditioning.
+    fn tall(rows: usize, cols: usize, eps: f64) -> DMatrix<f64> {
+        let mut rng = cablecal_model::rng::Rng::new(3);
+        let mut a = DMatrix::from_fn(rows, cols, |_, j| rng.normal() * (1.0 + j as f64));
+        let near = a.column(0) + a.column(cols - 1) * eps;
+        a.set_column(cols - 1, &near);
+        a
+    }
+
+    #[test]
+    fn the_normal_equations_give_the_qr_steps_when_well_conditioned() {
+        let a = tall(40, 5, 1.0);
+        let r: Vec<f64> = (0..40).map(|i| (i as f64 * 0.9).cos()).collect();
+        let fast = Factored::new(&a, &r).unwrap();
+        let norms = column_norms(&a);
+        let mut scaled = a.clone();
+        for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
+            c /= d;
+        }
+        let (u_t_r, v_t, s) = thin_svd_solve(scaled, &r).unwrap();
+        let slow = Factored {
+            smax: s.max(),
+            u_t_r,
+            v_t,
+            s,
+            norms,
+        };
+        for lambda in [1e-6, 1e-2, 1.0] {
+            let (a_step, a_pred) = fast.step(lambda, 1e-12);
+            let (b_step, b_pred) = slow.step(lambda, 1e-12);
+            assert!(
+                (a_step - &b_step).norm() < 1e-10 * b_step.norm(),
+                "{lambda}"
+            );
+            assert!((a_pred - b_pred).abs() < 1e-10 * b_pred.abs(), "{lambda}");
+        }
+    }
+
+    #[test]
+    fn an_ill_conditioned_jacobian_is_left_to_the_qr() {
+        let r = vec![1.0; 40];
+        assert!(normal_svd_solve(&tall(40, 5, 1.0), &r).is_some());
+        // A singular value ratio near 1e-7: its square is below the trusted 1e-10.
+        assert!(normal_svd_solve(&tall(40, 5, 1e-7), &r).is_none());
+        assert!(Factored::new(&tall(40, 5, 1e-7), &r).is_some());
+        assert!(normal_svd_solve(&DMatrix::zeros(3, 5), &[0.0; 3]).is_none());
     }
 
     #[test]
