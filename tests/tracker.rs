@@ -3,7 +3,7 @@
 
 use cablecal_core::calib::params::Measurement;
 use cablecal_core::calib::pipeline::{Calibration, Settings, calibrate};
-use cablecal_core::calib::residual::MeasurementModel;
+use cablecal_core::calib::residual::{MeasurementModel, small_turn};
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize};
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 
@@ -245,6 +245,63 @@ fn synthetic_tracker_cells_from_the_command_line() {
             assert!(deg < 1e-6, "{m} {model}: {deg} deg");
         }
     }
+}
+
+/// The largest entry of `a - b` for two 3x3 rotations given as JSON rows and a matrix.
+fn rotation_gap(rows: &serde_json::Value, r: &nalgebra::Matrix3<f64>) -> f64 {
+    (0..9)
+        .map(|k| (rows[k / 3][k % 3].as_f64().unwrap() - r[(k / 3, k % 3)]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_tracker_cell_is_reported_as_the_tracker_sees_it() {
+    // The hidden cell of `--synthetic` (TrackerSynth::standard, one setup, target
+    // [30, -20, 95] mm turned by (12, -30, 95) deg). The setup and the target also absorb
+    // the perturbed arm's d1, theta1 and d6, a6, alpha6, theta6 (0.5 mm / 0.05 deg
+    // each), hence the tolerances; a transposed rotation or a sign would miss by metres.
+    let args = [
+        "--synthetic",
+        "300",
+        "--measurement",
+        "pose",
+        "--robot",
+        UR10,
+        "--model",
+        "hayati",
+    ];
+    let mut with_json = args.to_vec();
+    with_json.push("--json");
+    let p = &json_of(&with_json)["results"][0]["parameters"];
+    let turn = |a: [f64; 3]| small_turn(a[0].to_radians(), a[1].to_radians(), a[2].to_radians()).0;
+    let setups = p["setups"].as_object().unwrap();
+    assert_eq!(setups.len(), 1, "{p}");
+    let setup = setups.values().next().unwrap();
+    let (rows, t) = (&setup["rotation"], &setup["translation_mm"]);
+    assert!(
+        rotation_gap(rows, &turn([-90.0, 20.0, 175.0])) < 0.01,
+        "{setup}"
+    );
+    for (k, want) in [-200.0, -3100.0, 150.0].into_iter().enumerate() {
+        assert!((t[k].as_f64().unwrap() - want).abs() < 3.0, "{setup}");
+    }
+    for (k, want) in [30.0, -20.0, 95.0].into_iter().enumerate() {
+        assert!(
+            (p["target_mm"][k].as_f64().unwrap() - want).abs() < 3.0,
+            "{p}"
+        );
+    }
+    assert!(rotation_gap(&p["target_rotation"], &turn([12.0, -30.0, 95.0])) < 0.01);
+    assert!(
+        p.get("p0_mm").is_none() && p.get("offsets_mm").is_none(),
+        "{p}"
+    );
+    // The terminal report: the orientation table and the tracker cell, no cable.
+    let out = crate::common::calibrate(&args);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("Orientation on the test set (deg"), "{text}");
+    assert!(text.contains("target in the flange (mm)"), "{text}");
+    assert!(!text.contains("anchor P0"), "{text}");
 }
 
 #[test]

@@ -578,8 +578,9 @@ fn print_tables(cal: &Calibration, summary: &report::Summary) {
     );
     say_raw!("{}", report::selection_text(first, cal.layout.model));
     say_raw!("{}", report::metrics_table(summary, cal.folds.len()));
+    say_raw!("{}", report::orientation_table(summary, cal.folds.len()));
     say_raw!("{}", report::pooled_text(summary, cal.folds.len()));
-    say_raw!("{}", report::validation_text(first));
+    say_raw!("{}", report::validation_text(first, cal.layout.measurement));
     say_raw!("{}", report::timing_table(summary));
     for run in &first.runs {
         let title = format!("Calibrated parameters, {} (first fold)", run.method.name());

@@ -59,14 +59,52 @@ pub(super) fn parameters(
             json!(d),
         );
     }
+    let free: Vec<String> = free
+        .iter()
+        .map(|&j| layout.params[j].name.clone())
+        .collect();
+    if layout.measurement.is_tracker() {
+        return json!({
+            "dh": dh,
+            "target_mm": [t.x, t.y, t.z],
+            "target_rotation": (layout.measurement == Measurement::Pose)
+                .then(|| rows_of(&layout.target_rotation(x))),
+            "setups": tracker_setups(layout, x, sessions),
+            "free": free,
+            "deviation_from_nominal": deviation,
+        });
+    }
     json!({
         "dh": dh,
         "p0_mm": [a.x, a.y, a.z],
         "tool_mm": [t.x, t.y, t.z],
         "offsets_mm": offsets,
-        "free": free.iter().map(|&j| layout.params[j].name.clone()).collect::<Vec<_>>(),
+        "free": free,
         "deviation_from_nominal": deviation,
     })
+}
+
+/// Every tracker setup's base-to-tracker transform: a base point `p` is at `R p + t` in
+/// that tracker's frame.
+fn tracker_setups(layout: &Layout, x: &[f64], sessions: &[String]) -> Value {
+    let mut out = Map::new();
+    for (s, label) in sessions.iter().enumerate() {
+        let (r, t) = layout.setup_transform(x, s);
+        out.insert(
+            label.clone(),
+            json!({"rotation": rows_of(&r), "translation_mm": [t.x, t.y, t.z]}),
+        );
+    }
+    Value::Object(out)
+}
+
+/// A rotation as three rows.
+fn rows_of(r: &nalgebra::Matrix3<f64>) -> Value {
+    json!(
+        (0..3)
+            .map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]])
+            .collect::<Vec<_>>()
+    )
 }
 
 /// The whole JSON document for `calibrate --json`.

@@ -35,41 +35,85 @@ pub fn metrics_table(summary: &Summary, folds: usize) -> String {
             "Accuracy on the {label} set (mm, mean over {folds} fold{})",
             if folds == 1 { "" } else { "s" }
         );
-        let _ = write!(out, "{:<12}", "metric");
-        for c in &cols {
-            let _ = write!(out, "{:>11}", c.method.map_or("before", |m| m.name()));
-        }
-        out.push('\n');
         let rows: [Row; 4] = [
             ("RMSE", |m| m.rmse),
             ("STD (paper)", |m| m.std_paper),
             ("MAX", |m| m.max),
             ("SD (true)", |m| m.std),
         ];
-        for (name, f) in rows {
-            let _ = write!(out, "{name:<12}");
-            for c in &cols {
-                match pick(c, test) {
-                    Some(m) => {
-                        let _ = write!(out, "{:>11.4}", f(&m));
-                    }
-                    None => {
-                        let _ = write!(out, "{:>11}", "-");
-                    }
-                }
-            }
-            out.push('\n');
-        }
+        let mut cells: Vec<Cells<'_>> = rows
+            .iter()
+            .map(|&(name, f)| -> Cells<'_> {
+                (name, Box::new(move |c| pick(c, test).map(|m| f(&m))))
+            })
+            .collect();
         if test && folds > 1 {
-            let _ = write!(out, "{:<12}", "RMSE sd");
-            for c in &cols {
-                let _ = write!(out, "{:>11.4}", c.rmse_spread);
-            }
-            out.push('\n');
+            cells.push(("RMSE sd", Box::new(|c| Some(c.rmse_spread))));
         }
+        write_columns(&mut out, &cols, &cells);
         out.push('\n');
     }
     out
+}
+
+/// The orientation metrics of a `pose` calibration (degrees): the mean over folds of the
+/// test RMSE and MAX, and the pooled test figures. Empty for other measurements and for a
+/// calibration without test points.
+pub fn orientation_table(summary: &Summary, folds: usize) -> String {
+    let cols: Vec<&super::MethodSummary> = std::iter::once(&summary.before)
+        .chain(summary.methods.iter())
+        .collect();
+    if cols.iter().all(|c| c.orientation_test.is_none()) {
+        return String::new();
+    }
+    let mut out = format!(
+        "Orientation on the test set (deg, mean over {folds} fold{}; pooled over every held-out point)\n",
+        if folds == 1 { "" } else { "s" }
+    );
+    let cells: [Cells<'_>; 4] = [
+        ("RMSE", Box::new(|c| c.orientation_test.map(|m| m.rmse))),
+        ("MAX", Box::new(|c| c.orientation_test.map(|m| m.max))),
+        (
+            "pooled RMSE",
+            Box::new(|c| c.orientation_pooled.map(|m| m.rmse)),
+        ),
+        (
+            "pooled MAX",
+            Box::new(|c| c.orientation_pooled.map(|m| m.max)),
+        ),
+    ];
+    write_columns(&mut out, &cols, &cells);
+    out.push('\n');
+    out
+}
+
+/// A table row: its label and its value in each column (`None` prints as `-`).
+type Cells<'a> = (
+    &'static str,
+    Box<dyn Fn(&super::MethodSummary) -> Option<f64> + 'a>,
+);
+
+/// The header (`metric` and every column's method) and the rows of a method table.
+fn write_columns(out: &mut String, cols: &[&super::MethodSummary], rows: &[Cells<'_>]) {
+    let _ = write!(out, "{:<12}", "metric");
+    for c in cols {
+        let _ = write!(out, "{:>11}", c.method.map_or("before", |m| m.name()));
+    }
+    out.push('\n');
+    for (name, f) in rows {
+        let _ = write!(out, "{name:<12}");
+        for c in cols {
+            match f(c) {
+                Some(v) => {
+                    let _ = write!(out, "{v:>11.4}");
+                }
+                None => {
+                    let _ = write!(out, "{:>11}", "-");
+                }
+            }
+        }
+        out.push('\n');
+    }
 }
 
 /// Table III: iterations (total and to converge, by the 1% rule) and seconds per method.
@@ -118,8 +162,12 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
             v(4).to_degrees()
         );
     }
-    let a = layout.anchor(x);
     let t = layout.tool(x);
+    if layout.measurement.is_tracker() {
+        out.push_str(&tracker_cell(layout, x));
+        return out;
+    }
+    let a = layout.anchor(x);
     let _ = writeln!(out, "anchor P0 (mm): [{:.4}, {:.4}, {:.4}]", a.x, a.y, a.z);
     let _ = writeln!(out, "tool (mm):      [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z);
     for s in 0..layout.sessions {
@@ -127,6 +175,26 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
             out,
             "offset session {s} (mm): {:.4}",
             x[layout.offset_index(s)]
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// The tracker cell of Table IV: the target in the flange and every setup's base origin in
+/// its tracker's frame (the rotations are in the JSON).
+fn tracker_cell(layout: &Layout, x: &[f64]) -> String {
+    let t = layout.tool(x);
+    let mut out = format!(
+        "target in the flange (mm): [{:.4}, {:.4}, {:.4}]\n",
+        t.x, t.y, t.z
+    );
+    for s in 0..layout.sessions {
+        let (_, u) = layout.setup_transform(x, s);
+        let _ = writeln!(
+            out,
+            "setup {s}: robot base origin in the tracker frame (mm): [{:.4}, {:.4}, {:.4}]",
+            u.x, u.y, u.z
         );
     }
     out.push('\n');
@@ -260,14 +328,14 @@ pub fn pooled_text(summary: &Summary, folds: usize) -> String {
     let mut out = format!("Pooled over the held-out points of all {folds} folds (mm)\n");
     let _ = writeln!(
         out,
-        "{:<12}{:>10}{:>10}{:>22}",
+        "{:<12}{:>10}{:>10}{:>25}",
         "", "RMSE", "MAX", "folds worse than before"
     );
     for m in std::iter::once(&summary.before).chain(&summary.methods) {
         if let Some(p) = m.pooled_test {
             let _ = writeln!(
                 out,
-                "{:<12}{:>10.4}{:>10.4}{:>22}",
+                "{:<12}{:>10.4}{:>10.4}{:>25}",
                 m.method.map_or("before", |x| x.name()),
                 p.rmse,
                 p.max,
@@ -284,13 +352,18 @@ pub fn pooled_text(summary: &Summary, folds: usize) -> String {
 }
 
 /// The result on a separate recording (`--validate`).
-pub fn validation_text(fold: &FoldResult) -> String {
+pub fn validation_text(fold: &FoldResult, measurement: Measurement) -> String {
+    let refitted = if measurement.is_tracker() {
+        "each tracker setup's transform"
+    } else {
+        "anchor and new sessions' zeros"
+    };
     let mut out = String::new();
     for run in &fold.runs {
         if let Some(v) = &run.validation {
             if out.is_empty() {
                 out = format!(
-                    "Validation on the separate recording ({} points; robot held, anchor and new sessions' zeros refitted)\n",
+                    "Validation on the separate recording ({} points; robot held, {refitted} refitted)\n",
                     v.points
                 );
             }
@@ -303,6 +376,13 @@ pub fn validation_text(fold: &FoldResult) -> String {
                 v.before.metrics.rmse,
                 v.before.metrics.max
             );
+            if let (Some(a), Some(b)) = (v.after.orientation, v.before.orientation) {
+                let _ = writeln!(
+                    out,
+                    "{:<12} orientation RMSE {:.4} deg (MAX {:.4}); nominal robot: {:.4} deg (MAX {:.4})",
+                    "", a.rmse, a.max, b.rmse, b.max
+                );
+            }
         }
     }
     if !out.is_empty() {
