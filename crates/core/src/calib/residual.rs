@@ -302,13 +302,34 @@ impl<'a> MeasurementModel<'a> {
         out[0]
     }
 
-    /// Residual rows `idx` (mm) into `out`.
+    /// Residual rows `idx` (mm) into `out`. A point's rows next to each other in `idx` are
+    /// computed together.
     pub fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
         let e = self.evaluator(x);
         let m = self.rows();
+        let mut last: Option<(usize, tracker::Rows)> = None;
         for (&i, r) in idx.iter().zip(out.iter_mut()) {
-            *r = self.point_rows(x, &e, i / m)[i % m];
+            let rows = match last {
+                Some((point, rows)) if point == i / m => rows,
+                _ => self.point_rows(x, &e, i / m),
+            };
+            *r = rows[i % m];
+            last = Some((i / m, rows));
         }
+    }
+
+    /// The residual rows of point `i` (the first [`MeasurementModel::rows`] entries) and
+    /// their gradients: `grad[j][r]` is row `r`'s derivative with respect to parameter `j`.
+    pub fn point_gradient(&self, x: &[f64], i: usize, grad: &mut [[f64; 6]]) -> [f64; 6] {
+        if self.layout.measurement.is_tracker() {
+            return self.tracker_gradient(&self.evaluator(x), i, grad);
+        }
+        let mut row = vec![0.0; self.layout.len()];
+        let r = self.gradient(x, i, &mut row);
+        for (g, v) in grad.iter_mut().zip(row) {
+            *g = [v, 0.0, 0.0, 0.0, 0.0, 0.0];
+        }
+        [r, 0.0, 0.0, 0.0, 0.0, 0.0]
     }
 
     /// Residuals (mm) when a position correction `extra(q)` is added to every flange point

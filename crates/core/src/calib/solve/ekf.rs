@@ -77,7 +77,8 @@ impl PassOrder {
 
 /// Runs the EKF on sequential measurements from `z = 0`, every pass starting from the
 /// diagonal covariance `p0` (one variance per state, SI units); returns the state and the
-/// RMSE history (start, then after each pass).
+/// RMSE history (start, then after each pass). A measurement of several rows (a tracker's
+/// point) is one update with its rows' noise independent.
 pub fn ekf_sequential(
     problem: &impl Sequential,
     opts: &EkfOptions,
@@ -85,10 +86,12 @@ pub fn ekf_sequential(
 ) -> (Vec<f64>, Vec<f64>) {
     let k = problem.dim();
     assert_eq!(p0.len(), k, "one initial variance per state");
+    let m = problem.rows_per_measurement().max(1);
     let mut z = vec![0.0; k];
     let mut history = vec![problem.report_rmse(&z)];
-    let mut grad = vec![0.0; k];
-    let mut order = PassOrder::new(problem.len(), opts.shuffle, opts.seed);
+    let mut grad = vec![0.0; k * m];
+    let mut res = vec![0.0; m];
+    let mut order = PassOrder::new(problem.len() / m, opts.shuffle, opts.seed);
     for _ in 0..opts.passes {
         // Algorithm 1, line 5: every pass starts from the initial covariance.
         let mut p = DMatrix::from_diagonal(&DVector::from_column_slice(p0));
@@ -97,20 +100,53 @@ pub fn ekf_sequential(
             for d in 0..k {
                 p[(d, d)] += opts.q;
             }
-            let residual = problem.residual_gradient(&z, i, &mut grad);
-            let h = DVector::from_column_slice(&grad);
-            // Gain and update (equations 9-11). With a scalar measurement,
-            // (I - K H) P = P - (P H^T)(P H^T)^T / s, which stays symmetric.
-            let ph = &p * &h;
-            let s = h.dot(&ph) + opts.r;
-            for (zd, g) in z.iter_mut().zip(ph.iter()) {
-                *zd -= g / s * residual;
+            if m == 1 {
+                let residual = problem.residual_gradient(&z, i, &mut grad);
+                scalar_update(&mut p, &mut z, &grad, residual, opts.r);
+            } else {
+                problem.measurement_gradient(&z, i, &mut res, &mut grad);
+                let h = DMatrix::from_row_slice(m, k, &grad);
+                vector_update(&mut p, &mut z, &h, &res, opts.r);
             }
-            p.ger(-1.0 / s, &ph, &ph, 1.0);
         }
         history.push(problem.report_rmse(&z));
     }
     (z, history)
+}
+
+/// Gain and update (equations 9-11) for one scalar measurement with gradient `grad`:
+/// (I - K H) P = P - (P H^T)(P H^T)^T / s, which stays symmetric.
+fn scalar_update(p: &mut DMatrix<f64>, z: &mut [f64], grad: &[f64], residual: f64, r: f64) {
+    let h = DVector::from_column_slice(grad);
+    let ph = &*p * &h;
+    let s = h.dot(&ph) + r;
+    for (zd, g) in z.iter_mut().zip(ph.iter()) {
+        *zd -= g / s * residual;
+    }
+    p.ger(-1.0 / s, &ph, &ph, 1.0);
+}
+
+/// Equations 9-11 for a measurement of several rows with Jacobian `h` and noise `r I`:
+/// `K = P Hᵀ S⁻¹`, `S = H P Hᵀ + r I`, and `P - K S Kᵀ`, kept symmetric. A singular `S`
+/// (no noise, rows that see nothing) skips the update.
+fn vector_update(p: &mut DMatrix<f64>, z: &mut [f64], h: &DMatrix<f64>, res: &[f64], r: f64) {
+    let ph_t = &*p * h.transpose();
+    let mut s = h * &ph_t;
+    for d in 0..s.nrows() {
+        s[(d, d)] += r;
+    }
+    let Some(chol) = s.cholesky() else {
+        return;
+    };
+    // Kᵀ = S⁻¹ (P Hᵀ)ᵀ.
+    let k_t = chol.solve(&ph_t.transpose());
+    let step = k_t.transpose() * DVector::from_column_slice(res);
+    for (zd, dz) in z.iter_mut().zip(step.iter()) {
+        *zd -= dz;
+    }
+    *p -= &ph_t * &k_t;
+    let sym = (&*p + p.transpose()) * 0.5;
+    *p = sym;
 }
 
 /// Runs `filter` (a Kalman-type filter over sequential measurements: the EKF or the UKF)
@@ -148,23 +184,12 @@ pub fn ekf(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calib::solve::problem::testing::Linear;
+    use crate::calib::solve::problem::testing::recovers_linear_states;
 
     #[test]
     fn converges_to_the_least_squares_answer_of_a_linear_problem() {
-        let truth = [0.3, -0.2, 0.05, 0.1];
-        let problem = Linear::new(&truth, 60);
-        let opts = EkfOptions {
-            p0: 1.0,
-            q: 0.0,
-            r: 1e-6,
-            passes: 3,
-            ..EkfOptions::default()
-        };
-        let (z, history) = ekf_sequential(&problem, &opts, &vec![opts.p0; problem.dim()]);
-        for (a, b) in z.iter().zip(&truth) {
-            assert!((a - b).abs() < 1e-4, "{z:?}");
-        }
-        assert!(history.last().unwrap() < &1e-4);
+        recovers_linear_states(|problem, opts| {
+            ekf_sequential(problem, opts, &vec![opts.p0; problem.dim()]).0
+        });
     }
 }

@@ -164,17 +164,21 @@ fn thin_svd_solve(
 ) -> Option<(DVector<f64>, DMatrix<f64>, DVector<f64>)> {
     let (rows, cols) = a.shape();
     if rows < cols {
-        let svd = a.svd(true, true);
+        let svd = a.try_svd(true, true, f64::EPSILON, MAX_SWEEPS)?;
         let u_t_r = svd.u.as_ref()?.transpose() * DVector::from_column_slice(r);
         return Some((u_t_r, svd.v_t?, svd.singular_values));
     }
     let qr = a.qr();
     let mut q_t_r = DVector::from_column_slice(r);
     qr.q_tr_mul(&mut q_t_r);
-    let svd = qr.r().svd(true, true);
+    let svd = qr.r().try_svd(true, true, f64::EPSILON, MAX_SWEEPS)?;
     let u_t_r = svd.u.as_ref()?.transpose() * q_t_r.rows(0, cols);
     Some((u_t_r, svd.v_t?, svd.singular_values))
 }
+
+/// Iterations an SVD or eigen-decomposition may take before it counts as not converging
+/// (a Jacobian with non-finite entries never does; a sound one needs a few dozen).
+const MAX_SWEEPS: usize = 10_000;
 
 /// The smallest ratio of squared singular values (smallest over largest) for which the
 /// normal equations are trusted: their eigenvalues then keep at least six significant
@@ -205,7 +209,7 @@ fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
             gram[(i, j)] /= di * dj;
         }
     }
-    let eig = gram.symmetric_eigen();
+    let eig = gram.try_symmetric_eigen(f64::EPSILON, MAX_SWEEPS)?;
     let (top, low) = (eig.eigenvalues.max(), eig.eigenvalues.min());
     if !(top > 0.0 && low >= NORMAL_EQUATIONS_MIN_RATIO * top) {
         return None;
@@ -544,6 +548,17 @@ mod tests {
         assert!(normal_svd_solve(&tall(40, 5, 1e-7), &r).is_none());
         assert!(Factored::new(&tall(40, 5, 1e-7), &r).is_some());
         assert!(normal_svd_solve(&DMatrix::zeros(3, 5), &[0.0; 3]).is_none());
+    }
+
+    #[test]
+    fn a_non_finite_jacobian_stops_the_iteration_instead_of_hanging() {
+        let r = vec![1.0; 6];
+        let mut a = tall(6, 3, 1.0);
+        a[(2, 1)] = f64::NAN;
+        assert!(Factored::new(&a, &r).is_none());
+        let b = DVector::from_column_slice(&r);
+        let fit = minimise(&Linear { a, b }, &[0.0; 3], &LmOptions::default());
+        assert!(fit.iterations <= 1, "{} iterations", fit.iterations);
     }
 
     #[test]

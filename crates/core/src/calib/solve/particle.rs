@@ -68,6 +68,39 @@ fn systematic(w: &[f64], rng: &mut Rng) -> Vec<usize> {
     out
 }
 
+/// Draws a new set of particles from `particles` by their `weights` (systematic
+/// resampling), each moved by a normal jitter of `roughening` times the weighted spread
+/// of its coordinate times `shrink`, and projected onto the feasible states.
+fn resample(
+    problem: &impl Sequential,
+    particles: &[Vec<f64>],
+    weights: &[f64],
+    (roughening, shrink): (f64, f64),
+    rng: &mut Rng,
+) -> Vec<Vec<f64>> {
+    let dim = problem.dim();
+    let mean = weighted_mean(particles, weights);
+    let sd: Vec<f64> = (0..dim)
+        .map(|d| {
+            particles
+                .iter()
+                .zip(weights)
+                .map(|(p, w)| w * (p[d] - mean[d]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    systematic(weights, rng)
+        .iter()
+        .map(|&k| {
+            let jittered: Vec<f64> = (0..dim)
+                .map(|d| particles[k][d] + roughening * sd[d] * shrink * rng.normal())
+                .collect();
+            problem.project(&jittered)
+        })
+        .collect()
+}
+
 /// Runs the filter from `z = 0`; returns the estimate and the RMSE history.
 pub fn particle_filter(problem: &impl Sequential, opts: &PfOptions) -> (Vec<f64>, Vec<f64>) {
     let dim = problem.dim();
@@ -94,13 +127,21 @@ pub fn particle_filter(problem: &impl Sequential, opts: &PfOptions) -> (Vec<f64>
         .collect();
     let mut weights = vec![1.0 / n as f64; n];
     let mut estimate = origin;
-    let mut order: Vec<usize> = (0..problem.len()).collect();
-    let mut residuals = vec![0.0; opts.batch.max(1)];
+    // Whole measurements (a tracker's point is several rows) in batches of about
+    // `opts.batch` rows; a measurement's rows next to each other are computed together.
+    let m = problem.rows_per_measurement().max(1);
+    let mut order: Vec<usize> = (0..problem.len() / m).collect();
+    let per_batch = (opts.batch / m).max(1);
+    let mut rows = Vec::with_capacity(per_batch * m);
+    let mut residuals = vec![0.0; per_batch * m];
     let shrink = (n as f64).powf(-1.0 / dim as f64);
     for _ in 0..opts.passes {
         let variance = problem.report_rmse(&estimate).powi(2).max(1e-18);
         rng.shuffle(&mut order);
-        for batch in order.chunks(opts.batch.max(1)) {
+        for measurements in order.chunks(per_batch) {
+            rows.clear();
+            rows.extend(measurements.iter().flat_map(|&g| g * m..(g + 1) * m));
+            let batch = rows.as_slice();
             let r = &mut residuals[..batch.len()];
             let mut logw: Vec<f64> = particles
                 .iter()
@@ -117,29 +158,13 @@ pub fn particle_filter(problem: &impl Sequential, opts: &PfOptions) -> (Vec<f64>
             weights = logw.iter().map(|v| v / total).collect();
             let ess = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
             if ess < 0.5 * n as f64 {
-                let mean = weighted_mean(&particles, &weights);
-                let sd: Vec<f64> = (0..dim)
-                    .map(|d| {
-                        particles
-                            .iter()
-                            .zip(&weights)
-                            .map(|(p, w)| w * (p[d] - mean[d]).powi(2))
-                            .sum::<f64>()
-                            .sqrt()
-                    })
-                    .collect();
-                let keep = systematic(&weights, &mut rng);
-                particles = keep
-                    .iter()
-                    .map(|&k| {
-                        let jittered: Vec<f64> = (0..dim)
-                            .map(|d| {
-                                particles[k][d] + opts.roughening * sd[d] * shrink * rng.normal()
-                            })
-                            .collect();
-                        problem.project(&jittered)
-                    })
-                    .collect();
+                particles = resample(
+                    problem,
+                    &particles,
+                    &weights,
+                    (opts.roughening, shrink),
+                    &mut rng,
+                );
                 weights = vec![1.0 / n as f64; n];
             }
         }
@@ -157,17 +182,19 @@ mod tests {
     #[test]
     fn estimates_a_small_linear_problem() {
         let truth = [0.4, -0.3];
-        let problem = Linear::new(&truth, 40);
-        let start = problem.report_rmse(&[0.0, 0.0]);
-        let opts = PfOptions {
-            particles: 500,
-            passes: 10,
-            spread: 2.0,
-            ..PfOptions::default()
-        };
-        let (z, history) = particle_filter(&problem, &opts);
-        let err = ((z[0] - truth[0]).powi(2) + (z[1] - truth[1]).powi(2)).sqrt();
-        assert!(err < 0.05, "{z:?}");
-        assert!(*history.last().unwrap() < 0.1 * start);
+        // One row per measurement, and three (a tracker's point).
+        for problem in [Linear::new(&truth, 40), Linear::grouped(&truth, 42, 3)] {
+            let start = problem.report_rmse(&[0.0, 0.0]);
+            let opts = PfOptions {
+                particles: 500,
+                passes: 10,
+                spread: 2.0,
+                ..PfOptions::default()
+            };
+            let (z, history) = particle_filter(&problem, &opts);
+            let err = ((z[0] - truth[0]).powi(2) + (z[1] - truth[1]).powi(2)).sqrt();
+            assert!(err < 0.05, "{} per: {z:?}", problem.per);
+            assert!(*history.last().unwrap() < 0.1 * start);
+        }
     }
 }

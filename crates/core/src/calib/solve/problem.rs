@@ -2,7 +2,8 @@
 //! written once and tested on small problems with known answers:
 //! - [`Objective`]: a cost over a search space with a projection onto its bounds
 //!   (BAS, QIBAS, PSO, DE, GA, SA);
-//! - [`Sequential`]: scalar measurements taken one at a time (EKF, UKF, PF).
+//! - [`Sequential`]: measurements taken one at a time (EKF, UKF, PF), each of one row (a
+//!   cable length) or several (a tracker's point).
 
 use super::apply;
 use super::space::SearchSpace;
@@ -47,6 +48,27 @@ pub trait Sequential {
         for (o, &i) in out.iter_mut().zip(idx) {
             *o = self.residual(z, i);
         }
+    }
+    /// Rows of one measurement: 1 for a cable length, 3 or 6 for a tracker's point. The
+    /// filters update on a whole measurement at once; `len()` counts rows, a multiple of it.
+    fn rows_per_measurement(&self) -> usize {
+        1
+    }
+    /// The rows of measurement `g` (rows `g m .. g m + m`) at `z`, and their gradients
+    /// row by row (`jac[r * dim + k]`).
+    fn measurement_gradient(&self, z: &[f64], g: usize, res: &mut [f64], jac: &mut [f64]) {
+        let (m, k) = (self.rows_per_measurement(), self.dim());
+        let mut grad = vec![0.0; k];
+        for r in 0..m {
+            res[r] = self.residual_gradient(z, g * m + r, &mut grad);
+            jac[r * k..(r + 1) * k].copy_from_slice(&grad);
+        }
+    }
+    /// The rows of measurement `g` at `z`.
+    fn measurement_residuals(&self, z: &[f64], g: usize, out: &mut [f64]) {
+        let m = self.rows_per_measurement();
+        let idx: Vec<usize> = (g * m..(g + 1) * m).collect();
+        self.residuals(z, &idx, out);
     }
     /// RMSE over all measurements, in the unit that reports convergence (mm).
     fn report_rmse(&self, z: &[f64]) -> f64;
@@ -119,6 +141,20 @@ impl Sequential for ModelSequence<'_> {
         self.model.residuals_of(&self.params(z), idx, out);
         out.iter_mut().for_each(|r| *r /= 1000.0);
     }
+    fn rows_per_measurement(&self) -> usize {
+        self.model.rows()
+    }
+    fn measurement_gradient(&self, z: &[f64], g: usize, res: &mut [f64], jac: &mut [f64]) {
+        let k = self.cols.len();
+        let mut full = vec![[0.0; 6]; self.model.layout.len()];
+        let rows = self.model.point_gradient(&self.params(z), g, &mut full);
+        for (r, out) in res.iter_mut().enumerate() {
+            *out = rows[r] / 1000.0;
+            for (d, (&c, &s)) in self.cols.iter().zip(&self.si).enumerate() {
+                jac[r * k + d] = full[c][r] * s / 1000.0;
+            }
+        }
+    }
     fn report_rmse(&self, z: &[f64]) -> f64 {
         self.model.cost(&self.params(z)).sqrt()
     }
@@ -159,6 +195,9 @@ impl Sequential for SpaceSequence<'_> {
     }
     fn residuals(&self, z: &[f64], idx: &[usize], out: &mut [f64]) {
         self.model.residuals_of(&self.space.params(z), idx, out);
+    }
+    fn rows_per_measurement(&self) -> usize {
+        self.model.rows()
     }
     fn report_rmse(&self, z: &[f64]) -> f64 {
         self.space.cost(z).sqrt()
@@ -220,10 +259,34 @@ pub mod testing {
         }
     }
 
+    /// Checks that a Kalman-type filter (`run`: problem and options to state) recovers the
+    /// state of a linear problem with exact measurements, one row per measurement and three.
+    pub fn recovers_linear_states(
+        run: impl Fn(&Linear, &crate::calib::solve::ekf::EkfOptions) -> Vec<f64>,
+    ) {
+        let truth = [0.3, -0.2, 0.05, 0.1];
+        let opts = crate::calib::solve::ekf::EkfOptions {
+            p0: 1.0,
+            q: 0.0,
+            r: 1e-6,
+            passes: 3,
+            ..Default::default()
+        };
+        for problem in [Linear::new(&truth, 60), Linear::grouped(&truth, 60, 3)] {
+            let z = run(&problem, &opts);
+            for (a, b) in z.iter().zip(&truth) {
+                assert!((a - b).abs() < 1e-4, "{} per: {z:?}", problem.per);
+            }
+            assert!(problem.report_rmse(&z) < 1e-4);
+        }
+    }
+
     /// Linear measurements `y_i = a_i . z_true + noise_i` with residual `a_i . z - y_i`.
     pub struct Linear {
         pub rows: Vec<Vec<f64>>,
         pub y: Vec<f64>,
+        /// Rows per measurement.
+        pub per: usize,
     }
 
     impl Linear {
@@ -237,7 +300,15 @@ pub mod testing {
                 .iter()
                 .map(|r| r.iter().zip(truth).map(|(a, t)| a * t).sum())
                 .collect();
-            Linear { rows, y }
+            Linear { rows, y, per: 1 }
+        }
+
+        /// As [`Linear::new`], the rows taken `per` at a time as one measurement.
+        pub fn grouped(truth: &[f64], n: usize, per: usize) -> Self {
+            Linear {
+                per,
+                ..Linear::new(truth, n)
+            }
         }
     }
 
@@ -254,6 +325,9 @@ pub mod testing {
         fn residual_gradient(&self, z: &[f64], i: usize, grad: &mut [f64]) -> f64 {
             grad.copy_from_slice(&self.rows[i]);
             self.residual(z, i)
+        }
+        fn rows_per_measurement(&self) -> usize {
+            self.per
         }
         fn report_rmse(&self, z: &[f64]) -> f64 {
             let n = self.len() as f64;
