@@ -305,6 +305,66 @@ fn a_tracker_cell_is_reported_as_the_tracker_sees_it() {
 }
 
 #[test]
+fn a_tracker_export_and_plots_have_one_entry_per_point_with_its_position_and_orientation_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("points.csv");
+    let j = json_of(&[
+        "--synthetic",
+        "120",
+        "--measurement",
+        "pose",
+        "--robot",
+        UR10,
+        "--model",
+        "dh",
+        "--export-points",
+        file.to_str().unwrap(),
+        "--report",
+        dir.path().to_str().unwrap(),
+        "--json",
+    ]);
+    let svg = std::fs::read_to_string(dir.path().join("residuals.svg")).unwrap();
+    assert!(svg.contains("Absolute 3-D position error per test point"));
+    let mut r = csv::Reader::from_path(&file).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let col = |name: &str| h.iter().position(|c| c == name).expect(name);
+    for name in [
+        "x_mm",
+        "y_mm",
+        "z_mm",
+        "before_mm",
+        "lm_dx_mm",
+        "lm_dz_mm",
+        "lm_deg",
+    ] {
+        col(name);
+    }
+    assert!(!h.contains(&"length_mm".to_string()), "{h:?}");
+    let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 120, "one row per point");
+    let v = |row: &csv::StringRecord, name: &str| row[col(name)].parse::<f64>().unwrap();
+    let mut squares = (0.0, 0.0, 0usize);
+    for row in rows.iter().filter(|row| &row[col("role")] == "test") {
+        let d =
+            (v(row, "lm_dx_mm").powi(2) + v(row, "lm_dy_mm").powi(2) + v(row, "lm_dz_mm").powi(2))
+                .sqrt();
+        assert!((d - v(row, "lm_mm")).abs() < 1e-12);
+        squares.0 += d * d;
+        squares.1 += v(row, "lm_deg").powi(2);
+        squares.2 += 1;
+    }
+    // The exported errors are the ones the test metrics are made of.
+    let after = &j["results"][0];
+    let n = squares.2 as f64;
+    let position = after["position"]["after"]["test"]["rmse"].as_f64().unwrap();
+    let orientation = after["orientation"]["after"]["test"]["rmse"]
+        .as_f64()
+        .unwrap();
+    assert!(((squares.0 / n).sqrt() - position).abs() < 1e-9 * (1.0 + position));
+    assert!(((squares.1 / n).sqrt() - orientation).abs() < 1e-9 * (1.0 + orientation));
+}
+
+#[test]
 fn a_later_tracker_recording_validates_with_only_its_setup_refitted() {
     // The series cut in two: the first 1000 rows calibrate, the rest (another file, so
     // another tracker setup) validate with the arm held and only their transform refitted.

@@ -14,6 +14,24 @@ pub struct Metrics {
     pub max: f64,
 }
 
+/// One error per point from unweighted residual rows: the cable-length residual itself
+/// (signed), or a tracker point's 3-D position distance.
+pub fn point_errors(measurement: Measurement, rows: &[f64]) -> Vec<f64> {
+    if !measurement.is_tracker() {
+        return rows.to_vec();
+    }
+    rows.chunks(measurement.rows())
+        .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+        .collect()
+}
+
+/// The orientation error (degrees) of one `pose` point's six unweighted rows: the angle
+/// whose sine their last three have as length.
+pub fn orientation_error_deg(rows: &[f64]) -> f64 {
+    let s = (rows[3] * rows[3] + rows[4] * rows[4] + rows[5] * rows[5]).sqrt();
+    s.min(1.0).asin().to_degrees()
+}
+
 impl Metrics {
     /// Metrics of a residual vector; `None` when it is empty.
     pub fn of(residuals: &[f64]) -> Option<Metrics> {
@@ -36,15 +54,9 @@ impl Metrics {
     /// [`crate::calib::residual::MeasurementModel::unweighted`]): the rows themselves for a
     /// cable, the length of each point's position error for a tracker.
     pub fn of_rows(measurement: Measurement, rows: &[f64]) -> Option<Metrics> {
-        if !measurement.is_tracker() {
-            return Metrics::of(rows);
-        }
-        let norms: Vec<f64> = rows
-            .chunks(measurement.rows())
-            .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
-            .collect();
-        // Of the sizes: RMSE and MAX of the distances, their mean as the paper's STD.
-        Metrics::of(&norms)
+        // For a tracker, of the sizes: RMSE and MAX of the distances, their mean as the
+        // paper's STD.
+        Metrics::of(&point_errors(measurement, rows))
     }
 
     /// Orientation metrics (degrees) of unweighted `pose` rows: the angle of each point's
@@ -53,13 +65,7 @@ impl Metrics {
         if measurement != Measurement::Pose {
             return None;
         }
-        let angles: Vec<f64> = rows
-            .chunks(6)
-            .map(|c| {
-                let s = (c[3] * c[3] + c[4] * c[4] + c[5] * c[5]).sqrt();
-                s.min(1.0).asin().to_degrees()
-            })
-            .collect();
+        let angles: Vec<f64> = rows.chunks(6).map(orientation_error_deg).collect();
         Metrics::of(&angles)
     }
 

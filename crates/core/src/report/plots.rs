@@ -1,6 +1,7 @@
 //! SVG plots of a calibration (the analogues of the paper's Figures 3–5): per-point cable
 //! error before and after, residual histograms, and the training curve of every method.
 
+use crate::calib::metrics::point_errors;
 use crate::calib::pipeline::Calibration;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -50,15 +51,22 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotE
     } else {
         &fold.before_train_residuals
     };
-    let mut series: Vec<(String, Vec<f64>)> = vec![("before".to_string(), before.clone())];
+    // One error per point: the cable-length residual, or a tracker's position distance.
+    let m = cal.layout.measurement;
+    let mut series: Vec<(String, Vec<f64>)> = vec![("before".to_string(), point_errors(m, before))];
     for run in &fold.runs {
         let r = if use_test {
             &run.test_residuals
         } else {
             &run.train_residuals
         };
-        series.push((run.method.name().to_string(), r.clone()));
+        series.push((run.method.name().to_string(), point_errors(m, r)));
     }
+    let what = if m.is_tracker() {
+        ("3-D position error", "position error (mm)")
+    } else {
+        ("cable-length error", "model - measured (mm)")
+    };
     let files = [
         dir.join("residuals.svg"),
         dir.join("histogram.svg"),
@@ -73,22 +81,22 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotE
         path: f.to_path_buf(),
         message: e.to_string(),
     };
-    per_point(&files[0], &series, set).map_err(|e| err(&files[0], e))?;
-    histogram(&files[1], &series, set).map_err(|e| err(&files[1], e))?;
+    per_point(&files[0], &series, set, what.0).map_err(|e| err(&files[0], e))?;
+    histogram(&files[1], &series, set, what.1).map_err(|e| err(&files[1], e))?;
     convergence(&files[2], &curves).map_err(|e| err(&files[2], e))?;
     Ok(files.to_vec())
 }
 
 /// One panel per method: its absolute error per point over the "before" error in grey
 /// (the paper's Figure 5, with a panel each so that twelve methods stay readable).
-fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResult {
+fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str, what: &str) -> PlotResult {
     let panels = series.len().saturating_sub(1).max(1);
     let cols = panels.min(3);
     let rows = panels.div_ceil(cols);
     let root = SVGBackend::new(path, (1200, 60 + 260 * rows as u32)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(
-        &format!("Absolute cable-length error per {set} point"),
+        &format!("Absolute {what} per {set} point"),
         ("sans-serif", 24),
     )?;
     let n = series.iter().map(|s| s.1.len()).max().unwrap_or(1).max(1);
@@ -134,7 +142,7 @@ fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResul
     Ok(())
 }
 
-fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResult {
+fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str, axis: &str) -> PlotResult {
     let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
     root.fill(&WHITE)?;
     let lim = series
@@ -168,7 +176,7 @@ fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str) -> PlotResul
         .build_cartesian_2d(-lim..lim, 0usize..cmax + 1)?;
     chart
         .configure_mesh()
-        .x_desc("model - measured (mm)")
+        .x_desc(axis)
         .y_desc("points")
         .draw()?;
     for (i, ((name, _), c)) in series.iter().zip(&counts).enumerate() {

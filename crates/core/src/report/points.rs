@@ -7,7 +7,14 @@
 //! residual of the nominal robot (`before_mm`) and of every method (`<method>_mm`), model
 //! minus measurement, in millimetres. A held-out point of a session the fold never trained
 //! on is charged after that session's own zero is removed, as the test metrics are.
+//!
+//! For a tracker, `x_mm, y_mm, z_mm` (the measured target, tracker frame) replace
+//! `length_mm`, and each of `before` and the methods has its 3-D position error `<m>_mm`,
+//! its signed components `<m>_dx_mm, <m>_dy_mm, <m>_dz_mm` (tracker frame) and, for a
+//! `pose`, its orientation error `<m>_deg`.
 
+use crate::calib::metrics::orientation_error_deg;
+use crate::calib::params::Measurement;
 use crate::calib::pipeline::{Calibration, FoldResult};
 use cablecal_model::point::Dataset;
 
@@ -21,21 +28,67 @@ fn degrees(rad: f64) -> String {
 
 /// The header row.
 fn header(cal: &Calibration, joints: usize) -> Vec<String> {
+    let m = cal.layout.measurement;
     let mut h: Vec<String> = ["fold", "point", "session", "group", "role"]
         .iter()
         .map(|s| s.to_string())
         .collect();
     h.extend((1..=joints).map(|j| format!("q{j}")));
-    h.push("length_mm".into());
-    h.push("before_mm".into());
+    if m.is_tracker() {
+        h.extend(["x_mm", "y_mm", "z_mm"].map(String::from));
+    } else {
+        h.push("length_mm".into());
+    }
+    let mut names = vec!["before"];
     if let Some(f) = cal.folds.first() {
-        h.extend(f.runs.iter().map(|r| format!("{}_mm", r.method.name())));
+        names.extend(f.runs.iter().map(|r| r.method.name()));
+    }
+    for name in names {
+        h.extend(residual_names(m).iter().map(|s| format!("{name}{s}")));
     }
     h
 }
 
+/// The suffixes of a series' residual columns.
+fn residual_names(m: Measurement) -> &'static [&'static str] {
+    match m {
+        Measurement::Cable => &["_mm"],
+        Measurement::Point => &["_mm", "_dx_mm", "_dy_mm", "_dz_mm"],
+        Measurement::Pose => &["_mm", "_dx_mm", "_dy_mm", "_dz_mm", "_deg"],
+    }
+}
+
+/// The residual cells of point `n` (its position in the fold's list) from a series'
+/// unweighted rows: empty when the series has none for it.
+fn residual_cells(m: Measurement, rows: &[f64], n: usize) -> Vec<String> {
+    let per = m.rows();
+    let Some(r) = rows.get(n * per..(n + 1) * per) else {
+        return vec![String::new(); residual_names(m).len()];
+    };
+    if !m.is_tracker() {
+        return vec![r[0].to_string()];
+    }
+    let mut out = vec![(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt().to_string()];
+    out.extend(r[..3].iter().map(f64::to_string));
+    if m == Measurement::Pose {
+        out.push(orientation_error_deg(r).to_string());
+    }
+    out
+}
+
+/// What was measured at point `p`: the cable length, or the target's position.
+fn measured_cells(m: Measurement, p: &cablecal_model::point::Point) -> Vec<String> {
+    if !m.is_tracker() {
+        return vec![p.length.to_string()];
+    }
+    match &p.target {
+        Some(t) => t.position.iter().map(f64::to_string).collect(),
+        None => vec![String::new(); 3],
+    }
+}
+
 /// The rows of one fold: its training points, then its test points.
-fn fold_rows(k: usize, fold: &FoldResult, data: &Dataset) -> Vec<Vec<String>> {
+fn fold_rows(k: usize, fold: &FoldResult, data: &Dataset, m: Measurement) -> Vec<Vec<String>> {
     let roles = [
         ("train", &fold.train, &fold.before_train_residuals),
         ("test", &fold.test, &fold.before_test_residuals),
@@ -53,15 +106,15 @@ fn fold_rows(k: usize, fold: &FoldResult, data: &Dataset) -> Vec<Vec<String>> {
                 role.to_string(),
             ];
             row.extend(p.q.iter().map(|q| degrees(*q)));
-            row.push(p.length.to_string());
-            row.push(before.get(n).map_or(String::new(), f64::to_string));
+            row.extend(measured_cells(m, p));
+            row.extend(residual_cells(m, before, n));
             for run in &fold.runs {
                 let r = if role == "train" {
                     &run.train_residuals
                 } else {
                     &run.test_residuals
                 };
-                row.push(r.get(n).map_or(String::new(), f64::to_string));
+                row.extend(residual_cells(m, r, n));
             }
             rows.push(row);
         }
@@ -75,7 +128,7 @@ pub fn points_csv(cal: &Calibration, data: &Dataset) -> Result<String, csv::Erro
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(header(cal, joints))?;
     for (k, fold) in cal.folds.iter().enumerate() {
-        for row in fold_rows(k, fold, data) {
+        for row in fold_rows(k, fold, data, cal.layout.measurement) {
             w.write_record(row)?;
         }
     }
