@@ -1,9 +1,11 @@
 //! Tracker calibrations (`point`, `pose`) on synthetic cells: a true arm, a hidden tracker
 //! setup per session and a hidden target on the flange, recovered from the nominal arm.
 
+use cablecal_core::calib::method::Method;
 use cablecal_core::calib::params::Measurement;
 use cablecal_core::calib::pipeline::{Calibration, Settings, calibrate};
 use cablecal_core::calib::residual::{MeasurementModel, small_turn};
+use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize};
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 
@@ -81,6 +83,42 @@ fn exact_tracker_readings_are_fitted_exactly() {
                 .fold(0.0f64, |w, r| w.max(r.abs()));
             assert!(worst < 1e-5, "{name} {m:?}: fresh poses off by {worst}");
         }
+    }
+}
+
+#[test]
+fn a_tracker_setup_no_training_point_saw_is_refitted_for_every_method() {
+    // Sequential halves of a two-setup cell: the test points are all of the second setup,
+    // whose transform only they can give; every method, the RBF's learned correction
+    // too, is judged after that transform is refitted on them.
+    let (nominal, truth) = ur10();
+    let data = synthesize(
+        &truth,
+        &nominal,
+        &tracker_spec(Measurement::Point, 200, (0.0, 0.0), 3),
+    );
+    let settings = Settings {
+        measurement: Measurement::Point,
+        methods: vec![Method::Lm, Method::Rbf, Method::Ekf],
+        split: Split::Sequential,
+        train_fraction: 0.5,
+        ..Settings::default()
+    };
+    let cal = calibrate(&nominal, &data, &settings).unwrap();
+    let fold = &cal.folds[0];
+    assert!(fold.test.iter().all(|&i| data.points[i].session == 1));
+    assert!(fold.train.iter().all(|&i| data.points[i].session == 0));
+    // Measured: 2.06 mm before; lm and ekf 2.0e-7, rbf (a learned error map of 100
+    // points in six joints, not a kinematic fit) 1.87.
+    let before = fold.before.test.unwrap().rmse;
+    for run in &fold.runs {
+        let test = run.after.test.unwrap().rmse;
+        let bound = if run.method == Method::Rbf {
+            before
+        } else {
+            1e-5
+        };
+        assert!(test < bound, "{}: {before} -> {test} mm", run.method.name());
     }
 }
 

@@ -65,6 +65,11 @@ pub fn lm_fit(
 /// cable zero, so its zero is taken from its own points (the offset enters additively, so
 /// this equals refitting that session's offset) and a held-out point is not charged for it.
 pub fn remove_unseen_zeros(points: &[Point], residuals: &mut [f64], seen: &[bool]) {
+    debug_assert_eq!(
+        points.len(),
+        residuals.len(),
+        "one cable residual per point"
+    );
     let sessions = points.iter().map(|p| p.session + 1).max().unwrap_or(0);
     let mut sums = vec![(0.0, 0usize); sessions];
     for (p, v) in points.iter().zip(residuals.iter()) {

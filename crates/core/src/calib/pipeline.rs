@@ -208,7 +208,10 @@ fn residuals_with(
             let x = refit_unseen_setups(model, &fit.x, seen);
             let mut r = vec![0.0; model.len()];
             model.residuals_with(&x, &|q| net.correction(q), &mut r);
-            remove_unseen_zeros(model.points, &mut r, seen);
+            // A tracker's unseen setups are refitted above; a cable's unseen zeros here.
+            if !model.measurement().is_tracker() {
+                remove_unseen_zeros(model.points, &mut r, seen);
+            }
             model.unweighted(&mut r);
             r
         }

@@ -129,8 +129,9 @@ pub fn predict(
     }
 }
 
-/// RMS over the points of `model` of the predicted standard deviation of the cable length
-/// that the parameter uncertainty alone causes, mm.
+/// RMS over the points of `model` of the predicted standard deviation of what the test
+/// metric measures there that the parameter uncertainty alone causes, mm: the cable
+/// length, or a tracker point's 3-D position (its orientation rows aside).
 pub fn length_sigma(model: &MeasurementModel<'_>, x: &[f64], unc: &Uncertainty) -> f64 {
     if model.is_empty() {
         return 0.0;
@@ -139,12 +140,20 @@ pub fn length_sigma(model: &MeasurementModel<'_>, x: &[f64], unc: &Uncertainty) 
     let mut r = vec![0.0; model.len()];
     let mut jac = DMatrix::zeros(model.len(), unc.free.len());
     model.jacobian(x, &unc.free, &ones, &mut r, &mut jac);
+    // In the measured units, not the weighted ones the fit works in.
+    for mut column in jac.column_iter_mut() {
+        model.unweighted(column.as_mut_slice());
+    }
+    let m = model.rows();
+    let counted = if model.measurement().is_tracker() { 3 } else { 1 };
     let mut total = 0.0;
     for i in 0..model.len() {
-        let row = jac.row(i);
-        total += (row * &unc.covariance * row.transpose())[(0, 0)];
+        if i % m < counted {
+            let row = jac.row(i);
+            total += (row * &unc.covariance * row.transpose())[(0, 0)];
+        }
     }
-    (total / model.len() as f64).sqrt()
+    (total / (model.len() / m) as f64).sqrt()
 }
 
 #[cfg(test)]
