@@ -1,7 +1,8 @@
 //! The paper's extended Kalman filter (equations 7–11).
 //!
 //! The parameters are a static state (`eta_k|k-1 = eta_k-1|k-1`); each training point is one
-//! predict/update step with the cable length as the measurement; a pass over all points is
+//! predict/update step with the cable length (a tracker's point: its 3 or 6 rows at once)
+//! as the measurement; a pass over all points is
 //! one iteration, and every pass starts again from the initial covariance (Algorithm 1,
 //! lines 4–6), visiting the points in a seeded random order. For the cable the state is
 //! kept in SI units (metres, radians), the units of the authors' published code; their
