@@ -215,13 +215,29 @@ fn turn_of(o: &Orientation) -> Result<Turn, String> {
     }
 }
 
-/// The rotation of one row's orientation values.
-fn rotation_of(turn: Turn, v: &[f64]) -> Matrix3<f64> {
+/// How far from 1 a quaternion's length may be: exports round to a few digits, and a
+/// length much off 1 is not an orientation at all (an empty or zeroed reading).
+const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
+
+/// The rotation of one row's orientation values; an error for a quaternion whose length is
+/// not 1.
+fn rotation_of(turn: Turn, v: &[f64]) -> Result<Matrix3<f64>, String> {
     match turn {
         Turn::Quaternion => {
-            UnitQuaternion::from_quaternion(Quaternion::new(v[3], v[0], v[1], v[2]))
+            let q = Quaternion::new(v[3], v[0], v[1], v[2]);
+            if (q.norm() - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+                return Err(format!(
+                    "quaternion ({}, {}, {}, {}) has length {:.4}, not 1",
+                    v[0],
+                    v[1],
+                    v[2],
+                    v[3],
+                    q.norm()
+                ));
+            }
+            Ok(UnitQuaternion::from_quaternion(q)
                 .to_rotation_matrix()
-                .into_inner()
+                .into_inner())
         }
         Turn::Euler(axes, fixed, unit) => {
             let r = |k: usize| Rotation3::from_axis_angle(&Vector3::ith_axis(axes[k]), v[k] * unit);
@@ -230,7 +246,7 @@ fn rotation_of(turn: Turn, v: &[f64]) -> Matrix3<f64> {
             } else {
                 r(0) * r(1) * r(2)
             };
-            m.into_inner()
+            Ok(m.into_inner())
         }
     }
 }
@@ -407,7 +423,8 @@ fn read_point(
     let rotation = match &m.orientation {
         Some(o) => {
             let turn = turn_of(o).map_err(|e| row.err(cols.turn[0], e))?;
-            let r = rotation_of(turn, &row.numbers(&cols.turn)?);
+            let r = rotation_of(turn, &row.numbers(&cols.turn)?)
+                .map_err(|e| row.err(cols.turn[0], e))?;
             Some(std::array::from_fn(|a| std::array::from_fn(|b| r[(a, b)])))
         }
         None => None,
@@ -500,5 +517,29 @@ group = ["x", "y"]
                 .message
                 .contains("\"z\"")
         );
+    }
+
+    #[test]
+    fn reads_a_unit_quaternion_and_refuses_one_that_is_not() {
+        let quaternion = MAPPING
+            .replace(
+                "[\"rx\", \"ry\", \"rz\"]",
+                "[\"qx\", \"qy\", \"qz\", \"qw\"]",
+            )
+            .replace("convention = \"euler\"", "convention = \"quaternion\"")
+            .replace("sequence = \"XYZ\"\n", "");
+        let m = Mapping::parse(&quaternion, "map.toml").unwrap();
+        // 90 degrees about z, rounded as an export writes it.
+        let text = "a;b;x;y;z;qx;qy;qz;qw\n0;0;1;2;3;0;0;0,70711;0,70711\n";
+        let d = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap();
+        let r = d.points[0].target.unwrap().rotation.unwrap();
+        assert!(
+            (r[1][0] - 1.0).abs() < 1e-9 && r[0][0].abs() < 1e-9,
+            "{r:?}"
+        );
+        let text = "a;b;x;y;z;qx;qy;qz;qw\n0;0;1;2;3;0;0;0;1\n0;0;1;2;3;0;0;0;0\n";
+        let e = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("qx")));
+        assert!(e.message.contains("length 0.0000"), "{}", e.message);
     }
 }
