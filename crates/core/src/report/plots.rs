@@ -62,10 +62,20 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotE
         };
         series.push((run.method.name().to_string(), point_errors(m, r)));
     }
+    // A solver's history is the RMS of the rows it fits: for a tracker, weighted rows
+    // (position, and for a pose orientation in millimetre equivalents), not the 3-D error.
     let what = if m.is_tracker() {
-        ("3-D position error", "position error (mm)")
+        (
+            "3-D position error",
+            "position error (mm)",
+            "train RMS of the weighted rows (mm)",
+        )
     } else {
-        ("cable-length error", "model - measured (mm)")
+        (
+            "cable-length error",
+            "model - measured (mm)",
+            "train RMSE (mm)",
+        )
     };
     let files = [
         dir.join("residuals.svg"),
@@ -83,7 +93,7 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotE
     };
     per_point(&files[0], &series, set, what.0).map_err(|e| err(&files[0], e))?;
     histogram(&files[1], &series, set, what.1).map_err(|e| err(&files[1], e))?;
-    convergence(&files[2], &curves).map_err(|e| err(&files[2], e))?;
+    convergence(&files[2], &curves, what.2).map_err(|e| err(&files[2], e))?;
     Ok(files.to_vec())
 }
 
@@ -200,7 +210,7 @@ fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str, axis: &str) 
     Ok(())
 }
 
-fn convergence(path: &Path, curves: &[(String, Vec<f64>)]) -> PlotResult {
+fn convergence(path: &Path, curves: &[(String, Vec<f64>)], axis: &str) -> PlotResult {
     let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
     root.fill(&WHITE)?;
     let n = curves.iter().map(|c| c.1.len()).max().unwrap_or(2).max(2);
@@ -229,7 +239,7 @@ fn convergence(path: &Path, curves: &[(String, Vec<f64>)]) -> PlotResult {
     chart
         .configure_mesh()
         .x_desc("iteration + 1")
-        .y_desc("train RMSE (mm)")
+        .y_desc(axis)
         .draw()?;
     for (i, (name, h)) in curves.iter().enumerate() {
         let c = colour(i + 1);

@@ -65,7 +65,7 @@ pub trait LeastSquares {
     fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>);
     /// `x` moved by `step` along the free directions.
     fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64>;
-    /// The figure the history records at `x` (the data RMSE, without prior rows).
+    /// The figure the history records at `x` (the RMS of the data rows, without prior rows).
     fn progress(&self, x: &[f64]) -> f64;
 
     /// The sum of squared residuals at `x`.
@@ -137,7 +137,7 @@ impl LeastSquares for Stacked<'_> {
 }
 
 /// Minimises the sum of squared residuals (plus the prior, if any) over the parameters
-/// `cols` in solver units `scale`. The history holds the data RMSE only.
+/// `cols` in solver units `scale`. The history holds the RMS of the data rows only.
 pub fn levenberg_marquardt(
     model: &MeasurementModel<'_>,
     x0: &[f64],
