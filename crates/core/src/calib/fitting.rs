@@ -101,13 +101,24 @@ pub fn sessions_seen(points: &[Point], sessions: usize) -> Vec<bool> {
 /// refitted on its own points (see [`refit_unseen_setups`]). Tracker rows come back
 /// unweighted (mm and radians).
 pub fn held_out_residuals(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
+    held_out_rows(model, x, seen, |x| model.residual_vec(x))
+}
+
+/// As [`held_out_residuals`], with the rows at a parameter vector given by `rows` (a
+/// method's own prediction, such as the RBF's learned correction on top of the model).
+pub fn held_out_rows(
+    model: &MeasurementModel<'_>,
+    x: &[f64],
+    seen: &[bool],
+    rows: impl Fn(&[f64]) -> Vec<f64>,
+) -> Vec<f64> {
     if model.measurement().is_tracker() {
         let x = refit_unseen_setups(model, x, seen);
-        let mut r = model.residual_vec(&x);
+        let mut r = rows(&x);
         model.unweighted(&mut r);
         return r;
     }
-    let mut r = model.residual_vec(x);
+    let mut r = rows(x);
     remove_unseen_zeros(model.points, &mut r, seen);
     r
 }

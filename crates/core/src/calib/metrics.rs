@@ -21,8 +21,13 @@ pub fn point_errors(measurement: Measurement, rows: &[f64]) -> Vec<f64> {
         return rows.to_vec();
     }
     rows.chunks(measurement.rows())
-        .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+        .map(|c| position_square(c).sqrt())
         .collect()
+}
+
+/// The squared 3-D position error (mm²) of one tracker point's unweighted rows.
+pub fn position_square(rows: &[f64]) -> f64 {
+    rows[0] * rows[0] + rows[1] * rows[1] + rows[2] * rows[2]
 }
 
 /// The orientation error (degrees) of one `pose` point's six unweighted rows: the angle

@@ -11,6 +11,7 @@
 
 use super::fitting::{ModelSpec, before_fit, held_out_residuals, lm_fit, sessions_seen};
 use super::identify::PinnedParameter;
+use super::metrics::position_square;
 use super::params::{Group, Measurement, ModelKind};
 use super::plausible::implausible;
 use super::prior::PriorSettings;
@@ -202,7 +203,6 @@ fn score_fold(
         fit_model: ctx.spec.build(&fit_set.points),
         held_model: ctx.spec.build(&held.points),
         seen: sessions_seen(&fit_set.points, train.sessions.len()),
-        points: fit_set.points.len(),
     };
     let before = before_fit(&inner.fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
     let mut terms: Vec<Terms> = Vec::new();
@@ -227,7 +227,6 @@ struct InnerFold<'a> {
     fit_model: MeasurementModel<'a>,
     held_model: MeasurementModel<'a>,
     seen: Vec<bool>,
-    points: usize,
 }
 
 /// The candidates of one term set on one inner fold, in candidate order, each fit
@@ -241,7 +240,7 @@ fn score_chain(
 ) -> Option<Vec<(usize, FoldScore)>> {
     let free = ctx.free_of.iter().find(|f| f.0 == terms)?;
     let cols = data_identifiable(&fold.fit_model, before, &free.1);
-    if fold.points <= cols.len() {
+    if fold.fit_model.points.len() <= cols.len() {
         return None;
     }
     let mut start = before.to_vec();
@@ -275,10 +274,7 @@ fn squares_of(m: Measurement, unweighted: &[f64]) -> (f64, usize) {
         return (unweighted.iter().map(|v| v * v).sum(), unweighted.len());
     }
     let rows = m.rows();
-    let sum = unweighted
-        .chunks(rows)
-        .map(|c| c[..3].iter().map(|v| v * v).sum::<f64>())
-        .sum();
+    let sum = unweighted.chunks(rows).map(position_square).sum();
     (sum, unweighted.len() / rows)
 }
 

@@ -5,10 +5,7 @@
 //! points; last, evaluate on a separate recording if one is given.
 
 use super::anchor::trilaterate;
-use super::fitting::{
-    ModelSpec, before_fit, held_out_residuals, refit_unseen_setups, remove_unseen_zeros,
-    sessions_seen,
-};
+use super::fitting::{ModelSpec, before_fit, held_out_residuals, held_out_rows, sessions_seen};
 use super::identify::{self, Analysis};
 use super::method::{Method, MethodSettings, PriorSettings};
 use super::metrics::Metrics;
@@ -204,17 +201,11 @@ fn residuals_with(
 ) -> Vec<f64> {
     match &fit.correction {
         None => held_out_residuals(model, &fit.x, seen),
-        Some(net) => {
-            let x = refit_unseen_setups(model, &fit.x, seen);
+        Some(net) => held_out_rows(model, &fit.x, seen, |x| {
             let mut r = vec![0.0; model.len()];
-            model.residuals_with(&x, &|q| net.correction(q), &mut r);
-            // A tracker's unseen setups are refitted above; a cable's unseen zeros here.
-            if !model.measurement().is_tracker() {
-                remove_unseen_zeros(model.points, &mut r, seen);
-            }
-            model.unweighted(&mut r);
+            model.residuals_with(x, &|q| net.correction(q), &mut r);
             r
-        }
+        }),
     }
 }
 

@@ -466,7 +466,7 @@ impl<'a> MeasurementModel<'a> {
         if self.layout.measurement.is_tracker() {
             let m = self.rows();
             let mut all = vec![[0.0; 6]; self.layout.len()];
-            let rows = self.tracker_gradient(&self.evaluator(x), i / m, &mut all);
+            let rows = self.point_gradient(x, i / m, &mut all);
             for (g, a) in grad.iter_mut().zip(&all) {
                 *g = a[i % m];
             }

@@ -13,7 +13,7 @@
 //! its signed components `<m>_dx_mm, <m>_dy_mm, <m>_dz_mm` (tracker frame) and, for a
 //! `pose`, its orientation error `<m>_deg`.
 
-use crate::calib::metrics::orientation_error_deg;
+use crate::calib::metrics::{orientation_error_deg, position_square};
 use crate::calib::params::Measurement;
 use crate::calib::pipeline::{Calibration, FoldResult};
 use cablecal_model::point::Dataset;
@@ -68,7 +68,7 @@ fn residual_cells(m: Measurement, rows: &[f64], n: usize) -> Vec<String> {
     if !m.is_tracker() {
         return vec![r[0].to_string()];
     }
-    let mut out = vec![(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt().to_string()];
+    let mut out = vec![position_square(r).sqrt().to_string()];
     out.extend(r[..3].iter().map(f64::to_string));
     if m == Measurement::Pose {
         out.push(orientation_error_deg(r).to_string());
