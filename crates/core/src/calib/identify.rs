@@ -102,7 +102,6 @@ pub fn analyse(jac: &DMatrix<f64>, names: &[String]) -> Analysis {
             pinned: Vec::new(),
         };
     }
-    // The SVD of the small normal matrix is enough here: the tolerance works on sigma^2.
     let svd = jac.clone().svd(false, true);
     let v_t = svd.v_t.expect("requested V");
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
@@ -147,6 +146,18 @@ pub fn analyse(jac: &DMatrix<f64>, names: &[String]) -> Analysis {
         },
         unidentifiable,
         pinned: Vec::new(),
+    }
+}
+
+/// A square matrix with the singular values and right singular vectors of `jac`: for a
+/// tall one its triangular factor `R` (`jac = Q R`), which makes an [`analyse`] of a long
+/// data Jacobian a fraction of the work. (Where singular values coincide, as in an exactly
+/// unidentifiable subspace, the SVD may then pick another basis of that subspace.)
+pub fn reduced(jac: DMatrix<f64>) -> DMatrix<f64> {
+    if jac.nrows() > jac.ncols() {
+        jac.qr().r()
+    } else {
+        jac
     }
 }
 
@@ -243,35 +254,147 @@ fn pinned_equivalents(
 /// The span of some columns of a matrix, for expressing other columns in it.
 pub struct Span {
     basis: DMatrix<f64>,
-    svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    solver: SpanSolver,
 }
+
+/// How a [`Span`] solves its least-squares problems: a Householder QR of a tall basis of
+/// full rank (the common case, and a fraction of the work of an SVD with its left vectors
+/// on a long Jacobian), or an SVD of any other.
+enum SpanSolver {
+    /// The factorisation and its triangular factor.
+    Qr(
+        Box<nalgebra::QR<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+        DMatrix<f64>,
+    ),
+    Svd(Box<nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>>),
+}
+
+/// Least ratio of the smallest to the largest diagonal entry of a span's triangular factor
+/// for the QR to solve its least-squares problems (the SVD's own tolerance, 1e-12, relative).
+const SPAN_QR_MIN_RATIO: f64 = 1e-10;
 
 impl Span {
     /// The span of the columns `cols` of `jac`.
     pub fn of(jac: &DMatrix<f64>, cols: &[usize]) -> Span {
         let basis = DMatrix::from_fn(jac.nrows(), cols.len(), |i, j| jac[(i, cols[j])]);
-        let svd = basis.clone().svd(true, true);
-        Span { basis, svd }
+        let solver = Self::qr_of(&basis)
+            .unwrap_or_else(|| SpanSolver::Svd(Box::new(basis.clone().svd(true, true))));
+        Span { basis, solver }
+    }
+
+    /// The QR of a tall `basis` of full rank, or `None`.
+    fn qr_of(basis: &DMatrix<f64>) -> Option<SpanSolver> {
+        let (m, k) = basis.shape();
+        if k == 0 || m < k {
+            return None;
+        }
+        let qr = basis.clone().qr();
+        let r = qr.r();
+        let diag = r.diagonal().map(f64::abs);
+        (diag.min() > SPAN_QR_MIN_RATIO * diag.max()).then(|| SpanSolver::Qr(Box::new(qr), r))
     }
 
     /// Least-squares coefficients of column `c` of `jac` in the span, and the norm of what
     /// the span leaves of it (the whole column when it cannot be solved).
     pub fn express(&self, jac: &DMatrix<f64>, c: usize) -> (nalgebra::DVector<f64>, f64) {
         let col = jac.column(c).into_owned();
-        match self.svd.solve(&col, 1e-12) {
-            Ok(coef) => {
-                let residual = (&self.basis * &coef - &col).norm();
-                (coef, residual)
+        let unsolved = || (nalgebra::DVector::zeros(self.basis.ncols()), col.norm());
+        match &self.solver {
+            SpanSolver::Qr(qr, r) => {
+                let k = self.basis.ncols();
+                let mut rotated = col.clone();
+                qr.q_tr_mul(&mut rotated);
+                let head = rotated.rows(0, k).into_owned();
+                match r.solve_upper_triangular(&head) {
+                    Some(coef) => (coef, rotated.rows(k, rotated.len() - k).norm()),
+                    None => unsolved(),
+                }
             }
-            Err(_) => (nalgebra::DVector::zeros(self.basis.ncols()), col.norm()),
+            SpanSolver::Svd(svd) => match svd.solve(&col, 1e-12) {
+                Ok(coef) => {
+                    let residual = (&self.basis * &coef - &col).norm();
+                    (coef, residual)
+                }
+                Err(_) => unsolved(),
+            },
         }
     }
 }
 
 /// Drops only columns that are dependent to rounding precision (a session with no
 /// training point, a parameter that cannot matter for these poses), using a Gram–Schmidt
-/// pass in column order with a relative residual tolerance of `1e-10`.
+/// pass in column order with a relative residual tolerance of `1e-10`. The common case,
+/// every non-zero column clearly independent of those before it, is recognised from the
+/// Cholesky factor of `jacᵀ jac` (one blocked product) with the same result; the
+/// Gram–Schmidt pass runs only when some column comes near dependence.
 pub fn exactly_independent_columns(jac: &DMatrix<f64>) -> Vec<usize> {
+    clearly_independent(jac).unwrap_or_else(|| gram_schmidt_independent(jac))
+}
+
+/// Least squared share of a column's norm that must lie outside the span of the columns
+/// before it, as the Cholesky factor of the Gram matrix computes it after its error bound
+/// is taken off, for [`clearly_independent`] to call it independent: a relative residual
+/// of 1e-4, a million times the Gram–Schmidt tolerance.
+const CLEAR_RESIDUAL_SQUARED: f64 = 1e-8;
+
+/// The non-zero columns of `jac`, if each one is clearly independent of those before it
+/// ([`CLEAR_RESIDUAL_SQUARED`]); `None` if any is not. The squared residual of a column
+/// is the Schur complement `g_cc - g_Kᵀ G_KK⁻¹ g_K` of the Gram matrix over the columns `K`
+/// before it. Forming the Gram matrix and its Cholesky factor perturbs each entry by at
+/// most `(rows + columns) ε` times the largest squared column norm, which moves the Schur
+/// complement by at most that times `(1 + ‖G_KK⁻¹ g_K‖₁)²`: the bound taken off.
+fn clearly_independent(jac: &DMatrix<f64>) -> Option<Vec<usize>> {
+    let gram = jac.transpose() * jac;
+    let n = gram.nrows();
+    let top = (0..n).map(|c| gram[(c, c)]).fold(0.0, f64::max);
+    let entry_error = 4.0 * (jac.nrows() + n) as f64 * f64::EPSILON * top;
+    let mut factor = DMatrix::<f64>::zeros(n, n);
+    let mut kept: Vec<usize> = Vec::new();
+    for c in 0..n {
+        let gcc = gram[(c, c)];
+        if gcc == 0.0 {
+            continue;
+        }
+        let k = kept.len();
+        let y = forward_solve(&factor, k, |i| gram[(kept[i], c)]);
+        let coef = backward_solve(&factor, &y);
+        let d = gcc - y.iter().map(|v| v * v).sum::<f64>();
+        let spread = 1.0 + coef.iter().map(|v| v.abs()).sum::<f64>();
+        if d - entry_error * spread * spread < CLEAR_RESIDUAL_SQUARED * gcc {
+            return None;
+        }
+        for (i, &v) in y.iter().enumerate() {
+            factor[(k, i)] = v;
+        }
+        factor[(k, k)] = d.sqrt();
+        kept.push(c);
+    }
+    Some(kept)
+}
+
+/// `y = L⁻¹ g` for the lower-triangular leading `k × k` block `L` of `factor`.
+fn forward_solve(factor: &DMatrix<f64>, k: usize, g: impl Fn(usize) -> f64) -> Vec<f64> {
+    let mut y = vec![0.0; k];
+    for i in 0..k {
+        let dot: f64 = (0..i).map(|j| factor[(i, j)] * y[j]).sum();
+        y[i] = (g(i) - dot) / factor[(i, i)];
+    }
+    y
+}
+
+/// `x = L⁻ᵀ y` for the lower-triangular leading `y.len()` square block `L` of `factor`.
+fn backward_solve(factor: &DMatrix<f64>, y: &[f64]) -> Vec<f64> {
+    let k = y.len();
+    let mut x = y.to_vec();
+    for i in (0..k).rev() {
+        let dot: f64 = (i + 1..k).map(|j| factor[(j, i)] * x[j]).sum();
+        x[i] = (y[i] - dot) / factor[(i, i)];
+    }
+    x
+}
+
+/// The Gram–Schmidt pass of [`exactly_independent_columns`], with reorthogonalisation.
+fn gram_schmidt_independent(jac: &DMatrix<f64>) -> Vec<usize> {
     let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
     let mut chosen = Vec::new();
     for c in 0..jac.ncols() {
@@ -372,4 +495,75 @@ pub fn structural(
     analysis.condition_number = analyse(&chosen_jac, &[]).condition_number;
     analysis.pinned = pinned_equivalents(&jac, &chosen, &names);
     (analysis, chosen.iter().map(|&c| cand[c]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cablecal_model::rng::Rng;
+
+    /// Seeded normal entries, `rows × cols`.
+    fn random(rows: usize, cols: usize, seed: u64) -> DMatrix<f64> {
+        let mut rng = Rng::new(seed);
+        DMatrix::from_fn(rows, cols, |_, _| rng.normal())
+    }
+
+    #[test]
+    fn the_cholesky_shortcut_keeps_what_gram_schmidt_keeps() {
+        // Independent columns, and a zero column: both keep all but the zero one.
+        let mut a = random(200, 12, 1);
+        a.column_mut(4).fill(0.0);
+        normalise_columns(&mut a);
+        assert_eq!(clearly_independent(&a), Some(gram_schmidt_independent(&a)));
+        assert_eq!(exactly_independent_columns(&a).len(), 11);
+        // A column that is a combination of two earlier ones (to rounding), and one that
+        // is nearly so: the shortcut declines and the Gram–Schmidt pass decides.
+        let mut b = random(200, 8, 2);
+        let sum = b.column(1) * 0.6 - b.column(3) * 0.8;
+        b.set_column(5, &sum);
+        let near = b.column(0) + random(200, 1, 5).column(0) * 1e-6;
+        b.set_column(7, &near);
+        normalise_columns(&mut b);
+        assert_eq!(clearly_independent(&b), None);
+        assert_eq!(exactly_independent_columns(&b), vec![0, 1, 2, 3, 4, 6, 7]);
+    }
+
+    #[test]
+    fn a_span_solved_by_qr_agrees_with_the_svd() {
+        let a = random(300, 10, 3);
+        let cols = [0, 2, 3, 5, 7];
+        let span = Span::of(&a, &cols);
+        assert!(matches!(span.solver, SpanSolver::Qr(..)));
+        let basis = span.basis.clone();
+        let svd = basis.clone().svd(true, true);
+        for c in [1, 4, 9, 2] {
+            let (coef, residual) = span.express(&a, c);
+            let col = a.column(c).into_owned();
+            let want = svd.solve(&col, 1e-12).unwrap();
+            assert!((&coef - &want).norm() < 1e-12 * (1.0 + want.norm()), "{c}");
+            let left = (&basis * &want - &col).norm();
+            assert!((residual - left).abs() < 1e-12 * (1.0 + left), "{c}");
+        }
+        // A basis with two equal columns is left to the SVD.
+        let mut d = a.clone();
+        let copy = d.column(0).into_owned();
+        d.set_column(2, &copy);
+        let span = Span::of(&d, &cols);
+        assert!(matches!(span.solver, SpanSolver::Svd(_)));
+        let (_, residual) = span.express(&d, 0);
+        assert!(residual < 1e-12);
+    }
+
+    #[test]
+    fn a_reduced_matrix_keeps_the_singular_values() {
+        let a = random(120, 7, 4);
+        let full = analyse(&a, &vec![String::new(); 7]);
+        let small = reduced(a.clone());
+        assert_eq!(small.shape(), (7, 7));
+        let red = analyse(&small, &vec![String::new(); 7]);
+        for (x, y) in full.singular_values.iter().zip(&red.singular_values) {
+            assert!((x - y).abs() < 1e-13, "{x} {y}");
+        }
+        assert!((full.condition_number - red.condition_number).abs() < 1e-10);
+    }
 }

@@ -636,7 +636,11 @@ fn run_fold(
         .map(|&j| setup.layout.params[j].name.clone())
         .collect();
     let data_analysis = identify::analyse(
-        &identify::normalised_jacobian(&train_model, &before_x, &fold_free),
+        &identify::reduced(identify::normalised_jacobian(
+            &train_model,
+            &before_x,
+            &fold_free,
+        )),
         &names,
     );
     let all_seen = vec![true; setup.layout.sessions];

@@ -41,6 +41,16 @@ pub struct MeasurementModel<'a> {
     weights: Vec<[f64; 2]>,
 }
 
+/// Points above which a tracker Jacobian is filled in two parallel halves (each of a few
+/// hundred microseconds of work, far above the cost of a task).
+const PARALLEL_POINTS: usize = 128;
+
+/// The columns of a Jacobian: parameter indices and their solver scales.
+struct ColumnsOf<'a> {
+    cols: &'a [usize],
+    scale: &'a [f64],
+}
+
 /// Compliance per compliant joint, then per joint the (sine, cosine) amplitudes of each
 /// harmonic order.
 type JointErrorParams = (Vec<f64>, Vec<Vec<[f64; 2]>>);
@@ -387,15 +397,20 @@ impl<'a> MeasurementModel<'a> {
         if self.points.is_empty() {
             return 0.0;
         }
-        let e = self.evaluator(x);
-        let m = self.rows();
-        let sum: f64 = (0..self.points.len())
-            .map(|i| {
-                self.point_rows(x, &e, i)[..m]
-                    .iter()
-                    .map(|r| r * r)
-                    .sum::<f64>()
-            })
+        let mut r = vec![0.0; self.len()];
+        self.residuals(x, &mut r);
+        self.cost_of(&r)
+    }
+
+    /// [`MeasurementModel::cost`] from the residual rows `r` of [`MeasurementModel::residuals`]
+    /// at some point, summed point by point.
+    pub fn cost_of(&self, r: &[f64]) -> f64 {
+        if self.points.is_empty() {
+            return 0.0;
+        }
+        let sum: f64 = r[..self.len()]
+            .chunks(self.rows())
+            .map(|c| c.iter().map(|v| v * v).sum::<f64>())
             .sum();
         sum / self.len() as f64
     }
@@ -450,13 +465,40 @@ impl<'a> MeasurementModel<'a> {
         residuals: &mut [f64],
         jac: &mut DMatrixViewMut<'_, f64>,
     ) {
-        let m = self.rows();
         let e = self.evaluator(x);
+        let n = self.len();
+        let mut rows = jac.rows_mut(0, n);
+        let block = ColumnsOf { cols, scale };
+        self.tracker_block(&e, 0, &block, &mut residuals[..n], &mut rows);
+    }
+
+    /// The tracker rows of the points from `first` on that `jac` (and `residuals`) has room
+    /// for; halves of more than [`PARALLEL_POINTS`] points are filled in parallel.
+    fn tracker_block(
+        &self,
+        e: &Evaluator,
+        first: usize,
+        block: &ColumnsOf<'_>,
+        residuals: &mut [f64],
+        jac: &mut DMatrixViewMut<'_, f64>,
+    ) {
+        let m = self.rows();
+        let count = residuals.len() / m;
+        if count > PARALLEL_POINTS {
+            let half = count / 2;
+            let (r1, r2) = residuals.split_at_mut(half * m);
+            let (mut j1, mut j2) = jac.rows_range_pair_mut(0..half * m, half * m..);
+            rayon::join(
+                || self.tracker_block(e, first, block, r1, &mut j1),
+                || self.tracker_block(e, first + half, block, r2, &mut j2),
+            );
+            return;
+        }
         let mut grad = vec![[0.0; 6]; self.layout.len()];
-        for i in 0..self.points.len() {
-            let rows = self.tracker_gradient(&e, i, &mut grad);
+        for i in 0..count {
+            let rows = self.tracker_gradient(e, first + i, &mut grad);
             residuals[m * i..m * (i + 1)].copy_from_slice(&rows[..m]);
-            for (k, (&c, &s)) in cols.iter().zip(scale).enumerate() {
+            for (k, (&c, &s)) in block.cols.iter().zip(block.scale).enumerate() {
                 for r in 0..m {
                     jac[(m * i + r, k)] = grad[c][r] * s;
                 }

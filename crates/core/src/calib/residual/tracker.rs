@@ -164,6 +164,19 @@ impl MeasurementModel<'_> {
         (dirs, res)
     }
 
+    /// The linear map from a turn `w` (base frame, radians) of the modelled orientation
+    /// `rot`, which moves it by `[w]× rot`, to the orientation rows measured against `yr`
+    /// with weight `wo`: its columns are the rows of the unit turns about the three axes.
+    fn turn_rows(&self, yr: &Matrix3<f64>, rot: &Matrix3<f64>, wo: f64) -> Matrix3<f64> {
+        let yr_t = yr.transpose();
+        let mut map = Matrix3::zeros();
+        for k in 0..3 {
+            let turned = Vector3::ith(k, 1.0).cross_matrix() * rot;
+            map.set_column(k, &(vee_skew(&(yr_t * turned)) * wo));
+        }
+        map
+    }
+
     /// Residual rows of tracker point `i` and the column of every parameter in `grad`
     /// (one `Rows` per parameter of the layout).
     pub(super) fn tracker_gradient(&self, e: &Evaluator, i: usize, grad: &mut [Rows]) -> Rows {
@@ -195,11 +208,19 @@ impl MeasurementModel<'_> {
         };
         let pose_rows = self.rows() == 6;
         grad.iter_mut().for_each(|g| *g = [0.0; 6]);
+        // A link parameter turns the flange about `w = M d_axis`, which turns the modelled
+        // orientation by `[w]× rot`: its orientation rows are linear in `d_axis`, through
+        // `turn_rows` (and its position rows through `M wp`).
+        let (move_rows, turn_rows) = (f.m * wp, self.turn_rows(&yr, &rot, wo) * f.m);
         for l in 0..n_links {
             for k in 0..LINK_PARAMS {
-                let w = f.m * d_axis[LINK_PARAMS * l + k];
-                let dr = pose_rows.then(|| w.cross_matrix() * rot);
-                grad[layout.link_param(l, k)] = column(f.m * d_point[LINK_PARAMS * l + k], dr);
+                let j = LINK_PARAMS * l + k;
+                let mut c = [0.0; 6];
+                c[..3].copy_from_slice((move_rows * d_point[j]).as_slice());
+                if pose_rows {
+                    c[3..].copy_from_slice((turn_rows * d_axis[j]).as_slice());
+                }
+                grad[layout.link_param(l, k)] = c;
             }
         }
         let mr = f.m * pose.rotation;

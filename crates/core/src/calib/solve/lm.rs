@@ -67,6 +67,9 @@ pub trait LeastSquares {
     fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64>;
     /// The figure the history records at `x` (the RMS of the data rows, without prior rows).
     fn progress(&self, x: &[f64]) -> f64;
+    /// [`LeastSquares::progress`] from the residuals `r` that [`LeastSquares::residuals`]
+    /// gave at some point, without evaluating the model again.
+    fn progress_of(&self, r: &[f64]) -> f64;
 
     /// The sum of squared residuals at `x`.
     fn cost(&self, x: &[f64]) -> f64 {
@@ -134,6 +137,10 @@ impl LeastSquares for Stacked<'_> {
     fn progress(&self, x: &[f64]) -> f64 {
         self.model.cost(x).sqrt()
     }
+
+    fn progress_of(&self, r: &[f64]) -> f64 {
+        self.model.cost_of(r).sqrt()
+    }
 }
 
 /// Minimises the sum of squared residuals (plus the prior, if any) over the parameters
@@ -199,9 +206,8 @@ fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
     if a.nrows() < a.ncols() || a.ncols() == 0 {
         return None;
     }
-    let a_t = a.transpose();
-    let mut gram = &a_t * a;
-    let mut a_t_r = &a_t * DVector::from_column_slice(r);
+    let mut gram = gram_of(a);
+    let mut a_t_r = transpose_times(a, r);
     let norms: Vec<f64> = (0..a.ncols())
         .map(|k| gram[(k, k)].sqrt().max(f64::MIN_POSITIVE))
         .collect();
@@ -223,6 +229,70 @@ fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
         *g /= si;
     }
     Some((u_t_r, v_t, s, norms))
+}
+
+/// Least dimension of the blocks of [`gram_of`]. nalgebra multiplies matrices of up to five
+/// rows or columns by matrix–vector products that misread a view with swapped strides, so
+/// the blocked form is kept well above that size.
+const BLOCKED_GRAM_MIN: usize = 16;
+
+/// `aᵀ a`, from one matrix product per block of its upper triangle, the blocks in parallel
+/// and the lower triangle mirrored: the entries are those of the one product `aᵀ a` (each
+/// is the same sum in the same order), for a quarter less work. `aᵀ` is read through a
+/// view with swapped strides, which the product packs anyway, instead of a copy.
+fn gram_of(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let (m, n) = a.shape();
+    if n < 2 * BLOCKED_GRAM_MIN || m < BLOCKED_GRAM_MIN {
+        return a.transpose() * a;
+    }
+    let a_t = nalgebra::DMatrixView::from_slice_with_strides(a.as_slice(), n, m, m, 1);
+    let h = n / 2;
+    let mut gram = DMatrix::zeros(n, n);
+    {
+        let (mut left, mut right) = gram.columns_range_pair_mut(0..h, h..);
+        let (mut upper, mut lower) = right.rows_range_pair_mut(0..h, h..);
+        let (a1, a2) = (a.columns(0, h), a.columns(h, n - h));
+        let (t1, t2) = (a_t.rows(0, h), a_t.rows(h, n - h));
+        rayon::join(
+            || left.rows_mut(0, h).gemm(1.0, &t1, &a1, 0.0),
+            || {
+                rayon::join(
+                    || upper.gemm(1.0, &t1, &a2, 0.0),
+                    || lower.gemm(1.0, &t2, &a2, 0.0),
+                )
+            },
+        );
+    }
+    for j in 0..h {
+        for i in h..n {
+            gram[(i, j)] = gram[(j, i)];
+        }
+    }
+    gram
+}
+
+/// `aᵀ r`, each entry summed in row order as a matrix–vector product of the transposed
+/// copy would: the same figures without the copy. Eight columns go at once, so that their
+/// sums are independent chains the processor can interleave.
+fn transpose_times(a: &DMatrix<f64>, r: &[f64]) -> DVector<f64> {
+    const LANES: usize = 8;
+    let (m, n) = a.shape();
+    let data = a.as_slice();
+    let mut out = DVector::zeros(n);
+    for first in (0..n).step_by(LANES) {
+        let width = LANES.min(n - first);
+        let mut acc = [0.0; LANES];
+        for (k, v) in acc.iter_mut().enumerate().take(width) {
+            *v = data[(first + k) * m] * r[0];
+        }
+        for (j, &rj) in r.iter().enumerate().take(m).skip(1) {
+            for (k, v) in acc.iter_mut().enumerate().take(width) {
+                *v += data[(first + k) * m + j] * rj;
+            }
+        }
+        out.as_mut_slice()[first..first + width].copy_from_slice(&acc[..width]);
+    }
+    out
 }
 
 /// `uᵀ r`, `vᵀ`, the singular values and the column norms the matrix was scaled by.
@@ -317,16 +387,19 @@ enum Stepped {
 }
 
 impl Iterate {
-    /// Tries ever more damped steps until one lowers the cost, or none can.
+    /// Tries ever more damped steps until one lowers the cost, or none can. The Jacobian
+    /// at an accepted point is evaluated only when the iteration goes on from it.
     fn advance<P: LeastSquares>(&mut self, p: &P, f: &Factored, opts: &LmOptions) -> Stepped {
         let smax = f.smax;
         if self.lambda < 0.0 {
             self.lambda = opts.initial_damping * smax * smax;
         }
+        let mut trial_r = vec![0.0; self.r.len()];
         loop {
             let (step, predicted) = f.step(self.lambda, opts.truncation);
             let trial = p.moved(&self.x, step.as_slice());
-            let trial_cost = p.cost(&trial);
+            p.residuals(&trial, &mut trial_r);
+            let trial_cost: f64 = trial_r.iter().map(|v| v * v).sum();
             if trial_cost.is_finite() && trial_cost < self.cost {
                 let gain = (self.cost - trial_cost) / self.cost.max(f64::MIN_POSITIVE);
                 let rho = (self.cost - trial_cost) / predicted.max(f64::MIN_POSITIVE);
@@ -335,12 +408,12 @@ impl Iterate {
                 self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 self.lambda = self.lambda.max(1e-15 * smax * smax);
                 self.nu = 2.0;
-                p.evaluate(&self.x, &mut self.r, &mut self.jac);
-                self.cost = self.r.iter().map(|v| v * v).sum();
-                self.history.push(p.progress(&self.x));
+                self.history.push(p.progress_of(&trial_r));
                 if gain < opts.cost_tolerance || step.norm() < opts.step_tolerance {
                     return Stepped::Converged;
                 }
+                p.evaluate(&self.x, &mut self.r, &mut self.jac);
+                self.cost = self.r.iter().map(|v| v * v).sum();
                 return Stepped::Accepted;
             }
             self.lambda *= self.nu;
@@ -424,6 +497,9 @@ mod tests {
         fn progress(&self, x: &[f64]) -> f64 {
             (self.cost(x) / self.rows() as f64).sqrt()
         }
+        fn progress_of(&self, r: &[f64]) -> f64 {
+            (r.iter().map(|v| v * v).sum::<f64>() / self.rows() as f64).sqrt()
+        }
     }
 
     /// Rosenbrock's function as least squares: `r = (10 (y - x²), 1 - x)`.
@@ -455,6 +531,9 @@ mod tests {
         }
         fn progress(&self, x: &[f64]) -> f64 {
             self.cost(x).sqrt()
+        }
+        fn progress_of(&self, r: &[f64]) -> f64 {
+            r.iter().map(|v| v * v).sum::<f64>().sqrt()
         }
     }
 
@@ -539,6 +618,22 @@ mod tests {
                 "{lambda}"
             );
             assert!((a_pred - b_pred).abs() < 1e-10 * b_pred.abs(), "{lambda}");
+        }
+    }
+
+    #[test]
+    fn the_blocked_normal_matrix_is_the_plain_product() {
+        for (rows, cols) in [(40, 5), (300, 40), (300, 41), (17, 33)] {
+            let a = tall(rows, cols.min(rows), 0.5);
+            let r: Vec<f64> = (0..rows).map(|i| (i as f64 * 0.3).sin()).collect();
+            let a_t = a.transpose();
+            // Bit for bit: the same sums in the same order.
+            assert_eq!(gram_of(&a), &a_t * &a, "{rows}x{cols}");
+            assert_eq!(
+                transpose_times(&a, &r),
+                &a_t * DVector::from_column_slice(&r),
+                "{rows}x{cols}"
+            );
         }
     }
 
