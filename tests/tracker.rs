@@ -4,7 +4,8 @@
 use cablecal_core::calib::method::Method;
 use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::params::Measurement;
-use cablecal_core::calib::pipeline::{Calibration, Settings, calibrate};
+use cablecal_core::calib::pipeline::{Calibration, PriorChoice, Settings, calibrate};
+use cablecal_core::calib::prior::PriorSettings;
 use cablecal_core::calib::residual::{MeasurementModel, small_turn};
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize};
@@ -172,11 +173,19 @@ fn a_tracker_setup_no_training_point_saw_is_refitted_for_every_method() {
         &nominal,
         &tracker_spec(Measurement::Point, 200, (0.0, 0.0), 3),
     );
+    // With exact readings every candidate of the model selection scores the same to
+    // rounding (2.58e-7 mm for all six priors of plain DH), so which one it takes is
+    // rounding noise; the prior is given, so that the test is about the refitting.
     let settings = Settings {
         measurement: Measurement::Point,
         methods: vec![Method::Lm, Method::Rbf, Method::Ekf],
         split: Split::Sequential,
         train_fraction: 0.5,
+        prior: PriorChoice::Given(Some(PriorSettings {
+            sigma_mm: 10.0,
+            sigma_deg: 1.0,
+            ..PriorSettings::default()
+        })),
         ..Settings::default()
     };
     let cal = calibrate(&nominal, &data, &settings).unwrap();

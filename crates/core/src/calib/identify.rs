@@ -89,6 +89,24 @@ pub fn normalise_columns(jac: &mut DMatrix<f64>) {
     }
 }
 
+/// The Gram matrix of `jac` with its columns normalised by [`normalise_columns`], from the
+/// Gram matrix `jacᵀ jac` itself.
+pub fn normalised_gram(mut gram: DMatrix<f64>) -> DMatrix<f64> {
+    let n = gram.nrows();
+    let norms: Vec<f64> = (0..n).map(|c| gram[(c, c)].max(0.0).sqrt()).collect();
+    let largest = norms.iter().copied().fold(0.0, f64::max);
+    let scale: Vec<f64> = norms
+        .iter()
+        .map(|&v| if v > 1e-10 * largest { 1.0 / v } else { 0.0 })
+        .collect();
+    for j in 0..n {
+        for i in 0..n {
+            gram[(i, j)] *= scale[i] * scale[j];
+        }
+    }
+    gram
+}
+
 /// SVD analysis of `jac` (columns already normalised) whose columns are `names`.
 pub fn analyse(jac: &DMatrix<f64>, names: &[String]) -> Analysis {
     let k = jac.ncols();
@@ -338,16 +356,21 @@ pub fn exactly_independent_columns(jac: &DMatrix<f64>) -> Vec<usize> {
 const CLEAR_RESIDUAL_SQUARED: f64 = 1e-8;
 
 /// The non-zero columns of `jac`, if each one is clearly independent of those before it
-/// ([`CLEAR_RESIDUAL_SQUARED`]); `None` if any is not. The squared residual of a column
-/// is the Schur complement `g_cc - g_Kᵀ G_KK⁻¹ g_K` of the Gram matrix over the columns `K`
-/// before it. Forming the Gram matrix and its Cholesky factor perturbs each entry by at
-/// most `(rows + columns) ε` times the largest squared column norm, which moves the Schur
-/// complement by at most that times `(1 + ‖G_KK⁻¹ g_K‖₁)²`: the bound taken off.
+/// ([`CLEAR_RESIDUAL_SQUARED`]); `None` if any is not.
 fn clearly_independent(jac: &DMatrix<f64>) -> Option<Vec<usize>> {
-    let gram = jac.transpose() * jac;
+    clearly_independent_by_gram(&crate::calib::normal::gram_of(jac), jac.nrows())
+}
+
+/// [`clearly_independent`] from the Gram matrix `JᵀJ` of a matrix of `rows` rows. The
+/// squared residual of a column is the Schur complement `g_cc - g_Kᵀ G_KK⁻¹ g_K` of the
+/// Gram matrix over the columns `K` before it. Forming the Gram matrix and its Cholesky
+/// factor perturbs each entry by at most `(rows + columns) ε` times the largest squared
+/// column norm, which moves the Schur complement by at most that times
+/// `(1 + ‖G_KK⁻¹ g_K‖₁)²`: the bound taken off.
+pub fn clearly_independent_by_gram(gram: &DMatrix<f64>, rows: usize) -> Option<Vec<usize>> {
     let n = gram.nrows();
     let top = (0..n).map(|c| gram[(c, c)]).fold(0.0, f64::max);
-    let entry_error = 4.0 * (jac.nrows() + n) as f64 * f64::EPSILON * top;
+    let entry_error = 4.0 * (rows + n) as f64 * f64::EPSILON * top;
     let mut factor = DMatrix::<f64>::zeros(n, n);
     let mut kept: Vec<usize> = Vec::new();
     for c in 0..n {

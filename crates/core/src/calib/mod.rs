@@ -7,6 +7,7 @@ pub mod identify;
 pub mod method;
 pub mod metrics;
 pub mod model_selection;
+pub mod normal;
 pub mod params;
 pub mod pipeline;
 pub mod plausible;

@@ -16,6 +16,7 @@ mod tracker;
 
 pub use tracker::small_turn;
 
+use super::normal::Normal;
 use super::params::{Layout, Measurement};
 use cablecal_model::joint_error::{for_each_harmonic, gravity_lever, harmonic_error};
 use cablecal_model::kinematics::{
@@ -44,6 +45,10 @@ pub struct MeasurementModel<'a> {
 /// Points above which a tracker Jacobian is filled in two parallel halves (each of a few
 /// hundred microseconds of work, far above the cost of a task).
 const PARALLEL_POINTS: usize = 128;
+
+/// Points above which a tracker's normal equations are summed from two halves: a block of
+/// at most this many points keeps its part of the Jacobian (a few hundred rows) in cache.
+const NORMAL_BLOCK_POINTS: usize = 64;
 
 /// The columns of a Jacobian: parameter indices and their solver scales.
 struct ColumnsOf<'a> {
@@ -457,6 +462,56 @@ impl<'a> MeasurementModel<'a> {
         }
     }
 
+    /// The residuals at `x` (into `residuals`) and the normal equations of the Jacobian
+    /// over `cols` in solver units `scale`, as [`MeasurementModel::jacobian_into`] gives it.
+    /// A tracker's are summed over blocks of points, in parallel and in a fixed order (so
+    /// the figures do not depend on the number of threads), and its Jacobian is never held
+    /// whole: each block's part stays in the processor's cache.
+    pub fn normal_equations(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+    ) -> Normal {
+        let n = self.len();
+        let block = ColumnsOf { cols, scale };
+        if !self.layout.measurement.is_tracker() {
+            let mut jac = DMatrix::zeros(n, cols.len());
+            self.jacobian_into(x, cols, scale, residuals, &mut jac.as_view_mut());
+            return Normal::of(&jac, &residuals[..n]);
+        }
+        self.tracker_normal(&self.evaluator(x), 0, &block, &mut residuals[..n])
+    }
+
+    /// The normal equations of the tracker rows of the points from `first` on that
+    /// `residuals` has room for: halves of more than [`NORMAL_BLOCK_POINTS`] points in
+    /// parallel, then their sum.
+    fn tracker_normal(
+        &self,
+        e: &Evaluator,
+        first: usize,
+        block: &ColumnsOf<'_>,
+        residuals: &mut [f64],
+    ) -> Normal {
+        let m = self.rows();
+        let count = residuals.len() / m;
+        if count > NORMAL_BLOCK_POINTS {
+            let half = count / 2;
+            let (r1, r2) = residuals.split_at_mut(half * m);
+            let (a, b) = rayon::join(
+                || self.tracker_normal(e, first, block, r1),
+                || self.tracker_normal(e, first + half, block, r2),
+            );
+            return a + &b;
+        }
+        let (rows, k) = (residuals.len(), block.cols.len());
+        let mut jac = DMatrix::zeros(rows, k + 1);
+        self.tracker_fill(e, first, block, residuals, &mut jac.columns_mut(0, k));
+        jac.column_mut(k).copy_from_slice(residuals);
+        Normal::of_augmented(&jac)
+    }
+
     fn tracker_jacobian(
         &self,
         x: &[f64],
@@ -494,8 +549,22 @@ impl<'a> MeasurementModel<'a> {
             );
             return;
         }
+        self.tracker_fill(e, first, block, residuals, jac);
+    }
+
+    /// The tracker rows of the points from `first` on that `jac` (and `residuals`) has room
+    /// for, one after the other.
+    fn tracker_fill(
+        &self,
+        e: &Evaluator,
+        first: usize,
+        block: &ColumnsOf<'_>,
+        residuals: &mut [f64],
+        jac: &mut DMatrixViewMut<'_, f64>,
+    ) {
+        let m = self.rows();
         let mut grad = vec![[0.0; 6]; self.layout.len()];
-        for i in 0..count {
+        for i in 0..residuals.len() / m {
             let rows = self.tracker_gradient(e, first + i, &mut grad);
             residuals[m * i..m * (i + 1)].copy_from_slice(&rows[..m]);
             for (k, (&c, &s)) in block.cols.iter().zip(block.scale).enumerate() {

@@ -8,13 +8,22 @@ use super::residual::MeasurementModel;
 /// span of the parameters already free, for the data to tell it apart from them.
 const NEW_PARAMETER_VISIBILITY: f64 = 3e-3;
 
-/// The subset of `cols` that the points of `model` can identify at `x`.
+/// The subset of `cols` that the points of `model` can identify at `x`: those
+/// [`identify::exactly_independent_columns`] keeps of the normalised Jacobian. The common
+/// case, every column clearly independent, is recognised from the normal equations, which
+/// a tracker sums by blocks without forming the whole Jacobian.
 pub fn data_identifiable(model: &MeasurementModel<'_>, x: &[f64], cols: &[usize]) -> Vec<usize> {
     if cols.is_empty() || model.is_empty() {
         return cols.to_vec();
     }
-    let jac = identify::normalised_jacobian(model, x, cols);
-    identify::exactly_independent_columns(&jac)
+    let mut r = vec![0.0; model.len()];
+    let normal = model.normal_equations(x, cols, &vec![1.0; cols.len()], &mut r);
+    let gram = identify::normalised_gram(normal.gram);
+    identify::clearly_independent_by_gram(&gram, model.len())
+        .unwrap_or_else(|| {
+            let jac = identify::normalised_jacobian(model, x, cols);
+            identify::exactly_independent_columns(&jac)
+        })
         .into_iter()
         .map(|c| cols[c])
         .collect()

@@ -50,9 +50,7 @@ pub fn covariance(
     }
     let scale = solver_scale(model.layout, cols);
     let mut r = vec![0.0; n];
-    let mut jac = DMatrix::zeros(n, k);
-    model.jacobian(x, cols, &scale, &mut r, &mut jac);
-    let jtj = jac.transpose() * &jac;
+    let jtj = model.normal_equations(x, cols, &scale, &mut r).gram;
     let mut info = jtj.clone();
     if let Some(p) = prior {
         for (d, w) in p.weight.iter().enumerate() {

@@ -247,7 +247,11 @@ mod tests {
     use nalgebra::DMatrix;
 
     fn tracked_points() -> Vec<Point> {
-        (0..10)
+        tracked(10)
+    }
+
+    fn tracked(n: usize) -> Vec<Point> {
+        (0..n)
             .map(|i| {
                 let t = i as f64;
                 let turn = small_turn(0.1 * t, -0.2, 0.05 * t).0;
@@ -310,6 +314,27 @@ mod tests {
                 assert_eq!((r7, grad[c]), (r[7], jac[(7, c)]));
             }
         }
+    }
+
+    #[test]
+    fn normal_equations_summed_by_blocks_are_those_of_the_whole_jacobian() {
+        let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+        let layout =
+            Layout::for_measurement(ModelKind::Dh, &links_of(&robot), 2, Measurement::Pose, 2);
+        let x = layout.vector_from(&robot, nalgebra::Vector3::zeros(), &[]);
+        // More points than one block, so that the sum runs over several.
+        let pts = tracked(150);
+        let m = MeasurementModel::new(&layout, &pts);
+        let cols: Vec<usize> = (0..layout.len()).step_by(2).collect();
+        let scale: Vec<f64> = (0..cols.len()).map(|k| 1.0 + 0.1 * k as f64).collect();
+        let (mut r, mut r2) = (vec![0.0; m.len()], vec![0.0; m.len()]);
+        let mut jac = DMatrix::zeros(0, 0);
+        m.jacobian(&x, &cols, &scale, &mut r, &mut jac);
+        let whole = crate::calib::normal::Normal::of(&jac, &r);
+        let blocks = m.normal_equations(&x, &cols, &scale, &mut r2);
+        assert_eq!(r, r2);
+        assert!((&blocks.gram - &whole.gram).norm() <= 1e-12 * whole.gram.norm());
+        assert!((&blocks.a_t_r - &whole.a_t_r).norm() <= 1e-12 * whole.a_t_r.norm());
     }
 
     #[test]

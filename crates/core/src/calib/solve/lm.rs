@@ -9,6 +9,7 @@
 //! `noise / w_j` solver units per parameter.
 
 use super::{Fit, apply};
+use crate::calib::normal::Normal;
 use crate::calib::residual::MeasurementModel;
 use nalgebra::{DMatrix, DVector};
 
@@ -71,6 +72,14 @@ pub trait LeastSquares {
     /// gave at some point, without evaluating the model again.
     fn progress_of(&self, r: &[f64]) -> f64;
 
+    /// The residuals at `x` and the normal equations of the Jacobian there. The default
+    /// forms the Jacobian; a problem with many rows can sum them by blocks instead.
+    fn normal_equations(&self, x: &[f64], r: &mut [f64]) -> Normal {
+        let mut jac = DMatrix::zeros(self.rows(), self.columns());
+        self.evaluate(x, r, &mut jac);
+        Normal::of(&jac, r)
+    }
+
     /// The sum of squared residuals at `x`.
     fn cost(&self, x: &[f64]) -> f64 {
         let mut r = vec![0.0; self.rows()];
@@ -128,6 +137,21 @@ impl LeastSquares for Stacked<'_> {
             }
         }
         self.prior_rows(x, r);
+    }
+
+    fn normal_equations(&self, x: &[f64], r: &mut [f64]) -> Normal {
+        let n = self.model.len();
+        let mut ne = self
+            .model
+            .normal_equations(x, self.cols, self.scale, &mut r[..n]);
+        if let Some(p) = self.prior {
+            self.prior_rows(x, r);
+            for (k, &w) in p.weight.iter().enumerate().take(self.cols.len()) {
+                ne.gram[(k, k)] += w * w;
+                ne.a_t_r[k] += w * r[n + k];
+            }
+        }
+        ne
     }
 
     fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
@@ -202,13 +226,26 @@ const NORMAL_EQUATIONS_MIN_RATIO: f64 = 1e-10;
 /// product, several times cheaper than Householder QR of a long Jacobian. `None` when
 /// `a` is too ill-conditioned for that ([`NORMAL_EQUATIONS_MIN_RATIO`]) or not tall, and
 /// the caller falls back to the QR.
+#[cfg(test)]
 fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
-    if a.nrows() < a.ncols() || a.ncols() == 0 {
+    if a.nrows() < a.ncols() {
         return None;
     }
-    let mut gram = gram_of(a);
-    let mut a_t_r = transpose_times(a, r);
-    let norms: Vec<f64> = (0..a.ncols())
+    normal_svd_of(Normal::of(a, r))
+}
+
+/// [`normal_svd_solve`] from the normal equations of the Jacobian (of at least as many rows
+/// as columns).
+fn normal_svd_of(ne: Normal) -> Option<SvdSolve> {
+    let Normal {
+        mut gram,
+        mut a_t_r,
+    } = ne;
+    let columns = gram.ncols();
+    if columns == 0 {
+        return None;
+    }
+    let norms: Vec<f64> = (0..columns)
         .map(|k| gram[(k, k)].sqrt().max(f64::MIN_POSITIVE))
         .collect();
     for (i, &di) in norms.iter().enumerate() {
@@ -229,70 +266,6 @@ fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
         *g /= si;
     }
     Some((u_t_r, v_t, s, norms))
-}
-
-/// Least dimension of the blocks of [`gram_of`]. nalgebra multiplies matrices of up to five
-/// rows or columns by matrix–vector products that misread a view with swapped strides, so
-/// the blocked form is kept well above that size.
-const BLOCKED_GRAM_MIN: usize = 16;
-
-/// `aᵀ a`, from one matrix product per block of its upper triangle, the blocks in parallel
-/// and the lower triangle mirrored: the entries are those of the one product `aᵀ a` (each
-/// is the same sum in the same order), for a quarter less work. `aᵀ` is read through a
-/// view with swapped strides, which the product packs anyway, instead of a copy.
-fn gram_of(a: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, n) = a.shape();
-    if n < 2 * BLOCKED_GRAM_MIN || m < BLOCKED_GRAM_MIN {
-        return a.transpose() * a;
-    }
-    let a_t = nalgebra::DMatrixView::from_slice_with_strides(a.as_slice(), n, m, m, 1);
-    let h = n / 2;
-    let mut gram = DMatrix::zeros(n, n);
-    {
-        let (mut left, mut right) = gram.columns_range_pair_mut(0..h, h..);
-        let (mut upper, mut lower) = right.rows_range_pair_mut(0..h, h..);
-        let (a1, a2) = (a.columns(0, h), a.columns(h, n - h));
-        let (t1, t2) = (a_t.rows(0, h), a_t.rows(h, n - h));
-        rayon::join(
-            || left.rows_mut(0, h).gemm(1.0, &t1, &a1, 0.0),
-            || {
-                rayon::join(
-                    || upper.gemm(1.0, &t1, &a2, 0.0),
-                    || lower.gemm(1.0, &t2, &a2, 0.0),
-                )
-            },
-        );
-    }
-    for j in 0..h {
-        for i in h..n {
-            gram[(i, j)] = gram[(j, i)];
-        }
-    }
-    gram
-}
-
-/// `aᵀ r`, each entry summed in row order as a matrix–vector product of the transposed
-/// copy would: the same figures without the copy. Eight columns go at once, so that their
-/// sums are independent chains the processor can interleave.
-fn transpose_times(a: &DMatrix<f64>, r: &[f64]) -> DVector<f64> {
-    const LANES: usize = 8;
-    let (m, n) = a.shape();
-    let data = a.as_slice();
-    let mut out = DVector::zeros(n);
-    for first in (0..n).step_by(LANES) {
-        let width = LANES.min(n - first);
-        let mut acc = [0.0; LANES];
-        for (k, v) in acc.iter_mut().enumerate().take(width) {
-            *v = data[(first + k) * m] * r[0];
-        }
-        for (j, &rj) in r.iter().enumerate().take(m).skip(1) {
-            for (k, v) in acc.iter_mut().enumerate().take(width) {
-                *v += data[(first + k) * m + j] * rj;
-            }
-        }
-        out.as_mut_slice()[first..first + width].copy_from_slice(&acc[..width]);
-    }
-    out
 }
 
 /// `uᵀ r`, `vᵀ`, the singular values and the column norms the matrix was scaled by.
@@ -318,19 +291,32 @@ struct Factored {
 
 impl Factored {
     /// `None` when the Jacobian is zero.
+    #[cfg(test)]
     fn new(jac: &DMatrix<f64>, r: &[f64]) -> Option<Factored> {
-        let (u_t_r, v_t, s, norms) = match normal_svd_solve(jac, r) {
-            Some(f) => f,
-            None => {
-                let norms = column_norms(jac);
-                let mut scaled = jac.clone();
-                for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
-                    c /= d;
-                }
-                let (u_t_r, v_t, s) = thin_svd_solve(scaled, r)?;
-                (u_t_r, v_t, s, norms)
-            }
-        };
+        match normal_svd_solve(jac, r) {
+            Some(f) => Factored::from(f),
+            None => Factored::from_jacobian(jac, r),
+        }
+    }
+
+    /// From the normal equations, or `None` when they cannot be trusted (see
+    /// [`normal_svd_solve`]) or the Jacobian is zero.
+    fn from_normal(ne: Normal) -> Option<Factored> {
+        Factored::from(normal_svd_of(ne)?)
+    }
+
+    /// From a QR of the Jacobian itself; `None` when it is zero.
+    fn from_jacobian(jac: &DMatrix<f64>, r: &[f64]) -> Option<Factored> {
+        let norms = column_norms(jac);
+        let mut scaled = jac.clone();
+        for (mut c, &d) in scaled.column_iter_mut().zip(&norms) {
+            c /= d;
+        }
+        let (u_t_r, v_t, s) = thin_svd_solve(scaled, r)?;
+        Factored::from((u_t_r, v_t, s, norms))
+    }
+
+    fn from((u_t_r, v_t, s, norms): SvdSolve) -> Option<Factored> {
         let smax = s.max();
         if smax <= 0.0 {
             return None;
@@ -368,7 +354,8 @@ impl Factored {
 struct Iterate {
     x: Vec<f64>,
     r: Vec<f64>,
-    jac: DMatrix<f64>,
+    /// The normal equations at `x`, until a factorisation takes them.
+    normal: Option<Normal>,
     cost: f64,
     /// Damping; negative until the first factorisation sets it.
     lambda: f64,
@@ -387,6 +374,29 @@ enum Stepped {
 }
 
 impl Iterate {
+    /// The residuals, cost and normal equations at `x`.
+    fn refresh<P: LeastSquares>(&mut self, p: &P) {
+        self.normal = Some(p.normal_equations(&self.x, &mut self.r));
+        self.cost = self.r.iter().map(|v| v * v).sum();
+    }
+
+    /// The factorisation at `x`: from the normal equations where they can be trusted, else
+    /// from a QR of the Jacobian, evaluated for it.
+    fn factor<P: LeastSquares>(&mut self, p: &P) -> Option<Factored> {
+        let tall = p.rows() >= p.columns();
+        if let Some(f) = self
+            .normal
+            .take()
+            .filter(|_| tall)
+            .and_then(Factored::from_normal)
+        {
+            return Some(f);
+        }
+        let mut jac = DMatrix::zeros(p.rows(), p.columns());
+        p.evaluate(&self.x, &mut self.r, &mut jac);
+        Factored::from_jacobian(&jac, &self.r)
+    }
+
     /// Tries ever more damped steps until one lowers the cost, or none can. The Jacobian
     /// at an accepted point is evaluated only when the iteration goes on from it.
     fn advance<P: LeastSquares>(&mut self, p: &P, f: &Factored, opts: &LmOptions) -> Stepped {
@@ -412,8 +422,7 @@ impl Iterate {
                 if gain < opts.cost_tolerance || step.norm() < opts.step_tolerance {
                     return Stepped::Converged;
                 }
-                p.evaluate(&self.x, &mut self.r, &mut self.jac);
-                self.cost = self.r.iter().map(|v| v * v).sum();
+                self.refresh(p);
                 return Stepped::Accepted;
             }
             self.lambda *= self.nu;
@@ -441,18 +450,17 @@ pub fn minimise<P: LeastSquares>(p: &P, x0: &[f64], opts: &LmOptions) -> Fit {
     let mut it = Iterate {
         x: x0.to_vec(),
         r: vec![0.0; p.rows()],
-        jac: DMatrix::zeros(p.rows(), p.columns()),
+        normal: None,
         cost: 0.0,
         lambda: -1.0,
         nu: 2.0,
         history,
     };
-    p.evaluate(&it.x, &mut it.r, &mut it.jac);
-    it.cost = it.r.iter().map(|v| v * v).sum();
+    it.refresh(p);
     let mut iterations = 0;
     while iterations < opts.max_iterations {
         iterations += 1;
-        let Some(f) = Factored::new(&it.jac, &it.r) else {
+        let Some(f) = it.factor(p) else {
             break;
         };
         match it.advance(p, &f, opts) {
@@ -618,22 +626,6 @@ mod tests {
                 "{lambda}"
             );
             assert!((a_pred - b_pred).abs() < 1e-10 * b_pred.abs(), "{lambda}");
-        }
-    }
-
-    #[test]
-    fn the_blocked_normal_matrix_is_the_plain_product() {
-        for (rows, cols) in [(40, 5), (300, 40), (300, 41), (17, 33)] {
-            let a = tall(rows, cols.min(rows), 0.5);
-            let r: Vec<f64> = (0..rows).map(|i| (i as f64 * 0.3).sin()).collect();
-            let a_t = a.transpose();
-            // Bit for bit: the same sums in the same order.
-            assert_eq!(gram_of(&a), &a_t * &a, "{rows}x{cols}");
-            assert_eq!(
-                transpose_times(&a, &r),
-                &a_t * DVector::from_column_slice(&r),
-                "{rows}x{cols}"
-            );
         }
     }
 
