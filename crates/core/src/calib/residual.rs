@@ -50,6 +50,11 @@ const PARALLEL_POINTS: usize = 128;
 /// at most this many points keeps its part of the Jacobian (a few hundred rows) in cache.
 const NORMAL_BLOCK_POINTS: usize = 64;
 
+/// The sum of squares of one point's rows.
+fn square_sum(rows: &[f64]) -> f64 {
+    rows.iter().map(|v| v * v).sum()
+}
+
 /// The columns of a Jacobian: parameter indices and their solver scales.
 struct ColumnsOf<'a> {
     cols: &'a [usize],
@@ -402,9 +407,12 @@ impl<'a> MeasurementModel<'a> {
         if self.points.is_empty() {
             return 0.0;
         }
-        let mut r = vec![0.0; self.len()];
-        self.residuals(x, &mut r);
-        self.cost_of(&r)
+        let e = self.evaluator(x);
+        let m = self.rows();
+        let sum: f64 = (0..self.points.len())
+            .map(|i| square_sum(&self.point_rows(x, &e, i)[..m]))
+            .sum();
+        sum / self.len() as f64
     }
 
     /// [`MeasurementModel::cost`] from the residual rows `r` of [`MeasurementModel::residuals`]
@@ -413,10 +421,7 @@ impl<'a> MeasurementModel<'a> {
         if self.points.is_empty() {
             return 0.0;
         }
-        let sum: f64 = r[..self.len()]
-            .chunks(self.rows())
-            .map(|c| c.iter().map(|v| v * v).sum::<f64>())
-            .sum();
+        let sum: f64 = r[..self.len()].chunks(self.rows()).map(square_sum).sum();
         sum / self.len() as f64
     }
 
