@@ -1,8 +1,9 @@
 //! Levenberg–Marquardt with the analytic Jacobian, solved through the SVD of the scaled
 //! Jacobian: the damping can be retried without refactorising, and directions whose
 //! singular value vanishes (relative to `truncation`) are never stepped along. The SVD
-//! comes from the normal equations when the Jacobian is well conditioned (one blocked
-//! product, the common case of a calibration), else from a QR of the Jacobian itself.
+//! comes from the normal equations when the Jacobian is well conditioned (the common case
+//! of a calibration; the problem forms them, a tracker's by blocks of points without ever
+//! holding the whole Jacobian), else from a QR of the Jacobian itself, evaluated for it.
 //!
 //! An optional Gaussian prior adds rows `w_j (x_j - centre_j) / scale_j` to the residuals,
 //! which makes the fit the maximum a posteriori estimate for a prior standard deviation of
