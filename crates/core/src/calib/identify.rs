@@ -132,17 +132,7 @@ pub fn analyse(jac: &DMatrix<f64>, names: &[String]) -> Analysis {
         .iter()
         .filter(|&&s| s > RANK_TOLERANCE * smax)
         .count();
-    let mut unidentifiable = Vec::new();
-    for (pos, &i) in order.iter().enumerate() {
-        if sv[pos] > RANK_TOLERANCE * smax {
-            continue;
-        }
-        unidentifiable.push(combination(
-            v_t.row(i).iter().copied(),
-            names,
-            sv[pos] / smax,
-        ));
-    }
+    let mut unidentifiable = null_combinations(jac, &v_t, &order, &sv, names);
     // Tall matrices with fewer rows than columns have fewer singular values than columns.
     if sv.len() < k {
         for _ in sv.len()..k {
@@ -165,6 +155,89 @@ pub fn analyse(jac: &DMatrix<f64>, names: &[String]) -> Analysis {
         unidentifiable,
         pinned: Vec::new(),
     }
+}
+
+/// Relative singular value below which a direction is unidentifiable to rounding: the SVD
+/// returns an arbitrary basis of the subspace such directions span (it changes with the
+/// last bits of the Jacobian), so [`null_combinations`] reports a canonical one instead.
+const EXACTLY_NULL: f64 = 1e-10;
+
+/// Least magnitude of a pivot of [`canonical_basis`] (its rows start at unit length).
+const CANONICAL_PIVOT_MIN: f64 = 1e-6;
+
+/// The combinations of [`Analysis::unidentifiable`], weakest last: the right singular
+/// vectors of relative singular value up to [`RANK_TOLERANCE`], except that those below
+/// [`EXACTLY_NULL`] are replaced by the canonical basis of their span, each reported with
+/// its own relative size `|jac v| / s_max`.
+fn null_combinations(
+    jac: &DMatrix<f64>,
+    v_t: &DMatrix<f64>,
+    order: &[usize],
+    sv: &[f64],
+    names: &[String],
+) -> Vec<NullCombination> {
+    let smax = sv[0];
+    let mut out = Vec::new();
+    let mut exact = Vec::new();
+    for (pos, &i) in order.iter().enumerate() {
+        let rel = sv[pos] / smax;
+        if rel > RANK_TOLERANCE {
+            continue;
+        }
+        let v: Vec<f64> = v_t.row(i).iter().copied().collect();
+        if rel < EXACTLY_NULL {
+            exact.push(v);
+        } else {
+            out.push(combination(v.into_iter(), names, rel));
+        }
+    }
+    for v in canonical_basis(exact) {
+        let size = (jac * nalgebra::DVector::from_column_slice(&v)).norm() / smax;
+        out.push(combination(v.into_iter(), names, size));
+    }
+    out
+}
+
+/// The basis of the span of `rows` (orthonormal vectors) in reduced row echelon form with
+/// pivots taken from the last column backwards, each row scaled to unit length: the same
+/// basis whichever basis of the span comes in. A later parameter (the identifiability
+/// order puts the ones to hold last) is thus written as a combination of earlier ones, as
+/// the pinned parameters are. Rows are returned in the order of their pivot columns.
+fn canonical_basis(mut rows: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    let d = rows.len();
+    let k = rows.first().map_or(0, Vec::len);
+    let mut pivot_of = vec![None; d];
+    for c in (0..k).rev() {
+        let free = (0..d).filter(|&r| pivot_of[r].is_none());
+        let Some(r) = free.max_by(|&a, &b| rows[a][c].abs().total_cmp(&rows[b][c].abs())) else {
+            break;
+        };
+        if rows[r][c].abs() < CANONICAL_PIVOT_MIN {
+            continue;
+        }
+        let p = rows[r][c];
+        rows[r].iter_mut().for_each(|v| *v /= p);
+        let pivot = rows[r].clone();
+        for (o, row) in rows.iter_mut().enumerate() {
+            let f = row[c];
+            if o != r && f != 0.0 {
+                row.iter_mut().zip(&pivot).for_each(|(v, q)| *v -= f * q);
+            }
+        }
+        pivot_of[r] = Some(c);
+    }
+    let mut order: Vec<usize> = (0..d).collect();
+    order.sort_by_key(|&r| pivot_of[r].unwrap_or(usize::MAX));
+    order
+        .into_iter()
+        .map(|r| {
+            let norm = rows[r].iter().map(|v| v * v).sum::<f64>().sqrt();
+            rows[r]
+                .iter()
+                .map(|v| v / norm.max(f64::MIN_POSITIVE))
+                .collect()
+        })
+        .collect()
 }
 
 /// A square matrix with the singular values and right singular vectors of `jac`: for a
@@ -575,6 +648,48 @@ mod tests {
         assert!(matches!(span.solver, SpanSolver::Svd(_)));
         let (_, residual) = span.express(&d, 0);
         assert!(residual < 1e-12);
+    }
+
+    #[test]
+    fn an_exactly_unidentifiable_subspace_is_reported_in_one_basis_whatever_the_svd_gives() {
+        // Column 2 repeats column 0 and column 5 is twice column 3: a two-dimensional null
+        // space, spanned by e0 - e2 and 2 e3 - e5.
+        let mut a = random(60, 6, 6);
+        let c0 = a.column(0).into_owned();
+        a.set_column(2, &c0);
+        let c3 = a.column(3).into_owned() * 2.0;
+        a.set_column(5, &c3);
+        let names: Vec<String> = (0..6).map(|i| format!("p{i}")).collect();
+        let found = analyse(&a, &names).unidentifiable;
+        assert_eq!(found.len(), 2);
+        let (h, f) = (0.5f64.sqrt(), 0.2f64.sqrt());
+        let want = [[("p0", h), ("p2", -h)], [("p3", 2.0 * f), ("p5", -f)]];
+        for (got, want) in found.iter().zip(&want) {
+            assert!(got.relative_singular_value < 1e-12);
+            assert_eq!(got.terms.len(), 2, "{got:?}");
+            // Up to the sign of the whole combination.
+            let sign = got
+                .terms
+                .iter()
+                .find(|t| t.0 == want[0].0)
+                .map_or(0.0, |t| t.1.signum());
+            for (wn, wv) in want {
+                let v = got.terms.iter().find(|t| t.0 == *wn).map(|t| t.1 * sign);
+                assert!(v.is_some_and(|v| (v - wv).abs() < 1e-9), "{got:?}");
+            }
+        }
+        // Any other basis of the same span comes out the same.
+        let u = vec![h, 0.0, -h, 0.0, 0.0, 0.0];
+        let w = vec![0.0, 0.0, 0.0, 2.0 * f, 0.0, -f];
+        let turn =
+            |c: f64, s: f64| -> Vec<f64> { u.iter().zip(&w).map(|(x, y)| c * x + s * y).collect() };
+        let plain = canonical_basis(vec![u.clone(), w.clone()]);
+        let rotated = canonical_basis(vec![turn(0.6, 0.8), turn(-0.8, 0.6)]);
+        for (p, q) in plain.iter().zip(&rotated) {
+            for (x, y) in p.iter().zip(q) {
+                assert!((x - y).abs() < 1e-12, "{plain:?} {rotated:?}");
+            }
+        }
     }
 
     #[test]
