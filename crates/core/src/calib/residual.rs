@@ -42,10 +42,6 @@ pub struct MeasurementModel<'a> {
     weights: Vec<[f64; 2]>,
 }
 
-/// Points above which a tracker Jacobian is filled in two parallel halves (each of a few
-/// hundred microseconds of work, far above the cost of a task).
-const PARALLEL_POINTS: usize = 128;
-
 /// Points above which a tracker's normal equations are summed from two halves: a block of
 /// at most this many points keeps its part of the Jacobian (a few hundred rows) in cache.
 const NORMAL_BLOCK_POINTS: usize = 64;
@@ -480,12 +476,12 @@ impl<'a> MeasurementModel<'a> {
         residuals: &mut [f64],
     ) -> Normal {
         let n = self.len();
-        let block = ColumnsOf { cols, scale };
         if !self.layout.measurement.is_tracker() {
             let mut jac = DMatrix::zeros(n, cols.len());
             self.jacobian_into(x, cols, scale, residuals, &mut jac.as_view_mut());
             return Normal::of(&jac, &residuals[..n]);
         }
+        let block = ColumnsOf { cols, scale };
         self.tracker_normal(&self.evaluator(x), 0, &block, &mut residuals[..n])
     }
 
@@ -525,36 +521,16 @@ impl<'a> MeasurementModel<'a> {
         residuals: &mut [f64],
         jac: &mut DMatrixViewMut<'_, f64>,
     ) {
-        let e = self.evaluator(x);
         let n = self.len();
-        let mut rows = jac.rows_mut(0, n);
         let block = ColumnsOf { cols, scale };
-        self.tracker_block(&e, 0, &block, &mut residuals[..n], &mut rows);
-    }
-
-    /// The tracker rows of the points from `first` on that `jac` (and `residuals`) has room
-    /// for; halves of more than [`PARALLEL_POINTS`] points are filled in parallel.
-    fn tracker_block(
-        &self,
-        e: &Evaluator,
-        first: usize,
-        block: &ColumnsOf<'_>,
-        residuals: &mut [f64],
-        jac: &mut DMatrixViewMut<'_, f64>,
-    ) {
-        let m = self.rows();
-        let count = residuals.len() / m;
-        if count > PARALLEL_POINTS {
-            let half = count / 2;
-            let (r1, r2) = residuals.split_at_mut(half * m);
-            let (mut j1, mut j2) = jac.rows_range_pair_mut(0..half * m, half * m..);
-            rayon::join(
-                || self.tracker_block(e, first, block, r1, &mut j1),
-                || self.tracker_block(e, first + half, block, r2, &mut j2),
-            );
-            return;
-        }
-        self.tracker_fill(e, first, block, residuals, jac);
+        let mut rows = jac.rows_mut(0, n);
+        self.tracker_fill(
+            &self.evaluator(x),
+            0,
+            &block,
+            &mut residuals[..n],
+            &mut rows,
+        );
     }
 
     /// The tracker rows of the points from `first` on that `jac` (and `residuals`) has room

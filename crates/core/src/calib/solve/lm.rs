@@ -67,11 +67,16 @@ pub trait LeastSquares {
     fn evaluate(&self, x: &[f64], r: &mut [f64], jac: &mut DMatrix<f64>);
     /// `x` moved by `step` along the free directions.
     fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64>;
-    /// The figure the history records at `x` (the RMS of the data rows, without prior rows).
-    fn progress(&self, x: &[f64]) -> f64;
-    /// [`LeastSquares::progress`] from the residuals `r` that [`LeastSquares::residuals`]
-    /// gave at some point, without evaluating the model again.
+    /// The figure the history records for the residuals `r` that [`LeastSquares::residuals`]
+    /// gave at some point (the RMS of the data rows, without prior rows).
     fn progress_of(&self, r: &[f64]) -> f64;
+
+    /// [`LeastSquares::progress_of`] the residuals at `x`.
+    fn progress(&self, x: &[f64]) -> f64 {
+        let mut r = vec![0.0; self.rows()];
+        self.residuals(x, &mut r);
+        self.progress_of(&r)
+    }
 
     /// The residuals at `x` and the normal equations of the Jacobian there. The default
     /// forms the Jacobian; a problem with many rows can sum them by blocks instead.
@@ -79,13 +84,6 @@ pub trait LeastSquares {
         let mut jac = DMatrix::zeros(self.rows(), self.columns());
         self.evaluate(x, r, &mut jac);
         Normal::of(&jac, r)
-    }
-
-    /// The sum of squared residuals at `x`.
-    fn cost(&self, x: &[f64]) -> f64 {
-        let mut r = vec![0.0; self.rows()];
-        self.residuals(x, &mut r);
-        r.iter().map(|v| v * v).sum()
     }
 }
 
@@ -159,10 +157,6 @@ impl LeastSquares for Stacked<'_> {
         apply(x, self.cols, self.scale, step)
     }
 
-    fn progress(&self, x: &[f64]) -> f64 {
-        self.model.cost(x).sqrt()
-    }
-
     fn progress_of(&self, r: &[f64]) -> f64 {
         self.model.cost_of(r).sqrt()
     }
@@ -220,23 +214,13 @@ const MAX_SWEEPS: usize = 10_000;
 /// corrects what a slightly inexact step leaves, since residuals and gradient are exact.
 const NORMAL_EQUATIONS_MIN_RATIO: f64 = 1e-10;
 
-/// What [`thin_svd_solve`] returns for the column-scaled `a` (columns divided by their
-/// norms, which come back too), from the normal equations instead of a QR: the
+/// What [`thin_svd_solve`] returns for the column-scaled Jacobian `a` (columns divided by
+/// their norms, which come back too), from its normal equations `ne` instead of a QR: the
 /// eigenvectors of `aᵀa` are the right singular vectors and its eigenvalues the squared
-/// singular values, and `uᵢᵀ r = vᵢᵀ aᵀ r / sᵢ`. Forming `aᵀa` is one blocked matrix
-/// product, several times cheaper than Householder QR of a long Jacobian. `None` when
-/// `a` is too ill-conditioned for that ([`NORMAL_EQUATIONS_MIN_RATIO`]) or not tall, and
-/// the caller falls back to the QR.
-#[cfg(test)]
-fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
-    if a.nrows() < a.ncols() {
-        return None;
-    }
-    normal_svd_of(Normal::of(a, r))
-}
-
-/// [`normal_svd_solve`] from the normal equations of the Jacobian (of at least as many rows
-/// as columns).
+/// singular values, and `uᵢᵀ r = vᵢᵀ aᵀ r / sᵢ`. Forming `aᵀa` is a blocked matrix product,
+/// several times cheaper than Householder QR of a long Jacobian. `a` has at least as many
+/// rows as columns; `None` when it is too ill-conditioned for this
+/// ([`NORMAL_EQUATIONS_MIN_RATIO`]), and the caller falls back to the QR.
 fn normal_svd_of(ne: Normal) -> Option<SvdSolve> {
     let Normal {
         mut gram,
@@ -291,17 +275,8 @@ struct Factored {
 }
 
 impl Factored {
-    /// `None` when the Jacobian is zero.
-    #[cfg(test)]
-    fn new(jac: &DMatrix<f64>, r: &[f64]) -> Option<Factored> {
-        match normal_svd_solve(jac, r) {
-            Some(f) => Factored::from(f),
-            None => Factored::from_jacobian(jac, r),
-        }
-    }
-
     /// From the normal equations, or `None` when they cannot be trusted (see
-    /// [`normal_svd_solve`]) or the Jacobian is zero.
+    /// [`normal_svd_of`]) or the Jacobian is zero.
     fn from_normal(ne: Normal) -> Option<Factored> {
         Factored::from(normal_svd_of(ne)?)
     }
@@ -476,6 +451,23 @@ pub fn minimise<P: LeastSquares>(p: &P, x0: &[f64], opts: &LmOptions) -> Fit {
 mod tests {
     use super::*;
 
+    /// [`normal_svd_of`] for a Jacobian, `None` when it is not tall.
+    fn normal_svd_solve(a: &DMatrix<f64>, r: &[f64]) -> Option<SvdSolve> {
+        (a.nrows() >= a.ncols())
+            .then(|| normal_svd_of(Normal::of(a, r)))
+            .flatten()
+    }
+
+    impl Factored {
+        /// As LM factors a Jacobian: from its normal equations, else from its QR.
+        fn new(jac: &DMatrix<f64>, r: &[f64]) -> Option<Factored> {
+            match normal_svd_solve(jac, r) {
+                Some(f) => Factored::from(f),
+                None => Factored::from_jacobian(jac, r),
+            }
+        }
+    }
+
     /// `r = A x - b` over all coordinates of `x`.
     struct Linear {
         a: DMatrix<f64>,
@@ -502,9 +494,6 @@ mod tests {
         }
         fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
             x.iter().zip(step).map(|(a, b)| a + b).collect()
-        }
-        fn progress(&self, x: &[f64]) -> f64 {
-            (self.cost(x) / self.rows() as f64).sqrt()
         }
         fn progress_of(&self, r: &[f64]) -> f64 {
             (r.iter().map(|v| v * v).sum::<f64>() / self.rows() as f64).sqrt()
@@ -537,9 +526,6 @@ mod tests {
         }
         fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
             vec![x[0] + step[0], x[1] + step[1]]
-        }
-        fn progress(&self, x: &[f64]) -> f64 {
-            self.cost(x).sqrt()
         }
         fn progress_of(&self, r: &[f64]) -> f64 {
             r.iter().map(|v| v * v).sum::<f64>().sqrt()
