@@ -243,13 +243,37 @@ fn too_few_points_and_bad_options_are_refused() {
     assert_refused(&[], &["INPUTS"]);
 }
 
+/// D1's x, y, z are the controller's flange at its unrounded joints: the automatic
+/// position model uses them, says so and why; asked for, the kinematic one does not look
+/// at them; a file without them is kinematic, and refused when xyz is asked for.
 #[test]
-fn xyz_anchored_variant_is_labelled_and_needs_xyz() {
+fn the_position_model_uses_xyz_when_they_check_out_and_says_so() {
     let path = d1();
-    let doc = json_of(&[path.to_str().unwrap(), "--anchor-xyz", "--json"]);
+    let doc = json_of(&[path.to_str().unwrap(), "--json"]);
     assert_eq!(doc["position_model"], "xyz-anchored");
-    let plain = json_of(&[path.to_str().unwrap(), "--json"]);
+    let check = &doc["xyz_check"];
+    assert_eq!(check["verdict"], "used");
+    assert_eq!(check["points"], 120);
+    assert_eq!(check["joint_step_deg"][3], 0.1);
+    let ratio = check["rms_mm"].as_f64().unwrap() / check["expected_mm"].as_f64().unwrap();
+    assert!((0.8..1.25).contains(&ratio), "{check}");
+    let forced = json_of(&[path.to_str().unwrap(), "--anchor-xyz", "--json"]);
+    assert_eq!(forced["position_model"], "xyz-anchored");
+    let plain = json_of(&[
+        path.to_str().unwrap(),
+        "--position-model",
+        "kinematic",
+        "--json",
+    ]);
     assert_eq!(plain["position_model"], "kinematic");
+    assert!(plain["xyz_check"].is_null());
+    let table = calibrate(&[path.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&table.stdout)
+            .contains("Position model: xyz-anchored (x, y, z stand in"),
+        "{}",
+        String::from_utf8_lossy(&table.stdout)
+    );
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("noxyz.csv");
     let mut text = String::from("q1,q2,q3,q4,q5,q6,L\n");
@@ -259,7 +283,14 @@ fn xyz_anchored_variant_is_labelled_and_needs_xyz() {
         text.push('\n');
     }
     fs::write(&p, text).unwrap();
+    let none = json_of(&[p.to_str().unwrap(), "--json"]);
+    assert_eq!(none["position_model"], "kinematic");
+    assert_eq!(none["xyz_check"]["verdict"], "missing");
     assert_refused(&[p.to_str().unwrap(), "--anchor-xyz"], &["x, y, z"]);
+    assert_refused(
+        &[p.to_str().unwrap(), "--position-model", "xyz"],
+        &["x, y, z"],
+    );
     let out = calibrate(&[
         p.to_str().unwrap(),
         "--method",
@@ -272,5 +303,47 @@ fn xyz_anchored_variant_is_labelled_and_needs_xyz() {
         Some(2),
         "rbf cannot be written as a robot: {}",
         stderr(&out)
+    );
+}
+
+/// A calibrated robot file records the controller's table, so that it can be the nominal
+/// robot of a later run on x, y, z data (the check of a calibration on a new recording
+/// with `--robot ... --fix dh,tool`); without that table its x, y, z disagree with the
+/// calibrated joints' flange, and the automatic model says so and stays kinematic.
+#[test]
+fn a_calibrated_robot_file_keeps_the_controllers_table_for_xyz() {
+    let path = d1();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cal.toml");
+    let run = calibrate(&[path.to_str().unwrap(), "--output", out.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let text = fs::read_to_string(&out).unwrap();
+    assert_eq!(text.matches("[[controller_joint]]").count(), 6, "{text}");
+    let args = |robot: &str| {
+        json_of(&[
+            path.to_str().unwrap(),
+            "--robot",
+            robot,
+            "--fix",
+            "dh,tool",
+            "--split",
+            "none",
+            "--json",
+        ])
+    };
+    let again = args(out.to_str().unwrap());
+    assert_eq!(
+        again["xyz_check"]["verdict"], "used",
+        "{}",
+        again["xyz_check"]
+    );
+    let bare = dir.path().join("bare.toml");
+    fs::write(&bare, &text[..text.find("[[controller_joint]]").unwrap()]).unwrap();
+    let mixed = args(bare.to_str().unwrap());
+    assert_eq!(mixed["position_model"], "kinematic");
+    assert_eq!(
+        mixed["xyz_check"]["verdict"], "inconsistent",
+        "{}",
+        mixed["xyz_check"]
     );
 }

@@ -2,7 +2,7 @@
 //! at the corrected joints puts the tool point where the nominal model meant it to be,
 //! to within the calibration's own accuracy; and the RAPID module it writes reads back.
 
-use crate::common::{calibrate, stderr};
+use crate::common::{calibrate, robot_file, stderr};
 use cablecal_core::calib::pipeline::{Settings, calibrate as run_calibration};
 use cablecal_core::calib::synth::{SynthSpec, synthesize};
 use cablecal_core::compensate::Compensator;
@@ -141,6 +141,19 @@ fn compensate_writes_a_rapid_module_that_reads_back_and_refuses_bad_targets() {
         assert_eq!(t.external, [9e9; 6]);
     }
 
+    // The calibrated file records the controller's table (here Table I): the default
+    // nominal is that table, the same as naming the nominal file.
+    let given = calibrate(&[
+        "compensate",
+        "--robot",
+        &path("cal.toml"),
+        "--nominal",
+        &robot_file("irb120.toml"),
+        &path("Cell.mod"),
+    ]);
+    assert!(given.status.success(), "{}", stderr(&given));
+    assert_eq!(String::from_utf8_lossy(&given.stdout), csv);
+
     std::fs::write(
         path("far.csv"),
         "name,q1,q2,q3,q4,q5,q6\nfar,0,0,0,0,130,0\n",
@@ -165,4 +178,40 @@ fn compensate_writes_a_rapid_module_that_reads_back_and_refuses_bad_targets() {
         "{}",
         stderr(&out)
     );
+}
+
+/// A calibrated arm other than the IRB 120 is compensated against its own controller's
+/// table (recorded by `calibrate --output`), not against the built-in IRB 120.
+#[test]
+fn a_calibrated_ur10_is_compensated_against_its_own_nominal_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let ur10 = &robot_file("ur10.toml");
+    let out = calibrate(&[
+        "--robot",
+        ur10,
+        "--synthetic",
+        "300",
+        "--json",
+        "--output",
+        &path("ur.toml"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    std::fs::write(
+        path("t.csv"),
+        "name,q1,q2,q3,q4,q5,q6\na,10,-80,70,-60,-90,20\n",
+    )
+    .unwrap();
+    let (robot, targets) = (path("ur.toml"), path("t.csv"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["compensate", "--robot", &robot];
+        args.extend(extra);
+        args.push(&targets);
+        let out = calibrate(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let default = run(&[]);
+    assert_eq!(default, run(&["--nominal", ur10]));
+    assert_ne!(default, run(&["--nominal", &robot_file("irb120.toml")]));
 }

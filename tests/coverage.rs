@@ -4,11 +4,11 @@
 //! match the error the calibrated robot really makes there (noise removed).
 
 use cablecal_core::calib::pipeline::{Calibration, MethodRun, Settings, calibrate};
+use cablecal_core::calib::residual::MeasurementModel;
 use cablecal_core::calib::synth::{SynthSpec, synthesize};
-use cablecal_model::kinematics::{flange_pose, links_of};
-use cablecal_model::point::Dataset;
+use cablecal_model::kinematics::links_of;
+use cablecal_model::point::{Dataset, Point};
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
-use nalgebra::Vector3;
 
 const SEEDS: u64 = 20;
 const NOISE_MM: f64 = 0.05;
@@ -18,52 +18,34 @@ fn lm(nominal: &RobotFile, data: &Dataset) -> Calibration {
 }
 
 /// RMS over the test points of the estimate's cable-length error against the noise-free
-/// truth.
-fn true_test_error(cal: &Calibration, run: &MethodRun, data: &Dataset, spec: &SynthSpec) -> f64 {
-    let truth = links_of(&RobotFile::parse(IRB120_TABLE4, "t").unwrap());
-    let layout = &cal.layout;
-    let mut est = Vec::new();
-    layout.links_from(&run.x, &mut est);
-    let (anchor, tool) = (layout.anchor(&run.x), layout.tool(&run.x));
-    let offset = run.x[layout.offset_index(0)];
+/// truth: `exact` is the data without noise (the true lengths, and x, y, z as the
+/// controller computes them at the true angles).
+fn true_test_error(cal: &Calibration, run: &MethodRun, exact: &Dataset) -> f64 {
     let fold = &cal.folds[0];
-    let sq: f64 = fold
-        .test
-        .iter()
-        .map(|&i| {
-            let q = &data.points[i].q;
-            let truth_len = (flange_pose(&truth, q).origin - Vector3::from(spec.anchor)).norm();
-            let est_len = (flange_pose(&est, q).transform(&tool) - anchor).norm() + offset;
-            (truth_len - est_len).powi(2)
-        })
-        .sum();
-    (sq / fold.test.len() as f64).sqrt()
+    let points: Vec<Point> = fold.test.iter().map(|&i| exact.points[i].clone()).collect();
+    let controller = links_of(&RobotFile::parse(IRB120_NOMINAL, "n").unwrap());
+    let model = if cal.anchor_xyz {
+        MeasurementModel::anchored(&cal.layout, &points, &controller)
+    } else {
+        MeasurementModel::new(&cal.layout, &points)
+    };
+    let r = model.residual_vec(&run.x);
+    (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
 }
 
-#[test]
-fn sigmas_cover_the_true_errors_and_predict_the_error_at_unseen_poses() {
+/// Over `SEEDS` seeds, the calibration of the noisy data of `data(seed)` against that of
+/// its noise-free twin (both `anchored` to x, y, z or not): how many parameter errors lie
+/// within 3σ, of how many, and the true test error over the predicted length sigma (RMS
+/// over the seeds).
+fn coverage(data: impl Fn(u64) -> (Dataset, Dataset), anchored: bool) -> (usize, usize, f64) {
     let nominal = RobotFile::parse(IRB120_NOMINAL, "n").unwrap();
-    let truth = RobotFile::parse(IRB120_TABLE4, "t").unwrap();
     let (mut inside, mut cases) = (0usize, 0usize);
     let (mut err_sq, mut sigma_sq) = (0.0, 0.0);
     for seed in 0..SEEDS {
-        let spec = SynthSpec {
-            points: 300,
-            length_noise_mm: NOISE_MM,
-            seed: 500 + seed,
-            ..SynthSpec::default()
-        };
-        let noisy = synthesize(&truth, &nominal, &spec);
-        let exact = synthesize(
-            &truth,
-            &nominal,
-            &SynthSpec {
-                length_noise_mm: 0.0,
-                ..spec.clone()
-            },
-        );
+        let (noisy, exact) = data(seed);
         let cal = lm(&nominal, &noisy);
         let reference = lm(&nominal, &exact);
+        assert_eq!((cal.anchor_xyz, reference.anchor_xyz), (anchored, anchored));
         let run = &cal.folds[0].runs[0];
         let ideal = &reference.folds[0].runs[0];
         let unc = run.uncertainty.as_ref().expect("LM reports its covariance");
@@ -82,11 +64,14 @@ fn sigmas_cover_the_true_errors_and_predict_the_error_at_unseen_poses() {
                 );
             }
         }
-        err_sq += true_test_error(&cal, run, &noisy, &spec).powi(2);
+        err_sq += true_test_error(&cal, run, &exact).powi(2);
         sigma_sq += run.test_length_sigma_mm.expect("a length sigma").powi(2);
     }
+    (inside, cases, (err_sq / sigma_sq).sqrt())
+}
+
+fn assert_honest((inside, cases, ratio): (usize, usize, f64)) {
     let share = inside as f64 / cases as f64;
-    let ratio = (err_sq / sigma_sq).sqrt();
     eprintln!(
         "coverage {inside}/{cases} = {share:.3}; true test error / predicted sigma = {ratio:.3}"
     );
@@ -98,6 +83,59 @@ fn sigmas_cover_the_true_errors_and_predict_the_error_at_unseen_poses() {
         (1.0 / 1.5..=1.5).contains(&ratio),
         "true/predicted error ratio {ratio}"
     );
+}
+
+/// The noisy and the noise-free data of one seed (300 wide poses, the noise only on the
+/// lengths).
+fn cell(seed: u64) -> (Dataset, Dataset) {
+    let nominal = RobotFile::parse(IRB120_NOMINAL, "n").unwrap();
+    let truth = RobotFile::parse(IRB120_TABLE4, "t").unwrap();
+    let spec = SynthSpec {
+        points: 300,
+        length_noise_mm: NOISE_MM,
+        seed,
+        ..SynthSpec::default()
+    };
+    let noisy = synthesize(&truth, &nominal, &spec);
+    let exact = SynthSpec {
+        length_noise_mm: 0.0,
+        ..spec
+    };
+    (noisy, synthesize(&truth, &nominal, &exact))
+}
+
+#[test]
+fn sigmas_cover_the_true_errors_and_predict_the_error_at_unseen_poses() {
+    assert_honest(coverage(|seed| cell(500 + seed), false));
+}
+
+/// The same on an export that rounds its joints to 0.1° and its x, y, z (the controller's
+/// flange at the true angles) to 0.1 mm, as RobotCali's: the default anchors the positions
+/// to x, y, z, and its sigmas must cover the rounding of x, y, z as well as the lengths'
+/// noise. The noise-free twin has the same rounded joints and the exact x, y, z.
+#[test]
+fn sigmas_stay_honest_when_the_positions_are_anchored_to_rounded_xyz() {
+    let round = |v: f64| (v * 10.0).round() / 10.0;
+    let rounded = |d: &mut Dataset, xyz: bool| {
+        for p in &mut d.points {
+            p.q =
+                p.q.iter()
+                    .map(|q| round(q.to_degrees()).to_radians())
+                    .collect();
+            if xyz {
+                p.xyz = p.xyz.map(|x| x.map(round));
+            }
+        }
+    };
+    assert_honest(coverage(
+        |seed| {
+            let (mut noisy, mut exact) = cell(600 + seed);
+            rounded(&mut noisy, true);
+            rounded(&mut exact, false);
+            (noisy, exact)
+        },
+        true,
+    ));
 }
 
 /// Whether the default selection of the first fold turned compliance on, and for each

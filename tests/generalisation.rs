@@ -66,6 +66,10 @@ fn blocks_hold_out_each_wrist_cluster_and_report_pooled_figures() {
     let before = pooled["before"]["rmse"].as_f64().unwrap();
     assert!(after > 0.0 && after < before, "{after} vs {before}");
     assert!(pooled["folds_worse_than_before"].as_u64().unwrap() <= 8);
+    // Issue 10's line for the default (xyz-anchored on D1): pooled at most 0.42 mm. Measured
+    // 0.395; from the joints alone 0.474 (README, "Generalisation").
+    assert_eq!(doc["position_model"], "xyz-anchored");
+    assert!(after <= 0.42, "pooled {after} mm");
     for rep in r["repeats"].as_array().unwrap() {
         assert!(rep["implausible"].is_array());
         assert!(rep["model"]["model"].is_string());

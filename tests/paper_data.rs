@@ -1,7 +1,9 @@
 //! The paper's own public data (RobotCali D1, 120 points): each of the twelve methods beats
 //! the nominal model, and LM and EKF-QIBAS reach the accuracy the project promises, as means over 20
 //! seeded random 80/20 splits, with the wide prior (50 mm, 5°) these targets were set for
-//! (the default's prior is chosen for unseen pose groups instead; see tests/generalisation.rs).
+//! (the default's prior is chosen for unseen pose groups instead; see tests/generalisation.rs),
+//! from the rounded joints alone (`--position-model kinematic`, as the paper); the default
+//! also reads D1's x, y, z, which makes every figure lower.
 
 use crate::common::{calibrate, d1, stderr};
 use serde_json::Value;
@@ -19,6 +21,8 @@ fn d1_every_method_beats_before_and_meets_the_targets() {
         "50,5",
         "--model",
         "dh",
+        "--position-model",
+        "kinematic",
         "--json",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
@@ -74,10 +78,12 @@ fn splits_better_than_before(doc: &Value) -> (usize, usize) {
     (better, repeats.len())
 }
 
+/// Default settings otherwise, from the joints alone and with the default position model.
 #[test]
 fn d1_the_ekf_starts_where_the_others_start_and_beats_before_on_the_splits() {
     let path = d1();
-    for seed in ["42", "1000"] {
+    let runs = [("42", "kinematic"), ("1000", "kinematic"), ("42", "auto")];
+    for (seed, position) in runs {
         let out = calibrate(&[
             path.to_str().unwrap(),
             "--method",
@@ -86,6 +92,8 @@ fn d1_the_ekf_starts_where_the_others_start_and_beats_before_on_the_splits() {
             "20",
             "--seed",
             seed,
+            "--position-model",
+            position,
             "--json",
         ]);
         assert!(out.status.success(), "{}", stderr(&out));
@@ -94,7 +102,7 @@ fn d1_the_ekf_starts_where_the_others_start_and_beats_before_on_the_splits() {
         assert_eq!(splits, 20);
         assert!(
             better >= 19,
-            "seeds from {seed}: EKF better than before on {better} of 20 splits"
+            "seeds from {seed}, {position}: EKF better than before on {better} of 20 splits"
         );
     }
 }

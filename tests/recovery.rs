@@ -167,3 +167,46 @@ fn stochastic_methods_are_bit_for_bit_reproducible() {
         "another seed gives another BAS path"
     );
 }
+
+/// A controller export that rounds its joints to 0.1° but computes x, y, z from the exact
+/// angles (as RobotCali's does): the automatic position model finds that, anchors the
+/// positions to x, y, z and calibrates to near the cable noise, where the rounded joints
+/// alone leave the rounding's error. Three synthesis seeds.
+#[test]
+fn rounded_joints_are_made_good_by_the_controllers_xyz() {
+    use cablecal_core::calib::pipeline::PositionModel;
+    use cablecal_core::calib::xyz_check::XyzVerdict;
+    let (nominal, truth) = robots();
+    let round = |v: f64, step: f64| (v / step).round() * step;
+    for seed in [7, 8, 9] {
+        let spec = SynthSpec {
+            points: 300,
+            seed,
+            length_noise_mm: 0.01,
+            joint_noise_deg: 0.0,
+            ..SynthSpec::default()
+        };
+        let mut data = synthesize(&truth, &nominal, &spec);
+        for p in &mut data.points {
+            p.q =
+                p.q.iter()
+                    .map(|q| round(q.to_degrees(), 0.1).to_radians())
+                    .collect();
+            p.xyz = p.xyz.map(|x| x.map(|v| round(v, 0.1)));
+        }
+        let with = |position| Settings {
+            position,
+            ..Settings::default()
+        };
+        let auto = calibrate(&nominal, &data, &with(PositionModel::Auto)).unwrap();
+        let check = auto.xyz_check.as_ref().unwrap();
+        assert!(auto.anchor_xyz, "seed {seed}: {check:?}");
+        assert_eq!(check.verdict, XyzVerdict::Used);
+        let joints = calibrate(&nominal, &data, &with(PositionModel::Kinematic)).unwrap();
+        assert!(!joints.anchor_xyz && joints.xyz_check.is_none());
+        let rmse = |c: &Calibration| c.folds[0].runs[0].after.test.unwrap().rmse;
+        let (a, k) = (rmse(&auto), rmse(&joints));
+        eprintln!("seed {seed}: xyz-anchored {a:.4} mm, kinematic {k:.4} mm");
+        assert!(a < 0.06 && k > 3.0 * a, "seed {seed}: {a} against {k} mm");
+    }
+}

@@ -10,6 +10,15 @@ pub(crate) fn fixture(rel: &str) -> PathBuf {
         .join(rel)
 }
 
+/// A shipped robot file of `config/robots`, as a path argument.
+pub(crate) fn robot_file(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config/robots")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// The 120-point RobotCali sheet (D1).
 pub(crate) fn d1() -> PathBuf {
     fixture("robotcali/RobotCali_Sheet1_120pts.csv")

@@ -17,6 +17,19 @@ pub struct Link {
     pub beta: f64,
 }
 
+impl Link {
+    /// A link from the robot file's units: angles in degrees, lengths in millimetres.
+    pub fn of_degrees(alpha_deg: f64, a_mm: f64, d_mm: f64, theta_deg: f64, beta_deg: f64) -> Self {
+        Link {
+            alpha: alpha_deg.to_radians(),
+            a: a_mm,
+            d: d_mm,
+            theta: theta_deg.to_radians(),
+            beta: beta_deg.to_radians(),
+        }
+    }
+}
+
 /// Number of parameters of one link in the derivative output (alpha, a, d, theta, beta).
 pub const LINK_PARAMS: usize = 5;
 
@@ -272,13 +285,17 @@ pub fn links_of(robot: &crate::robot::RobotFile) -> Vec<Link> {
     robot
         .joints
         .iter()
-        .map(|j| Link {
-            alpha: j.alpha_deg.to_radians(),
-            a: j.a_mm,
-            d: j.d_mm,
-            theta: j.theta_deg.to_radians(),
-            beta: j.beta_deg.to_radians(),
-        })
+        .map(|j| Link::of_degrees(j.alpha_deg, j.a_mm, j.d_mm, j.theta_deg, j.beta_deg))
+        .collect()
+}
+
+/// The links the robot's controller computes its own flange position with (see
+/// [`crate::robot::RobotFile::controller_table`]).
+pub fn controller_links_of(robot: &crate::robot::RobotFile) -> Vec<Link> {
+    robot
+        .controller_table()
+        .iter()
+        .map(|j| Link::of_degrees(j.alpha_deg, j.a_mm, j.d_mm, j.theta_deg, j.beta_deg))
         .collect()
 }
 

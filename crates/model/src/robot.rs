@@ -65,6 +65,19 @@ pub struct CableSpec {
     pub offsets_mm: Vec<f64>,
 }
 
+/// One link of the DH table the robot's controller computes its own flange position with
+/// (the x, y, z of the inputs), in the file's units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerLink {
+    pub alpha_deg: f64,
+    pub a_mm: f64,
+    pub d_mm: f64,
+    pub theta_deg: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub beta_deg: f64,
+}
+
 /// A robot file as stored on disk.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,6 +87,15 @@ pub struct RobotFile {
     pub joints: Vec<JointSpec>,
     #[serde(default)]
     pub cable: CableSpec,
+    /// The controller's own DH table (`[[controller_joint]]`), when it is not the `joint`
+    /// table: a calibrated robot file records the nominal table it was calibrated from,
+    /// because the controller still computes its x, y, z with that one.
+    #[serde(
+        default,
+        rename = "controller_joint",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub controller: Vec<ControllerLink>,
 }
 
 /// Errors while reading or validating a robot file.
@@ -195,7 +217,90 @@ impl RobotFile {
             }
         }
         self.validate_names(origin)?;
-        self.validate_cable(origin)
+        self.validate_cable(origin)?;
+        self.validate_controller(origin)
+    }
+
+    /// `[[controller_joint]]`: none, or one finite row per joint.
+    fn validate_controller(&self, origin: &str) -> Result<(), RobotFileError> {
+        let c = &self.controller;
+        if !c.is_empty() && c.len() != self.joints.len() {
+            return Err(RobotFileError::Parse {
+                path: origin.to_string(),
+                message: format!(
+                    "{} [[controller_joint]] entries for {} joints",
+                    c.len(),
+                    self.joints.len()
+                ),
+            });
+        }
+        for (i, l) in c.iter().enumerate() {
+            let values = [
+                ("alpha_deg", l.alpha_deg),
+                ("a_mm", l.a_mm),
+                ("d_mm", l.d_mm),
+                ("theta_deg", l.theta_deg),
+                ("beta_deg", l.beta_deg),
+            ];
+            if let Some((key, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(RobotFileError::Parse {
+                    path: origin.to_string(),
+                    message: format!("controller_joint {}: {key} = {v} is not finite", i + 1),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The robot as its controller believes it to be, when the file records the
+    /// controller's table: that table with this file's joint names and limits, no joint
+    /// errors, and the flange as its tool point.
+    pub fn controller_robot(&self) -> Option<RobotFile> {
+        if self.controller.is_empty() {
+            return None;
+        }
+        let joints = self
+            .joints
+            .iter()
+            .zip(&self.controller)
+            .map(|(j, c)| JointSpec {
+                name: j.name.clone(),
+                alpha_deg: c.alpha_deg,
+                a_mm: c.a_mm,
+                d_mm: c.d_mm,
+                theta_deg: c.theta_deg,
+                beta_deg: c.beta_deg,
+                min_deg: j.min_deg,
+                max_deg: j.max_deg,
+                compliance_mdeg_per_m: 0.0,
+                harmonic_sin_deg: 0.0,
+                harmonic_cos_deg: 0.0,
+                harmonics_deg: Vec::new(),
+            })
+            .collect();
+        Some(RobotFile {
+            name: format!("{} (its controller's table)", self.name),
+            joints,
+            cable: CableSpec::default(),
+            controller: Vec::new(),
+        })
+    }
+
+    /// The controller's DH table: `[[controller_joint]]`, or the joints' own table.
+    pub fn controller_table(&self) -> Vec<ControllerLink> {
+        if !self.controller.is_empty() {
+            return self.controller.clone();
+        }
+        self.joints
+            .iter()
+            .map(|j| ControllerLink {
+                alpha_deg: j.alpha_deg,
+                a_mm: j.a_mm,
+                d_mm: j.d_mm,
+                theta_deg: j.theta_deg,
+                beta_deg: j.beta_deg,
+            })
+            .collect()
     }
 
     /// Every value of `[cable]` must be a finite number.
@@ -303,6 +408,41 @@ mod tests {
         );
         let err = RobotFile::parse(&text, "n.toml").unwrap_err().to_string();
         assert!(err.contains("harmonics_deg[1][1]"), "{err}");
+    }
+
+    #[test]
+    fn the_controller_table_is_the_joints_unless_given_and_is_checked() {
+        let nominal = RobotFile::parse(IRB120_NOMINAL, "n.toml").unwrap();
+        assert!(nominal.controller.is_empty());
+        let table = nominal.controller_table();
+        assert_eq!((table[1].a_mm, table[1].theta_deg), (270.0, -90.0));
+        let mut calibrated = nominal.clone();
+        calibrated.joints[1].a_mm = 268.5;
+        calibrated.controller = table.clone();
+        let text = calibrated.to_toml("calibrated");
+        assert!(text.contains("[[controller_joint]]"), "{text}");
+        let back = RobotFile::parse(&text, "c.toml").unwrap();
+        assert_eq!(back, calibrated);
+        assert_eq!(back.controller_table()[1].a_mm, 270.0);
+        let believed = back.controller_robot().unwrap();
+        assert_eq!(believed.joints, nominal.joints);
+        assert_eq!(believed.cable, CableSpec::default());
+        assert!(nominal.controller_robot().is_none());
+        let short = text.replacen("[[controller_joint]]", "[[unused]]", 1);
+        assert!(RobotFile::parse(&short, "c.toml").is_err());
+        let two: String = text
+            .split("[[controller_joint]]")
+            .take(3)
+            .collect::<Vec<_>>()
+            .join("[[controller_joint]]");
+        let err = RobotFile::parse(&two, "c.toml").unwrap_err().to_string();
+        assert!(
+            err.contains("c.toml") && err.contains("2 [[controller_joint]] entries for 6 joints"),
+            "{err}"
+        );
+        let nan = text.replacen("a_mm = 270.0", "a_mm = nan", 1);
+        let err = RobotFile::parse(&nan, "c.toml").unwrap_err().to_string();
+        assert!(err.contains("controller_joint 2: a_mm = NaN"), "{err}");
     }
 
     #[test]

@@ -25,7 +25,8 @@ pub(crate) struct CompensateArgs {
     /// The calibrated robot file (`calibrate --output`).
     #[arg(long)]
     robot: PathBuf,
-    /// The nominal robot file the controller uses (default: the built-in IRB 120).
+    /// The nominal robot file the controller uses (default: the controller's table that
+    /// `calibrate --output` records in the calibrated file, else the built-in IRB 120).
     #[arg(long)]
     nominal: Option<PathBuf>,
     /// The tool point the targets mean, in the nominal flange frame, mm (default: the
@@ -141,7 +142,10 @@ fn tell(targets: &[Target], results: &[Compensated]) {
 /// Runs the subcommand.
 pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     let calibrated = load_robot(Some(&args.robot))?;
-    let mut nominal = load_robot(args.nominal.as_ref())?;
+    let mut nominal = match (&args.nominal, calibrated.controller_robot()) {
+        (None, Some(believed)) => believed,
+        (given, _) => load_robot(given.as_ref())?,
+    };
     if let Some(t) = &args.tool {
         if t.len() != 3 || t.iter().any(|v| !v.is_finite()) {
             return Err(bad(format!("--tool {t:?}: three finite numbers in mm")));

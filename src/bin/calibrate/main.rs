@@ -6,7 +6,9 @@ use cablecal_core::calib::method::{Method, PriorSettings};
 use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::params::{Group, Measurement, ModelKind, TrackerSigma};
 use cablecal_core::calib::pipeline::Calibration;
-use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
+use cablecal_core::calib::pipeline::{
+    PositionModel, PriorChoice, Settings, calibrate_and_validate,
+};
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize, to_csv};
@@ -96,6 +98,14 @@ enum CoordinatesArg {
     Raw,
 }
 
+/// `--position-model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PositionArg {
+    Auto,
+    Kinematic,
+    Xyz,
+}
+
 /// Calibrate a robot from joint angles and drawstring cable lengths.
 #[derive(Debug, Parser)]
 #[command(
@@ -160,8 +170,16 @@ struct Args {
     /// overall scale: useful with --fix dh or with the prior).
     #[arg(long, help_heading = "Model")]
     cable_gain: bool,
-    /// Use the inputs' x,y,z (controller FK) plus a DH correction as the position model.
-    #[arg(long, help_heading = "Model")]
+    /// Where a cable calibration takes the attachment point's positions from: kinematic
+    /// (forward kinematics of the recorded joints), xyz (the inputs' x, y, z, the
+    /// controller's flange at its full-precision joints, plus the change of the flange the
+    /// calibration makes), or auto: xyz when every input has x, y, z that agree with the
+    /// controller's DH table (the robot file's [[controller_joint]], else its joints) as
+    /// the joints' rounding predicts and that rounding costs more than their resolution.
+    #[arg(long, value_enum, default_value_t = PositionArg::Auto, help_heading = "Model")]
+    position_model: PositionArg,
+    /// The same as --position-model xyz.
+    #[arg(long, conflicts_with = "position_model", help_heading = "Model")]
     anchor_xyz: bool,
     /// EKF passes over the training points (the paper's I1).
     #[arg(long, help_heading = "Methods")]
@@ -336,7 +354,11 @@ fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
         train_fraction: args.train_fraction,
         seed: args.seed,
         repeats: args.repeats,
-        anchor_xyz: args.anchor_xyz,
+        position: match (args.anchor_xyz, args.position_model) {
+            (true, _) | (_, PositionArg::Xyz) => PositionModel::Xyz,
+            (false, PositionArg::Kinematic) => PositionModel::Kinematic,
+            (false, PositionArg::Auto) => PositionModel::Auto,
+        },
         ..Settings::default()
     };
     if !(args.train_fraction > 0.0 && args.train_fraction < 1.0) && s.split != Split::None {
@@ -554,12 +576,7 @@ fn load_validation(
 /// The terminal report: identifiability, selection, metrics, timings and parameters.
 fn print_tables(cal: &Calibration, summary: &report::Summary) {
     let first = &cal.folds[0];
-    if cal.anchor_xyz {
-        say!(
-            "Position model: xyz-anchored (the inputs' x, y, z plus the DH correction); \
-             not comparable with the kinematic model's figures\n"
-        );
-    }
+    say_raw!("{}", report::position_text(cal));
     say_raw!(
         "{}",
         report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)

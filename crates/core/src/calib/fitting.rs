@@ -11,12 +11,12 @@ use super::solve::{Fit, solver_scale};
 use cablecal_model::kinematics::Link;
 use cablecal_model::point::Point;
 
-/// How the model of a set of points is built: the layout, the nominal links and whether
-/// positions are xyz-anchored.
+/// How the model of a set of points is built: the layout, and whether positions are
+/// xyz-anchored to the flange of the controller's links (which computed the x, y, z).
 #[derive(Debug, Clone, Copy)]
 pub struct ModelSpec<'a> {
     pub layout: &'a Layout,
-    pub links: &'a [Link],
+    pub controller: &'a [Link],
     pub anchor_xyz: bool,
 }
 
@@ -24,7 +24,7 @@ impl<'a> ModelSpec<'a> {
     /// The model of `points`.
     pub fn build(&self, points: &'a [Point]) -> MeasurementModel<'a> {
         if self.anchor_xyz {
-            MeasurementModel::anchored(self.layout, points, self.links)
+            MeasurementModel::anchored(self.layout, points, self.controller)
         } else {
             MeasurementModel::new(self.layout, points)
         }

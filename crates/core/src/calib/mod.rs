@@ -21,6 +21,7 @@ pub mod synth;
 pub mod tracker_start;
 pub mod uncertainty;
 pub mod validation;
+pub mod xyz_check;
 
 /// A name given on the command line (a method, a split) that is not one of those known;
 /// the message says which are.

@@ -601,6 +601,8 @@ impl Layout {
             name: name.to_string(),
             joints,
             cable,
+            // The controller still computes its x, y, z with the table it had.
+            controller: template.controller_table(),
         }
     }
 

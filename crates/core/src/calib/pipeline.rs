@@ -18,8 +18,9 @@ use super::solve::Fit;
 use super::split::{Split, SplitError, folds};
 use super::uncertainty::{self, Prediction, Uncertainty};
 use super::validation::{self, Validation};
+use super::xyz_check::{self, XyzCheck, XyzVerdict};
 use cablecal_model::kinematics::Link;
-use cablecal_model::kinematics::links_of;
+use cablecal_model::kinematics::{controller_links_of, flange_pose, links_of};
 use cablecal_model::point::{Dataset, Point};
 use cablecal_model::robot::RobotFile;
 use nalgebra::Vector3;
@@ -36,6 +37,19 @@ pub enum PriorChoice {
     Given(Option<PriorSettings>),
 }
 
+/// Where a cable calibration takes the positions of the attachment point from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PositionModel {
+    /// xyz-anchored when every input has x, y, z that pass [`xyz_check::check`], else
+    /// kinematic (the default).
+    #[default]
+    Auto,
+    /// The forward kinematics of the recorded joints.
+    Kinematic,
+    /// The inputs' x, y, z plus the change of the flange position the calibration makes.
+    Xyz,
+}
+
 /// Everything that selects how a calibration is run.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -49,8 +63,8 @@ pub struct Settings {
     pub train_fraction: f64,
     pub seed: u64,
     pub repeats: usize,
-    /// The xyz-anchored variant (never the default).
-    pub anchor_xyz: bool,
+    /// The position model; automatic by default.
+    pub position: PositionModel,
     /// Identify a gain error of the cable sensor as well (off by default).
     pub cable_gain: bool,
     /// What the inputs measure.
@@ -72,7 +86,7 @@ impl Default for Settings {
             train_fraction: 0.8,
             seed: 42,
             repeats: 1,
-            anchor_xyz: false,
+            position: PositionModel::Auto,
             cable_gain: false,
             measurement: Measurement::Cable,
             sigma: TrackerSigma::default(),
@@ -91,7 +105,7 @@ pub enum CalibError {
     TooFewPoints { points: usize, params: usize },
     #[error("the robot has {robot} joints but the data has {data}")]
     JointCount { robot: usize, data: usize },
-    #[error("--anchor-xyz needs x, y, z columns in every input")]
+    #[error("the xyz-anchored position model needs x, y, z columns in every input")]
     MissingXyz,
     #[error("the cable anchor cannot be estimated: the poses do not span space")]
     NoAnchor,
@@ -185,6 +199,9 @@ pub struct Calibration {
     pub points: usize,
     /// Whether positions came from the inputs' x, y, z plus a DH correction.
     pub anchor_xyz: bool,
+    /// What the check of the inputs' x, y, z found (cable calibrations whose position
+    /// model was automatic or xyz-anchored).
+    pub xyz_check: Option<XyzCheck>,
     /// Points of the separate recording (`--validate`), if any.
     pub validation_points: usize,
     /// Session labels, indexed like the layout's offsets (the inputs', then the
@@ -213,7 +230,10 @@ fn residuals_with(
 struct Setup<'a> {
     settings: &'a Settings,
     layout: &'a Layout,
-    links: &'a [Link],
+    /// The controller's links, which computed the inputs' x, y, z.
+    controller: &'a [Link],
+    /// Whether positions are xyz-anchored.
+    anchor_xyz: bool,
     limits: Vec<(f64, f64)>,
     x_nom: Vec<f64>,
     /// The groups held whatever the terms.
@@ -226,8 +246,8 @@ impl Setup<'_> {
     fn spec(&self) -> ModelSpec<'_> {
         ModelSpec {
             layout: self.layout,
-            links: self.links,
-            anchor_xyz: self.settings.anchor_xyz,
+            controller: self.controller,
+            anchor_xyz: self.anchor_xyz,
         }
     }
 
@@ -288,7 +308,8 @@ fn validate(robot: &RobotFile, data: &Dataset, settings: &Settings) -> Result<()
             data: p.q.len(),
         });
     }
-    if settings.anchor_xyz && data.points.iter().any(|p| p.xyz.is_none()) {
+    let forced = settings.position == PositionModel::Xyz;
+    if forced && data.points.iter().any(|p| p.xyz.is_none()) {
         return Err(CalibError::MissingXyz);
     }
     let m = settings.measurement;
@@ -308,13 +329,14 @@ fn validate(robot: &RobotFile, data: &Dataset, settings: &Settings) -> Result<()
     Ok(())
 }
 
-/// The nominal vector with the anchor from the robot file, or guessed from the points.
+/// The nominal vector with the anchor from the robot file, or guessed from the points
+/// (xyz-anchored to the `controller`'s flange when given).
 fn initial_vector(
     robot: &RobotFile,
     layout: &Layout,
     links: &[Link],
     points: &[Point],
-    anchor_xyz: bool,
+    anchored_to: Option<&[Link]>,
 ) -> Result<Vec<f64>, CalibError> {
     let mut x = layout.vector_from(robot, Vector3::zeros(), &robot.cable.offsets_mm);
     let anchor = match robot.cable.anchor_mm {
@@ -324,10 +346,10 @@ fn initial_vector(
             let pos: Vec<Vector3<f64>> = points
                 .iter()
                 .map(|p| {
-                    let pose = cablecal_model::kinematics::flange_pose(links, &p.q);
+                    let pose = flange_pose(links, &p.q);
                     let mut v = pose.transform(&tool);
-                    if let (true, Some(xyz)) = (anchor_xyz, p.xyz) {
-                        v += Vector3::from(xyz) - pose.origin;
+                    if let (Some(controller), Some(xyz)) = (anchored_to, p.xyz) {
+                        v += Vector3::from(xyz) - flange_pose(controller, &p.q).origin;
                     }
                     v
                 })
@@ -408,6 +430,7 @@ fn layout_and_start(
     train_all: &Dataset,
     all: &Dataset,
     settings: &Settings,
+    anchored_to: Option<&[Link]>,
 ) -> Result<(Layout, Vec<f64>), CalibError> {
     let mut layout = Layout::for_measurement(
         settings.model,
@@ -420,13 +443,7 @@ fn layout_and_start(
     let x_nom = if settings.measurement.is_tracker() {
         initial_tracker_vector(robot, &mut layout, links, train_all, all)?
     } else {
-        initial_vector(
-            robot,
-            &layout,
-            links,
-            &train_all.points,
-            settings.anchor_xyz,
-        )?
+        initial_vector(robot, &layout, links, &train_all.points, anchored_to)?
     };
     Ok((layout, x_nom))
 }
@@ -458,7 +475,10 @@ pub fn calibrate_and_validate(
     }
     let train_all = all.subset(&(0..data.points.len()).collect::<Vec<_>>());
     let links = links_of(robot);
-    let (layout, x_nom) = layout_and_start(robot, &links, &train_all, &all, settings)?;
+    let controller = controller_links_of(robot);
+    let (anchor_xyz, xyz_check) = position_model(settings, &controller, &all);
+    let anchored_to = anchor_xyz.then_some(controller.as_slice());
+    let (layout, x_nom) = layout_and_start(robot, &links, &train_all, &all, settings, anchored_to)?;
     let mut fixed = settings.fixed.clone();
     if !settings.cable_gain {
         fixed.push(Group::Gain);
@@ -466,7 +486,8 @@ pub fn calibrate_and_validate(
     let setup = Setup {
         settings,
         layout: &layout,
-        links: &links,
+        controller: &controller,
+        anchor_xyz,
         limits: robot
             .joints
             .iter()
@@ -503,10 +524,27 @@ pub fn calibrate_and_validate(
         free,
         folds: results,
         points: data.points.len(),
-        anchor_xyz: settings.anchor_xyz,
+        anchor_xyz,
+        xyz_check,
         validation_points: validation.map_or(0, |v| v.points.len()),
         sessions: all.sessions.clone(),
     })
+}
+
+/// Whether a calibration of `all` (the inputs and the validation recording) is
+/// xyz-anchored, and what the check of their x, y, z found. A tracker's targets are
+/// measured positions: there is nothing to check.
+fn position_model(
+    settings: &Settings,
+    controller: &[Link],
+    all: &Dataset,
+) -> (bool, Option<XyzCheck>) {
+    if settings.measurement.is_tracker() || settings.position == PositionModel::Kinematic {
+        return (false, None);
+    }
+    let check = xyz_check::check(controller, &all.points);
+    let used = settings.position == PositionModel::Xyz || check.verdict == XyzVerdict::Used;
+    (used, Some(check))
 }
 
 /// The candidates left to choose from by the settings (one when nothing is left).

@@ -144,14 +144,15 @@ impl<'a> MeasurementModel<'a> {
     }
 
     /// The xyz-anchored variant: positions are the recorded x, y, z plus the change of the
-    /// flange position between `nominal` and the current parameters. Points without x, y, z
-    /// are refused by the caller before this is built.
-    pub fn anchored(layout: &'a Layout, points: &'a [Point], nominal: &[Link]) -> Self {
+    /// flange position between the `controller`'s links (which computed x, y, z) and the
+    /// current parameters. Points without x, y, z are refused by the caller before this
+    /// is built.
+    pub fn anchored(layout: &'a Layout, points: &'a [Point], controller: &[Link]) -> Self {
         let anchoring = points
             .iter()
             .map(|p| {
                 let xyz = p.xyz.unwrap_or([0.0; 3]);
-                Vector3::new(xyz[0], xyz[1], xyz[2]) - flange_pose(nominal, &p.q).origin
+                Vector3::new(xyz[0], xyz[1], xyz[2]) - flange_pose(controller, &p.q).origin
             })
             .collect();
         let (trig, joints) = joint_trig_of(points);

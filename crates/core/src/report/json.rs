@@ -10,6 +10,7 @@ use crate::calib::params::{Layout, Measurement, ModelKind};
 use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
 use crate::calib::plausible::{Implausible, implausible};
 use crate::calib::uncertainty::Uncertainty;
+use crate::calib::xyz_check::XyzCheck;
 use serde_json::{Map, Value, json};
 
 fn metrics(m: Option<Metrics>) -> Value {
@@ -107,6 +108,19 @@ fn rows_of(r: &nalgebra::Matrix3<f64>) -> Value {
     )
 }
 
+/// What the check of the inputs' x, y, z found (see `calib::xyz_check`).
+fn xyz_check(c: &XyzCheck) -> Value {
+    json!({
+        "points": c.points,
+        "verdict": c.verdict.name(),
+        "rms_mm": c.rms_mm,
+        "expected_mm": c.expected_mm,
+        "rounding_mm": c.rounding_mm,
+        "joint_step_deg": c.joint_step_deg,
+        "xyz_step_mm": c.xyz_step_mm,
+    })
+}
+
 /// The whole JSON document for `calibrate --json`.
 pub fn to_json(cal: &Calibration, input: &[String], split_name: &str) -> Value {
     let summary = summarise(cal);
@@ -120,6 +134,7 @@ pub fn to_json(cal: &Calibration, input: &[String], split_name: &str) -> Value {
         "model": first.candidate.terms.name(cal.layout.model),
         "measurement": cal.layout.measurement.name(),
         "position_model": if cal.anchor_xyz { "xyz-anchored" } else { "kinematic" },
+        "xyz_check": cal.xyz_check.as_ref().map(xyz_check),
         "split": {"kind": split_name, "folds": cal.folds.len(), "seeds": cal.folds.iter().map(|f| f.seed).collect::<Vec<_>>()},
         "identifiability": identifiability(cal),
         "selection": selection(first.selection.as_ref(), &first.candidate, cal.layout.model),

@@ -6,7 +6,8 @@ use crate::calib::identify::Analysis;
 use crate::calib::metrics::Metrics;
 use crate::calib::params::Measurement;
 use crate::calib::params::{Layout, ModelKind};
-use crate::calib::pipeline::{FoldResult, MethodRun};
+use crate::calib::pipeline::{Calibration, FoldResult, MethodRun};
+use crate::calib::xyz_check::XyzVerdict;
 use std::fmt::Write;
 
 /// A table row: its label and how it reads a metric.
@@ -14,6 +15,64 @@ type Row = (&'static str, fn(&Metrics) -> f64);
 
 fn pick(m: &super::MethodSummary, test: bool) -> Option<Metrics> {
     if test { m.test } else { Some(m.train) }
+}
+
+/// The position model line: which one, and what the check of the inputs' x, y, z found
+/// (nothing when the inputs have none).
+pub fn position_text(cal: &Calibration) -> String {
+    let Some(c) = &cal.xyz_check else {
+        return String::new();
+    };
+    let figures = format!(
+        "{:.3} mm RMS from the controller table's flange, {:.3} mm expected from the \
+         rounding of joints ({}) and x, y, z ({})",
+        c.rms_mm,
+        c.expected_mm,
+        steps(&c.joint_step_deg, "°"),
+        steps(&[c.xyz_step_mm], " mm"),
+    );
+    let reason = match (cal.anchor_xyz, c.verdict) {
+        (true, XyzVerdict::Used) => {
+            "x, y, z stand in for the joints' lost precision; --position-model kinematic \
+             for the joints alone"
+        }
+        (true, _) => "as asked",
+        (false, XyzVerdict::Used) => "as asked",
+        (false, XyzVerdict::Missing) => return String::new(),
+        (false, XyzVerdict::PreciseJoints) => {
+            "x, y, z not used: the joints are not rounded enough for them to help"
+        }
+        (false, XyzVerdict::Inconsistent) => {
+            "x, y, z not used: they disagree with the controller's DH table at the recorded \
+             joints more than rounding explains (another table or tool frame? a calibrated \
+             robot file needs its [[controller_joint]] table)"
+        }
+    };
+    let name = if cal.anchor_xyz {
+        "xyz-anchored"
+    } else {
+        "kinematic"
+    };
+    format!("Position model: {name} ({reason}); {figures}\n\n")
+}
+
+/// Rounding steps as text: `0.1°` when all agree, else each; `none` for 0.
+fn steps(values: &[f64], unit: &str) -> String {
+    let one = |v: f64| {
+        if v > 0.0 {
+            format!("{v}{unit}")
+        } else {
+            "none".to_string()
+        }
+    };
+    match values.first() {
+        Some(&v) if values.iter().all(|&w| w == v) => one(v),
+        _ => values
+            .iter()
+            .map(|&v| one(v))
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
 }
 
 /// Table II: rows RMSE / STD / MAX (and the true SD), columns "before" and each method, for
