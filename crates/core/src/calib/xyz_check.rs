@@ -108,8 +108,14 @@ pub fn check(links: &[Link], points: &[Point]) -> XyzCheck {
     }
 }
 
-/// The coarsest of [`STEPS`] every value is a multiple of, or 0.
+/// The coarsest of [`STEPS`] every value is a multiple of, or 0. Values that never change
+/// tell nothing about their rounding: 0 too.
 fn step_of(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    let mut all = values.clone();
+    let first = all.next();
+    if all.all(|v| Some(v) == first) {
+        return 0.0;
+    }
     let on = |s: f64| {
         values.clone().all(|v| {
             let k = v / s;
@@ -189,6 +195,14 @@ mod tests {
         let c = check(&nominal, &some);
         assert_eq!((c.verdict, c.points), (XyzVerdict::Missing, 49));
         assert_eq!(check(&nominal, &[]).verdict, XyzVerdict::Missing);
+    }
+
+    #[test]
+    fn a_joint_that_never_moves_tells_nothing_of_its_rounding() {
+        assert_eq!(step_of([30.0, 30.0, 30.0].into_iter()), 0.0);
+        assert_eq!(step_of([30.0, 30.5, 29.0].into_iter()), 0.1);
+        assert_eq!(step_of([30.0, 31.0, 29.0].into_iter()), 1.0);
+        assert_eq!(step_of([30.0, 30.0004, 29.0].into_iter()), 0.0);
     }
 
     #[test]

@@ -42,6 +42,11 @@ pub fn position_text(cal: &Calibration) -> String {
         (false, XyzVerdict::PreciseJoints) => {
             "x, y, z not used: the joints are not rounded enough for them to help"
         }
+        (false, XyzVerdict::Inconsistent) if c.rms_mm < c.expected_mm => {
+            "x, y, z not used: they agree with the controller's DH table at the recorded \
+             joints better than the joints' apparent rounding predicts, so the joints may \
+             not be rounded as their values suggest"
+        }
         (false, XyzVerdict::Inconsistent) => {
             "x, y, z not used: they disagree with the controller's DH table at the recorded \
              joints more than rounding explains (another table or tool frame? a calibrated \
