@@ -82,7 +82,7 @@ pub fn check(links: &[Link], points: &[Point]) -> XyzCheck {
     for (p, xyz) in &with {
         let flange = flange_pose(links, &p.q).origin;
         distance += (nalgebra::Vector3::from(*xyz) - flange).norm_squared();
-        rounding += rounding_variance(links, &p.q, &joint_step_deg);
+        rounding += rounding_variance(links, &p.q, flange, &joint_step_deg);
     }
     let n = with.len().max(1) as f64;
     let own = 3.0 * xyz_step_mm * xyz_step_mm / 12.0;
@@ -125,10 +125,15 @@ fn step_of(values: impl Iterator<Item = f64> + Clone) -> f64 {
     STEPS.into_iter().find(|&s| on(s)).unwrap_or(0.0)
 }
 
-/// Expected squared flange displacement (mm²) at `q` from rounding each joint to its step
-/// (a uniform error of variance step²/12 per joint, independent between joints).
-fn rounding_variance(links: &[Link], q: &[f64], step_deg: &[f64]) -> f64 {
-    let flange = flange_pose(links, q).origin;
+/// Expected squared displacement (mm²) of the `flange` origin at `q` from rounding each
+/// joint to its step (a uniform error of variance step²/12 per joint, independent between
+/// joints).
+fn rounding_variance(
+    links: &[Link],
+    q: &[f64],
+    flange: nalgebra::Vector3<f64>,
+    step_deg: &[f64],
+) -> f64 {
     joint_frames(links, q)
         .iter()
         .zip(step_deg)

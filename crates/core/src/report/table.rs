@@ -37,8 +37,9 @@ pub fn position_text(cal: &Calibration) -> String {
              for the joints alone"
         }
         (true, _) => "as asked",
-        (false, XyzVerdict::Used) => "as asked",
-        (false, XyzVerdict::Missing) => return String::new(),
+        // Unanchored with usable x, y, z only when the kinematic model was asked for, and
+        // then there is no check to report.
+        (false, XyzVerdict::Used | XyzVerdict::Missing) => return String::new(),
         (false, XyzVerdict::PreciseJoints) => {
             "x, y, z not used: the joints are not rounded enough for them to help"
         }
