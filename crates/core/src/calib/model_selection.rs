@@ -1,13 +1,14 @@
 //! Automatic model selection: the prior strength of LM and the optional model terms
-//! (gravity compliance, joint harmonics) are chosen by cross-validation over whole pose
-//! groups of the training data only, so the choice is judged by how the calibrated robot
-//! does at poses it did not see, and the test points never influence it.
+//! (gravity compliance, joint harmonics) are chosen by cross-validation inside the
+//! training points only, over folds that ask the fit to extrapolate (left-out recordings,
+//! pose groups or workspace regions: [`super::inner_split`]), so the choice is judged by
+//! how the calibrated robot does where it did not see poses, and the test points never
+//! influence it.
 //!
-//! Rule: every candidate is scored by the pooled RMSE over the inner held-out points, with
-//! a standard error from the spread of the inner folds' mean squared errors. Among the
-//! candidates whose score lies within one standard error of the best, the one with the
-//! fewest implausible DH values wins, then the one with fewer model terms (an extra term
-//! must earn its place by more than the noise of the score), then the best score.
+//! Every candidate and the nominal robot (setup fitted) are scored on the same folds; the
+//! rule of [`super::selection_rule`] keeps the simplest candidate with the strongest
+//! prior unless a richer one is clearly better, and returns the verdict `nominal` when
+//! no candidate clearly beats the nominal robot.
 //!
 //! A second round ([`extend`]) can score a ladder of richer candidates beyond the first
 //! round's choice (a tracker's higher joint harmonics at the chosen prior) on the same
@@ -22,7 +23,11 @@ use super::prior::PriorSettings;
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
 use super::solve::lm::LmOptions;
-use super::split::{Fold, Split, folds};
+use super::inner_split::{self, FoldKind};
+use super::selection_rule::{
+    Entry, FoldScores, STABLE_SPREAD, Verdict, choose, relative_spread, verdict,
+};
+use super::split::Fold;
 use cablecal_model::point::Dataset;
 use rayon::prelude::*;
 
@@ -143,25 +148,73 @@ pub struct Scored {
     pub rmse: f64,
     /// Its standard error, mm.
     pub standard_error: f64,
+    /// The held-out (sum of squares, count) of every inner fold.
+    pub folds: FoldScores,
     /// The most implausible DH values of any inner fold's fit.
     pub implausible: usize,
+    /// The relative spread across the inner folds of every model part's values (see
+    /// [`relative_spread`]): `("compliance", 0.08)`, `("harmonic:1", 0.9)`, ...
+    pub part_spread: Vec<(String, f64)>,
     /// Its fit on every inner fold, in fold order (where a second round starts).
     pub fits: Vec<Vec<f64>>,
+}
+
+impl Scored {
+    /// Whether every model part's values are stable across the folds.
+    pub fn is_stable(&self) -> bool {
+        self.part_spread.iter().all(|(_, s)| *s <= STABLE_SPREAD)
+    }
 }
 
 /// The outcome of a selection.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Selection {
-    /// How the candidates were scored, in words.
+    /// How the candidates were scored, in words, with the fold sizes.
     pub criterion: String,
+    /// What the inner folds hold out.
+    pub kind: FoldKind,
+    /// Held-out points of every inner fold.
+    pub fold_sizes: Vec<usize>,
     pub scored: Vec<Scored>,
+    /// The nominal robot (setup fitted on each inner fold's training points) on the
+    /// same folds.
+    pub nominal: FoldScores,
     /// Index into `scored`.
     pub chosen: usize,
+    /// Whether the choice beats the nominal robot clearly enough to be used.
+    pub verdict: Verdict,
 }
 
 impl Selection {
     pub fn chosen(&self) -> Candidate {
         self.scored[self.chosen].candidate
+    }
+
+    /// The expected error on unseen regions (or recordings): the chosen model's pooled
+    /// held-out RMSE, or the nominal robot's when the verdict is nominal.
+    pub fn unseen_rmse(&self) -> f64 {
+        if self.verdict.is_nominal() {
+            self.nominal.pooled_rmse()
+        } else {
+            self.scored[self.chosen].rmse
+        }
+    }
+
+    /// Chooses by the rule of [`super::selection_rule`] and judges the choice against the
+    /// nominal robot.
+    fn decide(&mut self) {
+        let entries: Vec<Entry<'_>> = self
+            .scored
+            .iter()
+            .map(|s| Entry {
+                scores: &s.folds,
+                complexity: s.candidate.complexity(),
+                prior_sigma: s.candidate.prior.map_or(f64::INFINITY, |p| p.sigma_mm),
+                stable: s.is_stable(),
+            })
+            .collect();
+        self.chosen = choose(&entries);
+        self.verdict = verdict(&self.scored[self.chosen].folds, &self.nominal);
     }
 }
 
@@ -179,31 +232,16 @@ pub struct Context<'a> {
     pub seed: u64,
 }
 
-/// The inner split of `train`: leave-one-group-out with up to 10 groups, 5 folds of whole
-/// groups with more, and 5 random folds of points when there are fewer than 3 groups.
-fn inner_split(train: &Dataset) -> (Split, String) {
-    let mut groups: Vec<usize> = train.points.iter().map(|p| p.group).collect();
-    groups.sort_unstable();
-    groups.dedup();
-    match groups.len() {
-        g if (3..=10).contains(&g) => (
-            Split::Blocks,
-            format!("leave-one-group-out over the {g} pose groups of the training points"),
-        ),
-        g if g > 10 => (
-            Split::Groups(5),
-            format!("5 folds of whole pose groups ({g} groups in the training points)"),
-        ),
-        _ => (
-            Split::KFold(5),
-            "5 random folds of the training points (fewer than 3 pose groups)".to_string(),
-        ),
-    }
-}
-
 /// One candidate on one inner fold: the held-out (sum of squares, count), the number of
 /// implausible DH values of the fit, and the fit.
 type FoldScore = ((f64, usize), usize, Vec<f64>);
+
+/// Everything scored on one inner fold: the nominal robot's held-out score and every
+/// candidate's.
+struct FoldOutcome {
+    nominal: (f64, usize),
+    candidates: Vec<FoldScore>,
+}
 
 /// Scores every candidate on one inner fold of `train`, each term set's fits warm-started
 /// from its previous (stronger-prior) fit; the term sets run in parallel. `None` when the
@@ -213,10 +251,22 @@ fn score_fold(
     train: &Dataset,
     fold: &Fold,
     candidates: &[Candidate],
-) -> Option<Vec<FoldScore>> {
+) -> Option<FoldOutcome> {
     with_inner(ctx, train, fold, |inner| {
         score_terms(ctx, inner, candidates)
     })
+}
+
+/// Most training points an inner fit uses: a larger fold's training points are thinned
+/// to an even sample of about this many (every k-th point in recording order). With some
+/// forty parameters a few thousand points determine a fit as well as ten thousand; the
+/// held-out points are all scored, and the final fit uses every point.
+pub const INNER_FIT_POINTS: usize = 4000;
+
+/// The training points of an inner fold, thinned to [`INNER_FIT_POINTS`].
+fn inner_fit_points(fold: &Fold) -> Vec<usize> {
+    let step = fold.train.len().div_ceil(INNER_FIT_POINTS).max(1);
+    fold.train.iter().step_by(step).copied().collect()
 }
 
 /// Runs `f` on the models of `fold`'s training and held-out points.
@@ -226,7 +276,7 @@ fn with_inner<R>(
     fold: &Fold,
     f: impl FnOnce(&InnerFold<'_>) -> R,
 ) -> R {
-    let fit_set = train.subset(&fold.train);
+    let fit_set = train.subset(&inner_fit_points(fold));
     let held = train.subset(&fold.test);
     f(&InnerFold {
         fit_model: ctx.spec.build(&fit_set.points),
@@ -240,8 +290,9 @@ fn score_terms(
     ctx: &Context<'_>,
     inner: &InnerFold<'_>,
     candidates: &[Candidate],
-) -> Option<Vec<FoldScore>> {
+) -> Option<FoldOutcome> {
     let before = before_fit(&inner.fit_model, ctx.x_nom, ctx.setup, &ctx.lm);
+    let nominal = held_score(ctx, inner, &before);
     let mut terms: Vec<Terms> = Vec::new();
     for c in candidates {
         if !terms.contains(&c.terms) {
@@ -256,7 +307,10 @@ fn score_terms(
     for (c, score) in chains.into_iter().flatten() {
         out[c] = score;
     }
-    Some(out)
+    Some(FoldOutcome {
+        nominal,
+        candidates: out,
+    })
 }
 
 /// The models of one inner fold.
@@ -303,9 +357,14 @@ fn fit_and_score(
     cand: &Candidate,
 ) -> FoldScore {
     let x = lm_fit(&fold.fit_model, ctx.x_nom, start, cols, cand.prior, &ctx.lm).x;
-    let r = held_out_residuals(&fold.held_model, &x, &fold.seen);
     let bad = implausible(ctx.spec.layout, ctx.x_nom, &x, cols, ctx.pinned).len();
-    (squares_of(ctx.spec.layout.measurement, &r), bad, x)
+    (held_score(ctx, fold, &x), bad, x)
+}
+
+/// The held-out (sum of squares, count) of the estimate `x` on an inner fold.
+fn held_score(ctx: &Context<'_>, fold: &InnerFold<'_>, x: &[f64]) -> (f64, usize) {
+    let r = held_out_residuals(&fold.held_model, x, &fold.seen);
+    squares_of(ctx.spec.layout.measurement, &r)
 }
 
 /// A ladder of candidates on one inner fold, each fit warm-started from the one before and
@@ -350,13 +409,25 @@ fn squares_of(m: Measurement, unweighted: &[f64]) -> (f64, usize) {
 /// too few to cross-validate. The inner folds run in parallel; their scores are combined
 /// in fold order, so the choice does not depend on the number of threads.
 pub fn select(ctx: &Context<'_>, train: &Dataset, candidates: &[Candidate]) -> Option<Selection> {
-    let (criterion, scored) = score_all(ctx, train, candidates)?;
-    let chosen = choose(&scored);
-    Some(Selection {
-        criterion,
-        scored,
-        chosen,
-    })
+    let plan = inner_split::plan(ctx.spec.layout.nominal_links(), train, ctx.seed)?;
+    let per_fold: Vec<FoldOutcome> = plan
+        .folds
+        .par_iter()
+        .map(|fold| score_fold(ctx, train, fold, candidates))
+        .collect::<Option<_>>()?;
+    let nominal = FoldScores(per_fold.iter().map(|f| f.nominal).collect());
+    let per_fold: Vec<Vec<FoldScore>> = per_fold.into_iter().map(|f| f.candidates).collect();
+    let mut sel = Selection {
+        fold_sizes: plan.fold_sizes(),
+        criterion: plan.criterion,
+        kind: plan.kind,
+        scored: combine(ctx, train, candidates, per_fold),
+        nominal,
+        chosen: 0,
+        verdict: Verdict::Calibrated(String::new()),
+    };
+    sel.decide();
+    Some(sel)
 }
 
 /// A second round: scores the `ladder` of candidates (each a step beyond the one before)
@@ -371,154 +442,110 @@ pub fn extend(
     if ladder.is_empty() {
         return sel;
     }
-    let Some((inner, _)) = inner_folds(ctx, train) else {
+    let Some(plan) = inner_split::plan(ctx.spec.layout.nominal_links(), train, ctx.seed) else {
         return sel;
     };
     let starts = &sel.scored[sel.chosen].fits;
-    let per_fold: Option<Vec<Vec<FoldScore>>> = inner
+    let per_fold: Option<Vec<Vec<FoldScore>>> = plan
+        .folds
         .par_iter()
         .zip(starts)
         .map(|(fold, start)| score_ladder_fold(ctx, train, fold, start, ladder))
         .collect();
     if let Some(per_fold) = per_fold {
-        sel.scored.extend(combine(ladder, per_fold));
-        sel.chosen = choose(&sel.scored);
+        sel.scored.extend(combine(ctx, train, ladder, per_fold));
+        sel.decide();
     }
     sel
 }
 
-/// The inner split's description and every candidate's score.
-fn score_all(
+/// Every candidate's pooled score from its per-fold scores (`per_fold[fold][candidate]`).
+fn combine(
     ctx: &Context<'_>,
     train: &Dataset,
     candidates: &[Candidate],
-) -> Option<(String, Vec<Scored>)> {
-    let (inner, criterion) = inner_folds(ctx, train)?;
-    let per_fold: Vec<Vec<FoldScore>> = inner
-        .par_iter()
-        .map(|fold| score_fold(ctx, train, fold, candidates))
-        .collect::<Option<_>>()?;
-    Some((criterion, combine(candidates, per_fold)))
-}
-
-/// The inner folds of `train` (see [`inner_split`]) and their description; `None` when
-/// `train` cannot be divided so.
-fn inner_folds(ctx: &Context<'_>, train: &Dataset) -> Option<(Vec<Fold>, String)> {
-    let (split, criterion) = inner_split(train);
-    let groups: Vec<usize> = train.points.iter().map(|p| p.group).collect();
-    let inner = folds(split, &groups, 0.8, ctx.seed, 1).ok()?;
-    Some((inner, criterion))
-}
-
-/// Every candidate's pooled score from its per-fold scores (`per_fold[fold][candidate]`).
-fn combine(candidates: &[Candidate], per_fold: Vec<Vec<FoldScore>>) -> Vec<Scored> {
+    per_fold: Vec<Vec<FoldScore>>,
+) -> Vec<Scored> {
+    let points = probe_points(train);
+    let probe = ctx.spec.build(&points);
     candidates
         .iter()
         .enumerate()
         .map(|(c, &candidate)| {
-            let folds: Vec<(f64, usize)> = per_fold.iter().map(|f| f[c].0).collect();
+            let folds = FoldScores(per_fold.iter().map(|f| f[c].0).collect());
             let implausible = per_fold.iter().map(|f| f[c].1).max().unwrap_or(0);
-            let (rmse, standard_error) = pooled_score(&folds);
+            let fits: Vec<Vec<f64>> = per_fold.iter().map(|f| f[c].2.clone()).collect();
             Scored {
                 candidate,
-                rmse,
-                standard_error,
+                rmse: folds.pooled_rmse(),
+                standard_error: folds.standard_error(),
+                folds,
                 implausible,
-                fits: per_fold.iter().map(|f| f[c].2.clone()).collect(),
+                part_spread: part_spreads(ctx, &probe, candidate.terms, &fits),
+                fits,
             }
         })
         .collect()
 }
 
-/// Pooled RMSE of per-fold (sum of squares, count), and its standard error from the spread
-/// of the folds' mean squared errors.
-fn pooled_score(folds: &[(f64, usize)]) -> (f64, f64) {
-    let total: f64 = folds.iter().map(|f| f.0).sum();
-    let count: usize = folds.iter().map(|f| f.1).sum();
-    let mse = total / count.max(1) as f64;
-    let rmse = mse.sqrt();
-    let means: Vec<f64> = folds
-        .iter()
-        .filter(|f| f.1 > 0)
-        .map(|f| f.0 / f.1 as f64)
-        .collect();
-    let se_mse = super::metrics::spread(&means) / (means.len().max(1) as f64).sqrt();
-    (rmse, se_mse / (2.0 * rmse.max(f64::MIN_POSITIVE)))
+/// The relative spread of every model part of `terms` over the fits of the folds: how
+/// much the correction the part makes at the `probe` points varies from fold to fold,
+/// against its size (see [`relative_spread`]). A part's single values may trade off
+/// against each other or weigh little (a wrist's compliance); what it does to the
+/// positions is what must hold.
+fn part_spreads(
+    ctx: &Context<'_>,
+    probe: &MeasurementModel<'_>,
+    terms: Terms,
+    fits: &[Vec<f64>],
+) -> Vec<(String, f64)> {
+    let layout = ctx.spec.layout;
+    let mut parts: Vec<(String, Group)> = Vec::new();
+    if terms.compliance {
+        parts.push(("compliance".into(), Group::Compliance));
+    }
+    for k in 1..=terms.harmonic {
+        parts.push((format!("harmonic:{k}"), Group::Harmonic(k)));
+    }
+    parts
+        .into_iter()
+        .map(|(name, group)| {
+            let effects: Vec<Vec<f64>> = fits
+                .iter()
+                .map(|x| {
+                    let mut without = x.clone();
+                    for (j, p) in layout.params.iter().enumerate() {
+                        if p.group == group {
+                            without[j] = ctx.x_nom[j];
+                        }
+                    }
+                    let with = probe.residual_vec(x);
+                    let base = probe.residual_vec(&without);
+                    with.iter().zip(&base).map(|(a, b)| a - b).collect()
+                })
+                .collect();
+            (name, relative_spread(&effects))
+        })
+        .collect()
 }
 
-/// The rule of the module doc.
-fn choose(scored: &[Scored]) -> usize {
-    let best = (0..scored.len())
-        .min_by(|&a, &b| scored[a].rmse.total_cmp(&scored[b].rmse))
-        .unwrap_or(0);
-    let limit = scored[best].rmse + scored[best].standard_error;
-    (0..scored.len())
-        .filter(|&c| scored[c].rmse <= limit)
-        .min_by(|&a, &b| {
-            let (sa, sb) = (&scored[a], &scored[b]);
-            sa.implausible
-                .cmp(&sb.implausible)
-                .then(sa.candidate.complexity().cmp(&sb.candidate.complexity()))
-                .then(sa.rmse.total_cmp(&sb.rmse))
-        })
-        .unwrap_or(best)
+/// The points whose corrections a part's stability is judged on: every training point, or
+/// an even sample of [`PROBE_POINTS`] of them.
+fn probe_points(train: &Dataset) -> Vec<cablecal_model::point::Point> {
+    let n = train.points.len();
+    let step = n.div_ceil(PROBE_POINTS).max(1);
+    train.points.iter().step_by(step).cloned().collect()
 }
+
+/// Most points a part's stability is judged on.
+const PROBE_POINTS: usize = 1000;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn scored(compliance: bool, mm: f64, rmse: f64, se: f64, implausible: usize) -> Scored {
-        Scored {
-            candidate: Candidate {
-                terms: Terms {
-                    compliance,
-                    harmonic: 0,
-                },
-                prior: Some(PriorSettings {
-                    sigma_mm: mm,
-                    sigma_deg: mm / 10.0,
-                    ..PriorSettings::default()
-                }),
-            },
-            rmse,
-            standard_error: se,
-            implausible,
-            fits: Vec::new(),
-        }
-    }
-
     #[test]
-    fn fewer_terms_win_within_one_standard_error_then_the_score() {
-        let s = vec![
-            scored(false, 1.0, 0.50, 0.02, 0),
-            scored(false, 10.0, 0.45, 0.02, 0),
-            scored(false, 100.0, 0.44, 0.02, 0),
-            scored(true, 10.0, 0.43, 0.02, 0),
-        ];
-        // Best 0.43 + 0.02: without compliance, 100 mm scores best within reach.
-        assert_eq!(choose(&s), 2);
-        let s = vec![
-            scored(false, 10.0, 0.60, 0.02, 0),
-            scored(true, 10.0, 0.30, 0.02, 0),
-        ];
-        assert_eq!(choose(&s), 1);
-    }
-
-    #[test]
-    fn a_plausible_model_beats_an_implausible_one_of_equal_score() {
-        let s = vec![
-            scored(false, 100.0, 0.440, 0.02, 3),
-            scored(false, 30.0, 0.445, 0.02, 0),
-        ];
-        assert_eq!(choose(&s), 1);
-    }
-
-    #[test]
-    fn pooled_score_weights_points_not_folds() {
-        let (rmse, se) = pooled_score(&[(4.0, 1), (0.0, 3)]);
-        assert!((rmse - 1.0).abs() < 1e-12);
-        assert!(se > 0.0);
+    fn term_names_and_fixed_groups() {
         assert_eq!(Terms::default().name(ModelKind::Dh), "dh");
         let t = Terms {
             compliance: true,

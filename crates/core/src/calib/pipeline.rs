@@ -184,6 +184,9 @@ pub struct FoldResult {
     pub selection: Option<Selection>,
     /// The model every method of this fold used.
     pub candidate: Candidate,
+    /// Whether the selection found no candidate clearly better than the nominal robot, so
+    /// that every method fitted the setup only (the nominal verdict).
+    pub nominal: bool,
     pub runs: Vec<MethodRun>,
 }
 
@@ -249,6 +252,12 @@ impl Setup<'_> {
             controller: self.controller,
             anchor_xyz: self.anchor_xyz,
         }
+    }
+
+    /// Whether the model is chosen by the selection (the nominal verdict applies), not
+    /// given whole by `--model` and `--prior`.
+    fn automatic(&self) -> bool {
+        self.settings.terms.is_none() || self.settings.prior == PriorChoice::Auto
     }
 
     fn fixed_for(&self, terms: Terms) -> Vec<Group> {
@@ -587,9 +596,6 @@ fn choose_model(
     setup_cols: &[usize],
 ) -> (Candidate, Option<Selection>) {
     let cands = candidates(setup);
-    if cands.len() == 1 {
-        return (cands[0], None);
-    }
     let mut free_of = Vec::new();
     add_free_sets(setup, &cands, &mut free_of);
     let (base, _) = setup.structural(Terms::default());
@@ -606,6 +612,9 @@ fn choose_model(
         // Too few points to cross-validate: the simplest candidate of the middle prior.
         return (cands[cands.len() / 2], None);
     };
+    if cands.len() == 1 {
+        return (cands[0], Some(sel));
+    }
     let more = higher_harmonics(setup, sel.chosen());
     let mut with_more = free_of.clone();
     add_free_sets(setup, &more, &mut with_more);
@@ -625,10 +634,12 @@ fn add_free_sets(setup: &Setup<'_>, cands: &[Candidate], free_of: &mut Vec<(Term
 
 /// The second round of a tracker's selection: the chosen candidate's terms and prior with
 /// joint harmonics of orders 2 to [`model_selection::TRACKER_MAX_HARMONIC`] (none when the
-/// terms are given, or for a cable). Scoring them at the chosen prior only keeps the
+/// terms are given, for a cable, or when the first round did not choose the first order). Scoring them at the chosen prior only keeps the
 /// round to three candidates instead of three term sets times every prior.
 fn higher_harmonics(setup: &Setup<'_>, chosen: Candidate) -> Vec<Candidate> {
-    if setup.settings.terms.is_some() || !setup.layout.measurement.is_tracker() {
+    let offered = setup.settings.terms.is_none() && setup.layout.measurement.is_tracker();
+    // A higher order is offered only on top of a first order that earned its place.
+    if !offered || chosen.terms.harmonic == 0 {
         return Vec::new();
     }
     (2..=model_selection::TRACKER_MAX_HARMONIC)
@@ -666,7 +677,12 @@ fn run_fold(
     }
     let before_x = before_fit(&train_model, &setup.x_nom, &setup_cols, &settings.method.lm);
     let (candidate, selection) = choose_model(setup, &train, &setup_cols);
-    let (_, free) = setup.structural(candidate.terms);
+    let nominal = setup.automatic() && selection.as_ref().is_some_and(|s| s.verdict.is_nominal());
+    // The nominal verdict: the nominal robot with its setup, nothing of the arm moved.
+    let free = match nominal {
+        true => setup_cols.clone(),
+        false => setup.structural(candidate.terms).1,
+    };
     // What these training points can carry of the structurally free set.
     let fold_free = data_identifiable(&train_model, &before_x, &free);
     let names: Vec<String> = fold_free
@@ -691,6 +707,7 @@ fn run_fold(
         test: &test_model,
         seen: &seen,
         candidate,
+        nominal,
     };
     let runs = settings
         .methods
@@ -720,6 +737,7 @@ fn run_fold(
         before_test_residuals: bte_r,
         selection,
         candidate,
+        nominal,
         runs,
     })
 }
@@ -730,6 +748,8 @@ struct FoldModels<'a> {
     test: &'a MeasurementModel<'a>,
     seen: &'a [bool],
     candidate: Candidate,
+    /// Whether the selection's verdict holds the arm at nominal.
+    nominal: bool,
 }
 
 /// One method on one fold, with re-selection of the free set at its estimate.
@@ -772,7 +792,7 @@ fn fit_refined(
         seed,
     );
     let mut fit_free = fold_free.to_vec();
-    let rounds = if method.is_kinematic() {
+    let rounds = if method.is_kinematic() && !fold.nominal {
         REFINEMENTS
     } else {
         0

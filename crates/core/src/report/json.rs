@@ -218,7 +218,7 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
                 .collect::<Vec<_>>()
         ),
     );
-    obj.insert("prediction".into(), prediction(run0));
+    obj.insert("prediction".into(), prediction(run0, cal.folds[0].selection.as_ref()));
     if let Some(v) = &run0.validation {
         let mut val = json!({
             "points": v.points,
@@ -326,9 +326,10 @@ fn correlations(layout: &Layout, u: &Uncertainty) -> Value {
         .collect::<Vec<_>>())
 }
 
-/// `"prediction"`: what the parameter uncertainty predicts at new poses.
-fn prediction(run: &MethodRun) -> Value {
-    match (&run.prediction, &run.uncertainty) {
+/// `"prediction"`: what the parameter uncertainty predicts at new poses, and what the
+/// selection's held-out folds measured on unseen regions (or recordings).
+fn prediction(run: &MethodRun, sel: Option<&Selection>) -> Value {
+    let mut out = match (&run.prediction, &run.uncertainty) {
         (Some(p), Some(u)) => json!({
             "position_sigma_mm": p.position_sigma_mm,
             "position_sigma_per_axis_mm": p.position_sigma_axis_mm,
@@ -336,8 +337,16 @@ fn prediction(run: &MethodRun) -> Value {
             "residual_sigma_mm": u.noise_mm,
             "degrees_of_freedom": u.dof,
         }),
-        _ => Value::Null,
+        _ => json!({}),
+    };
+    if let Some(sel) = sel {
+        out["unseen_position_rmse_mm"] = json!(sel.unseen_rmse());
+        out["unseen_folds"] = json!(sel.kind.name());
     }
+    if out.as_object().is_some_and(Map::is_empty) {
+        return Value::Null;
+    }
+    out
 }
 
 fn candidate(c: &Candidate, base: ModelKind) -> Value {
@@ -361,10 +370,26 @@ pub(super) fn selection(sel: Option<&Selection>, chosen: &Candidate, base: Model
             v["rmse"] = json!(s.rmse);
             v["standard_error"] = json!(s.standard_error);
             v["implausible"] = json!(s.implausible);
+            v["fold_rmse"] = json!(s.folds.fold_rmse());
+            let parts: Map<String, Value> = s
+                .part_spread
+                .iter()
+                .map(|(name, spread)| (name.clone(), finite(*spread)))
+                .collect();
+            v["part_spread"] = Value::Object(parts);
+            v["stable"] = json!(s.is_stable());
             v
         })
         .collect();
-    json!({"criterion": sel.criterion, "candidates": candidates, "chosen": candidate(chosen, base)})
+    json!({
+        "criterion": sel.criterion,
+        "folds": {"kind": sel.kind.name(), "held_out_points": sel.fold_sizes},
+        "nominal": {"rmse": sel.nominal.pooled_rmse(), "fold_rmse": sel.nominal.fold_rmse()},
+        "candidates": candidates,
+        "chosen": candidate(chosen, base),
+        "verdict": sel.verdict.name(),
+        "reason": sel.verdict.reason(),
+    })
 }
 
 fn finite(v: f64) -> Value {
