@@ -13,7 +13,7 @@ use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize, to_csv};
 use cablecal_core::input::tracker_csv::Mapping;
-use cablecal_core::input::{BagTopics, CsvFormat, Dataset, Loaded, load_inputs_in};
+use cablecal_core::input::{BagTopics, CsvFormat, Dataset, HowToRead, Loaded, load_inputs_as};
 use cablecal_core::report;
 use cablecal_export::urdf;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
@@ -521,7 +521,7 @@ fn load(
         }
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
-    let loaded = read_inputs(args, &args.inputs, robot, mapping)?;
+    let loaded = read_inputs(args, &args.inputs, robot, mapping, "file")?;
     // A log carries the cell's guess of the cable attachment point; a robot file without
     // one takes it as the starting value.
     if let Some(tool) = loaded.tool_mm
@@ -533,26 +533,28 @@ fn load(
 }
 
 /// Reads `paths` as the flags say (CSV format, re-derivation), telling the notes (a cut-off
-/// log, repeated inputs) as warnings.
+/// log, repeated inputs) as warnings. A CSV file without a session column is a session
+/// labelled `label_prefix` and its place in `paths`.
 fn read_inputs(
     args: &Args,
     paths: &[String],
     robot: &RobotFile,
     mapping: Option<&Mapping>,
+    label_prefix: &str,
 ) -> Result<Loaded> {
     let topics = BagTopics {
         joint: args.joint_topic.clone(),
         length: args.length_topic.clone(),
     };
-    let mut loaded = load_inputs_in(
-        paths,
-        &limits_of(robot),
-        args.rederive,
-        csv_format(args),
-        &topics,
+    let how = HowToRead {
+        rederive: args.rederive,
+        format: csv_format(args),
+        topics: &topics,
         mapping,
-    )
-    .map_err(|e| bad(e.to_string()))?;
+        label_prefix,
+    };
+    let mut loaded =
+        load_inputs_as(paths, &limits_of(robot), &how).map_err(|e| bad(e.to_string()))?;
     for n in std::mem::take(&mut loaded.notes) {
         note!("calibrate: warning: {n}");
     }
@@ -568,8 +570,10 @@ fn load_validation(
     if args.validate.is_empty() {
         return Ok(None);
     }
+    // Its own labels: a file without a session column is a new session (a new cable
+    // zero, a new tracker placement), one with a session the inputs had shares it.
     Ok(Some(
-        read_inputs(args, &args.validate, robot, mapping)?.data,
+        read_inputs(args, &args.validate, robot, mapping, "validation")?.data,
     ))
 }
 
@@ -585,7 +589,7 @@ fn print_tables(cal: &Calibration, summary: &report::Summary) {
     say_raw!("{}", report::metrics_table(summary, cal.folds.len()));
     say_raw!("{}", report::orientation_table(summary, cal.folds.len()));
     say_raw!("{}", report::pooled_text(summary, cal.folds.len()));
-    say_raw!("{}", report::validation_text(first, cal.layout.measurement));
+    say_raw!("{}", report::validation_text(first));
     say_raw!("{}", report::timing_table(summary));
     for run in &first.runs {
         let title = format!("Calibrated parameters, {} (first fold)", run.method.name());
@@ -595,6 +599,7 @@ fn print_tables(cal: &Calibration, summary: &report::Summary) {
             report::uncertainty_table(&cal.layout, &cal.nominal, run)
         );
     }
+    say_raw!("{}", report::headline_text(first, cal.layout.measurement));
 }
 
 /// The calibrated robot of the first method and fold, named after it.

@@ -80,27 +80,43 @@ pub fn plan(links: &[Link], train: &Dataset, seed: u64) -> Option<InnerPlan> {
     let has_groups = distinct >= 3 && 2 * singles <= n;
     if has_groups && distinct <= MAX_RECORDINGS {
         let folds = folds(Split::Blocks, &groups, 0.8, seed, 1).ok()?;
-        let criterion = format!(
-            "leave-one-group-out over the {distinct} pose groups of the training points"
-        );
+        let criterion =
+            format!("leave-one-group-out over the {distinct} pose groups of the training points");
         return Some(finish(folds, FoldKind::Groups, criterion));
     }
-    let features = pose_features(links, &train.points);
-    let (unit, what) = if has_groups {
-        (dense(&groups), format!("of whole pose groups ({distinct} groups)"))
+    let (region, whole_groups) = regions(links, train, REGIONS, seed);
+    let what = if whole_groups {
+        format!("of whole pose groups ({distinct} groups)")
     } else {
-        (
-            (0..n).collect(),
-            format!("of single poses (the {distinct} pose groups are too small to hold out)"),
-        )
+        format!("of single poses (the {distinct} pose groups are too small to hold out)")
     };
-    let region = regions_of_units(&features, &unit, REGIONS, seed);
     let k = count_distinct(&region);
     let folds = folds(Split::Blocks, &region, 0.8, seed, 1).ok()?;
     let criterion = format!(
         "{k} workspace regions {what}, clustered by flange position and joint configuration"
     );
     Some(finish(folds, FoldKind::Regions, criterion))
+}
+
+/// The workspace region of every point of `data`: `k` regions of whole pose groups, or of
+/// single poses where most points are the only one of their group.
+pub fn region_labels(links: &[Link], data: &Dataset, k: usize, seed: u64) -> Vec<usize> {
+    regions(links, data, k, seed).0
+}
+
+/// [`region_labels`], and whether the regions are made of whole pose groups: where there
+/// are at least `k` groups and most points share their group with others.
+fn regions(links: &[Link], data: &Dataset, k: usize, seed: u64) -> (Vec<usize>, bool) {
+    let groups: Vec<usize> = data.points.iter().map(|p| p.group).collect();
+    let n = groups.len();
+    let whole = count_distinct(&groups) >= k && 2 * points_in_single_groups(&groups) <= n;
+    let unit = if whole {
+        dense(&groups)
+    } else {
+        (0..n).collect()
+    };
+    let labels = regions_of_units(&pose_features(links, &data.points), &unit, k, seed);
+    (labels, whole)
 }
 
 /// Leave-one-recording-out when two or more sessions are large enough.
@@ -119,8 +135,7 @@ fn by_recordings(train: &Dataset) -> Option<InnerPlan> {
     let folds: Vec<Fold> = held
         .iter()
         .map(|&s| {
-            let (test, train): (Vec<usize>, Vec<usize>) =
-                (0..n).partition(|&i| sessions[i] == s);
+            let (test, train): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| sessions[i] == s);
             Fold {
                 train,
                 test,
@@ -139,7 +154,10 @@ fn by_recordings(train: &Dataset) -> Option<InnerPlan> {
 fn finish(folds: Vec<Fold>, kind: FoldKind, criterion: String) -> InnerPlan {
     let sizes: Vec<String> = folds.iter().map(|f| f.test.len().to_string()).collect();
     InnerPlan {
-        criterion: format!("{criterion}; held-out points per fold: {}", sizes.join(", ")),
+        criterion: format!(
+            "{criterion}; held-out points per fold: {}",
+            sizes.join(", ")
+        ),
         folds,
         kind,
     }
@@ -223,17 +241,29 @@ mod tests {
 
     #[test]
     fn recordings_come_first_then_small_group_counts_then_regions() {
-        let two = dataset((0..100).map(|i| point(i as f64 * 0.01, i / 50, i / 10)).collect());
+        let two = dataset(
+            (0..100)
+                .map(|i| point(i as f64 * 0.01, i / 50, i / 10))
+                .collect(),
+        );
         let p = plan(&links(), &two, 0).unwrap();
         assert_eq!(p.kind, FoldKind::Recordings);
         assert_eq!(p.fold_sizes(), vec![50, 50]);
         let eight = dataset((0..80).map(|i| point(i as f64 * 0.01, 0, i / 10)).collect());
         let p = plan(&links(), &eight, 0).unwrap();
         assert_eq!((p.kind, p.folds.len()), (FoldKind::Groups, 8));
-        let many = dataset((0..300).map(|i| point(i as f64 * 0.01, 0, i / 10)).collect());
+        let many = dataset(
+            (0..300)
+                .map(|i| point(i as f64 * 0.01, 0, i / 10))
+                .collect(),
+        );
         let p = plan(&links(), &many, 0).unwrap();
         assert_eq!(p.kind, FoldKind::Regions);
-        assert!(p.criterion.contains("whole pose groups (30 groups)"), "{}", p.criterion);
+        assert!(
+            p.criterion.contains("whole pose groups (30 groups)"),
+            "{}",
+            p.criterion
+        );
         for f in &p.folds {
             for &i in &f.test {
                 let g = many.points[i].group;

@@ -16,17 +16,17 @@
 
 use super::fitting::{ModelSpec, before_fit, held_out_residuals, lm_fit, sessions_seen};
 use super::identify::PinnedParameter;
+use super::inner_split::{self, FoldKind};
 use super::metrics::position_square;
 use super::params::{Group, Measurement, ModelKind};
 use super::plausible::implausible;
 use super::prior::PriorSettings;
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
-use super::solve::lm::LmOptions;
-use super::inner_split::{self, FoldKind};
 use super::selection_rule::{
     Entry, FoldScores, STABLE_SPREAD, Verdict, choose, relative_spread, verdict,
 };
+use super::solve::lm::LmOptions;
 use super::split::Fold;
 use cablecal_model::point::Dataset;
 use rayon::prelude::*;
@@ -456,6 +456,52 @@ pub fn extend(
         sel.scored.extend(combine(ctx, train, ladder, per_fold));
         sel.decide();
     }
+    sel
+}
+
+/// Refits an inner fold's fit over the free set re-selected at its estimate, as the final
+/// fit is refitted: `(model, x, cols, candidate) -> x`, given the fold's training model,
+/// its fit, the columns it was fitted over and the candidate.
+pub type Refine<'r> =
+    dyn Fn(&MeasurementModel<'_>, &[f64], &[usize], &Candidate) -> Vec<f64> + Sync + 'r;
+
+/// Scores the chosen candidate again with every inner fold's fit refined as the final fit
+/// will be (directions that become identifiable away from the nominal geometry), and
+/// judges it against the nominal robot on those scores: the verdict and the expected
+/// error on unseen regions then describe the calibration that is returned. The choice
+/// itself stands.
+pub fn confirm(
+    ctx: &Context<'_>,
+    train: &Dataset,
+    mut sel: Selection,
+    refine: &Refine<'_>,
+) -> Selection {
+    let Some(plan) = inner_split::plan(ctx.spec.layout.nominal_links(), train, ctx.seed) else {
+        return sel;
+    };
+    let chosen = sel.scored[sel.chosen].candidate;
+    let Some((_, free)) = ctx.free_of.iter().find(|f| f.0 == chosen.terms) else {
+        return sel;
+    };
+    let fits = &sel.scored[sel.chosen].fits;
+    let rescored: Vec<((f64, usize), Vec<f64>)> = plan
+        .folds
+        .par_iter()
+        .zip(fits)
+        .map(|(fold, x)| {
+            with_inner(ctx, train, fold, |inner| {
+                let cols = data_identifiable(&inner.fit_model, x, free);
+                let x = refine(&inner.fit_model, x, &cols, &chosen);
+                (held_score(ctx, inner, &x), x)
+            })
+        })
+        .collect();
+    let s = &mut sel.scored[sel.chosen];
+    s.folds = FoldScores(rescored.iter().map(|r| r.0).collect());
+    s.rmse = s.folds.pooled_rmse();
+    s.standard_error = s.folds.standard_error();
+    s.fits = rescored.into_iter().map(|r| r.1).collect();
+    sel.verdict = verdict(&s.folds, &sel.nominal);
     sel
 }
 

@@ -7,6 +7,7 @@
 use super::anchor::trilaterate;
 use super::fitting::{ModelSpec, before_fit, held_out_residuals, held_out_rows, sessions_seen};
 use super::identify::{self, Analysis};
+use super::inner_split;
 use super::method::{Method, MethodSettings, PriorSettings};
 use super::metrics::Metrics;
 use super::model_selection::{self, Candidate, Context, Selection, Terms};
@@ -506,7 +507,7 @@ pub fn calibrate_and_validate(
         fixed,
         structural: Mutex::new(Vec::new()),
     };
-    let groups: Vec<usize> = train_all.points.iter().map(|p| p.group).collect();
+    let groups = fold_labels(settings, &links, &train_all);
     let fold_list = folds(
         settings.split,
         &groups,
@@ -538,6 +539,16 @@ pub fn calibrate_and_validate(
         validation_points: validation.map_or(0, |v| v.points.len()),
         sessions: all.sessions.clone(),
     })
+}
+
+/// What the outer split holds out together: every point's session for `sessions`, its
+/// workspace region for `regions:K`, else its pose group.
+fn fold_labels(settings: &Settings, links: &[Link], data: &Dataset) -> Vec<usize> {
+    match settings.split {
+        Split::Sessions => data.points.iter().map(|p| p.session).collect(),
+        Split::Regions(k) => inner_split::region_labels(links, data, k, settings.seed),
+        _ => data.points.iter().map(|p| p.group).collect(),
+    }
 }
 
 /// Whether a calibration of `all` (the inputs and the validation recording) is
@@ -619,7 +630,55 @@ fn choose_model(
     let mut with_more = free_of.clone();
     add_free_sets(setup, &more, &mut with_more);
     let sel = model_selection::extend(&context(&with_more), train, sel, &more);
+    let refine = |model: &MeasurementModel<'_>, x: &[f64], cols: &[usize], c: &Candidate| {
+        refine_fit(setup, model, x, cols, c)
+    };
+    let sel = model_selection::confirm(&context(&with_more), train, sel, &refine);
     (sel.chosen(), Some(sel))
+}
+
+/// LM's fit `x` of `model` over `cols` under `cand`, refitted up to [`REFINEMENTS`]
+/// times over the free set re-selected at the estimate, as [`fit_refined`] does for the
+/// final fit.
+fn refine_fit(
+    setup: &Setup<'_>,
+    model: &MeasurementModel<'_>,
+    x: &[f64],
+    cols: &[usize],
+    cand: &Candidate,
+) -> Vec<f64> {
+    let fixed = setup.fixed_for(cand.terms);
+    let (mut x, mut free) = (x.to_vec(), cols.to_vec());
+    for _ in 0..REFINEMENTS {
+        let Some(again) = reselected(setup, model, &x, &free, &fixed) else {
+            break;
+        };
+        let lm = &setup.settings.method.lm;
+        x = super::fitting::lm_fit(model, &setup.x_nom, &x, &again, cand.prior, lm).x;
+        free = again;
+    }
+    x
+}
+
+/// The free set re-selected at the estimate `x` (structurally, then as far as `model`'s
+/// points can carry it), when it adds to `free` and the points suffice.
+fn reselected(
+    setup: &Setup<'_>,
+    model: &MeasurementModel<'_>,
+    x: &[f64],
+    free: &[usize],
+    fixed: &[Group],
+) -> Option<Vec<usize>> {
+    let (_, again) = identify::structural(
+        setup.layout,
+        x,
+        &setup.limits,
+        fixed,
+        free,
+        setup.settings.seed,
+    );
+    let again = refined(model, x, free, &again);
+    (again.len() > free.len() && model.len() >= again.len()).then_some(again)
 }
 
 /// Adds the structural free set of every term set of `cands` not in `free_of` yet (the
@@ -799,18 +858,9 @@ fn fit_refined(
     };
     let fixed = setup.fixed_for(fold.candidate.terms);
     for _ in 0..rounds {
-        let (_, again) = identify::structural(
-            setup.layout,
-            &fit.x,
-            &setup.limits,
-            &fixed,
-            &fit_free,
-            setup.settings.seed,
-        );
-        let again = refined(train_model, &fit.x, &fit_free, &again);
-        if again.len() <= fit_free.len() || train_model.len() < again.len() {
+        let Some(again) = reselected(setup, train_model, &fit.x, &fit_free, &fixed) else {
             break;
-        }
+        };
         let next = run_method(method, train_model, &setup.x_nom, &fit.x, &again, ms, seed);
         fit.history.extend_from_slice(&next.history[1..]);
         fit.iterations += next.iterations;

@@ -125,7 +125,11 @@ pub fn choose(entries: &[Entry<'_>]) -> usize {
             .then(x.prior_sigma.total_cmp(&y.prior_sigma))
             .then(a.cmp(&b))
     });
-    let eligible: Vec<usize> = order.iter().copied().filter(|&c| entries[c].stable).collect();
+    let eligible: Vec<usize> = order
+        .iter()
+        .copied()
+        .filter(|&c| entries[c].stable)
+        .collect();
     let Some((&first, rest)) = eligible.split_first() else {
         return order[0];
     };
@@ -261,7 +265,11 @@ mod tests {
         ));
         let v = verdict(&scores(&[0.2, 1.1, 1.1, 1.05]), &nominal);
         assert!(v.is_nominal(), "{v:?}");
-        assert!(v.reason().contains("better in 1 of 4 folds"), "{}", v.reason());
+        assert!(
+            v.reason().contains("better in 1 of 4 folds"),
+            "{}",
+            v.reason()
+        );
         // Clearly but barely better: under the margin.
         assert!(verdict(&scores(&[0.98, 0.98, 0.98, 0.98]), &nominal).is_nominal());
     }

@@ -18,6 +18,12 @@ pub enum Split {
     /// its groups, cut into K runs of about equal point counts. A run holds out a part of
     /// the workspace recorded apart from the rest, as a later recording would be.
     Runs(usize),
+    /// Leave-one-session-out: one fold per session (a file, a daemon session, a tracker
+    /// placement), the nearest a split comes to a calibration used on another day.
+    Sessions,
+    /// K workspace regions (pose groups, or single poses where the groups hold one pose
+    /// each, clustered by flange position and joint configuration), one fold each.
+    Regions(usize),
     None,
 }
 
@@ -41,21 +47,24 @@ impl Split {
             "random" => Ok(Split::Random),
             "sequential" => Ok(Split::Sequential),
             "blocks" => Ok(Split::Blocks),
+            "sessions" => Ok(Split::Sessions),
             "none" => Ok(Split::None),
             _ => {
                 let (kind, k) = s.split_once(':').ok_or_else(|| {
                     format!(
-                        "unknown split {s:?} (random, sequential, kfold:K, blocks, groups:K, runs:K, none)"
+                        "unknown split {s:?} (random, sequential, kfold:K, blocks, groups:K, runs:K, regions:K, sessions, none)"
                     )
                 })?;
                 let make: fn(usize) -> Split = match kind {
                     "kfold" => Split::KFold,
                     "groups" => Split::Groups,
                     "runs" => Split::Runs,
+                    "regions" => Split::Regions,
                     _ => {
-                        return Err(
-                            format!("unknown split {s:?} (kfold:K, groups:K or runs:K)").into()
-                        );
+                        return Err(format!(
+                            "unknown split {s:?} (kfold:K, groups:K, runs:K or regions:K)"
+                        )
+                        .into());
                     }
                 };
                 match k.parse::<usize>() {
@@ -75,13 +84,18 @@ impl Split {
             Split::Blocks => "blocks".into(),
             Split::Groups(k) => format!("groups:{k}"),
             Split::Runs(k) => format!("runs:{k}"),
+            Split::Sessions => "sessions".into(),
+            Split::Regions(k) => format!("regions:{k}"),
             Split::None => "none".into(),
         }
     }
 
-    /// Whether the split holds out whole pose groups.
+    /// Whether the split holds out whole pose groups (or sessions, or regions).
     pub fn is_grouped(self) -> bool {
-        matches!(self, Split::Blocks | Split::Groups(_) | Split::Runs(_))
+        matches!(
+            self,
+            Split::Blocks | Split::Groups(_) | Split::Runs(_) | Split::Sessions | Split::Regions(_)
+        )
     }
 }
 
@@ -95,7 +109,8 @@ pub struct Fold {
 }
 
 /// The folds of a split over points whose pose groups are `groups` (a dense index per
-/// point). Random splits give `repeats` folds with seeds `seed, seed + 1, ...`; k-fold
+/// point; for `sessions` and `regions:K` the session or region of every point, each
+/// of which becomes one fold). Random splits give `repeats` folds with seeds `seed, seed + 1, ...`; k-fold
 /// gives K folds of one seeded shuffle; blocks one fold per group in order of first
 /// appearance; groups:K K folds of whole groups (a seeded shuffle of the groups, each put
 /// in the fold with the fewest points so far); the others one fold.
@@ -121,12 +136,12 @@ pub fn folds(
     };
     match split {
         Split::KFold(k) if k > n => return Err(SplitError::TooFewPoints { k, points: n }),
-        Split::Blocks => need_groups(2)?,
+        Split::Blocks | Split::Sessions | Split::Regions(_) => need_groups(2)?,
         Split::Groups(k) | Split::Runs(k) => need_groups(k)?,
         _ => {}
     }
     Ok(match split {
-        Split::Blocks => group_list
+        Split::Blocks | Split::Sessions | Split::Regions(_) => group_list
             .iter()
             .map(|&g| fold_of(groups, |h| h == g, None))
             .collect(),
@@ -247,7 +262,7 @@ fn point_folds(split: Split, n: usize, fraction: f64, seed: u64, repeats: usize)
                 })
                 .collect()
         }
-        Split::Blocks | Split::Groups(_) | Split::Runs(_) => {
+        Split::Blocks | Split::Groups(_) | Split::Runs(_) | Split::Sessions | Split::Regions(_) => {
             unreachable!("grouped splits are made by folds()")
         }
     }

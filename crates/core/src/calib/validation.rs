@@ -1,8 +1,8 @@
 //! Validation on a separate recording: the calibrated robot is held, and only what
-//! belongs to the recording's setup is refitted on it — the cable anchor (the sensor may
-//! have been moved) and the zero of every session the calibration did not see, or for a
-//! tracker the transform of every setup in the recording. The rest of the residual is the
-//! robot's error at those poses.
+//! belongs to the recording's setup and was not trained is refitted on it — the cable
+//! anchor (the sensor may have been moved) and the zero of every session the calibration
+//! did not see, or for a tracker the transform of every setup the calibration did not
+//! see. The rest of the residual is the robot's error at those poses.
 
 use super::fitting::unseen_setup_cols;
 use super::metrics::Metrics;
@@ -19,6 +19,8 @@ pub struct ValidationFit {
     /// Orientation metrics of a pose calibration (degrees).
     pub orientation: Option<Metrics>,
     pub residuals: Vec<f64>,
+    /// The names of the parameters refitted on the recording.
+    pub refitted: Vec<String>,
     /// The refitted anchor, mm.
     pub anchor_mm: [f64; 3],
 }
@@ -31,15 +33,16 @@ pub struct Validation {
     pub after: ValidationFit,
 }
 
-/// What is refitted on a recording: for a cable the anchor and the offsets of the sessions
-/// that `trained` does not mark, for a tracker the transform of every setup present (a
-/// tracker placement is a fact of the recording, not of the robot).
+/// What is refitted on a recording: what it does not share with the calibration's inputs.
+/// For a cable the anchor (the sensor may have been moved) and the offsets of the sessions
+/// that `trained` does not mark; for a tracker the transform of every setup present that
+/// `trained` does not mark (a placement the inputs had, named by the mapping's session
+/// column, keeps its trained transform).
 pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> {
     let layout = model.layout;
     let present = |s: usize| model.points.iter().any(|p| p.session == s);
     if layout.measurement.is_tracker() {
-        // As for a setup no calibration point saw: every one present is refitted.
-        return unseen_setup_cols(model, &[]);
+        return unseen_setup_cols(model, trained);
     }
     let mut cols: Vec<usize> = (0..3).map(|k| layout.anchor_index() + k).collect();
     for s in 0..layout.sessions {
@@ -66,6 +69,10 @@ pub fn evaluate(
     model.unweighted(&mut residuals);
     let a = layout.anchor(&fit.x);
     ValidationFit {
+        refitted: cols
+            .iter()
+            .map(|&j| layout.params[j].name.clone())
+            .collect(),
         metrics: Metrics::of_rows(layout.measurement, &residuals).unwrap_or_default(),
         orientation: Metrics::orientation_of_rows(layout.measurement, &residuals),
         residuals,

@@ -82,6 +82,45 @@ pub fn load_inputs_in(
     topics: &BagTopics,
     mapping: Option<&tracker_csv::Mapping>,
 ) -> Result<Loaded, InputError> {
+    let how = HowToRead {
+        rederive,
+        format,
+        topics,
+        mapping,
+        label_prefix: "file",
+    };
+    load_inputs_as(paths, limits_deg, &how)
+}
+
+/// How [`load_inputs_as`] reads its inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct HowToRead<'a> {
+    /// MCAP logs: re-derive the points from the raw streams.
+    pub rederive: bool,
+    pub format: CsvFormat,
+    pub topics: &'a BagTopics,
+    /// Read CSV files as tracker exports so mapped.
+    pub mapping: Option<&'a tracker_csv::Mapping>,
+    /// The session label of the k-th CSV file without a session column is this prefix and
+    /// k (1-based): `file1`, `file2`, ... for the inputs, and another prefix for a separate
+    /// recording, so that its sessions are new unless its rows name a session the inputs
+    /// had.
+    pub label_prefix: &'a str,
+}
+
+/// Loads every input of `paths` as `how` says and merges them.
+pub fn load_inputs_as(
+    paths: &[String],
+    limits_deg: &[(f64, f64)],
+    how: &HowToRead<'_>,
+) -> Result<Loaded, InputError> {
+    let HowToRead {
+        rederive,
+        format,
+        topics,
+        mapping,
+        label_prefix,
+    } = *how;
     let joints = limits_deg.len();
     let mut all = Dataset::default();
     let mut notes = Vec::new();
@@ -103,7 +142,7 @@ pub fn load_inputs_in(
             "csv" => {
                 let text = std::fs::read_to_string(path)
                     .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-                let label = format!("file{}", k + 1);
+                let label = format!("{label_prefix}{}", k + 1);
                 match mapping {
                     Some(m) => tracker_csv::parse_tracker_csv(&text, path, m, limits_deg, &label)?,
                     None => parse_csv_with(&text, path, limits_deg, &label, format)?,

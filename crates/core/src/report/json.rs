@@ -218,13 +218,17 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
                 .collect::<Vec<_>>()
         ),
     );
-    obj.insert("prediction".into(), prediction(run0, cal.folds[0].selection.as_ref()));
+    obj.insert(
+        "prediction".into(),
+        prediction(run0, cal.folds[0].selection.as_ref()),
+    );
     if let Some(v) = &run0.validation {
         let mut val = json!({
             "points": v.points,
             "before": metrics(Some(v.before.metrics)),
             "after": metrics(Some(v.after.metrics)),
             "anchor_mm": v.after.anchor_mm,
+            "refitted": v.after.refitted,
         });
         if cal.layout.measurement == Measurement::Pose {
             val["orientation"] = json!({

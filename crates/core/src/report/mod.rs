@@ -14,7 +14,7 @@ pub use plots::write_report;
 pub use points::points_csv;
 pub use summary::{MethodSummary, Summary, summarise};
 pub use table::{
-    dh_table, identifiability_text, metrics_table, orientation_table, pooled_text, position_text,
-    selection_text, timing_table, uncertainty_table, validation_text,
+    dh_table, headline_text, identifiability_text, metrics_table, orientation_table, pooled_text,
+    position_text, selection_text, timing_table, uncertainty_table, validation_text,
 };
 pub use warnings::warnings;

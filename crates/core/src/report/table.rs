@@ -3,6 +3,7 @@
 
 use super::summary::Summary;
 use crate::calib::identify::Analysis;
+use crate::calib::inner_split::FoldKind;
 use crate::calib::metrics::Metrics;
 use crate::calib::params::Measurement;
 use crate::calib::params::{Layout, ModelKind};
@@ -366,23 +367,68 @@ pub fn selection_text(fold: &FoldResult, base: ModelKind) -> String {
         return format!("Model: {chosen} (given)\n\n");
     };
     let mut out = format!("Model selection (first fold): {}\n", sel.criterion);
+    let _ = writeln!(
+        out,
+        "  {:<40} held-out RMSE {:.4} mm",
+        "nominal robot (setup fitted)",
+        sel.nominal.pooled_rmse()
+    );
     for (k, s) in sel.scored.iter().enumerate() {
         let mark = if k == sel.chosen { "*" } else { " " };
+        let mut notes = Vec::new();
+        if s.implausible > 0 {
+            notes.push(format!("{} implausible", s.implausible));
+        }
+        if !s.is_stable() {
+            notes.push("unstable across folds".to_string());
+        }
         let _ = writeln!(
             out,
-            "{mark} {:<40} inner RMSE {:.4} ± {:.4} mm{}",
+            "{mark} {:<40} held-out RMSE {:.4} ± {:.4} mm{}",
             s.candidate.describe(base),
             s.rmse,
             s.standard_error,
-            if s.implausible > 0 {
-                format!(", {} implausible", s.implausible)
-            } else {
+            if notes.is_empty() {
                 String::new()
+            } else {
+                format!(" ({})", notes.join(", "))
             }
         );
     }
-    let _ = writeln!(out, "chosen: {chosen}\n");
+    if fold.nominal {
+        let _ = writeln!(
+            out,
+            "verdict: nominal, the nominal robot with its setup is returned: {}\n",
+            sel.verdict.reason()
+        );
+    } else {
+        let _ = writeln!(out, "chosen: {chosen} ({})\n", sel.verdict.reason());
+    }
     out
+}
+
+/// The headline a user reads: the expected error at poses like the recorded ones and in
+/// regions (or recordings) the fit never saw, for the first method of the first fold.
+pub fn headline_text(fold: &FoldResult, measurement: Measurement) -> String {
+    let (Some(run), Some(sel)) = (fold.runs.first(), &fold.selection) else {
+        return String::new();
+    };
+    let what = if measurement.is_tracker() {
+        "position error"
+    } else {
+        "cable-length error"
+    };
+    let like = run.after.test.unwrap_or(run.after.train).rmse;
+    let place = match sel.kind {
+        FoldKind::Recordings => "on another recording",
+        FoldKind::Groups => "on unseen pose groups",
+        FoldKind::Regions => "on unseen regions",
+    };
+    format!(
+        "Expected {what} ({}): on poses like these {like:.4} mm; {place} {:.4} mm\n\n",
+        run.method.name(),
+        sel.unseen_rmse()
+    )
 }
 
 /// Pooled test metrics over every fold, for splits with several folds.
@@ -417,18 +463,17 @@ pub fn pooled_text(summary: &Summary, folds: usize) -> String {
 }
 
 /// The result on a separate recording (`--validate`).
-pub fn validation_text(fold: &FoldResult, measurement: Measurement) -> String {
-    let refitted = if measurement.is_tracker() {
-        "each tracker setup's transform"
-    } else {
-        "anchor and new sessions' zeros"
-    };
+pub fn validation_text(fold: &FoldResult) -> String {
     let mut out = String::new();
     for run in &fold.runs {
         if let Some(v) = &run.validation {
             if out.is_empty() {
+                let refitted = match v.after.refitted.as_slice() {
+                    [] => "nothing refitted".to_string(),
+                    names => format!("refitted: {}", names.join(", ")),
+                };
                 out = format!(
-                    "Validation on the separate recording ({} points; robot held, {refitted} refitted)\n",
+                    "Validation on the separate recording ({} points; robot held, {refitted})\n",
                     v.points
                 );
             }
