@@ -158,7 +158,15 @@ fn an_explicit_prior_and_model_override_the_selection() {
         "dh+compliance",
         "--json",
     ]);
-    assert_eq!(doc["selection"]["candidates"].as_array().unwrap().len(), 0);
+    // Scored on the held-out folds all the same (the figure for unseen regions), and used
+    // as given whatever the verdict.
+    assert_eq!(doc["selection"]["candidates"].as_array().unwrap().len(), 1);
+    assert!(
+        doc["results"][0]["prediction"]["unseen_position_rmse_mm"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     assert_eq!(doc["selection"]["chosen"]["model"], "dh+compliance");
     assert_eq!(doc["selection"]["chosen"]["prior"]["sigma_mm"], 10.0);
     let free = doc["results"][0]["parameters"]["free"].as_array().unwrap();
@@ -306,4 +314,187 @@ fn repeated_inputs_and_points_are_counted_once_with_a_warning() {
     assert!(stderr(&out).contains("given more than once"));
     let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["points"], 120);
+}
+
+/// A synthetic tracker cell of `points` random poses, one pose a group (as a random-pose
+/// recording grouped by goal position is), in session `label`.
+fn random_pose_tracker(points: usize, seed: u64, label: &str) -> cablecal_model::point::Dataset {
+    use cablecal_core::calib::params::Measurement;
+    use cablecal_core::calib::synth::TrackerSynth;
+    let (nominal, truth) = robots();
+    let mut data = synthesize(
+        &truth,
+        &nominal,
+        &SynthSpec {
+            points,
+            tool: [30.0, -20.0, 95.0],
+            seed,
+            tracker: Some(TrackerSynth {
+                position_noise_mm: 0.02,
+                ..TrackerSynth::standard(Measurement::Point, 1)
+            }),
+            ..SynthSpec::default()
+        },
+    );
+    for (i, p) in data.points.iter_mut().enumerate() {
+        p.group = i;
+    }
+    data.groups = (0..points).map(|i| format!("{label}:pose{i}")).collect();
+    data.sessions = vec![label.to_string()];
+    data
+}
+
+fn tracker_settings() -> Settings {
+    Settings {
+        measurement: cablecal_core::calib::params::Measurement::Point,
+        split: Split::None,
+        ..Settings::default()
+    }
+}
+
+#[test]
+fn random_pose_tracker_recordings_are_held_out_by_workspace_region() {
+    let (nominal, _) = robots();
+    let data = random_pose_tracker(300, 11, "random");
+    let cal = calibrate_and_validate(&nominal, &data, None, &tracker_settings()).unwrap();
+    let sel = cal.folds[0].selection.as_ref().unwrap();
+    assert_eq!(sel.kind.name(), "regions", "{}", sel.criterion);
+    assert!(sel.criterion.contains("single poses"), "{}", sel.criterion);
+    assert!(!sel.criterion.contains("groups in the training points"));
+    // Five compact regions, none of them one pose.
+    assert_eq!(sel.fold_sizes.len(), 5);
+    assert!(
+        sel.fold_sizes.iter().all(|&n| n >= 20),
+        "{:?}",
+        sel.fold_sizes
+    );
+    assert_eq!(sel.fold_sizes.iter().sum::<usize>(), 300);
+    assert_eq!(sel.verdict.name(), "calibrated", "{}", sel.verdict.reason());
+}
+
+/// `--validate` on a recording of a placement the inputs had keeps the trained transform:
+/// its figure is the calibrated robot in the trained setup, nothing refitted.
+#[test]
+fn a_validation_recording_of_a_trained_setup_keeps_its_transform() {
+    use cablecal_core::calib::metrics::Metrics;
+    use cablecal_core::calib::residual::MeasurementModel;
+    let (nominal, _) = robots();
+    let all = random_pose_tracker(260, 5, "cell");
+    let train = all.subset(&(0..240).collect::<Vec<_>>());
+    let same = all.subset(&(240..260).collect::<Vec<_>>());
+    let cal = calibrate_and_validate(&nominal, &train, Some(&same), &tracker_settings()).unwrap();
+    let run = &cal.folds[0].runs[0];
+    let v = run.validation.as_ref().unwrap();
+    assert!(v.after.refitted.is_empty(), "{:?}", v.after.refitted);
+    let model = MeasurementModel::new(&cal.layout, &same.points);
+    let mut rows = model.residual_vec(&run.x);
+    model.unweighted(&mut rows);
+    let direct = Metrics::of_rows(cal.layout.measurement, &rows).unwrap();
+    assert!(
+        (direct.rmse - v.after.metrics.rmse).abs() < 1e-12,
+        "{direct:?} vs {v:?}"
+    );
+    // The same points as a placement of their own: the transform is refitted on them.
+    let mut moved = same.clone();
+    moved.sessions = vec!["moved".into()];
+    let cal = calibrate_and_validate(&nominal, &train, Some(&moved), &tracker_settings()).unwrap();
+    let v = cal.folds[0].runs[0].validation.as_ref().unwrap();
+    assert_eq!(v.after.refitted.len(), 6, "{:?}", v.after.refitted);
+    assert!(v.after.refitted.iter().all(|n| n.starts_with("setup_s1_")));
+}
+
+/// When the arm is its nominal model and only noise is left to fit, no candidate beats the
+/// nominal robot on the held-out folds: the verdict is `nominal`, and every method returns
+/// the nominal arm with its setup fitted.
+#[test]
+fn with_nothing_to_gain_the_calibration_is_the_nominal_robot() {
+    let (nominal, _) = robots();
+    for seed in [1u64, 2, 3] {
+        let data = synthesize(
+            &nominal,
+            &nominal,
+            &SynthSpec {
+                points: 200,
+                length_noise_mm: 0.05,
+                seed,
+                ..SynthSpec::default()
+            },
+        );
+        let settings = Settings {
+            split: Split::None,
+            ..Settings::default()
+        };
+        let cal = calibrate_and_validate(&nominal, &data, None, &settings).unwrap();
+        let fold = &cal.folds[0];
+        let sel = fold.selection.as_ref().unwrap();
+        assert_eq!(
+            sel.verdict.name(),
+            "nominal",
+            "seed {seed}: {}",
+            sel.verdict.reason()
+        );
+        assert!(fold.nominal);
+        let x = &fold.runs[0].x;
+        for (j, p) in cal.layout.params.iter().enumerate() {
+            if p.group == cablecal_core::calib::params::Group::Dh {
+                assert_eq!(x[j], cal.nominal[j], "seed {seed}: {} moved", p.name);
+            }
+        }
+        assert!((sel.unseen_rmse() - sel.nominal.pooled_rmse()).abs() < 1e-15);
+    }
+    // In the JSON, with the reason, and the exit code stays 0.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("nominal.csv");
+    let data = synthesize(
+        &nominal,
+        &nominal,
+        &SynthSpec {
+            points: 200,
+            length_noise_mm: 0.05,
+            seed: 4,
+            ..SynthSpec::default()
+        },
+    );
+    fs::write(&file, cablecal_core::calib::synth::to_csv(&data)).unwrap();
+    let doc = json_of(&[file.to_str().unwrap(), "--split", "none", "--json"]);
+    assert_eq!(doc["selection"]["verdict"], "nominal");
+    assert!(
+        doc["selection"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("nominal robot")
+    );
+}
+
+/// Several recordings in one calibration: the selection leaves one recording out, and
+/// `--split sessions` judges the joint fit on each recording left out in turn.
+#[test]
+fn several_recordings_calibrate_jointly_and_leave_one_out() {
+    let (nominal, _) = robots();
+    let mut data = random_pose_tracker(200, 21, "monday");
+    let mut later = random_pose_tracker(200, 22, "tuesday");
+    for p in &mut later.points {
+        p.group += 200;
+    }
+    later.sessions = vec!["tuesday".into()];
+    data.extend(later);
+    assert_eq!(data.sessions.len(), 2);
+    let cal = calibrate_and_validate(&nominal, &data, None, &tracker_settings()).unwrap();
+    let sel = cal.folds[0].selection.as_ref().unwrap();
+    assert_eq!(sel.kind.name(), "recordings", "{}", sel.criterion);
+    assert_eq!(sel.fold_sizes, vec![200, 200]);
+    let settings = Settings {
+        split: Split::Sessions,
+        ..tracker_settings()
+    };
+    let cal = calibrate_and_validate(&nominal, &data, None, &settings).unwrap();
+    assert_eq!(cal.folds.len(), 2);
+    for f in &cal.folds {
+        assert_eq!(f.test.len(), 200);
+        let s = |i: &usize| data.points[*i].session;
+        assert!(f.test.iter().all(|i| s(i) == s(&f.test[0])));
+        assert!(f.train.iter().all(|i| s(i) != s(&f.test[0])));
+        let after = f.runs[0].after.test.unwrap().rmse;
+        assert!(after < 0.1 * f.before.test.unwrap().rmse, "{after}");
+    }
 }

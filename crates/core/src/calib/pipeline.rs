@@ -744,18 +744,7 @@ fn run_fold(
     };
     // What these training points can carry of the structurally free set.
     let fold_free = data_identifiable(&train_model, &before_x, &free);
-    let names: Vec<String> = fold_free
-        .iter()
-        .map(|&j| setup.layout.params[j].name.clone())
-        .collect();
-    let data_analysis = identify::analyse(
-        &identify::reduced(identify::normalised_jacobian(
-            &train_model,
-            &before_x,
-            &fold_free,
-        )),
-        &names,
-    );
+    let data_analysis = data_conditioning(setup, &train_model, &before_x, &fold_free);
     let all_seen = vec![true; setup.layout.sessions];
     let btr_r = held_out_residuals(&train_model, &before_x, &all_seen);
     let bte_r = held_out_residuals(&test_model, &before_x, &seen);
@@ -799,6 +788,21 @@ fn run_fold(
         nominal,
         runs,
     })
+}
+
+/// The conditioning of `free` on the points of `model` at `x`.
+fn data_conditioning(
+    setup: &Setup<'_>,
+    model: &MeasurementModel<'_>,
+    x: &[f64],
+    free: &[usize],
+) -> Analysis {
+    let names: Vec<String> = free
+        .iter()
+        .map(|&j| setup.layout.params[j].name.clone())
+        .collect();
+    let jac = identify::normalised_jacobian(model, x, free);
+    identify::analyse(&identify::reduced(jac), &names)
 }
 
 /// The models of one fold's training and test points.

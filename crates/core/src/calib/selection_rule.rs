@@ -252,7 +252,8 @@ mod tests {
         // The looser prior is listed first; the strong one is still the incumbent.
         assert_eq!(choose(&[entry(&loose, 0, 30.0), entry(&strong, 0, 1.0)]), 1);
         // An unstable part is never chosen, however good its score.
-        let mut unstable = entry(&scores(&[0.1; 5]), 1, 1.0);
+        let tiny = scores(&[0.1; 5]);
+        let mut unstable = entry(&tiny, 1, 1.0);
         unstable.stable = false;
         assert_eq!(choose(&[entry(&strong, 0, 1.0), unstable]), 0);
     }
@@ -260,9 +261,12 @@ mod tests {
     #[test]
     fn the_nominal_robot_wins_unless_clearly_beaten() {
         let nominal = scores(&[1.0, 1.0, 1.0, 1.0]);
-        assert!(verdict(&scores(&[0.5, 0.6, 0.5, 0.55]), &nominal) == Verdict::Calibrated(
-            "held-out RMSE 0.5395 against 1.0000 for the nominal robot, better in 4 of 4 folds".into()
-        ));
+        let v = verdict(&scores(&[0.5, 0.6, 0.5, 0.55]), &nominal);
+        assert_eq!(v.name(), "calibrated");
+        assert_eq!(
+            v.reason(),
+            "held-out RMSE 0.5391 against 1.0000 for the nominal robot, better in 4 of 4 folds"
+        );
         let v = verdict(&scores(&[0.2, 1.1, 1.1, 1.05]), &nominal);
         assert!(v.is_nominal(), "{v:?}");
         assert!(
