@@ -90,6 +90,31 @@ fn bench(c: &mut Criterion) {
             black_box(out)
         })
     });
+    // The default point calibration of each UR10 series (Series A: 11,910 grid poses).
+    let series_a = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/ipa-ur10-tracker/series-a-grid/measurements_grid.csv"
+    );
+    for (name, file) in [("series_b", tracker), ("series_a", series_a)] {
+        process.bench_function(format!("calibrate_ur10_{name}_point_default"), |b| {
+            b.iter(|| {
+                let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+                    .args([
+                        "--robot",
+                        ur10,
+                        "--mapping",
+                        mapping,
+                        "--measurement",
+                        "point",
+                    ])
+                    .arg(file)
+                    .output()
+                    .expect("runs calibrate");
+                assert!(out.status.success());
+                black_box(out)
+            })
+        });
+    }
     process.bench_function("calibrate_d1_default", |b| {
         b.iter(|| {
             let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))

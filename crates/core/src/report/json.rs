@@ -270,6 +270,8 @@ fn repeats(cal: &Calibration, k: usize) -> Value {
                 "implausible": implausible(&cal.layout, &cal.nominal, &r.x, &r.free, &cal.structural.pinned)
                     .iter().map(Implausible::describe).collect::<Vec<_>>(),
                 "model": selection(f.selection.as_ref(), &f.candidate, cal.layout.model)["chosen"],
+                "verdict": f.selection.as_ref().map(|s| s.verdict.name()),
+                "unseen_position_rmse_mm": f.selection.as_ref().map(|s| s.unseen_rmse()),
                 "seconds": r.seconds,
                 "iterations": r.iterations,
                 "iterations_to_converge": r.iterations_to_converge,

@@ -11,6 +11,23 @@ const POOR_EXCITATION: f64 = 1e4;
 pub fn warnings(cal: &Calibration) -> Vec<String> {
     let mut out = Vec::new();
     let fold = &cal.folds[0];
+    if fold
+        .selection
+        .as_ref()
+        .is_some_and(|s| s.verdict.is_nominal())
+    {
+        out.push(if fold.nominal {
+            "no candidate model is clearly better than the nominal robot on the held-out \
+             folds: the result is the nominal robot with its setup fitted (see the selection)"
+                .to_string()
+        } else {
+            format!(
+                "the given model ({}) is not clearly better than the nominal robot on the \
+                 held-out folds; it is used as asked by --model and --prior",
+                fold.candidate.describe(cal.layout.model)
+            )
+        });
+    }
     if fold.data.condition_number > POOR_EXCITATION {
         out.push(format!(
             "the training poses excite the free parameters poorly (condition number {:.1e}): \
