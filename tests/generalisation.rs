@@ -403,6 +403,18 @@ fn a_validation_recording_of_a_trained_setup_keeps_its_transform() {
     assert!(v.after.refitted.iter().all(|n| n.starts_with("setup_s1_")));
 }
 
+/// 200 wide poses of an arm that is exactly its nominal model, 0.05 mm of cable noise.
+fn nominal_cell(seed: u64) -> cablecal_model::point::Dataset {
+    let (nominal, _) = robots();
+    let spec = SynthSpec {
+        points: 200,
+        length_noise_mm: 0.05,
+        seed,
+        ..SynthSpec::default()
+    };
+    synthesize(&nominal, &nominal, &spec)
+}
+
 /// When the arm is its nominal model and only noise is left to fit, no candidate beats the
 /// nominal robot on the held-out folds: the verdict is `nominal`, and every method returns
 /// the nominal arm with its setup fitted.
@@ -410,16 +422,7 @@ fn a_validation_recording_of_a_trained_setup_keeps_its_transform() {
 fn with_nothing_to_gain_the_calibration_is_the_nominal_robot() {
     let (nominal, _) = robots();
     for seed in [1u64, 2, 3] {
-        let data = synthesize(
-            &nominal,
-            &nominal,
-            &SynthSpec {
-                points: 200,
-                length_noise_mm: 0.05,
-                seed,
-                ..SynthSpec::default()
-            },
-        );
+        let data = nominal_cell(seed);
         let settings = Settings {
             split: Split::None,
             ..Settings::default()
@@ -445,17 +448,7 @@ fn with_nothing_to_gain_the_calibration_is_the_nominal_robot() {
     // In the JSON, with the reason, and the exit code stays 0.
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("nominal.csv");
-    let data = synthesize(
-        &nominal,
-        &nominal,
-        &SynthSpec {
-            points: 200,
-            length_noise_mm: 0.05,
-            seed: 4,
-            ..SynthSpec::default()
-        },
-    );
-    fs::write(&file, cablecal_core::calib::synth::to_csv(&data)).unwrap();
+    fs::write(&file, cablecal_core::calib::synth::to_csv(&nominal_cell(4))).unwrap();
     let doc = json_of(&[file.to_str().unwrap(), "--split", "none", "--json"]);
     assert_eq!(doc["selection"]["verdict"], "nominal");
     assert!(
