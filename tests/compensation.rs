@@ -30,18 +30,36 @@ fn unseen_placement(
 fn the_true_arm_at_the_compensated_joints_goes_where_the_nominal_model_meant() {
     // Three simulated cells (noise and poses from three seeds), each with its own targets.
     for seed in [21, 22, 23] {
-        compensated_cell(seed);
+        compensated_cell(seed, false);
     }
 }
 
-fn compensated_cell(seed: u64) {
+/// The documented workflow with its defaults: the robot file holds the cell's guess of the
+/// cable point (as a daemon log gives it), not the truth; `--output` records the
+/// controller's table, which `compensate` takes as the nominal, and no `--tool` is given.
+#[test]
+fn the_default_workflow_compensates_the_cable_point_it_measured() {
+    for seed in [31, 32, 33] {
+        compensated_cell(seed, true);
+    }
+}
+
+/// Calibrates a simulated cell of `seed` and checks the true arm at 1000 compensated
+/// targets. `default_path`: the configured cable point is a guess ([0, 0, 30] against the
+/// true [1.5, -2, 35]) and the compensation runs as `compensate` does with no options;
+/// else the configured point is the true one and the compensator is given both files.
+fn compensated_cell(seed: u64, default_path: bool) {
     let mut nominal = RobotFile::parse(IRB120_NOMINAL, "nominal").unwrap();
     let truth = RobotFile::parse(IRB120_TABLE4, "table4").unwrap();
-    // The cable point as configured (the true one): where a program means the tool point.
-    nominal.cable.tool_mm = [1.5, -2.0, 35.0];
+    let true_tool = [1.5, -2.0, 35.0];
+    nominal.cable.tool_mm = if default_path {
+        [0.0, 0.0, 30.0]
+    } else {
+        true_tool
+    };
     let spec = SynthSpec {
         points: 2000,
-        tool: nominal.cable.tool_mm,
+        tool: true_tool,
         length_noise_mm: 0.01,
         joint_noise_deg: 0.001,
         seed,
@@ -56,9 +74,21 @@ fn compensated_cell(seed: u64) {
     let run = &cal.folds[0].runs[0];
     let test_rmse = run.after.test.unwrap().rmse;
     let calibrated = cal.layout.robot_file(&run.x, &nominal, "calibrated");
-    let comp = Compensator::of_robots(&nominal, &calibrated, 0.0);
+    let comp = if default_path {
+        let controller = calibrated.controller_robot().expect("--output records it");
+        assert_eq!(
+            controller.cable.tool_mm, [0.0; 3],
+            "the table means the flange"
+        );
+        Compensator::of_calibration(&controller, &calibrated, None, 0.0)
+    } else {
+        Compensator::of_robots(&nominal, &calibrated, 0.0)
+    };
     let (turn, lift) = unseen_placement(&Vector3::from(spec.anchor), &cal.layout.anchor(&run.x));
-    let (true_links, tool) = (links_of(&truth), Vector3::from(spec.tool));
+    let true_links = links_of(&truth);
+    // The point the targets mean, in the nominal flange (the calibrated cable point on the
+    // default path), and where the true arm has the cable point.
+    let (meant, tool) = (comp.nominal_tool, Vector3::from(true_tool));
 
     let mut rng = Rng::new(seed + 100);
     let (mut sq, mut worst, mut sq_before) = (0.0, 0.0f64, 0.0);
@@ -70,7 +100,7 @@ fn compensated_cell(seed: u64) {
             .map(|(lo, hi)| rng.range(0.8 * lo, 0.8 * hi))
             .collect();
         let out = comp.compensate(&q0);
-        let intended = flange_pose(&comp.nominal, &q0).transform(&tool);
+        let intended = flange_pose(&comp.nominal, &q0).transform(&meant);
         let reach =
             |q: &[f64]| turn * flange_pose(&true_links, q).transform(&tool) + Vector3::z() * lift;
         let miss = (reach(&out.q) - intended).norm();
@@ -80,7 +110,7 @@ fn compensated_cell(seed: u64) {
     }
     let (rms, before) = ((sq / n as f64).sqrt(), (sq_before / n as f64).sqrt());
     eprintln!(
-        "seed {seed}: compensated: RMS {rms:.4} mm, MAX {worst:.4} mm over {n} targets (uncompensated RMS {before:.2} mm); calibration test RMSE {test_rmse:.4} mm"
+        "seed {seed} (default path {default_path}): compensated: RMS {rms:.4} mm, MAX {worst:.4} mm over {n} targets (uncompensated RMS {before:.2} mm); calibration test RMSE {test_rmse:.4} mm"
     );
     // Every target, not only on average, within 3x the calibration's own test RMSE.
     assert!(

@@ -29,9 +29,9 @@ pub(crate) struct CompensateArgs {
     /// `calibrate --output` records in the calibrated file, else the built-in IRB 120).
     #[arg(long)]
     nominal: Option<PathBuf>,
-    /// The tool point the targets mean, in the nominal flange frame, mm (default: the
-    /// nominal file's `[cable] tool_mm`): the cable point, the only point a cable
-    /// calibration has measured.
+    /// The point the targets mean, in flange coordinates, mm, the same on the nominal and
+    /// the calibrated side (default: the calibrated file's `[cable] tool_mm`, the cable
+    /// point: the only point a cable calibration has measured).
     #[arg(
         long,
         value_name = "X,Y,Z",
@@ -142,16 +142,17 @@ fn tell(targets: &[Target], results: &[Compensated]) {
 /// Runs the subcommand.
 pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     let calibrated = load_robot(Some(&args.robot))?;
-    let mut nominal = match (&args.nominal, calibrated.controller_robot()) {
+    let nominal = match (&args.nominal, calibrated.controller_robot()) {
         (None, Some(believed)) => believed,
         (given, _) => load_robot(given.as_ref())?,
     };
-    if let Some(t) = &args.tool {
-        if t.len() != 3 || t.iter().any(|v| !v.is_finite()) {
+    let point = match &args.tool {
+        Some(t) if t.len() != 3 || t.iter().any(|v| !v.is_finite()) => {
             return Err(bad(format!("--tool {t:?}: three finite numbers in mm")));
         }
-        nominal.cable.tool_mm = [t[0], t[1], t[2]];
-    }
+        Some(t) => [t[0], t[1], t[2]],
+        None => calibrated.cable.tool_mm,
+    };
     if nominal.joints.len() != calibrated.joints.len() {
         return Err(bad(format!(
             "{}: {} joints, the nominal robot has {}",
@@ -162,12 +163,11 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     }
     let targets = read_targets(&args.targets, &nominal)?;
     note!(
-        "calibrate compensate: the targets mean the point {:?} mm of the nominal flange ({}); give --tool X,Y,Z if the cable point or tool centre point is elsewhere",
-        nominal.cable.tool_mm,
+        "calibrate compensate: the targets mean the point {point:?} mm of the flange ({}); give --tool X,Y,Z if the tool centre point is elsewhere",
         if args.tool.is_some() {
             "--tool"
         } else {
-            "the nominal robot file's [cable] tool_mm"
+            "the calibrated file's cable point, the one point the calibration measured"
         }
     );
     let weight = if args.keep_orientation {
@@ -175,7 +175,7 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     } else {
         0.0
     };
-    let comp = Compensator::of_robots(&nominal, &calibrated, weight);
+    let comp = Compensator::of_calibration(&nominal, &calibrated, Some(point), weight);
     let results: Vec<Compensated> = targets
         .iter()
         .map(|t| {

@@ -122,6 +122,26 @@ impl Compensator {
         }
     }
 
+    /// The compensator of a calibration as a user runs it: `point` (default: the
+    /// calibrated file's own cable point, the one point a cable calibration measured) is
+    /// the point the targets mean, in the flange coordinates of both files, so that both
+    /// sides denote the same physical point. (A nominal table without a cable point of its
+    /// own, such as the controller's, would otherwise mean the flange while the calibrated
+    /// side meant the cable point: the two differ by the whole tool offset.)
+    pub fn of_calibration(
+        nominal: &RobotFile,
+        calibrated: &RobotFile,
+        point: Option<[f64; 3]>,
+        orientation_weight_mm: f64,
+    ) -> Compensator {
+        let point = Vector3::from(point.unwrap_or(calibrated.cable.tool_mm));
+        Compensator {
+            tool: point,
+            nominal_tool: point,
+            ..Compensator::of_robots(nominal, calibrated, orientation_weight_mm)
+        }
+    }
+
     /// Pose of the calibrated robot at commanded joints `q`, with its joint errors.
     fn calibrated_pose(&self, q: &[f64]) -> (Pose, Vec<f64>) {
         let moved = self.errors.apply(&self.nominal, q);
