@@ -491,3 +491,64 @@ fn several_recordings_calibrate_jointly_and_leave_one_out() {
         assert!(after < 0.1 * f.before.test.unwrap().rmse, "{after}");
     }
 }
+
+/// Two cable recordings with the sensor moved between them: each file keeps its own
+/// anchor and zero, the joint fit lands at the noise, and a recording left out is judged
+/// after refitting its own anchor and zero.
+#[test]
+fn cable_recordings_each_keep_their_own_anchor() {
+    let (nominal, truth) = robots();
+    let anchors = [[250.0, -450.0, 10.0], [380.0, -300.0, 40.0]];
+    let mut data = cablecal_model::point::Dataset::default();
+    for (k, anchor) in anchors.iter().enumerate() {
+        let mut day = synthesize(
+            &truth,
+            &nominal,
+            &SynthSpec {
+                points: 300,
+                anchor: *anchor,
+                offsets: vec![-100.0 - 20.0 * k as f64],
+                length_noise_mm: 0.01,
+                seed: 40 + k as u64,
+                ..SynthSpec::default()
+            },
+        );
+        day.sessions = vec![format!("day{}", k + 1)];
+        for p in &mut day.points {
+            p.group += 100 * k;
+        }
+        day.groups = (0..200).map(|g| format!("day{}:g{g}", k + 1)).collect();
+        data.extend(day);
+    }
+    assert_eq!(data.recordings, vec![0, 1]);
+    let settings = Settings {
+        split: Split::None,
+        ..Settings::default()
+    };
+    let cal = calibrate_and_validate(&nominal, &data, None, &settings).unwrap();
+    assert_eq!(cal.layout.anchors(), 2);
+    let run = &cal.folds[0].runs[0];
+    let train = run.after.train.rmse;
+    assert!(train < 0.015, "joint fit {train} mm");
+    // The anchors' distance (blind to the common turn and lift a cable cannot see).
+    let est = (cal.layout.anchor_at(&run.x, 0) - cal.layout.anchor_at(&run.x, 1)).norm();
+    let true_distance =
+        (nalgebra::Vector3::from(anchors[0]) - nalgebra::Vector3::from(anchors[1])).norm();
+    assert!(
+        (est - true_distance).abs() < 0.05,
+        "{est} against {true_distance}"
+    );
+    let sel = cal.folds[0].selection.as_ref().unwrap();
+    assert_eq!(sel.kind.name(), "recordings", "{}", sel.criterion);
+    // Each day left out in turn, its anchor and zero refitted on its own points.
+    let settings = Settings {
+        split: Split::Sessions,
+        ..Settings::default()
+    };
+    let cal = calibrate_and_validate(&nominal, &data, None, &settings).unwrap();
+    for f in &cal.folds {
+        let after = f.runs[0].after.test.unwrap().rmse;
+        assert!(after < 0.02, "left-out day: {after} mm");
+        assert!(f.before.test.unwrap().rmse > 10.0 * after);
+    }
+}

@@ -48,6 +48,10 @@ pub struct Dataset {
     /// Label of each pose group, indexed by `Point::group`. Labels are unique over all
     /// inputs (an input's own group ids are prefixed with the input's name).
     pub groups: Vec<String>,
+    /// The recording (input file) of each session, indexed like `sessions`: a session
+    /// belongs to the first input it appears in. Empty, or shorter than `sessions`: the
+    /// sessions not listed belong to recording 0.
+    pub recordings: Vec<usize>,
 }
 
 impl Dataset {
@@ -69,13 +73,49 @@ impl Dataset {
         self.groups.len() - 1
     }
 
-    /// Appends the points of `other`, merging sessions and groups that share a label.
+    /// The recording of session `s` (see `recordings`).
+    pub fn recording_of(&self, s: usize) -> usize {
+        self.recordings.get(s).copied().unwrap_or(0)
+    }
+
+    /// The recording of every session.
+    pub fn session_recordings(&self) -> Vec<usize> {
+        (0..self.sessions.len())
+            .map(|s| self.recording_of(s))
+            .collect()
+    }
+
+    /// How many recordings the sessions come from (at least 1).
+    pub fn recording_count(&self) -> usize {
+        self.session_recordings()
+            .into_iter()
+            .max()
+            .map_or(1, |m| m + 1)
+    }
+
+    /// Appends the points of `other`, merging sessions and groups that share a label. The
+    /// sessions `other` adds belong to recordings after those already here (a session both
+    /// have stays in its recording).
     pub fn extend(&mut self, other: Dataset) {
+        let base = if self.sessions.is_empty() {
+            0
+        } else {
+            self.recording_count()
+        };
+        let mut recordings = self.session_recordings();
         let sessions: Vec<usize> = other
             .sessions
             .iter()
-            .map(|s| self.session_index(s))
+            .enumerate()
+            .map(|(k, s)| {
+                let i = self.session_index(s);
+                if i == recordings.len() {
+                    recordings.push(base + other.recording_of(k));
+                }
+                i
+            })
             .collect();
+        self.recordings = recordings;
         let groups: Vec<usize> = other.groups.iter().map(|g| self.group_index(g)).collect();
         for mut p in other.points {
             p.session = sessions[p.session];
@@ -91,6 +131,7 @@ impl Dataset {
             points: indices.iter().map(|&i| self.points[i].clone()).collect(),
             sessions: self.sessions.clone(),
             groups: self.groups.clone(),
+            recordings: self.recordings.clone(),
         }
     }
 

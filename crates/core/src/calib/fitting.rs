@@ -118,9 +118,54 @@ pub fn held_out_rows(
         model.unweighted(&mut r);
         return r;
     }
-    let mut r = rows(x);
+    let x = refit_unseen_anchors(model, x, seen);
+    let mut r = rows(&x);
     remove_unseen_zeros(model.points, &mut r, seen);
     r
+}
+
+/// The anchor (and the zeros of its sessions) of every cable recording among `model`'s
+/// points of which `seen` marks no session: what a recording no calibration point saw
+/// refits before the calibrated arm is judged in it (as [`refit_unseen_setups`] does for a
+/// tracker placement).
+pub fn unseen_anchor_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<usize> {
+    let layout = model.layout;
+    let seen_of = |s: usize| seen.get(s).copied().unwrap_or(false);
+    let trained: Vec<usize> = (0..layout.sessions)
+        .filter(|&s| seen_of(s))
+        .map(|s| layout.anchor_of(s))
+        .collect();
+    let mut sessions: Vec<usize> = model.points.iter().map(|p| p.session).collect();
+    sessions.sort_unstable();
+    sessions.dedup();
+    let unseen: Vec<usize> = sessions
+        .into_iter()
+        .filter(|&s| !trained.contains(&layout.anchor_of(s)))
+        .collect();
+    let mut cols: Vec<usize> = Vec::new();
+    for &s in &unseen {
+        let a0 = layout.session_anchor_index(s);
+        for k in 0..3 {
+            if !cols.contains(&(a0 + k)) {
+                cols.push(a0 + k);
+            }
+        }
+        if !seen_of(s) {
+            cols.push(layout.offset_index(s));
+        }
+    }
+    cols
+}
+
+/// `x` with [`unseen_anchor_cols`] fitted to `model`'s points, everything else held.
+fn refit_unseen_anchors(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
+    let cols = unseen_anchor_cols(model, seen);
+    if cols.is_empty() {
+        return x.to_vec();
+    }
+    let cols = data_identifiable(model, x, &cols);
+    let scale = solver_scale(model.layout, &cols);
+    levenberg_marquardt(model, x, &cols, &scale, &LmOptions::default(), None).x
 }
 
 /// The transform parameters of every tracker setup among `model`'s points that `seen`

@@ -171,6 +171,10 @@ pub struct Layout {
     pub links: usize,
     pub sessions: usize,
     pub params: Vec<ParamInfo>,
+    /// The anchor (recording) of every session.
+    anchor_of: Vec<usize>,
+    /// Index of the anchor of recording 1 (further recordings follow, three each).
+    extra_anchor0: usize,
     /// Index in `params` of each link parameter (`links * LINK_PARAMS`).
     link_index: Vec<usize>,
     anchor0: usize,
@@ -289,6 +293,26 @@ fn harmonic_params(i: usize, order: usize) -> impl Iterator<Item = ParamInfo> {
     })
 }
 
+/// The anchors of recordings 1 and up (`p0_r{r}_x/y/z`) for sessions of the recordings
+/// `anchor_of`.
+fn extra_anchors(anchor_of: &[usize]) -> Vec<ParamInfo> {
+    let recordings = anchor_of.iter().max().map_or(1, |m| m + 1);
+    (1..recordings)
+        .flat_map(|r| {
+            ["x", "y", "z"]
+                .iter()
+                .enumerate()
+                .map(move |(k, axis)| ParamInfo {
+                    kind: Kind::Anchor(k),
+                    group: Group::P0,
+                    is_angle: false,
+                    name: format!("p0_r{r}_{axis}"),
+                    modelled: true,
+                })
+        })
+        .collect()
+}
+
 impl Layout {
     /// Builds the layout of a cable calibration for a robot with nominal links `nominal`
     /// and `sessions` sessions.
@@ -304,6 +328,21 @@ impl Layout {
         sessions: usize,
         measurement: Measurement,
         harmonic_order: usize,
+    ) -> Self {
+        Self::for_recordings(model, nominal, sessions, measurement, harmonic_order, &[])
+    }
+
+    /// As [`Layout::for_measurement`], with a cable anchor per recording: `recording_of[s]`
+    /// is the recording of session `s` (missing: recording 0). Recording 0's anchor is
+    /// `p0_x/y/z`; recording r ≥ 1 adds `p0_r{r}_x/y/z` after every other parameter, so a
+    /// single recording's layout is the same as without.
+    pub fn for_recordings(
+        model: ModelKind,
+        nominal: &[Link],
+        sessions: usize,
+        measurement: Measurement,
+        harmonic_order: usize,
+        recording_of: &[usize],
     ) -> Self {
         let harmonic_order = harmonic_order.max(1);
         let n = nominal.len();
@@ -347,7 +386,14 @@ impl Layout {
             params.extend(harmonic_params(i, harmonic_order));
         }
         let (turn0, setup0) = tracker_params(&mut params, measurement, sessions);
+        let anchor_of: Vec<usize> = (0..sessions)
+            .map(|s| recording_of.get(s).copied().unwrap_or(0))
+            .collect();
+        let extra_anchor0 = params.len();
+        params.extend(extra_anchors(&anchor_of));
         Layout {
+            anchor_of,
+            extra_anchor0,
             model,
             links: n,
             sessions,
@@ -483,8 +529,38 @@ impl Layout {
         self.link_index[LINK_PARAMS * i + k]
     }
 
+    /// Index of the first recording's anchor.
     pub fn anchor_index(&self) -> usize {
         self.anchor0
+    }
+
+    /// How many anchors the layout carries (one per recording).
+    pub fn anchors(&self) -> usize {
+        self.anchor_of.iter().max().map_or(1, |m| m + 1)
+    }
+
+    /// The anchor (recording) of session `s`.
+    pub fn anchor_of(&self, s: usize) -> usize {
+        self.anchor_of.get(s).copied().unwrap_or(0)
+    }
+
+    /// Index of anchor `r`'s x (y and z follow).
+    pub fn anchor_index_of(&self, r: usize) -> usize {
+        match r {
+            0 => self.anchor0,
+            r => self.extra_anchor0 + 3 * (r - 1),
+        }
+    }
+
+    /// Index of the x of the anchor of session `s`.
+    pub fn session_anchor_index(&self, s: usize) -> usize {
+        self.anchor_index_of(self.anchor_of(s))
+    }
+
+    /// Anchor `r`, mm.
+    pub fn anchor_at(&self, x: &[f64], r: usize) -> Vector3<f64> {
+        let i = self.anchor_index_of(r);
+        Vector3::new(x[i], x[i + 1], x[i + 2])
     }
 
     pub fn tool_index(&self) -> usize {
@@ -540,7 +616,9 @@ impl Layout {
             x[self.link_param(i, 4)] = j.beta_deg.to_radians();
         }
         for k in 0..3 {
-            x[self.anchor0 + k] = anchor[k];
+            for r in 0..self.anchors() {
+                x[self.anchor_index_of(r) + k] = anchor[k];
+            }
             x[self.tool0 + k] = robot.cable.tool_mm[k];
         }
         for s in 0..self.sessions {

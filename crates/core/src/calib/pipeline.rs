@@ -339,43 +339,66 @@ fn validate(robot: &RobotFile, data: &Dataset, settings: &Settings) -> Result<()
     Ok(())
 }
 
-/// The nominal vector with the anchor from the robot file, or guessed from the points
-/// (xyz-anchored to the `controller`'s flange when given).
+/// The nominal vector with every recording's anchor from the robot file, or guessed from
+/// its points (xyz-anchored to the `controller`'s flange when given): the training points
+/// of `train`, or for a recording only `all` has (a separate recording) its own points.
 fn initial_vector(
     robot: &RobotFile,
     layout: &Layout,
     links: &[Link],
-    points: &[Point],
+    (train, all): (&Dataset, &Dataset),
     anchored_to: Option<&[Link]>,
 ) -> Result<Vec<f64>, CalibError> {
     let mut x = layout.vector_from(robot, Vector3::zeros(), &robot.cable.offsets_mm);
-    let anchor = match robot.cable.anchor_mm {
-        Some(a) => Vector3::from(a),
-        None => {
-            let tool = layout.tool(&x);
-            let pos: Vec<Vector3<f64>> = points
-                .iter()
-                .map(|p| {
-                    let pose = flange_pose(links, &p.q);
-                    let mut v = pose.transform(&tool);
-                    if let (Some(controller), Some(xyz)) = (anchored_to, p.xyz) {
-                        v += Vector3::from(xyz) - flange_pose(controller, &p.q).origin;
-                    }
-                    v
-                })
-                .collect();
-            let lengths: Vec<f64> = points
-                .iter()
-                .map(|p| p.length - x[layout.offset_index(p.session)])
-                .collect();
-            trilaterate(&pos, &lengths).ok_or(CalibError::NoAnchor)?
+    for r in 0..layout.anchors() {
+        let of = |d: &Dataset| -> Vec<Point> {
+            let points = d.points.iter();
+            points
+                .filter(|p| layout.anchor_of(p.session) == r)
+                .cloned()
+                .collect()
+        };
+        let mut points = of(train);
+        if points.is_empty() {
+            points = of(all);
         }
-    };
-    let a0 = layout.anchor_index();
-    for k in 0..3 {
-        x[a0 + k] = anchor[k];
+        let anchor = match robot.cable.anchor_mm {
+            Some(a) => Vector3::from(a),
+            None => guess_anchor(layout, links, &x, &points, anchored_to)?,
+        };
+        let a0 = layout.anchor_index_of(r);
+        for k in 0..3 {
+            x[a0 + k] = anchor[k];
+        }
     }
     Ok(x)
+}
+
+/// The anchor that the nominal robot of `x` puts at the points' cable lengths.
+fn guess_anchor(
+    layout: &Layout,
+    links: &[Link],
+    x: &[f64],
+    points: &[Point],
+    anchored_to: Option<&[Link]>,
+) -> Result<Vector3<f64>, CalibError> {
+    let tool = layout.tool(x);
+    let pos: Vec<Vector3<f64>> = points
+        .iter()
+        .map(|p| {
+            let pose = flange_pose(links, &p.q);
+            let mut v = pose.transform(&tool);
+            if let (Some(controller), Some(xyz)) = (anchored_to, p.xyz) {
+                v += Vector3::from(xyz) - flange_pose(controller, &p.q).origin;
+            }
+            v
+        })
+        .collect();
+    let lengths: Vec<f64> = points
+        .iter()
+        .map(|p| p.length - x[layout.offset_index(p.session)])
+        .collect();
+    trilaterate(&pos, &lengths).ok_or(CalibError::NoAnchor)
 }
 
 /// The nominal vector of a tracker calibration, with the layout's frames set from the
@@ -442,18 +465,25 @@ fn layout_and_start(
     settings: &Settings,
     anchored_to: Option<&[Link]>,
 ) -> Result<(Layout, Vec<f64>), CalibError> {
-    let mut layout = Layout::for_measurement(
+    // A cable's anchor is a fact of the recording (the sensor may be moved between two);
+    // a tracker's placements are its sessions' own.
+    let recordings = match settings.measurement.is_tracker() {
+        true => Vec::new(),
+        false => all.session_recordings(),
+    };
+    let mut layout = Layout::for_recordings(
         settings.model,
         links,
         all.sessions.len(),
         settings.measurement,
         harmonic_order(robot, settings),
+        &recordings,
     );
     layout.sigma = settings.sigma;
     let x_nom = if settings.measurement.is_tracker() {
         initial_tracker_vector(robot, &mut layout, links, train_all, all)?
     } else {
-        initial_vector(robot, &layout, links, &train_all.points, anchored_to)?
+        initial_vector(robot, &layout, links, (train_all, all), anchored_to)?
     };
     Ok((layout, x_nom))
 }

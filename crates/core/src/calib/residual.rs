@@ -65,7 +65,8 @@ type JointErrorParams = (Vec<f64>, Vec<Vec<[f64; 2]>>);
 struct Evaluator {
     links: [LinkTrig; MAX_LINKS],
     n_links: usize,
-    anchor: Vector3<f64>,
+    /// The anchor of every recording.
+    anchors: Vec<Vector3<f64>>,
     tool: Vector3<f64>,
     gain: f64,
     /// The joint errors' parameters, when any is non-zero.
@@ -264,7 +265,9 @@ impl<'a> MeasurementModel<'a> {
         Evaluator {
             links,
             n_links,
-            anchor: self.layout.anchor(x),
+            anchors: (0..self.layout.anchors())
+                .map(|r| self.layout.anchor_at(x, r))
+                .collect(),
             tool: self.layout.tool(x),
             gain: 1.0 + x[self.layout.gain_index()],
             joint_errors: self.joint_error_params(x),
@@ -287,7 +290,7 @@ impl<'a> MeasurementModel<'a> {
         flange_pose_trig(&e.links[..e.n_links], &trig[..e.n_links]).transform(&e.tool)
             + self.correction(i)
             + extra
-            - e.anchor
+            - e.anchors[self.layout.anchor_of(self.points[i].session)]
     }
 
     /// Residual of point `i` given its cable vector.
@@ -588,7 +591,8 @@ impl<'a> MeasurementModel<'a> {
         let trig = self.link_angle_trig(errors, i);
         let (pos, pose) =
             tool_point_with_derivatives_trig(links, &trig[..n_links], &tool, &mut d_point);
-        let diff = pos + self.correction(i) - layout.anchor(x);
+        let a0 = layout.session_anchor_index(p.session);
+        let diff = pos + self.correction(i) - Vector3::new(x[a0], x[a0 + 1], x[a0 + 2]);
         let dist = diff.norm();
         let gain = 1.0 + x[layout.gain_index()];
         let u = if dist > 0.0 {
@@ -602,7 +606,6 @@ impl<'a> MeasurementModel<'a> {
                 grad[layout.link_param(l, k)] = u.dot(&d_point[LINK_PARAMS * l + k]);
             }
         }
-        let a0 = layout.anchor_index();
         let t0 = layout.tool_index();
         let ut = pose.rotation.transpose() * u;
         for k in 0..3 {

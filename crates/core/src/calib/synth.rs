@@ -159,6 +159,7 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
         points: Vec::with_capacity(spec.points),
         sessions: (0..sessions).map(|s| s.to_string()).collect(),
         groups: Vec::new(),
+        recordings: Vec::new(),
     };
     let mut true_q = Vec::with_capacity(spec.points);
     for i in 0..spec.points {

@@ -1,10 +1,10 @@
 //! Validation on a separate recording: the calibrated robot is held, and only what
 //! belongs to the recording's setup and was not trained is refitted on it — the cable
-//! anchor (the sensor may have been moved) and the zero of every session the calibration
-//! did not see, or for a tracker the transform of every setup the calibration did not
+//! anchor of a recording the calibration did not see (the sensor may have been moved)
+//! and the zero of every session it did not see, or for a tracker the transform of every setup the calibration did not
 //! see. The rest of the residual is the robot's error at those poses.
 
-use super::fitting::unseen_setup_cols;
+use super::fitting::{unseen_anchor_cols, unseen_setup_cols};
 use super::metrics::Metrics;
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
@@ -21,7 +21,7 @@ pub struct ValidationFit {
     pub residuals: Vec<f64>,
     /// The names of the parameters refitted on the recording.
     pub refitted: Vec<String>,
-    /// The refitted anchor, mm.
+    /// The anchor of the recording (refitted unless the inputs had it), mm.
     pub anchor_mm: [f64; 3],
 }
 
@@ -34,8 +34,8 @@ pub struct Validation {
 }
 
 /// What is refitted on a recording: what it does not share with the calibration's inputs.
-/// For a cable the anchor (the sensor may have been moved) and the offsets of the sessions
-/// that `trained` does not mark; for a tracker the transform of every setup present that
+/// For a cable the anchor of every recording none of whose sessions `trained` marks (the
+/// sensor may have been moved) and the offsets of the sessions it does not mark; for a tracker the transform of every setup present that
 /// `trained` does not mark (a placement the inputs had, named by the mapping's session
 /// column, keeps its trained transform).
 pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> {
@@ -44,10 +44,11 @@ pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> 
     if layout.measurement.is_tracker() {
         return unseen_setup_cols(model, trained);
     }
-    let mut cols: Vec<usize> = (0..3).map(|k| layout.anchor_index() + k).collect();
+    let mut cols = unseen_anchor_cols(model, trained);
     for s in 0..layout.sessions {
-        if present(s) && !trained.get(s).copied().unwrap_or(false) {
-            cols.push(layout.offset_index(s));
+        let col = layout.offset_index(s);
+        if present(s) && !trained.get(s).copied().unwrap_or(false) && !cols.contains(&col) {
+            cols.push(col);
         }
     }
     cols
@@ -67,7 +68,11 @@ pub fn evaluate(
     let fit = levenberg_marquardt(model, x, &cols, &scale, lm, None);
     let mut residuals = model.residual_vec(&fit.x);
     model.unweighted(&mut residuals);
-    let a = layout.anchor(&fit.x);
+    let recording = model
+        .points
+        .first()
+        .map_or(0, |p| layout.anchor_of(p.session));
+    let a = layout.anchor_at(&fit.x, recording);
     ValidationFit {
         refitted: cols
             .iter()

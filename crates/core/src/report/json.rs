@@ -75,14 +75,28 @@ pub(super) fn parameters(
             "deviation_from_nominal": deviation,
         });
     }
-    json!({
+    let mut out = json!({
         "dh": dh,
         "p0_mm": [a.x, a.y, a.z],
         "tool_mm": [t.x, t.y, t.z],
         "offsets_mm": offsets,
         "free": free,
         "deviation_from_nominal": deviation,
-    })
+    });
+    if layout.anchors() > 1 {
+        // One anchor per recording: each session's, keyed by its label (p0_mm is the
+        // first recording's).
+        let anchors: Map<String, Value> = sessions
+            .iter()
+            .enumerate()
+            .map(|(s, label)| {
+                let a = layout.anchor_at(x, layout.anchor_of(s));
+                (label.clone(), json!([a.x, a.y, a.z]))
+            })
+            .collect();
+        out["anchors_mm"] = Value::Object(anchors);
+    }
+    out
 }
 
 /// Every tracker setup's base-to-tracker transform: a base point `p` is at `R p + t` in

@@ -233,8 +233,19 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
         out.push_str(&tracker_cell(layout, x));
         return out;
     }
-    let a = layout.anchor(x);
-    let _ = writeln!(out, "anchor P0 (mm): [{:.4}, {:.4}, {:.4}]", a.x, a.y, a.z);
+    for r in 0..layout.anchors() {
+        let a = layout.anchor_at(x, r);
+        let which = if r == 0 {
+            String::new()
+        } else {
+            format!(" of recording {}", r + 1)
+        };
+        let _ = writeln!(
+            out,
+            "anchor P0{which} (mm): [{:.4}, {:.4}, {:.4}]",
+            a.x, a.y, a.z
+        );
+    }
     let _ = writeln!(out, "tool (mm):      [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z);
     for s in 0..layout.sessions {
         let _ = writeln!(
