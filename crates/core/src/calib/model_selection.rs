@@ -175,6 +175,8 @@ pub struct Selection {
     pub kind: FoldKind,
     /// Held-out points of every inner fold.
     pub fold_sizes: Vec<usize>,
+    /// The inner folds (indices into the training points), for a second round.
+    pub folds: Vec<Fold>,
     pub scored: Vec<Scored>,
     /// The nominal robot (setup fitted on each inner fold's training points) on the
     /// same folds.
@@ -419,6 +421,7 @@ pub fn select(ctx: &Context<'_>, train: &Dataset, candidates: &[Candidate]) -> O
     let per_fold: Vec<Vec<FoldScore>> = per_fold.into_iter().map(|f| f.candidates).collect();
     let mut sel = Selection {
         fold_sizes: plan.fold_sizes(),
+        folds: plan.folds,
         criterion: plan.criterion,
         kind: plan.kind,
         scored: combine(ctx, train, candidates, per_fold),
@@ -442,11 +445,8 @@ pub fn extend(
     if ladder.is_empty() {
         return sel;
     }
-    let Some(plan) = inner_split::plan(ctx.spec.layout.nominal_links(), train, ctx.seed) else {
-        return sel;
-    };
     let starts = &sel.scored[sel.chosen].fits;
-    let per_fold: Option<Vec<Vec<FoldScore>>> = plan
+    let per_fold: Option<Vec<Vec<FoldScore>>> = sel
         .folds
         .par_iter()
         .zip(starts)
@@ -476,15 +476,12 @@ pub fn confirm(
     mut sel: Selection,
     refine: &Refine<'_>,
 ) -> Selection {
-    let Some(plan) = inner_split::plan(ctx.spec.layout.nominal_links(), train, ctx.seed) else {
-        return sel;
-    };
     let chosen = sel.scored[sel.chosen].candidate;
     let Some((_, free)) = ctx.free_of.iter().find(|f| f.0 == chosen.terms) else {
         return sel;
     };
     let fits = &sel.scored[sel.chosen].fits;
-    let rescored: Vec<((f64, usize), Vec<f64>)> = plan
+    let rescored: Vec<((f64, usize), Vec<f64>)> = sel
         .folds
         .par_iter()
         .zip(fits)
