@@ -128,8 +128,9 @@ struct Args {
     method: Vec<String>,
     /// random, sequential, kfold:K, blocks (leave one pose group out), groups:K (K folds
     /// of whole pose groups), runs:K (K folds of consecutive pose groups: parts of the
-    /// workspace recorded apart) or none. Default: random, or none with --validate.
-    #[arg(long, value_parser = parse_split_arg, value_name = "random|sequential|kfold:K|blocks|groups:K|runs:K|none", help_heading = "Validation")]
+    /// workspace recorded apart), regions:K (K workspace regions), sessions (leave one
+    /// recording out) or none. Default: random, or none with --validate.
+    #[arg(long, value_parser = parse_split_arg, value_name = "random|sequential|kfold:K|blocks|groups:K|runs:K|regions:K|sessions|none", help_heading = "Validation")]
     split: Option<Split>,
     /// Fraction of points used for training (random and sequential splits).
     #[arg(long, default_value_t = 0.8, help_heading = "Validation")]

@@ -32,6 +32,8 @@ pub enum Split {
 pub enum SplitError {
     #[error("kfold:{k} needs at least {k} points, the input has {points}")]
     TooFewPoints { k: usize, points: usize },
+    #[error("sessions needs at least 2 sessions (recordings), the input has {0}")]
+    TooFewSessions(usize),
     #[error("{split} needs at least {need} pose groups, the input has {groups}")]
     TooFewGroups {
         split: String,
@@ -136,7 +138,10 @@ pub fn folds(
     };
     match split {
         Split::KFold(k) if k > n => return Err(SplitError::TooFewPoints { k, points: n }),
-        Split::Blocks | Split::Sessions | Split::Regions(_) => need_groups(2)?,
+        Split::Sessions if group_list.len() < 2 => {
+            return Err(SplitError::TooFewSessions(group_list.len()));
+        }
+        Split::Blocks | Split::Regions(_) => need_groups(2)?,
         Split::Groups(k) | Split::Runs(k) => need_groups(k)?,
         _ => {}
     }
@@ -357,6 +362,17 @@ mod tests {
         groups.extend([6, 7]);
         let f = folds(Split::Runs(5), &groups, 0.8, 0, 1).unwrap();
         assert!(f.iter().all(|f| !f.test.is_empty()), "{f:?}");
+    }
+
+    #[test]
+    fn one_session_cannot_be_left_out() {
+        let e = folds(Split::Sessions, &[0, 0, 0], 0.8, 0, 1).unwrap_err();
+        assert_eq!(e, SplitError::TooFewSessions(1));
+        let f = folds(Split::Sessions, &[0, 1, 0, 1], 0.8, 0, 1).unwrap();
+        assert_eq!(f[0].test, vec![0, 2]);
+        assert_eq!(Split::parse("sessions"), Ok(Split::Sessions));
+        assert_eq!(Split::parse("regions:4"), Ok(Split::Regions(4)));
+        assert_eq!(Split::Regions(4).name(), "regions:4");
     }
 
     #[test]
