@@ -163,8 +163,10 @@ struct Args {
         help_heading = "Model"
     )]
     prior: String,
-    /// A separate recording to validate the calibration on: the robot is held, only the
-    /// cable anchor and the zeros of sessions not in the inputs are refitted there.
+    /// A separate recording to validate the calibration on: the robot is held, and only
+    /// what the recording does not share with the inputs is refitted there (a cable
+    /// anchor and zeros, a tracker placement's transform); a file whose session column
+    /// names a session of the inputs keeps its trained setup.
     #[arg(long, num_args = 1.., value_name = "FILE", help_heading = "Validation")]
     validate: Vec<String>,
     /// Also identify a gain error of the cable sensor (structurally tied to the robot's
