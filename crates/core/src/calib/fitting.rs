@@ -159,11 +159,16 @@ pub fn unseen_anchor_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<us
 
 /// `x` with [`unseen_anchor_cols`] fitted to `model`'s points, everything else held.
 fn refit_unseen_anchors(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
-    let cols = unseen_anchor_cols(model, seen);
+    refit_only(model, x, &unseen_anchor_cols(model, seen))
+}
+
+/// `x` with `cols` (as far as `model`'s points identify them) fitted to `model`'s points by
+/// LM, everything else held; `x` itself when `cols` is empty.
+fn refit_only(model: &MeasurementModel<'_>, x: &[f64], cols: &[usize]) -> Vec<f64> {
     if cols.is_empty() {
         return x.to_vec();
     }
-    let cols = data_identifiable(model, x, &cols);
+    let cols = data_identifiable(model, x, cols);
     let scale = solver_scale(model.layout, &cols);
     levenberg_marquardt(model, x, &cols, &scale, &LmOptions::default(), None).x
 }
@@ -186,13 +191,7 @@ pub fn unseen_setup_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<usi
 /// `model`'s points, everything else held: how a tracker placement that no calibration
 /// point saw is located before the calibrated arm is judged in it.
 pub fn refit_unseen_setups(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool]) -> Vec<f64> {
-    let cols = unseen_setup_cols(model, seen);
-    if cols.is_empty() {
-        return x.to_vec();
-    }
-    let cols = data_identifiable(model, x, &cols);
-    let scale = solver_scale(model.layout, &cols);
-    levenberg_marquardt(model, x, &cols, &scale, &LmOptions::default(), None).x
+    refit_only(model, x, &unseen_setup_cols(model, seen))
 }
 
 #[cfg(test)]
