@@ -443,7 +443,7 @@ fn with_nothing_to_gain_the_calibration_is_the_nominal_robot() {
                 assert_eq!(x[j], cal.nominal[j], "seed {seed}: {} moved", p.name);
             }
         }
-        assert!((sel.unseen_rmse() - sel.nominal.pooled_rmse()).abs() < 1e-15);
+        assert!((sel.unseen_rmse(fold.nominal) - sel.nominal.pooled_rmse()).abs() < 1e-15);
     }
     // In the JSON, with the reason, and the exit code stays 0.
     let dir = tempfile::tempdir().unwrap();

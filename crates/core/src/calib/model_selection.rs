@@ -193,9 +193,10 @@ impl Selection {
     }
 
     /// The expected error on unseen regions (or recordings): the chosen model's pooled
-    /// held-out RMSE, or the nominal robot's when the verdict is nominal.
-    pub fn unseen_rmse(&self) -> f64 {
-        if self.verdict.is_nominal() {
+    /// held-out RMSE, or the nominal robot's when the calibration returned it
+    /// (`nominal_returned`: the verdict was applied, see `FoldResult::nominal`).
+    pub fn unseen_rmse(&self, nominal_returned: bool) -> f64 {
+        if nominal_returned {
             self.nominal.pooled_rmse()
         } else {
             self.scored[self.chosen].rmse

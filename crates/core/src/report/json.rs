@@ -232,10 +232,12 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
                 .collect::<Vec<_>>()
         ),
     );
-    obj.insert(
-        "prediction".into(),
-        prediction(run0, cal.folds[0].selection.as_ref()),
-    );
+    let first = &cal.folds[0];
+    let unseen = first
+        .selection
+        .as_ref()
+        .map(|s| (s, s.unseen_rmse(first.nominal)));
+    obj.insert("prediction".into(), prediction(run0, unseen));
     if let Some(v) = &run0.validation {
         let mut val = json!({
             "points": v.points,
@@ -285,7 +287,7 @@ fn repeats(cal: &Calibration, k: usize) -> Value {
                     .iter().map(Implausible::describe).collect::<Vec<_>>(),
                 "model": selection(f.selection.as_ref(), &f.candidate, cal.layout.model)["chosen"],
                 "verdict": f.selection.as_ref().map(|s| s.verdict.name()),
-                "unseen_position_rmse_mm": f.selection.as_ref().map(|s| s.unseen_rmse()),
+                "unseen_position_rmse_mm": f.selection.as_ref().map(|s| s.unseen_rmse(f.nominal)),
                 "seconds": r.seconds,
                 "iterations": r.iterations,
                 "iterations_to_converge": r.iterations_to_converge,
@@ -348,7 +350,7 @@ fn correlations(layout: &Layout, u: &Uncertainty) -> Value {
 
 /// `"prediction"`: what the parameter uncertainty predicts at new poses, and what the
 /// selection's held-out folds measured on unseen regions (or recordings).
-fn prediction(run: &MethodRun, sel: Option<&Selection>) -> Value {
+fn prediction(run: &MethodRun, unseen: Option<(&Selection, f64)>) -> Value {
     let mut out = match (&run.prediction, &run.uncertainty) {
         (Some(p), Some(u)) => json!({
             "position_sigma_mm": p.position_sigma_mm,
@@ -359,8 +361,8 @@ fn prediction(run: &MethodRun, sel: Option<&Selection>) -> Value {
         }),
         _ => json!({}),
     };
-    if let Some(sel) = sel {
-        out["unseen_position_rmse_mm"] = json!(sel.unseen_rmse());
+    if let Some((sel, rmse)) = unseen {
+        out["unseen_position_rmse_mm"] = json!(rmse);
         out["unseen_folds"] = json!(sel.kind.name());
     }
     if out.as_object().is_some_and(Map::is_empty) {

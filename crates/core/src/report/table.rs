@@ -438,7 +438,7 @@ pub fn headline_text(fold: &FoldResult, measurement: Measurement) -> String {
     format!(
         "Expected {what} ({}): on poses like these {like:.4} mm; {place} {:.4} mm\n\n",
         run.method.name(),
-        sel.unseen_rmse()
+        sel.unseen_rmse(fold.nominal)
     )
 }
 
