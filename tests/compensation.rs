@@ -245,3 +245,83 @@ fn a_calibrated_ur10_is_compensated_against_its_own_nominal_table() {
     assert_eq!(default, run(&["--nominal", ur10]));
     assert_ne!(default, run(&["--nominal", &robot_file("irb120.toml")]));
 }
+
+/// The documented workflow end to end, with no option anywhere: `acquire --sim` records the
+/// built-in cell (truth: Table IV, the cable point [1.5, -2, 35] and the anchor of
+/// `config/sim.toml`), `calibrate --output` writes the robot file, and `compensate` with no
+/// option corrects random targets. The true arm at the corrected joints puts its cable point
+/// where the nominal model meant the calibrated point, in the placement a cable can see.
+#[test]
+fn the_documented_workflow_with_no_options_compensates_the_simulated_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args([
+            "--sim",
+            "--points",
+            "300",
+            "--no-progress",
+            "--output",
+            &path("cell.mcap"),
+        ])
+        .output()
+        .expect("acquire runs");
+    assert!(run.status.success(), "{}", stderr(&run));
+    let out = calibrate(&[&path("cell.mcap"), "--json", "--output", &path("cal.toml")]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let test_rmse = doc["results"][0]["after"]["test"]["rmse"].as_f64().unwrap();
+    let calibrated = RobotFile::load(std::path::Path::new(&path("cal.toml"))).unwrap();
+    let nominal = calibrated
+        .controller_robot()
+        .expect("--output records the table");
+    let mut rng = Rng::new(5);
+    let mut csv = String::from("name,q1,q2,q3,q4,q5,q6\n");
+    let targets: Vec<Vec<f64>> = (0..100)
+        .map(|_| {
+            let q: Vec<f64> = nominal
+                .joints
+                .iter()
+                .map(|j| rng.range(0.8 * j.min_deg, 0.8 * j.max_deg))
+                .collect();
+            let row: Vec<String> = q.iter().map(|v| format!("{v:.6}")).collect();
+            csv.push_str(&format!("t{},{}\n", csv.lines().count(), row.join(",")));
+            q
+        })
+        .collect();
+    std::fs::write(path("targets.csv"), csv).unwrap();
+    let out = calibrate(&[
+        "compensate",
+        "--robot",
+        &path("cal.toml"),
+        &path("targets.csv"),
+        "--csv",
+        &path("fixed.csv"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let fixed = std::fs::read_to_string(path("fixed.csv")).unwrap();
+    let truth = RobotFile::parse(IRB120_TABLE4, "table4").unwrap();
+    let (true_links, nominal_links) = (links_of(&truth), links_of(&nominal));
+    let true_tool = Vector3::new(1.5, -2.0, 35.0);
+    let meant = Vector3::from(calibrated.cable.tool_mm);
+    let est_anchor = Vector3::from(calibrated.cable.anchor_mm.expect("a cable anchor"));
+    let (turn, lift) = unseen_placement(&Vector3::new(420.0, -380.0, 12.0), &est_anchor);
+    let mut worst = 0.0f64;
+    for (line, q0) in fixed.lines().skip(1).zip(&targets) {
+        let fields: Vec<&str> = line.split(',').collect();
+        let q: Vec<f64> = fields[1..7]
+            .iter()
+            .map(|v| v.parse::<f64>().unwrap().to_radians())
+            .collect();
+        let q0: Vec<f64> = q0.iter().map(|v| v.to_radians()).collect();
+        let intended = flange_pose(&nominal_links, &q0).transform(&meant);
+        let reached =
+            turn * flange_pose(&true_links, &q).transform(&true_tool) + Vector3::z() * lift;
+        worst = worst.max((reached - intended).norm());
+    }
+    eprintln!("default workflow: worst miss {worst:.4} mm, test RMSE {test_rmse:.4} mm");
+    assert!(
+        worst <= 3.0 * test_rmse,
+        "worst miss {worst} mm, test RMSE {test_rmse} mm"
+    );
+}
