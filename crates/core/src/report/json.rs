@@ -10,6 +10,7 @@ use crate::calib::params::{Layout, Measurement, ModelKind};
 use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
 use crate::calib::plausible::{Implausible, implausible};
 use crate::calib::uncertainty::Uncertainty;
+use crate::calib::validation::Validation;
 use crate::calib::xyz_check::XyzCheck;
 use serde_json::{Map, Value, json};
 
@@ -239,26 +240,31 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
         .map(|s| (s, s.unseen_rmse(first.nominal)));
     obj.insert("prediction".into(), prediction(run0, unseen));
     if let Some(v) = &run0.validation {
-        let mut val = json!({
-            "points": v.points,
-            "before": metrics(Some(v.before.metrics)),
-            "after": metrics(Some(v.after.metrics)),
-            "anchor_mm": v.after.anchor_mm,
-            "refitted": v.after.refitted,
-        });
-        if cal.layout.measurement == Measurement::Pose {
-            val["orientation"] = json!({
-                "before": metrics(v.before.orientation),
-                "after": metrics(v.after.orientation),
-            });
-        }
-        obj.insert("validation".into(), val);
+        obj.insert("validation".into(), validation(cal, v));
     }
     obj.insert("parameters".into(), run_parameters(cal, run0));
     if folds > 1 {
         obj.insert("repeats".into(), repeats(cal, k));
     }
     Value::Object(obj)
+}
+
+/// `validation`: a method on the separate recording, and what was refitted there.
+fn validation(cal: &Calibration, v: &Validation) -> Value {
+    let mut val = json!({
+        "points": v.points,
+        "before": metrics(Some(v.before.metrics)),
+        "after": metrics(Some(v.after.metrics)),
+        "anchor_mm": v.after.anchor_mm,
+        "refitted": v.after.refitted,
+    });
+    if cal.layout.measurement == Measurement::Pose {
+        val["orientation"] = json!({
+            "before": metrics(v.before.orientation),
+            "after": metrics(v.after.orientation),
+        });
+    }
+    val
 }
 
 /// `parameters` of one run: the calibrated values, their sigmas and correlations, and the
