@@ -362,13 +362,13 @@ fn random_pose_tracker_recordings_are_held_out_by_workspace_region() {
     assert!(sel.criterion.contains("single poses"), "{}", sel.criterion);
     assert!(!sel.criterion.contains("groups in the training points"));
     // Five compact regions, none of them one pose.
-    assert_eq!(sel.fold_sizes.len(), 5);
+    assert_eq!(sel.fold_sizes().len(), 5);
     assert!(
-        sel.fold_sizes.iter().all(|&n| n >= 20),
+        sel.fold_sizes().iter().all(|&n| n >= 20),
         "{:?}",
-        sel.fold_sizes
+        sel.fold_sizes()
     );
-    assert_eq!(sel.fold_sizes.iter().sum::<usize>(), 300);
+    assert_eq!(sel.fold_sizes().iter().sum::<usize>(), 300);
     assert_eq!(sel.verdict.name(), "calibrated", "{}", sel.verdict.reason());
 }
 
@@ -475,7 +475,7 @@ fn several_recordings_calibrate_jointly_and_leave_one_out() {
     let cal = calibrate_and_validate(&nominal, &data, None, &tracker_settings()).unwrap();
     let sel = cal.folds[0].selection.as_ref().unwrap();
     assert_eq!(sel.kind.name(), "recordings", "{}", sel.criterion);
-    assert_eq!(sel.fold_sizes, vec![200, 200]);
+    assert_eq!(sel.fold_sizes(), vec![200, 200]);
     let settings = Settings {
         split: Split::Sessions,
         ..tracker_settings()

@@ -13,7 +13,7 @@
 //!    (random poses: one pose a group) the poses themselves are. A held-out region is a
 //!    part of the workspace no training pose was near.
 
-use super::regions::{pose_features, regions_of_units};
+use super::regions::{pose_features, regions_of_units, renumber};
 use super::split::{Fold, Split, folds};
 use cablecal_model::kinematics::Link;
 use cablecal_model::point::Dataset;
@@ -21,8 +21,8 @@ use cablecal_model::point::Dataset;
 /// How many workspace regions the selection forms.
 pub const REGIONS: usize = 5;
 
-/// Most recordings left out one at a time.
-const MAX_RECORDINGS: usize = 10;
+/// Most recordings, or pose groups, left out one at a time.
+const MAX_LEFT_OUT: usize = 10;
 
 /// The smallest share of the training points (and count) a session must hold to be left
 /// out as a recording of its own; smaller ones stay in every fold's training points.
@@ -78,7 +78,7 @@ pub fn plan(links: &[Link], train: &Dataset, seed: u64) -> Option<InnerPlan> {
     let distinct = count_distinct(&groups);
     let singles = points_in_single_groups(&groups);
     let has_groups = distinct >= 3 && 2 * singles <= n;
-    if has_groups && distinct <= MAX_RECORDINGS {
+    if has_groups && distinct <= MAX_LEFT_OUT {
         let folds = folds(Split::Blocks, &groups, 0.8, seed, 1).ok()?;
         let criterion =
             format!("leave-one-group-out over the {distinct} pose groups of the training points");
@@ -111,7 +111,7 @@ fn regions(links: &[Link], data: &Dataset, k: usize, seed: u64) -> (Vec<usize>, 
     let n = groups.len();
     let whole = count_distinct(&groups) >= k && 2 * points_in_single_groups(&groups) <= n;
     let unit = if whole {
-        dense(&groups)
+        renumber(&groups)
     } else {
         (0..n).collect()
     };
@@ -129,7 +129,7 @@ fn by_recordings(train: &Dataset) -> Option<InnerPlan> {
     }
     let large = |c: usize| c >= RECORDING_POINTS && c as f64 >= RECORDING_SHARE * n as f64;
     let held: Vec<usize> = (0..counts.len()).filter(|&s| large(counts[s])).collect();
-    if held.len() < 2 || held.len() > MAX_RECORDINGS {
+    if held.len() < 2 || held.len() > MAX_LEFT_OUT {
         return None;
     }
     let folds: Vec<Fold> = held
@@ -177,20 +177,6 @@ fn points_in_single_groups(groups: &[usize]) -> usize {
         counts[g] += 1;
     }
     groups.iter().filter(|&&g| counts[g] == 1).count()
-}
-
-/// `v` renumbered densely (0..distinct) in order of first appearance.
-fn dense(v: &[usize]) -> Vec<usize> {
-    let mut map: Vec<Option<usize>> = vec![None; v.iter().max().map_or(0, |m| m + 1)];
-    let mut next = 0;
-    v.iter()
-        .map(|&g| {
-            *map[g].get_or_insert_with(|| {
-                next += 1;
-                next - 1
-            })
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -144,23 +144,30 @@ pub fn prior_grid() -> Vec<Option<PriorSettings>> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scored {
     pub candidate: Candidate,
-    /// Pooled RMSE over every inner held-out point, mm.
-    pub rmse: f64,
-    /// Its standard error, mm.
-    pub standard_error: f64,
     /// The held-out (sum of squares, count) of every inner fold.
     pub folds: FoldScores,
     /// The most implausible DH values of any inner fold's fit.
     pub implausible: usize,
-    /// The relative spread across the inner folds of every model part's values (see
-    /// [`relative_spread`]): `("compliance", 0.08)`, `("harmonic:1", 0.9)`, ...
+    /// The relative spread across the inner folds of the correction every model part makes
+    /// at the training poses (see [`relative_spread`]): `("compliance", 0.08)`,
+    /// `("harmonic:1", 0.9)`, ...
     pub part_spread: Vec<(String, f64)>,
     /// Its fit on every inner fold, in fold order (where a second round starts).
     pub fits: Vec<Vec<f64>>,
 }
 
 impl Scored {
-    /// Whether every model part's values are stable across the folds.
+    /// Pooled RMSE over every inner held-out point, mm.
+    pub fn rmse(&self) -> f64 {
+        self.folds.pooled_rmse()
+    }
+
+    /// The standard error of [`Scored::rmse`], mm.
+    pub fn standard_error(&self) -> f64 {
+        self.folds.standard_error()
+    }
+
+    /// Whether every model part's correction is stable across the folds.
     pub fn is_stable(&self) -> bool {
         self.part_spread.iter().all(|(_, s)| *s <= STABLE_SPREAD)
     }
@@ -173,9 +180,7 @@ pub struct Selection {
     pub criterion: String,
     /// What the inner folds hold out.
     pub kind: FoldKind,
-    /// Held-out points of every inner fold.
-    pub fold_sizes: Vec<usize>,
-    /// The inner folds (indices into the training points), for a second round.
+    /// The inner folds (indices into the training points).
     pub folds: Vec<Fold>,
     pub scored: Vec<Scored>,
     /// The nominal robot (setup fitted on each inner fold's training points) on the
@@ -192,6 +197,11 @@ impl Selection {
         self.scored[self.chosen].candidate
     }
 
+    /// Held-out points of every inner fold.
+    pub fn fold_sizes(&self) -> Vec<usize> {
+        self.folds.iter().map(|f| f.test.len()).collect()
+    }
+
     /// The expected error on unseen regions (or recordings): the chosen model's pooled
     /// held-out RMSE, or the nominal robot's when the calibration returned it
     /// (`nominal_returned`: the verdict was applied, see `FoldResult::nominal`).
@@ -199,7 +209,7 @@ impl Selection {
         if nominal_returned {
             self.nominal.pooled_rmse()
         } else {
-            self.scored[self.chosen].rmse
+            self.scored[self.chosen].rmse()
         }
     }
 
@@ -421,7 +431,6 @@ pub fn select(ctx: &Context<'_>, train: &Dataset, candidates: &[Candidate]) -> O
     let nominal = FoldScores(per_fold.iter().map(|f| f.nominal).collect());
     let per_fold: Vec<Vec<FoldScore>> = per_fold.into_iter().map(|f| f.candidates).collect();
     let mut sel = Selection {
-        fold_sizes: plan.fold_sizes(),
         folds: plan.folds,
         criterion: plan.criterion,
         kind: plan.kind,
@@ -496,8 +505,6 @@ pub fn confirm(
         .collect();
     let s = &mut sel.scored[sel.chosen];
     s.folds = FoldScores(rescored.iter().map(|r| r.0).collect());
-    s.rmse = s.folds.pooled_rmse();
-    s.standard_error = s.folds.standard_error();
     s.fits = rescored.into_iter().map(|r| r.1).collect();
     sel.verdict = verdict(&s.folds, &sel.nominal);
     sel
@@ -521,8 +528,6 @@ fn combine(
             let fits: Vec<Vec<f64>> = per_fold.iter().map(|f| f[c].2.clone()).collect();
             Scored {
                 candidate,
-                rmse: folds.pooled_rmse(),
-                standard_error: folds.standard_error(),
                 folds,
                 implausible,
                 part_spread: part_spreads(ctx, &probe, candidate.terms, &fits),

@@ -174,8 +174,8 @@ fn update_centres(units: &[Vec<f64>], label: &[usize], centres: &mut [Vec<f64>])
     }
 }
 
-/// Labels renumbered by first appearance (0, 1, ...), empty clusters dropped.
-fn renumber(label: &[usize]) -> Vec<usize> {
+/// Labels renumbered by first appearance (0, 1, ...), so absent ones leave no gap.
+pub fn renumber(label: &[usize]) -> Vec<usize> {
     let mut map: Vec<Option<usize>> = vec![None; label.iter().max().map_or(0, |m| m + 1)];
     let mut next = 0;
     label

@@ -395,8 +395,8 @@ pub(super) fn selection(sel: Option<&Selection>, chosen: &Candidate, base: Model
         .iter()
         .map(|s| {
             let mut v = candidate(&s.candidate, base);
-            v["rmse"] = json!(s.rmse);
-            v["standard_error"] = json!(s.standard_error);
+            v["rmse"] = json!(s.rmse());
+            v["standard_error"] = json!(s.standard_error());
             v["implausible"] = json!(s.implausible);
             v["fold_rmse"] = json!(s.folds.fold_rmse());
             let parts: Map<String, Value> = s
@@ -411,7 +411,7 @@ pub(super) fn selection(sel: Option<&Selection>, chosen: &Candidate, base: Model
         .collect();
     json!({
         "criterion": sel.criterion,
-        "folds": {"kind": sel.kind.name(), "held_out_points": sel.fold_sizes},
+        "folds": {"kind": sel.kind.name(), "held_out_points": sel.fold_sizes()},
         "nominal": {"rmse": sel.nominal.pooled_rmse(), "fold_rmse": sel.nominal.fold_rmse()},
         "candidates": candidates,
         "chosen": candidate(chosen, base),

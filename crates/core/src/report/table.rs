@@ -397,8 +397,8 @@ pub fn selection_text(fold: &FoldResult, base: ModelKind) -> String {
             out,
             "{mark} {:<40} held-out RMSE {:.4} ± {:.4} mm{}",
             s.candidate.describe(base),
-            s.rmse,
-            s.standard_error,
+            s.rmse(),
+            s.standard_error(),
             if notes.is_empty() {
                 String::new()
             } else {
