@@ -226,7 +226,7 @@ impl Selection {
                 stable: s.is_stable(),
             })
             .collect();
-        self.chosen = choose(&entries);
+        self.chosen = choose(&entries, &self.nominal);
         self.verdict = verdict(&self.scored[self.chosen].folds, &self.nominal);
     }
 }

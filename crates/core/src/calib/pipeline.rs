@@ -875,6 +875,9 @@ fn fit_refined(
     seed: u64,
 ) -> (Fit, Vec<usize>) {
     let train_model = fold.train;
+    if fold.nominal && method.is_kinematic() {
+        return (nominal_fit(train_model, before_x), fold_free.to_vec());
+    }
     let mut fit = run_method(
         method,
         train_model,
@@ -903,6 +906,20 @@ fn fit_refined(
         fit_free = again;
     }
     (fit, fit_free)
+}
+
+/// The nominal verdict's result: exactly "before" (the nominal robot with its setup
+/// fitted), so that a fold the verdict holds at nominal scores what nominal scores.
+fn nominal_fit(train_model: &MeasurementModel<'_>, before_x: &[f64]) -> Fit {
+    let rows = train_model.residual_vec(before_x);
+    let rms = (rows.iter().map(|r| r * r).sum::<f64>() / rows.len().max(1) as f64).sqrt();
+    Fit {
+        x: before_x.to_vec(),
+        iterations: 0,
+        history: vec![rms],
+        correction: None,
+        prior: None,
+    }
 }
 
 /// The figures of one fitted method on its fold: residuals, metrics, covariance and the

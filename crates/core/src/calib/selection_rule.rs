@@ -2,16 +2,16 @@
 //! earns its place over the nominal robot. Pure: it sees only held-out scores per fold.
 //!
 //! - Candidates are visited from the simplest to the richest (fewer model parts first,
-//!   then the stronger prior). The simplest eligible one is the incumbent, and a later
-//!   one replaces it only if it is **clearly better**: a lower pooled score by more than
-//!   the standard error of the paired per-fold differences, and better in most folds
-//!   (more than half). A smaller score by less than its spread is no reason to add terms
-//!   or loosen the prior.
+//!   then the stronger prior). The nominal robot (setup fitted) is the first incumbent;
+//!   a later candidate replaces the incumbent only if it is **clearly better**: a lower
+//!   pooled score by more than the standard error of the paired per-fold differences,
+//!   and better in most folds (more than half). A smaller score by less than its spread
+//!   is no reason to add terms or loosen the prior.
+//! - The first candidate to replace the nominal robot must also lower its score by at
+//!   least [`NOMINAL_MARGIN`]. When none does, the verdict is `nominal`, and the
+//!   calibration returns the nominal robot with its setup.
 //! - A candidate whose model parts (compliance, a harmonic order) make corrections that
 //!   are not stable across the folds is not eligible: see [`STABLE_SPREAD`].
-//! - The choice is kept only if it is clearly better than the nominal robot (setup
-//!   fitted) on the same folds and by at least [`NOMINAL_MARGIN`]; otherwise the verdict
-//!   is `nominal`, and the calibration returns the nominal robot with its setup.
 
 /// A part is stable across the folds when the fold-to-fold spread of the correction it
 /// makes at the training poses is at most this share of the correction's size.
@@ -116,7 +116,12 @@ pub struct Entry<'a> {
 }
 
 /// The index of the chosen entry (see the module doc); entries must not be empty.
-pub fn choose(entries: &[Entry<'_>]) -> usize {
+///
+/// The nominal robot is the first incumbent: the walk starts from it, and the first
+/// candidate to replace it must pass [`beats_nominal`]. When none does, the walk is
+/// repeated without it, so that the report still names the model the rule would have used
+/// (its verdict is then `nominal`).
+pub fn choose(entries: &[Entry<'_>], nominal: &FoldScores) -> usize {
     let mut order: Vec<usize> = (0..entries.len()).collect();
     order.sort_by(|&a, &b| {
         let (x, y) = (&entries[a], &entries[b]);
@@ -130,17 +135,34 @@ pub fn choose(entries: &[Entry<'_>]) -> usize {
         .copied()
         .filter(|&c| entries[c].stable)
         .collect();
-    let Some((&first, rest)) = eligible.split_first() else {
-        return order[0];
-    };
-    let mut incumbent = first;
-    for &c in rest {
-        let (x, y) = (&entries[c], &entries[incumbent]);
-        if compare(x.scores, y.scores).is_clear() {
-            incumbent = c;
+    walk(entries, &eligible, Some(nominal))
+        .or_else(|| walk(entries, &eligible, None))
+        .unwrap_or(order[0])
+}
+
+/// The walk over `order`: the incumbent (at first the nominal robot when it is given,
+/// else the first of `order`) gives way to a later candidate that is clearly better.
+fn walk(entries: &[Entry<'_>], order: &[usize], nominal: Option<&FoldScores>) -> Option<usize> {
+    let mut incumbent: Option<usize> = None;
+    for &c in order {
+        let x = entries[c].scores;
+        let better = match (incumbent, nominal) {
+            (Some(i), _) => compare(x, entries[i].scores).is_clear(),
+            (None, Some(n)) => beats_nominal(x, n),
+            (None, None) => true,
+        };
+        if better {
+            incumbent = Some(c);
         }
     }
     incumbent
+}
+
+/// Whether `scores` beat the nominal robot's clearly ([`Comparison::is_clear`]) and by at
+/// least [`NOMINAL_MARGIN`].
+pub fn beats_nominal(scores: &FoldScores, nominal: &FoldScores) -> bool {
+    compare(scores, nominal).is_clear()
+        && scores.pooled_rmse() <= (1.0 - NOMINAL_MARGIN) * nominal.pooled_rmse()
 }
 
 /// Whether the chosen model is used, and why.
@@ -178,7 +200,7 @@ pub fn verdict(chosen: &FoldScores, nominal: &FoldScores) -> Verdict {
         "held-out RMSE {after:.4} against {before:.4} for the nominal robot, better in {} of {} folds",
         c.wins, c.folds
     );
-    if c.is_clear() && after <= (1.0 - NOMINAL_MARGIN) * before {
+    if beats_nominal(chosen, nominal) {
         Verdict::Calibrated(figures)
     } else {
         Verdict::Nominal(format!(
@@ -223,6 +245,11 @@ mod tests {
         FoldScores(fold_rmse.iter().map(|r| (r * r * 10.0, 10)).collect())
     }
 
+    /// A nominal robot that every test candidate beats.
+    fn far_worse() -> FoldScores {
+        scores(&[5.0; 5])
+    }
+
     fn entry(s: &FoldScores, complexity: usize, sigma: f64) -> Entry<'_> {
         Entry {
             scores: s,
@@ -239,10 +266,22 @@ mod tests {
         let rich = scores(&[0.10, 0.51, 0.51, 0.51, 0.51]);
         let c = compare(&rich, &simple);
         assert!(c.gain > 0.0 && c.wins == 1 && !c.is_clear());
-        assert_eq!(choose(&[entry(&simple, 0, 1.0), entry(&rich, 1, 1.0)]), 0);
+        assert_eq!(
+            choose(
+                &[entry(&simple, 0, 1.0), entry(&rich, 1, 1.0)],
+                &far_worse()
+            ),
+            0
+        );
         // Better in every fold by a consistent margin: it wins.
         let better = scores(&[0.40, 0.41, 0.39, 0.40, 0.42]);
-        assert_eq!(choose(&[entry(&simple, 0, 1.0), entry(&better, 1, 1.0)]), 1);
+        assert_eq!(
+            choose(
+                &[entry(&simple, 0, 1.0), entry(&better, 1, 1.0)],
+                &far_worse()
+            ),
+            1
+        );
     }
 
     #[test]
@@ -250,12 +289,35 @@ mod tests {
         let strong = scores(&[0.50, 0.52, 0.49, 0.51, 0.50]);
         let loose = scores(&[0.49, 0.52, 0.50, 0.50, 0.50]);
         // The looser prior is listed first; the strong one is still the incumbent.
-        assert_eq!(choose(&[entry(&loose, 0, 30.0), entry(&strong, 0, 1.0)]), 1);
+        assert_eq!(
+            choose(
+                &[entry(&loose, 0, 30.0), entry(&strong, 0, 1.0)],
+                &far_worse()
+            ),
+            1
+        );
         // An unstable part is never chosen, however good its score.
         let tiny = scores(&[0.1; 5]);
         let mut unstable = entry(&tiny, 1, 1.0);
         unstable.stable = false;
-        assert_eq!(choose(&[entry(&strong, 0, 1.0), unstable]), 0);
+        assert_eq!(choose(&[entry(&strong, 0, 1.0), unstable], &far_worse()), 0);
+    }
+
+    #[test]
+    fn the_walk_starts_from_the_nominal_robot() {
+        let nominal = scores(&[0.50, 0.50, 0.50, 0.50, 0.50]);
+        // The strongest prior is hardly better than nominal; the looser one clearly is.
+        let strong = scores(&[0.49, 0.50, 0.49, 0.50, 0.49]);
+        let loose = scores(&[0.30, 0.32, 0.31, 0.29, 0.30]);
+        let entries = [entry(&strong, 0, 1.0), entry(&loose, 0, 10.0)];
+        assert_eq!(choose(&entries, &nominal), 1);
+        // Only the looser one is compared with the strong one: not clearly better.
+        let close = scores(&[0.48, 0.50, 0.49, 0.49, 0.50]);
+        assert!(!compare(&close, &strong).is_clear());
+        // Nothing beats nominal: the report still names the rule's choice without it.
+        let entries = [entry(&strong, 0, 1.0), entry(&close, 0, 10.0)];
+        assert_eq!(choose(&entries, &nominal), 0);
+        assert!(verdict(&strong, &nominal).is_nominal());
     }
 
     #[test]
