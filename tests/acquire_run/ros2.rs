@@ -83,6 +83,34 @@ fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
         "bag {from_bag} mm, log {from_log} mm"
     );
 
+    // The same bag with the joints listed in another order in every message (as
+    // ros2_control's broadcaster may publish them) calibrates exactly the same.
+    let shuffled = dir.path().join("shuffled.ros2.mcap");
+    let order = [3, 5, 0, 4, 1, 2];
+    rewrite_joint_states(&bag, &shuffled, |names, q| {
+        (
+            order.iter().map(|&i| names[i].clone()).collect(),
+            order.iter().map(|&i| q[i]).collect(),
+        )
+    });
+    let (from_shuffled, doc_shuffled) = test_rmse(&[shuffled.to_str().unwrap()]);
+    assert_eq!(from_shuffled, from_bag);
+    assert_eq!(doc_shuffled["points"], doc["points"]);
+    // A bag without one of the robot file's joints is refused, naming file and joint.
+    let renamed = dir.path().join("renamed.ros2.mcap");
+    rewrite_joint_states(&bag, &renamed, |names, q| {
+        let mut names = names.to_vec();
+        names[4] = "wrist_tilt".into();
+        (names, q.to_vec())
+    });
+    let out = crate::common::calibrate(&[renamed.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(
+        err.contains("renamed.ros2.mcap") && err.contains("joint_5"),
+        "{err}"
+    );
+
     // A cut-off log exports what came before the cut, and says so.
     let bytes = std::fs::read(&file).unwrap();
     let cut = dir.path().join("cut.mcap");
@@ -113,4 +141,52 @@ fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
     let out = crate::common::calibrate(&[bag.to_str().unwrap(), "--length-topic", "/nothing"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("/nothing"), "{}", stderr(&out));
+}
+
+/// Copies the bag `from` to `to` with every JointState's names and positions replaced by
+/// `edit(names, positions)`; schemas, channels (with their metadata) and times are kept.
+fn rewrite_joint_states(
+    from: &Path,
+    to: &Path,
+    edit: impl Fn(&[String], &[f64]) -> (Vec<String>, Vec<f64>),
+) {
+    use cablecal_log::ros2::{decode_joint_state, encode_joint_state};
+    let bytes = std::fs::read(from).unwrap();
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(std::io::BufWriter::new(std::fs::File::create(to).unwrap()))
+        .unwrap();
+    let mut channels = std::collections::BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let id = *channels.entry(m.channel.id).or_insert_with(|| {
+            let schema = m.channel.schema.as_ref().unwrap();
+            let s = w
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .unwrap();
+            w.add_channel(
+                s,
+                &m.channel.topic,
+                &m.channel.message_encoding,
+                &m.channel.metadata,
+            )
+            .unwrap()
+        });
+        let data = match m.channel.topic.as_str() {
+            "/joint_states" => {
+                let js = decode_joint_state(&m.data).unwrap();
+                let (names, q) = edit(&js.names, &js.positions);
+                encode_joint_state(js.stamp_ns, &names, &q)
+            }
+            _ => m.data.to_vec(),
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        w.write_to_known_channel(&header, &data).unwrap();
+    }
+    w.finish().unwrap();
 }

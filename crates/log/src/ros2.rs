@@ -388,20 +388,83 @@ pub fn is_ros2_bag(bytes: &[u8]) -> bool {
     })
 }
 
-/// The joint and length samples of a ROS 2 bag from `joint_topic` (JointState, positions
-/// in the order of their names) and `length_topic` (Float64); timed by the JointState
-/// stamp and by the Float64's log time.
+/// Where the robot's joints sit in a JointState's `name` list: publishers list joints in
+/// their own order (ros2_control's broadcaster, for one, not in kinematic order) and may
+/// add joints of their own (a gripper's), so positions are taken by name, never by place.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+struct JointOrder {
+    /// The `name` list this was made for.
+    names: Vec<String>,
+    /// For each robot joint, its index in `names`.
+    index: Vec<usize>,
+}
+
+impl JointOrder {
+    /// The order of `wanted` in `names`, or the names of `wanted` that `names` lacks.
+    fn of(names: &[String], wanted: &[String]) -> Result<JointOrder, Vec<String>> {
+        let mut index = Vec::with_capacity(wanted.len());
+        let mut missing = Vec::new();
+        for w in wanted {
+            match names.iter().position(|n| n == w) {
+                Some(i) => index.push(i),
+                None => missing.push(w.clone()),
+            }
+        }
+        match missing.is_empty() {
+            true => Ok(JointOrder {
+                names: names.to_vec(),
+                index,
+            }),
+            false => Err(missing),
+        }
+    }
+
+    /// The positions in the robot's order; `None` when `positions` is shorter than the
+    /// names say (a malformed message).
+    fn pick(&self, positions: &[f64]) -> Option<Vec<f64>> {
+        self.index
+            .iter()
+            .map(|&i| positions.get(i).copied())
+            .collect()
+    }
+}
+
+/// The positions of `js` in the order of `wanted`, through `order` (remade when the
+/// message lists its names differently from the last one). `Ok(None)`: malformed.
+fn joints_by_name(
+    js: &JointStateMsg,
+    wanted: &[String],
+    order: &mut Option<JointOrder>,
+    topic: &str,
+) -> Result<Option<Vec<f64>>, Ros2Error> {
+    if order.as_ref().is_none_or(|o| o.names != js.names) {
+        let made = JointOrder::of(&js.names, wanted).map_err(|missing| {
+            Ros2Error(format!(
+                "{topic}: a JointState names the joints {:?}, without {:?} of the robot file (which names {:?}); give the robot file whose joint names the bag uses",
+                js.names, missing, wanted
+            ))
+        })?;
+        *order = Some(made);
+    }
+    Ok(order.as_ref().and_then(|o| o.pick(&js.positions)))
+}
+
+/// The joint and length samples of a ROS 2 bag from `joint_topic` (JointState) and
+/// `length_topic` (Float64); timed by the JointState stamp and by the Float64's log time.
+/// The joint positions are taken by name, in the order of `joint_names` (the robot
+/// file's); a JointState without one of them is an error naming it.
 pub fn read_bag(
     whole: &[u8],
     joint_topic: &str,
     length_topic: &str,
+    joint_names: &[String],
 ) -> Result<BagStreams, Ros2Error> {
     let bytes = sound_part(whole);
     let stream =
         mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
     let mut out = BagStreams::default();
-    let mut order: Option<Vec<String>> = None;
+    let mut order: Option<JointOrder> = None;
     for m in stream {
         let Ok(m) = m else { break };
         let schema = m.channel.schema.as_ref().map(|s| s.name.as_str());
@@ -411,12 +474,14 @@ pub fn read_bag(
                     "{joint_topic}: schema {schema:?}, {JOINT_STATE} expected"
                 )));
             }
-            match decode_joint_state(&m.data) {
-                Ok(js) if order.as_ref().is_none_or(|o| *o == js.names) => {
-                    order.get_or_insert_with(|| js.names.clone());
-                    out.joints.push((js.stamp_ns, js.positions));
-                }
-                _ => out.skipped += 1,
+            let picked = match decode_joint_state(&m.data) {
+                Ok(js) => joints_by_name(&js, joint_names, &mut order, joint_topic)?
+                    .map(|q| (js.stamp_ns, q)),
+                Err(_) => None,
+            };
+            match picked {
+                Some(sample) => out.joints.push(sample),
+                None => out.skipped += 1,
             }
         } else if m.channel.topic == length_topic {
             if schema != Some(FLOAT64) {
@@ -484,5 +549,75 @@ mod tests {
         assert!(decode_joint_state(&huge).is_err());
         assert!(decode_float64(&[0, 0, 0, 0, 1]).is_err());
         assert!(metres_per("furlong").is_err());
+    }
+
+    fn names(list: &[&str]) -> Vec<String> {
+        list.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// A bag of JointStates listing `order`'s names with positions equal to the joint's
+    /// number (joint_3 at 3.0 rad), one message per order, and one cable length.
+    fn bag_of(orders: &[Vec<String>]) -> Vec<u8> {
+        let mut bag = BagWriter::new(None).unwrap();
+        for (k, order) in orders.iter().enumerate() {
+            let q: Vec<f64> = order
+                .iter()
+                .map(|n| n.trim_start_matches(|c: char| !c.is_ascii_digit()))
+                .map(|d| d.parse::<f64>().unwrap_or(99.0))
+                .collect();
+            let js = encode_joint_state(k as u64, order, &q);
+            bag.write(bag.joints, k as u32, k as u64, &js).unwrap();
+        }
+        let length = encode_float64(0.5);
+        bag.write(bag.lengths, 99, 9, &length).unwrap();
+        bag.finish().unwrap()
+    }
+
+    #[test]
+    fn joint_states_are_read_by_name_in_any_order() {
+        let robot = names(&["joint_1", "joint_2", "joint_3"]);
+        let bag = bag_of(&[
+            names(&["joint_1", "joint_2", "joint_3"]),
+            names(&["joint_3", "joint_1", "joint_2"]),
+            // A publisher's own joint among the robot's is ignored.
+            names(&["gripper_finger", "joint_2", "joint_3", "joint_1"]),
+        ]);
+        let s = read_bag(&bag, JOINT_TOPIC, LENGTH_TOPIC, &robot).unwrap();
+        assert_eq!(s.skipped, 0);
+        for (_, q) in &s.joints {
+            assert_eq!(q, &[1.0, 2.0, 3.0]);
+        }
+        assert_eq!(s.joints.len(), 3);
+    }
+
+    #[test]
+    fn a_joint_state_without_a_robot_joint_is_an_error_naming_it() {
+        let robot = names(&["joint_1", "joint_2", "joint_3"]);
+        let bag = bag_of(&[
+            names(&["joint_1", "joint_2", "joint_3"]),
+            names(&["joint_1", "joint_3"]),
+        ]);
+        let e = read_bag(&bag, JOINT_TOPIC, LENGTH_TOPIC, &robot).unwrap_err();
+        assert!(
+            e.0.contains("/joint_states") && e.0.contains("joint_2"),
+            "{e}"
+        );
+        // Other names altogether: a robot file for another arm.
+        let ur = names(&["shoulder_pan_joint", "elbow_joint"]);
+        let e = read_bag(&bag, JOINT_TOPIC, LENGTH_TOPIC, &ur).unwrap_err();
+        assert!(e.0.contains("shoulder_pan_joint"), "{e}");
+    }
+
+    #[test]
+    fn a_joint_state_with_fewer_positions_than_names_is_skipped() {
+        let robot = names(&["joint_1", "joint_2"]);
+        let mut bag = BagWriter::new(None).unwrap();
+        let good = encode_joint_state(1, &robot, &[1.0, 2.0]);
+        let short = encode_joint_state(2, &robot, &[1.0]);
+        bag.write(bag.joints, 1, 1, &good).unwrap();
+        bag.write(bag.joints, 2, 2, &short).unwrap();
+        bag.write(bag.lengths, 3, 3, &encode_float64(0.5)).unwrap();
+        let s = read_bag(&bag.finish().unwrap(), JOINT_TOPIC, LENGTH_TOPIC, &robot).unwrap();
+        assert_eq!((s.joints.len(), s.skipped), (1, 1));
     }
 }

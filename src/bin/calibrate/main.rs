@@ -548,6 +548,7 @@ fn read_inputs(
     let topics = BagTopics {
         joint: args.joint_topic.clone(),
         length: args.length_topic.clone(),
+        joint_names: robot.joint_names(),
     };
     let how = HowToRead {
         rederive: args.rederive,

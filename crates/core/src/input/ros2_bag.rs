@@ -16,11 +16,14 @@ use cablecal_model::point::Dataset;
 /// means a new pose.
 pub const MOVED_DEG: f64 = 0.1;
 
-/// The topics a bag is read from.
+/// The topics a bag is read from, and the names of the robot's joints on its joint topic.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BagTopics {
     pub joint: String,
     pub length: String,
+    /// The robot file's joint names, in kinematic order; empty: `joint_1` ... for as many
+    /// joints as the robot has (the robot file's own default names).
+    pub joint_names: Vec<String>,
 }
 
 impl Default for BagTopics {
@@ -28,6 +31,17 @@ impl Default for BagTopics {
         BagTopics {
             joint: cablecal_log::ros2::JOINT_TOPIC.into(),
             length: cablecal_log::ros2::LENGTH_TOPIC.into(),
+            joint_names: Vec::new(),
+        }
+    }
+}
+
+impl BagTopics {
+    /// The joint names to read, for a robot of `joints` joints.
+    fn names_for(&self, joints: usize) -> Vec<String> {
+        match self.joint_names.is_empty() {
+            true => (1..=joints).map(|k| format!("joint_{k}")).collect(),
+            false => self.joint_names.clone(),
         }
     }
 }
@@ -109,9 +123,10 @@ pub fn load(
     topics: &BagTopics,
     limits_deg: &[(f64, f64)],
 ) -> Result<Loaded, InputError> {
-    let streams = read_bag(bytes, &topics.joint, &topics.length)
+    let names = topics.names_for(limits_deg.len());
+    let streams = read_bag(bytes, &topics.joint, &topics.length, &names)
         .map_err(|e| InputError::file(path, e.to_string()))?;
-    let joints = streams.joints[0].1.len();
+    let joints = names.len();
     let opts = WindowOptions {
         joints,
         target_tolerance_deg: 0.0,
@@ -131,7 +146,7 @@ pub fn load(
     )];
     if streams.skipped > 0 {
         notes.push(format!(
-            "{path}: {} messages did not decode and were skipped",
+            "{path}: {} messages did not decode (or held fewer positions than names) and were skipped",
             streams.skipped
         ));
     }
