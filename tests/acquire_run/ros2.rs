@@ -46,6 +46,28 @@ fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
         py["channels"]["/cable_length"]["schema"],
         "std_msgs/msg/Float64"
     );
+    // The bag stands on its own: the URDF, the guessed frames, the run.
+    assert!(
+        py["robot_description_chars"].as_u64().unwrap() > 500,
+        "{py}"
+    );
+    let frames = py["tf_static"].as_array().unwrap();
+    let run = log(&file, false).run.unwrap();
+    let anchor = frames
+        .iter()
+        .find(|f| f["child"] == "cable_anchor_guess")
+        .unwrap();
+    assert_eq!(anchor["parent"], "base_link");
+    let expect_anchor: Vec<f64> = run.anchor_mm.unwrap().iter().map(|v| v / 1000.0).collect();
+    assert_eq!(anchor["translation"], serde_json::json!(expect_anchor));
+    assert_eq!(anchor["rotation"], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+    let point = frames
+        .iter()
+        .find(|f| f["child"] == "cable_point_guess")
+        .unwrap();
+    assert_eq!(point["parent"], "flange");
+    assert_eq!(py["metadata"], serde_json::json!(["cablecal.run"]));
+
     // Every EGM message and reading, with the log's own values in ROS units.
     let raw = log(&file, true);
     assert_eq!(
@@ -82,6 +104,41 @@ fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
         from_bag < 0.015 && from_log < 0.015,
         "bag {from_bag} mm, log {from_log} mm"
     );
+
+    // The round trip: the bag gives the log's session, guesses and pose groups, so its
+    // "before" and "after" (every point, no split) are the log's. Not to the bit: the bag
+    // has no step events, and its windows are found again from the joint stream alone.
+    let whole = |input: &Path| {
+        let out = crate::common::calibrate(&[input.to_str().unwrap(), "--split", "none", "--json"]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let r = &doc["results"][0];
+        let f = |k: &str| r[k]["train"]["rmse"].as_f64().unwrap();
+        (
+            f("before"),
+            f("after"),
+            doc["selection"]["criterion"].clone(),
+        )
+    };
+    let (log_before, log_after, log_criterion) = whole(&file);
+    let (bag_before, bag_after, bag_criterion) = whole(&bag);
+    assert!(
+        (bag_before / log_before - 1.0).abs() < 0.03,
+        "before: bag {bag_before}, log {log_before}"
+    );
+    assert!(
+        bag_after < 2.0 * log_after && log_after < 2.0 * bag_after,
+        "after: bag {bag_after}, log {log_after}"
+    );
+    let groups = |c: &Value| {
+        c.as_str()
+            .unwrap()
+            .split(" groups")
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(groups(&bag_criterion), groups(&log_criterion));
 
     // The same bag with the joints listed in another order in every message (as
     // ros2_control's broadcaster may publish them) calibrates exactly the same.
@@ -144,7 +201,8 @@ fn a_run_exported_as_a_ros2_bag_reads_in_ros_tools_and_calibrates_the_same() {
 }
 
 /// Copies the bag `from` to `to` with every JointState's names and positions replaced by
-/// `edit(names, positions)`; schemas, channels (with their metadata) and times are kept.
+/// `edit(names, positions)`; metadata records, schemas, channels (with their metadata) and
+/// times are kept.
 fn rewrite_joint_states(
     from: &Path,
     to: &Path,
@@ -156,6 +214,11 @@ fn rewrite_joint_states(
         .profile("ros2")
         .create(std::io::BufWriter::new(std::fs::File::create(to).unwrap()))
         .unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            w.write_metadata(&m).unwrap();
+        }
+    }
     let mut channels = std::collections::BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();

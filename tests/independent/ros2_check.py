@@ -1,6 +1,9 @@
 """Reads a ROS 2 bag (MCAP) with the official MCAP ROS 2 decoder (mcap-ros2-support) and
 prints a JSON summary: the header profile, each channel's schema name and encodings,
-message counts per topic, and the first decoded JointState and Float64."""
+message counts per topic, the first decoded JointState and Float64, the static frames of
+/tf_static, the length of /robot_description's text and whether it parses as XML, and the
+names of the file's metadata records."""
+import xml.etree.ElementTree as ElementTree
 import json
 import sys
 
@@ -34,6 +37,20 @@ def main():
                 }
             if schema.name == "std_msgs/msg/Float64" and "length_m" not in out:
                 out["length_m"] = decoded.data
+            if schema.name == "tf2_msgs/msg/TFMessage":
+                out["tf_static"] = [
+                    {
+                        "parent": t.header.frame_id,
+                        "child": t.child_frame_id,
+                        "translation": [t.transform.translation.x, t.transform.translation.y, t.transform.translation.z],
+                        "rotation": [t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w],
+                    }
+                    for t in decoded.transforms
+                ]
+            if channel.topic == "/robot_description":
+                ElementTree.fromstring(decoded.data)
+                out["robot_description_chars"] = len(decoded.data)
+        out["metadata"] = [m.name for m in reader.iter_metadata()]
     print(json.dumps(out))
 
 

@@ -9,7 +9,8 @@
 //!   waits for the disk.
 //! - [`reader`]: reading a log back, whole or cut off, and re-deriving its points.
 //! - [`ros2`]: the joint stream and the cable length as a ROS 2 bag (CDR, `ros2msg`), and
-//!   such a bag read back.
+//!   such a bag read back; [`ros2_static`]: what such a bag carries beside the streams
+//!   (the URDF, the guessed frames, the run).
 //! - [`validate`]: the bounds check that makes a damaged file read like a cut-off one.
 //! - [`measure`]: the measurement window, the definition of a point: the I/O-free state
 //!   machine the daemon runs live and the reader re-runs over the raw streams.
@@ -20,5 +21,6 @@ pub mod reader;
 pub mod recorder;
 pub mod records;
 pub mod ros2;
+pub mod ros2_static;
 pub mod validate;
 pub mod writer;

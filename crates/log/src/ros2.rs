@@ -7,7 +7,12 @@
 //! CDR here is XCDR1 little-endian (encapsulation `00 01 00 00`), each primitive aligned to
 //! its size from the start of the payload after the encapsulation header.
 
-use crate::records::{EgmMsg, LengthMsg, Topic};
+use crate::records::{EgmMsg, LengthMsg, RunMsg, Topic};
+use crate::ros2_static::{
+    DESCRIPTION_TOPIC, RUN_KEY, RUN_METADATA, STRING, STRING_DEFINITION, StaticFrame, TF_MESSAGE,
+    TF_STATIC_TOPIC, bag_run, encode_string, encode_tf_message, guessed_frames, run_of,
+    tf_message_definition, urdf_of,
+};
 use std::collections::BTreeMap;
 use std::io::Cursor;
 
@@ -28,30 +33,35 @@ const ENCAPSULATION: [u8; 4] = [0, 1, 0, 0];
 pub struct Ros2Error(pub String);
 
 /// A CDR payload being written.
-struct CdrWriter(Vec<u8>);
+pub(crate) struct CdrWriter(pub(crate) Vec<u8>);
 
 impl CdrWriter {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         CdrWriter(ENCAPSULATION.to_vec())
+    }
+    /// A `builtin_interfaces/Time` of `ns` nanoseconds.
+    pub(crate) fn stamp(&mut self, ns: u64) {
+        self.i32((ns / 1_000_000_000) as i32);
+        self.u32((ns % 1_000_000_000) as u32);
     }
     fn align(&mut self, n: usize) {
         while !(self.0.len() - 4).is_multiple_of(n) {
             self.0.push(0);
         }
     }
-    fn u32(&mut self, v: u32) {
+    pub(crate) fn u32(&mut self, v: u32) {
         self.align(4);
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn i32(&mut self, v: i32) {
+    pub(crate) fn i32(&mut self, v: i32) {
         self.align(4);
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn f64(&mut self, v: f64) {
+    pub(crate) fn f64(&mut self, v: f64) {
         self.align(8);
         self.0.extend_from_slice(&v.to_le_bytes());
     }
-    fn string(&mut self, s: &str) {
+    pub(crate) fn string(&mut self, s: &str) {
         self.u32(s.len() as u32 + 1);
         self.0.extend_from_slice(s.as_bytes());
         self.0.push(0);
@@ -139,8 +149,7 @@ pub struct JointStateMsg {
 /// CDR of a `sensor_msgs/msg/JointState` (no velocities or efforts).
 pub fn encode_joint_state(stamp_ns: u64, names: &[String], positions_rad: &[f64]) -> Vec<u8> {
     let mut w = CdrWriter::new();
-    w.i32((stamp_ns / 1_000_000_000) as i32);
-    w.u32((stamp_ns % 1_000_000_000) as u32);
+    w.stamp(stamp_ns);
     w.string("");
     w.u32(names.len() as u32);
     for n in names {
@@ -201,17 +210,6 @@ fn metres_per(unit: &str) -> Result<f64, Ros2Error> {
 pub const WINDOW_KEY: &str = "cablecal.window";
 
 /// The window settings of the log's `/run` message, if it has one.
-fn run_window(log: &[u8]) -> Option<crate::measure::WindowOptions> {
-    let stream =
-        mcap::MessageStream::new_with_options(log, mcap::read::Options::IgnoreEndMagic.into())
-            .ok()?;
-    stream
-        .flatten()
-        .find(|m| m.channel.topic == Topic::Run.name())
-        .and_then(|m| serde_json::from_slice::<crate::records::RunMsg>(&m.data).ok())
-        .map(|r| r.window)
-}
-
 /// What `export` wrote.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct ExportCounts {
@@ -235,14 +233,24 @@ struct BagWriter {
 }
 
 impl BagWriter {
-    /// A new bag; the run's window settings (if known) travel with the length channel, so
-    /// that `calibrate` finds the same points in the bag as the daemon did in the run.
-    fn new(window: Option<crate::measure::WindowOptions>) -> Result<BagWriter, Ros2Error> {
+    /// A new bag. The run's window settings (if known) travel with the length channel, so
+    /// that `calibrate` finds the same points in the bag as the daemon did in the run; the
+    /// run itself, its URDF and its guessed frames are written first (see
+    /// [`crate::ros2_static`]), at the run's start time.
+    fn new(run: Option<&(RunMsg, u64)>, urdf: Option<&str>) -> Result<BagWriter, Ros2Error> {
         let mut w = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
             .create(Cursor::new(Vec::new()))
             .map_err(mcap_err)?;
+        if let Some((r, _)) = run {
+            let json = serde_json::to_string(r).map_err(|e| Ros2Error(e.to_string()))?;
+            let metadata = mcap::records::Metadata {
+                name: RUN_METADATA.into(),
+                metadata: BTreeMap::from([(RUN_KEY.to_string(), json)]),
+            };
+            w.write_metadata(&metadata).map_err(mcap_err)?;
+        }
         let js = w
             .add_schema(JOINT_STATE, "ros2msg", JOINT_STATE_DEFINITION.as_bytes())
             .map_err(mcap_err)?;
@@ -253,14 +261,60 @@ impl BagWriter {
             .add_channel(js, JOINT_TOPIC, "cdr", &BTreeMap::new())
             .map_err(mcap_err)?;
         let mut meta = BTreeMap::new();
-        if let Some(win) = window {
-            let json = serde_json::to_string(&win).unwrap_or_default();
+        if let Some((r, _)) = run {
+            let json = serde_json::to_string(&r.window).unwrap_or_default();
             meta.insert(WINDOW_KEY.to_string(), json);
         }
         let lengths = w
             .add_channel(fs, LENGTH_TOPIC, "cdr", &meta)
             .map_err(mcap_err)?;
-        Ok(BagWriter { w, joints, lengths })
+        let mut bag = BagWriter { w, joints, lengths };
+        let start = run.map_or(0, |r| r.1);
+        bag.write_static(start, urdf, run.map(|r| guessed_frames(&r.0)))?;
+        Ok(bag)
+    }
+
+    /// One latched message on a channel of its own.
+    fn write_once(
+        &mut self,
+        topic: &str,
+        (schema, definition): (&str, &str),
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), Ros2Error> {
+        let s = self
+            .w
+            .add_schema(schema, "ros2msg", definition.as_bytes())
+            .map_err(mcap_err)?;
+        let c = self
+            .w
+            .add_channel(s, topic, "cdr", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        self.write(c, 0, time_ns, data)
+    }
+
+    /// `/robot_description` and `/tf_static`, when there is something to say.
+    fn write_static(
+        &mut self,
+        time_ns: u64,
+        urdf: Option<&str>,
+        frames: Option<Vec<StaticFrame>>,
+    ) -> Result<(), Ros2Error> {
+        if let Some(text) = urdf {
+            let data = encode_string(text);
+            self.write_once(
+                DESCRIPTION_TOPIC,
+                (STRING, STRING_DEFINITION),
+                time_ns,
+                &data,
+            )?;
+        }
+        if let Some(frames) = frames.filter(|f| !f.is_empty()) {
+            let data = encode_tf_message(time_ns, &frames);
+            let tf = tf_message_definition();
+            self.write_once(TF_STATIC_TOPIC, (TF_MESSAGE, &tf), time_ns, &data)?;
+        }
+        Ok(())
     }
 
     fn write(
@@ -338,7 +392,9 @@ pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCoun
     let stream =
         mcap::MessageStream::new_with_options(sound, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
-    let mut bag = BagWriter::new(run_window(sound))?;
+    let run = run_of(sound);
+    let urdf = urdf_of(sound);
+    let mut bag = BagWriter::new(run.as_ref(), urdf.as_deref())?;
     for m in stream {
         let m = match m {
             Ok(m) => m,
@@ -364,6 +420,8 @@ pub struct BagStreams {
     pub skipped: u64,
     /// The window settings the bag carries (a bag of `acquire export-ros2`), if any.
     pub window: Option<crate::measure::WindowOptions>,
+    /// The run the bag carries (a bag of `acquire export-ros2`), if any.
+    pub run: Option<RunMsg>,
 }
 
 /// The part of a file that is sound MCAP (see `validate`): a damaged length field must not
@@ -463,7 +521,10 @@ pub fn read_bag(
     let stream =
         mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
-    let mut out = BagStreams::default();
+    let mut out = BagStreams {
+        run: bag_run(bytes),
+        ..BagStreams::default()
+    };
     let mut order: Option<JointOrder> = None;
     for m in stream {
         let Ok(m) = m else { break };
@@ -558,7 +619,7 @@ mod tests {
     /// A bag of JointStates listing `order`'s names with positions equal to the joint's
     /// number (joint_3 at 3.0 rad), one message per order, and one cable length.
     fn bag_of(orders: &[Vec<String>]) -> Vec<u8> {
-        let mut bag = BagWriter::new(None).unwrap();
+        let mut bag = BagWriter::new(None, None).unwrap();
         for (k, order) in orders.iter().enumerate() {
             let q: Vec<f64> = order
                 .iter()
@@ -611,7 +672,7 @@ mod tests {
     #[test]
     fn a_joint_state_with_fewer_positions_than_names_is_skipped() {
         let robot = names(&["joint_1", "joint_2"]);
-        let mut bag = BagWriter::new(None).unwrap();
+        let mut bag = BagWriter::new(None, None).unwrap();
         let good = encode_joint_state(1, &robot, &[1.0, 2.0]);
         let short = encode_joint_state(2, &robot, &[1.0]);
         bag.write(bag.joints, 1, 1, &good).unwrap();

@@ -9,7 +9,9 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     file.extend_from_slice(data);
     for bytes in [data, &file[..]] {
         if ros2::is_ros2_bag(bytes) {
-            let _ = ros2::read_bag(bytes, ros2::JOINT_TOPIC, ros2::LENGTH_TOPIC);
+            let names = ["joint_1".to_string(), "joint_2".to_string()];
+            let _ = ros2::read_bag(bytes, ros2::JOINT_TOPIC, ros2::LENGTH_TOPIC, &names);
+            let _ = cablecal_log::ros2_static::bag_run(bytes);
         }
         let _ = ros2::export(bytes, &["joint_1".to_string()]);
     }

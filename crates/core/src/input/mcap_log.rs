@@ -5,10 +5,8 @@ use super::{Dataset, InputError, Loaded, Point};
 use cablecal_log::measure::Measured;
 use cablecal_log::reader::{read_log, rederive};
 
-/// The points of a log file as a dataset; notes (a cut-off file) and the log's guess of the
-/// cable attachment point are returned beside it.
 /// An identifier of a plan: a hash (FNV-1a) of its poses' bits.
-fn plan_id(poses: &[Vec<f64>]) -> u64 {
+pub(super) fn plan_id(poses: &[Vec<f64>]) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for v in poses.iter().flatten() {
         for b in v.to_bits().to_le_bytes() {
@@ -18,6 +16,8 @@ fn plan_id(poses: &[Vec<f64>]) -> u64 {
     h
 }
 
+/// The points of a log file as a dataset; notes (a cut-off file) and the log's guess of the
+/// cable attachment point are returned beside it.
 pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
     let bytes =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;

@@ -153,6 +153,7 @@ pub fn load_inputs_as(
                     .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
                 let mut bag = ros2_bag::load(path, &bytes, topics, limits_deg)?;
                 notes.append(&mut bag.notes);
+                tool_mm = tool_mm.or(bag.tool_mm);
                 bag.data
             }
             "mcap" | "active" => {

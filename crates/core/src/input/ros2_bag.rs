@@ -115,8 +115,64 @@ pub fn points(s: &BagStreams, opts: WindowOptions) -> Vec<Measured> {
     out
 }
 
-/// A bag read as one session (labelled by the file), its points grouped by wrist
-/// orientation as the daemon groups its plans.
+/// The pose group of every found point. A bag that carries its run (`acquire
+/// export-ros2`) gives every point its plan pose's group, labelled as the log labels it,
+/// so that the bag's calibration folds like the log's; a point at no plan pose (within
+/// [`AT_POSE_DEG`]) is a group of its own kind. Other bags are grouped by wrist
+/// orientation, as the daemon groups its plans.
+fn group_labels(
+    path: &str,
+    found: &[Measured],
+    streams: &BagStreams,
+    limits_deg: &[(f64, f64)],
+) -> Vec<String> {
+    if let Some(run) = streams.run.as_ref().filter(|r| !r.pose_groups.is_empty()) {
+        let plan = super::mcap_log::plan_id(&run.poses_deg);
+        return found
+            .iter()
+            .map(|p| match nearest_pose(&p.joints_deg, &run.poses_deg) {
+                Some(k) if k < run.pose_groups.len() => {
+                    format!("plan{plan:016x}:g{}", run.pose_groups[k])
+                }
+                _ => format!("{path}:off-plan"),
+            })
+            .collect();
+    }
+    let poses: Vec<Vec<f64>> = found.iter().map(|p| p.joints_deg.clone()).collect();
+    let spans: Vec<f64> = limits_deg.iter().map(|(lo, hi)| hi - lo).collect();
+    if poses.is_empty() {
+        return Vec::new();
+    }
+    wrist_groups(&poses, &spans, 1)
+        .into_iter()
+        .map(|g| format!("{path}:g{g}"))
+        .collect()
+}
+
+/// A measured point is at a plan pose when no joint is further from it than this
+/// (degrees): the robot settles on its command to within far less, and a plan's poses lie
+/// far further apart.
+pub const AT_POSE_DEG: f64 = 0.5;
+
+/// The plan pose `q` stands at, if any (the nearest, by the largest joint difference).
+fn nearest_pose(q: &[f64], poses: &[Vec<f64>]) -> Option<usize> {
+    let distance = |p: &Vec<f64>| {
+        p.iter()
+            .zip(q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    poses
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (k, distance(p)))
+        .filter(|&(_, d)| d <= AT_POSE_DEG)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(k, _)| k)
+}
+
+/// A bag read as one session (the run's, when the bag carries it; else labelled by the
+/// file), with its run's guess of the cable point (see [`group_labels`] for the groups).
 pub fn load(
     path: &str,
     bytes: &[u8],
@@ -150,22 +206,18 @@ pub fn load(
             streams.skipped
         ));
     }
-    let poses: Vec<Vec<f64>> = found.iter().map(|p| p.joints_deg.clone()).collect();
-    let spans: Vec<f64> = limits_deg.iter().map(|(lo, hi)| hi - lo).collect();
-    let groups = if poses.is_empty() {
-        Vec::new()
-    } else {
-        wrist_groups(&poses, &spans, 1)
-    };
     let mut data = Dataset::default();
-    let session = data.session_index(path);
-    for (p, g) in found.iter().zip(groups) {
-        let group = data.group_index(&format!("{path}:g{g}"));
+    let session = data.session_index(streams.run.as_ref().map_or(path, |r| &r.session));
+    for (p, group) in found
+        .iter()
+        .zip(group_labels(path, &found, &streams, limits_deg))
+    {
+        let group = data.group_index(&group);
         data.points.push(point_of(p, session, group));
     }
     Ok(Loaded {
         data,
         notes,
-        tool_mm: None,
+        tool_mm: streams.run.as_ref().and_then(|r| r.tool_mm),
     })
 }
