@@ -159,7 +159,8 @@ fn compensate_writes_a_rapid_module_that_reads_back_and_refuses_bad_targets() {
     let csv = std::fs::read_to_string(path("fixed.csv")).unwrap();
     for (line, t) in csv.lines().skip(1).zip(&targets) {
         let fields: Vec<&str> = line.split(',').collect();
-        assert_eq!(fields[0], t.name);
+        assert_eq!(fields[0], t.name.as_str());
+        assert_eq!(fields.last(), Some(&t.name.as_str()));
         for (k, q) in t.joints_deg.iter().enumerate() {
             let from_csv: f64 = fields[1 + k].parse().unwrap();
             assert!(
@@ -204,7 +205,7 @@ fn compensate_writes_a_rapid_module_that_reads_back_and_refuses_bad_targets() {
     let out = calibrate(&["compensate", "--robot", &path("cal.toml"), &path("bad.mod")]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        stderr(&out).contains("bad.mod:2: x has 3 robot axes"),
+        stderr(&out).contains("bad.mod:2: x has 3 robot and 1 external axes"),
         "{}",
         stderr(&out)
     );
@@ -324,4 +325,114 @@ fn the_documented_workflow_with_no_options_compensates_the_simulated_cell() {
         worst <= 3.0 * test_rmse,
         "worst miss {worst} mm, test RMSE {test_rmse} mm"
     );
+}
+
+/// The review's reproductions (reliability-2026-12 items 2, 16, 17, 25): target and robot
+/// names cannot inject code, names RAPID cannot take are made into names and mapped in the
+/// CSV, case twins are refused, ordinary RobotStudio modules are read, and targets the
+/// correction cannot meet are marked or left out.
+#[test]
+fn compensate_writes_only_numbers_and_identifiers_into_rapid() {
+    use cablecal_export::rapid::check_module;
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let out = calibrate(&["--synthetic", "300", "--output", &path("cal.toml")]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let mut w = csv::Writer::from_path(path("t.csv")).unwrap();
+    w.write_record(["name", "q1", "q2", "q3", "q4", "q5", "q6"])
+        .unwrap();
+    w.write_record(["home", "0", "0", "0", "0", "30", "0"])
+        .unwrap();
+    let evil = "x:=[[0,0,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n  PROC main()\n    MoveAbsJ [[0,-90,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]\\NoEOffs, v5000, z200, tool0;\n  ENDPROC\n  CONST jointtarget y";
+    w.write_record([evil, "20", "10", "10", "0", "30", "0"])
+        .unwrap();
+    w.write_record(["p 2", "10", "10", "10", "0", "30", "0"])
+        .unwrap();
+    w.flush().unwrap();
+    let cal = path("cal.toml");
+    let compensate = |extra: &[&str]| {
+        let mut args = vec!["compensate", "--robot", cal.as_str()];
+        args.extend_from_slice(extra);
+        calibrate(&args)
+    };
+    let out = compensate(&[
+        &path("t.csv"),
+        "--rapid",
+        &path("out.mod"),
+        "--csv",
+        &path("c.csv"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("not RAPID names"), "{}", stderr(&out));
+    let module = std::fs::read_to_string(path("out.mod")).unwrap();
+    check_module(&module).unwrap_or_else(|e| panic!("{e}\n{module}"));
+    assert!(!module.contains("PROC"), "{module}");
+    let targets = parse_joint_targets(&module, "out.mod").unwrap();
+    let mut map = csv::Reader::from_path(path("c.csv")).unwrap();
+    let column = map
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "rapid_name");
+    let column = column.expect("a rapid_name column");
+    let rapid: Vec<String> = map
+        .records()
+        .map(|r| r.unwrap()[column].to_string())
+        .collect();
+    let written: Vec<&str> = targets.iter().map(|t| t.name.as_str()).collect();
+    assert_eq!(written, rapid);
+    assert_eq!((written[0], written[2]), ("home", "p_2"));
+
+    // Case twins across modules are one RAPID name: refused, naming the target.
+    let decl = |name: &str| {
+        format!(
+            "MODULE M\nCONST jointtarget {name}:=[[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n"
+        )
+    };
+    std::fs::write(path("a.mod"), decl("home")).unwrap();
+    std::fs::write(path("b.mod"), decl("Home")).unwrap();
+    let out = compensate(&[&path("a.mod"), &path("b.mod")]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("Home is named twice"),
+        "{}",
+        stderr(&out)
+    );
+
+    // A RobotStudio module: ISO 8859-1, a VAR without a value, LOCAL and TASK.
+    let mut latin1 = b"MODULE Cell\n! Greifer \xf6ffnen\nVAR jointtarget now;\n".to_vec();
+    latin1.extend_from_slice(
+        b"LOCAL PERS jointtarget p:=[[10,10,10,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n",
+    );
+    std::fs::write(path("Cell.mod"), latin1).unwrap();
+    let out = compensate(&[&path("Cell.mod"), "--rapid", &path("CellFixed.mod")]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    check_module(&std::fs::read_to_string(path("CellFixed.mod")).unwrap()).unwrap();
+
+    // A target that cannot be met is marked, or with --skip-unmet left out.
+    let far = ["--tool", "1e308,0,0", &path("Cell.mod")];
+    let out = compensate(&[&far[..], &["--rapid", &path("unmet.mod")]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("p: not met"), "{}", stderr(&out));
+    let unmet = std::fs::read_to_string(path("unmet.mod")).unwrap();
+    assert!(unmet.contains("! p: NOT MET"), "{unmet}");
+    check_module(&unmet).unwrap();
+    let out = compensate(&[&far[..], &["--rapid", &path("skip.mod"), "--skip-unmet"]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let skipped = std::fs::read_to_string(path("skip.mod")).unwrap();
+    assert!(!skipped.contains("jointtarget p"), "{skipped}");
+
+    // A robot name with a line break is refused where the robot file is read.
+    let text = std::fs::read_to_string(path("cal.toml")).unwrap();
+    let named = text.replacen("name = \"", "name = \"Cell A\\n  PROC main()\\n", 1);
+    assert_ne!(named, text);
+    std::fs::write(path("evil.toml"), named).unwrap();
+    let out = calibrate(&[
+        "compensate",
+        "--robot",
+        &path("evil.toml"),
+        &path("Cell.mod"),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("evil.toml"), "{}", stderr(&out));
 }

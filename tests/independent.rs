@@ -100,12 +100,13 @@ fn project_positions(robot: &RobotFile, q: &[f64]) -> Vec<(&'static str, Vector3
     if let Some(a) = robot.cable.anchor_mm {
         out.push(("cable_anchor", Vector3::from(a) / 1000.0));
     }
+    let flange = out[0].1;
+    out.push(("tool0", flange));
     out
 }
 
-/// Largest distance (m) between the project's frames and yourdfpy's reading of `urdf`
-/// over `vectors`.
-fn urdf_disagreement(robot: &RobotFile, urdf: &Path, vectors: &[Vec<f64>], dir: &Path) -> f64 {
+/// yourdfpy's reading of `urdf` at `vectors` (see urdf_check.py).
+fn urdf_reading(urdf: &Path, vectors: &[Vec<f64>], dir: &Path) -> serde_json::Value {
     let joints = dir.join("joints.json");
     std::fs::write(&joints, serde_json::to_string(vectors).unwrap()).unwrap();
     let out = Command::new(crate::common::python())
@@ -113,8 +114,14 @@ fn urdf_disagreement(robot: &RobotFile, urdf: &Path, vectors: &[Vec<f64>], dir: 
         .args([urdf, &joints])
         .output()
         .expect("python3 runs");
-    assert!(out.status.success(), "{}", stderr(&out));
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(out.status.success(), "{}: {}", urdf.display(), stderr(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Largest distance (m) between the project's frames and yourdfpy's reading of `urdf`
+/// over `vectors`.
+fn urdf_disagreement(robot: &RobotFile, urdf: &Path, vectors: &[Vec<f64>], dir: &Path) -> f64 {
+    let doc = urdf_reading(urdf, vectors, dir);
     assert_eq!(
         doc["joints"][0].as_str(),
         robot.joint_names().first().map(String::as_str)
@@ -235,4 +242,50 @@ fn the_forward_kinematics_of_the_irb120_and_ur10_agree_with_an_independent_imple
     let expect = Vector3::new(-612.0 - 572.3, -(163.941 + 92.2), 127.3 - 115.7);
     assert!((zero - expect).norm() < 1e-9, "{zero}");
     assert_eq!(ur10.joint_names()[0], "shoulder_pan_joint");
+}
+
+/// Robot names with every ASCII character (and the sequences XML forbids in comments) give
+/// URDFs that yourdfpy loads, with the project's kinematics, a drawing of every link, the
+/// robot file's limits, and ROS-Industrial's `base` and `tool0`.
+#[test]
+fn urdfs_of_any_robot_name_load_in_yourdfpy_with_visuals_limits_base_and_tool0() {
+    let dir = tempfile::tempdir().unwrap();
+    let every: String = (0u8..128).map(char::from).collect();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ur10 = RobotFile::load(&root.join("config/robots/ur10.toml")).unwrap();
+    let vectors = vec![vec![0.0; 6], vec![0.3, -0.7, 0.9, 1.2, -0.4, 2.0]];
+    for (k, name) in [
+        every.as_str(),
+        "IRB --- 120",
+        "<!-- a -->",
+        "]]>",
+        "a-",
+        "--",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let mut robot = ur10.clone();
+        robot.name = name.to_string();
+        let path = dir.path().join(format!("r{k}.urdf"));
+        std::fs::write(&path, cablecal_export::urdf::urdf(&robot, name)).unwrap();
+        let worst = urdf_disagreement(&robot, &path, &vectors, dir.path());
+        assert!(worst < 1e-9, "{name:?}: {worst} m apart");
+        let doc = urdf_reading(&path, &vectors, dir.path());
+        let links: Vec<&str> = doc["links"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        assert!(
+            links.contains(&"base") && links.contains(&"tool0"),
+            "{links:?}"
+        );
+        let drawn = doc["visual_links"].as_array().unwrap().len();
+        assert_eq!(drawn, 7, "base_link and six links drawn: {doc}");
+        let shoulder = &doc["limits"]["shoulder_pan_joint"];
+        assert_eq!(shoulder[2].as_f64(), Some(330.0));
+        assert!((shoulder[3].as_f64().unwrap() - 120f64.to_radians()).abs() < 1e-12);
+    }
 }

@@ -7,14 +7,17 @@
 //! the fixed origin `Tz(dᵢ₋₁) Tx(aᵢ₋₁) Rx(αᵢ₋₁) Ry(βᵢ₋₁) Rz(θᵢ)` (only `Rz(θ₁)` for the
 //! first), so its child `link_i` is DH frame i. A fixed joint adds the last row's
 //! `Tz Tx Rx Ry` up to `flange`, and fixed frames carry the cable attachment point
-//! (`cable_point`, in the flange) and the cable anchor (`cable_anchor`, in the base).
+//! (`cable_point`, in the flange) and the cable anchor (`cable_anchor`, in the base), and
+//! ROS-Industrial's `base` (in `base_link`) and `tool0` (in `flange`). The generated joint
+//! names are [`cablecal_model::robot::RESERVED_JOINT_NAMES`], which a robot file may not
+//! use. Any robot name is written well-formed (escaped, or in comments without `--`).
 //! Metres and radians; numbers are written so they read back to the same `f64`.
 //!
 //! Gravity compliance and harmonic joint errors have no URDF form: a robot file that
 //! carries them says so in a comment of the output, and the URDF holds the geometry only.
 
 use cablecal_model::kinematics::{Link, links_of};
-use cablecal_model::robot::RobotFile;
+use cablecal_model::robot::{JointSpec, RobotFile};
 use nalgebra::{Matrix4, Rotation3, Vector3};
 use std::fmt::Write as _;
 
@@ -82,41 +85,153 @@ fn fixed_joint(out: &mut String, name: &str, parent: &str, child: &str, t: &Matr
     );
 }
 
-/// Escapes the five XML special characters of a name or comment.
-fn xml_text(s: &str) -> String {
-    s.replace('&', "&amp;")
+/// `s` with every character XML 1.0 does not allow (the control characters but tab, line
+/// feed and carriage return) made a space.
+fn xml_chars(s: &str) -> String {
+    s.chars()
+        .map(|c| match c {
+            '\t' | '\n' | '\r' => c,
+            c if c.is_control() => ' ',
+            c => c,
+        })
+        .collect()
+}
+
+/// A name or any text as an XML attribute value: the five special characters escaped,
+/// characters XML does not allow made spaces.
+fn xml_attr(s: &str) -> String {
+    xml_chars(s)
+        .replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
         .replace('\'', "&apos;")
-        .replace("--", "- -")
 }
 
-/// The URDF of `robot`, named `name`. Joint limits come from the robot file (effort and
-/// velocity are not in it and are written as 0, "not given").
+/// Any text as the body of an XML comment: one line, characters XML does not allow made
+/// spaces, every run of `-` one `-` (a comment may not hold `--`), and a space after a
+/// last `-` (nor end in one).
+fn xml_comment(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in xml_chars(s).chars() {
+        let c = if matches!(c, '\n' | '\r' | '\t') {
+            ' '
+        } else {
+            c
+        };
+        if !(c == '-' && out.ends_with('-')) {
+            out.push(c);
+        }
+    }
+    if out.ends_with('-') {
+        out.push(' ');
+    }
+    out
+}
+
+/// A robot name as ROS tools like it (MoveIt matches the SRDF by it): letters, digits and
+/// single `_` between them, from any text (`"ABB IRB 120 (nominal)"` is
+/// `"ABB_IRB_120_nominal"`); `"robot"` when nothing is left.
+pub fn robot_name(s: &str) -> String {
+    let mut out = String::new();
+    for c in s.chars() {
+        match c.is_ascii_alphanumeric() {
+            true => out.push(c),
+            false if !out.is_empty() && !out.ends_with('_') => out.push('_'),
+            false => {}
+        }
+    }
+    let out = out.trim_end_matches('_');
+    if out.is_empty() {
+        "robot".into()
+    } else {
+        out.into()
+    }
+}
+
+/// The colour every link is drawn in.
+const MATERIAL: &str = "cablecal_link";
+
+/// A link drawn as a cylinder from its origin to `to` (mm, in its own frame) and a
+/// housing about its z axis (its joint's axis), `radius` metres thick.
+fn link_with_visual(out: &mut String, name: &str, to: &Vector3<f64>, radius: f64) {
+    let _ = writeln!(out, "  <link name=\"{name}\">");
+    let housing = Matrix4::identity();
+    let _ = writeln!(
+        out,
+        "    <visual>\n      {}\n      <geometry><cylinder radius=\"{}\" length=\"{}\"/></geometry>\n      <material name=\"{MATERIAL}\"/>\n    </visual>",
+        origin(&housing),
+        1.3 * radius,
+        3.0 * radius
+    );
+    if to.norm() > 1.0 {
+        let along = Rotation3::rotation_between(&Vector3::z(), to).unwrap_or_else(|| {
+            Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+        });
+        let mut t = along.to_homogeneous();
+        t.fixed_view_mut::<3, 1>(0, 3).copy_from(&(to / 2.0));
+        let _ = writeln!(
+            out,
+            "    <visual>\n      {}\n      <geometry><cylinder radius=\"{radius}\" length=\"{}\"/></geometry>\n      <material name=\"{MATERIAL}\"/>\n    </visual>",
+            origin(&t),
+            to.norm() / MM
+        );
+    }
+    out.push_str("  </link>\n");
+}
+
+/// The velocity and effort limits of a joint, in URDF units (rad/s, N m); 0 where the
+/// robot file does not give them (URDF reads 0 as "no limit given").
+fn limits(spec: &JointSpec) -> (f64, f64) {
+    (
+        spec.max_speed_deg_s.map_or(0.0, f64::to_radians),
+        spec.max_effort_nm.unwrap_or(0.0),
+    )
+}
+
+/// The URDF of `robot`, named `name` (any text: see [`robot_name`] for one ROS tools
+/// like). Every link is drawn as a cylinder along it; `base` and `tool0` are the
+/// ROS-Industrial frames (here the controller's base frame and its tool0, the flange);
+/// joint limits, speeds and torques come from the robot file.
 pub fn urdf(robot: &RobotFile, name: &str) -> String {
     let links = links_of(robot);
+    let (origins, flange) = chain_origins(&links);
     let mut out = String::from("<?xml version=\"1.0\"?>\n");
     let _ = writeln!(
         out,
         "<!-- {}: written by cablecal from a robot file; metres and radians. -->",
-        xml_text(&robot.name)
+        xml_comment(&robot.name)
     );
     if has_joint_errors(robot) {
         out.push_str("<!-- The robot file also carries gravity compliance or harmonic joint errors: URDF cannot express them, this file holds the geometry only. -->\n");
     }
-    let _ = writeln!(out, "<robot name=\"{}\">", xml_text(name));
-    out.push_str("  <link name=\"base_link\"/>\n");
+    let _ = writeln!(out, "<robot name=\"{}\">", xml_attr(name));
+    let _ = writeln!(
+        out,
+        "  <material name=\"{MATERIAL}\"><color rgba=\"0.93 0.45 0.1 1\"/></material>"
+    );
+    let reach: f64 =
+        origins.iter().map(|o| translation(o).norm()).sum::<f64>() + translation(&flange).norm();
+    let radius = (0.03 * reach / MM).max(0.005);
+    let next = |i: usize| translation(origins.get(i).unwrap_or(&flange));
+    link_with_visual(&mut out, "base_link", &next(0), radius);
+    fixed_joint(
+        &mut out,
+        "base_link-base_fixed_joint",
+        "base_link",
+        "base",
+        &Matrix4::identity(),
+    );
     let mut parent = "base_link".to_string();
-    let (origins, flange) = chain_origins(&links);
     let names = robot.joint_names();
     for (i, (o, spec)) in origins.iter().zip(&robot.joints).enumerate() {
         let child = format!("link_{}", i + 1);
-        let _ = writeln!(out, "  <link name=\"{child}\"/>");
+        link_with_visual(&mut out, &child, &next(i + 1), radius);
+        let (velocity, effort) = limits(spec);
         let _ = writeln!(
             out,
-            "  <joint name=\"{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"0\"/>\n  </joint>",
-            names[i],
+            "  <joint name=\"{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{}\" upper=\"{}\" effort=\"{effort}\" velocity=\"{velocity}\"/>\n  </joint>",
+            xml_attr(&names[i]),
             origin(o),
             spec.min_deg.to_radians(),
             spec.max_deg.to_radians()
@@ -124,9 +239,28 @@ pub fn urdf(robot: &RobotFile, name: &str) -> String {
         parent = child;
     }
     fixed_joint(&mut out, "flange_joint", &parent, "flange", &flange);
-    let [tx, ty, tz] = robot.cable.tool_mm;
     fixed_joint(
         &mut out,
+        "flange-tool0",
+        "flange",
+        "tool0",
+        &Matrix4::identity(),
+    );
+    cable_frames(&mut out, robot);
+    out.push_str("</robot>\n");
+    out
+}
+
+/// The translation of a transform, mm.
+fn translation(t: &Matrix4<f64>) -> Vector3<f64> {
+    Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)])
+}
+
+/// The cable attachment point (in the flange) and the cable anchor (in the base).
+fn cable_frames(out: &mut String, robot: &RobotFile) {
+    let [tx, ty, tz] = robot.cable.tool_mm;
+    fixed_joint(
+        out,
         "cable_point_joint",
         "flange",
         "cable_point",
@@ -134,15 +268,13 @@ pub fn urdf(robot: &RobotFile, name: &str) -> String {
     );
     if let Some([ax, ay, az]) = robot.cable.anchor_mm {
         fixed_joint(
-            &mut out,
+            out,
             "cable_anchor_joint",
             "base_link",
             "cable_anchor",
             &translate(ax, ay, az),
         );
     }
-    out.push_str("</robot>\n");
-    out
 }
 
 fn has_joint_errors(robot: &RobotFile) -> bool {

@@ -35,6 +35,13 @@ pub struct JointSpec {
     /// amplitudes in degrees of `sin(k q)` and `cos(k q)` for k = 2, 3, ...
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub harmonics_deg: Vec<[f64; 2]>,
+    /// The joint's top speed, degrees per second (the manufacturer's data sheet): the
+    /// URDF's velocity limit, which motion planners time paths by.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed_deg_s: Option<f64>,
+    /// The joint's rated torque, newton metres: the URDF's effort limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_effort_nm: Option<f64>,
 }
 
 impl JointSpec {
@@ -117,6 +124,16 @@ pub enum RobotFileError {
 }
 
 /// The IRB 120 nominal model shipped with the project (the default `--robot`).
+/// The joint names a URDF of a robot file gives its fixed joints; a robot file's own
+/// joints may not take them.
+pub const RESERVED_JOINT_NAMES: [&str; 5] = [
+    "base_link-base_fixed_joint",
+    "flange_joint",
+    "flange-tool0",
+    "cable_point_joint",
+    "cable_anchor_joint",
+];
+
 pub const IRB120_NOMINAL: &str = include_str!("../../../config/robots/irb120.toml");
 /// The paper's Table IV calibration of the IRB 120 (the simulator's "true" robot).
 pub const IRB120_TABLE4: &str = include_str!("../../../config/robots/irb120_table4.toml");
@@ -162,6 +179,8 @@ impl RobotFile {
                 format!("name {n:?}: letters, digits, '_' and '-' only")
             } else if names[..i].contains(n) {
                 format!("name {n:?} is used by another joint")
+            } else if RESERVED_JOINT_NAMES.contains(&n.as_str()) {
+                format!("name {n:?} is one the URDF gives a fixed joint of its own")
             } else {
                 continue;
             };
@@ -179,6 +198,17 @@ impl RobotFile {
             return Err(RobotFileError::Parse {
                 path: origin.to_string(),
                 message: "no [[joint]] entries".into(),
+            });
+        }
+        // The name goes into comments and headers of the files written from a robot file
+        // (RAPID, URDF, the robot file itself): one line of text.
+        if self.name.chars().any(char::is_control) {
+            return Err(RobotFileError::Parse {
+                path: origin.to_string(),
+                message: format!(
+                    "name {:?} holds a line break or another control character",
+                    self.name
+                ),
             });
         }
         for (i, j) in self.joints.iter().enumerate() {
@@ -205,6 +235,18 @@ impl RobotFile {
                         path: origin.to_string(),
                         joint: i + 1,
                         message: format!("{key} is not finite"),
+                    });
+                }
+            }
+            for (key, v) in [
+                ("max_speed_deg_s", j.max_speed_deg_s),
+                ("max_effort_nm", j.max_effort_nm),
+            ] {
+                if v.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+                    return Err(RobotFileError::Invalid {
+                        path: origin.to_string(),
+                        joint: i + 1,
+                        message: format!("{key} must be a positive number"),
                     });
                 }
             }
@@ -276,6 +318,8 @@ impl RobotFile {
                 harmonic_sin_deg: 0.0,
                 harmonic_cos_deg: 0.0,
                 harmonics_deg: Vec::new(),
+                max_speed_deg_s: j.max_speed_deg_s,
+                max_effort_nm: j.max_effort_nm,
             })
             .collect();
         Some(RobotFile {

@@ -2,13 +2,11 @@
 
 use super::{bad, write_text};
 use anyhow::Result;
-use cablecal_core::compensate::targets::{self, Target};
+use cablecal_core::compensate::targets::{self, Target, Unmet, is_met};
 use cablecal_core::compensate::{Compensated, Compensator, ORIENTATION_WEIGHT_MM};
+use cablecal_export::rapid::{RapidName, decode_text};
 use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 use std::path::PathBuf;
-
-/// A target is met when the corrected joints leave less than this, mm.
-const MET_MM: f64 = 1e-6;
 
 /// What a cable calibration cannot correct, said with every compensation.
 const UNSEEN: &str = "a cable calibration measures distances from one anchor to one point on the flange: \
@@ -42,9 +40,14 @@ pub(crate) struct CompensateArgs {
     /// Write the corrections as CSV here (default: standard output).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
-    /// Write the corrected targets as a RAPID module here, under their original names.
+    /// Write the corrected targets as a RAPID module here, under their names (a name RAPID
+    /// cannot take is made into one, the CSV's `rapid_name` column says which).
     #[arg(long, value_name = "FILE.mod")]
     rapid: Option<PathBuf>,
+    /// Leave targets the correction cannot meet out of the RAPID module (default: write
+    /// them with the best correction found, after a comment that says they were not met).
+    #[arg(long)]
+    skip_unmet: bool,
     /// Also match the flange orientation the nominal model means (default: only the tool
     /// point is put in place, with the smallest joint change; a cable calibration never
     /// measures orientation, so matching its model's orientation can move joints by
@@ -68,8 +71,8 @@ fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
     let mut all: Vec<Target> = Vec::new();
     for f in files {
         let name = f.display().to_string();
-        let text =
-            std::fs::read_to_string(f).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+        let bytes = std::fs::read(f).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+        let text = decode_text(bytes);
         let read = if targets::is_rapid(&name) {
             targets::rapid_targets(&text, &name, joints)
         } else {
@@ -88,8 +91,11 @@ fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
                     )));
                 }
             }
-            if all.iter().any(|o| o.name == t.name) {
-                return Err(bad(format!("{name}: target {} is named twice", t.name)));
+            if all.iter().any(|o| o.name.eq_ignore_ascii_case(&t.name)) {
+                return Err(bad(format!(
+                    "{name}: target {} is named twice (RAPID does not tell upper from lower case)",
+                    t.name
+                )));
             }
             all.push(t);
         }
@@ -128,9 +134,13 @@ fn tell(targets: &[Target], results: &[Compensated]) {
                 joints.join(", ")
             );
         }
-        if !r.converged || r.residual_mm > MET_MM {
+        if !is_met(r) {
+            let why = match r.residual_mm.is_finite() {
+                true => "the target is at or near a singular pose, or out of reach",
+                false => "the correction failed (not a number): check --tool and the robot files",
+            };
             note!(
-                "calibrate compensate: warning: {}: the calibrated arm cannot reach the intended point from here (miss left {:.2e} mm): the target is at or near a singular pose",
+                "calibrate compensate: warning: {}: not met: the calibrated arm misses the intended point by {:.2e} mm: {why}",
                 t.name,
                 r.residual_mm
             );
@@ -188,6 +198,16 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         })
         .collect();
     tell(&targets, &results);
+    let renamed = targets
+        .iter()
+        .zip(targets::rapid_names(&targets))
+        .filter(|(t, id)| t.name != id.as_str())
+        .count();
+    if renamed > 0 && args.rapid.is_some() {
+        note!(
+            "calibrate compensate: warning: {renamed} target name(s) are not RAPID names (a letter, then letters, digits and _, at most 32, unique without regard to case) and are written as the CSV's rapid_name column says"
+        );
+    }
     let csv = targets::corrections_csv(&targets, &results);
     match &args.csv {
         Some(path) => write_text(path, &csv)?,
@@ -196,14 +216,8 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     if let Some(path) = &args.rapid {
         let module = path
             .file_stem()
-            .map(|s| {
-                s.to_string_lossy()
-                    .chars()
-                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-                    .collect::<String>()
-            })
-            .filter(|s| s.starts_with(|c: char| c.is_ascii_alphabetic()))
-            .unwrap_or_else(|| "Compensated".to_string());
+            .map(|s| RapidName::sanitised(&s.to_string_lossy()))
+            .unwrap_or_else(|| RapidName::sanitised("Compensated"));
         let header = [
             format!(
                 "Targets corrected by calibrate {} for {} (nominal: {})",
@@ -213,10 +227,13 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
             ),
             format!("Note: {UNSEEN}."),
         ];
-        write_text(
-            path,
-            &targets::corrected_module(&module, &header, &targets, &results),
-        )?;
+        let unmet = match args.skip_unmet {
+            true => Unmet::Skip,
+            false => Unmet::Mark,
+        };
+        let text = targets::corrected_module(&module, &header, &targets, &results, unmet)
+            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        write_text(path, &text)?;
     }
     Ok(())
 }

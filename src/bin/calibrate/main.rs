@@ -659,23 +659,18 @@ fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
 fn write_urdfs(args: &Args, cal: &Calibration, robot: &RobotFile) -> Result<()> {
     if let Some(path) = &args.output_urdf {
         let calibrated = calibrated_robot(cal, robot)?;
-        write_text(path, &urdf::urdf(&calibrated, &urdf_name(&calibrated.name)))?;
+        write_text(
+            path,
+            &urdf::urdf(&calibrated, &urdf::robot_name(&calibrated.name)),
+        )?;
     }
     if let Some(path) = &args.nominal_urdf {
-        write_text(path, &urdf::urdf(robot, &urdf_name(&robot.name)))?;
+        write_text(path, &urdf::urdf(robot, &urdf::robot_name(&robot.name)))?;
     }
     Ok(())
 }
 
 /// A robot name as a URDF name: letters, digits and underscores.
-fn urdf_name(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    s.trim_matches('_').to_string()
-}
-
 fn run(args: &Args) -> Result<()> {
     let mapping = mapping_of(args)?;
     let settings = settings(args, mapping.as_ref())?;

@@ -661,6 +661,8 @@ impl Layout {
                 harmonic_sin_deg: x[self.harmonic_index(i, 0)].to_degrees(),
                 harmonic_cos_deg: x[self.harmonic_index(i, 1)].to_degrees(),
                 harmonics_deg: self.higher_harmonics_deg(x, i),
+                max_speed_deg_s: j.max_speed_deg_s,
+                max_effort_nm: j.max_effort_nm,
             })
             .collect();
         let a = self.anchor(x);

@@ -4,7 +4,15 @@
 
 use super::Compensated;
 use cablecal_export::joints_csv::{JointCsvError, joint_rows};
-use cablecal_export::rapid::{self, JointTarget};
+use cablecal_export::rapid::{self, JointTarget, RapidName, unique_names};
+
+/// A target is met when the corrected joints leave less than this, mm.
+pub const MET_MM: f64 = 1e-6;
+
+/// Whether the correction of a target put the point where it was meant to be.
+pub fn is_met(r: &Compensated) -> bool {
+    r.converged && r.residual_mm.is_finite() && r.residual_mm <= MET_MM
+}
 
 /// One target to compensate.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,23 +37,18 @@ pub fn is_rapid(name: &str) -> bool {
         .any(|e| lower.ends_with(e))
 }
 
-/// The jointtargets of a RAPID module, each with `joints` robot axes.
+/// The jointtargets of a RAPID module, each with `joints` robot axes (see
+/// [`rapid::robot_axes`] for robots of other than six).
 pub fn rapid_targets(text: &str, origin: &str, joints: usize) -> Result<Vec<Target>, TargetError> {
     let parsed =
         rapid::parse_joint_targets(text, origin).map_err(|e| TargetError(e.to_string()))?;
     parsed
         .into_iter()
         .map(|t| {
-            if t.joints_deg.len() != joints {
-                return Err(TargetError(format!(
-                    "{origin}:{}: {} has {} robot axes, the robot has {joints}",
-                    t.line,
-                    t.name,
-                    t.joints_deg.len()
-                )));
-            }
+            let t = rapid::robot_axes(&t, joints)
+                .map_err(|m| TargetError(format!("{origin}:{}: {m}", t.line)))?;
             Ok(Target {
-                name: t.name,
+                name: t.name.to_string(),
                 joints_deg: t.joints_deg,
                 external: t.external,
             })
@@ -93,9 +96,17 @@ fn fixed(v: f64, decimals: usize) -> String {
     if s == "-0" { "0".into() } else { s.to_string() }
 }
 
+/// The RAPID identifier of every target, in order ([`unique_names`]: a name RAPID cannot
+/// take is made into one, and names that clash without regard to case are numbered).
+pub fn rapid_names(targets: &[Target]) -> Vec<RapidName> {
+    let names: Vec<&str> = targets.iter().map(|t| t.name.as_str()).collect();
+    unique_names(&names)
+}
+
 /// The corrections as CSV: target, corrected joints and their change (degrees), the
-/// position correction and what is left (mm), the orientation left (degrees), and which
-/// joints the corrected target puts outside their limits.
+/// position correction and what is left (mm), the orientation left (degrees), which
+/// joints the corrected target puts outside their limits, whether the target was met, and
+/// the name it has in the RAPID module.
 pub fn corrections_csv(targets: &[Target], results: &[Compensated]) -> String {
     let joints = targets.first().map_or(0, |t| t.joints_deg.len());
     let mut head = vec!["target".to_string()];
@@ -107,12 +118,14 @@ pub fn corrections_csv(targets: &[Target], results: &[Compensated]) -> String {
             "residual_mm",
             "orientation_residual_deg",
             "outside_limits",
+            "met",
+            "rapid_name",
         ]
         .map(String::from),
     );
     let mut w = csv::Writer::from_writer(Vec::new());
     let _ = w.write_record(&head);
-    for (t, r) in targets.iter().zip(results) {
+    for ((t, r), id) in targets.iter().zip(results).zip(rapid_names(targets)) {
         let mut row = vec![t.name.clone()];
         row.extend(r.q.iter().map(|v| fixed(v.to_degrees(), 9)));
         row.extend(r.dq.iter().map(|v| fixed(v.to_degrees(), 9)));
@@ -125,45 +138,83 @@ pub fn corrections_csv(targets: &[Target], results: &[Compensated]) -> String {
             .map(|j| format!("q{}", j + 1))
             .collect();
         row.push(outside.join(" "));
+        row.push(is_met(r).to_string());
+        row.push(id.to_string());
         let _ = w.write_record(&row);
     }
     String::from_utf8_lossy(&w.into_inner().unwrap_or_default()).into_owned()
 }
 
-/// The corrected targets as a RAPID module under their original names; a target the
-/// correction pushes outside a joint limit keeps its corrected value and is marked.
+/// What becomes of a target the correction could not meet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Unmet {
+    /// Written with the best correction found (as it was, if that is not a number), after
+    /// a comment that says so.
+    #[default]
+    Mark,
+    /// Left out of the module.
+    Skip,
+}
+
+/// Whether the corrected joints are numbers at all.
+fn finite(r: &Compensated) -> bool {
+    r.q.iter().all(|v| v.is_finite())
+}
+
+/// The note of a target in the module, if it needs one.
+fn target_note(t: &Target, r: &Compensated) -> Option<String> {
+    if !is_met(r) {
+        let kept = match finite(r) {
+            true => "the best correction found is written",
+            false => "the correction failed; the target is written as it was",
+        };
+        return Some(format!(
+            "{}: NOT MET: the calibrated arm misses the point by {:.3e} mm from here; {kept}",
+            t.name, r.residual_mm
+        ));
+    }
+    if r.outside_limits.is_empty() {
+        return None;
+    }
+    let joints: Vec<String> = r
+        .outside_limits
+        .iter()
+        .map(|j| (j + 1).to_string())
+        .collect();
+    Some(format!(
+        "{}: outside the limits of joint {} after correction",
+        t.name,
+        joints.join(", ")
+    ))
+}
+
+/// The corrected targets as a RAPID module under their RAPID names ([`rapid_names`]). A
+/// target the correction pushes outside a joint limit keeps its corrected value and is
+/// marked; one it cannot meet is written as it was, marked, or left out (`unmet`).
 pub fn corrected_module(
-    name: &str,
+    name: &RapidName,
     header: &[String],
     targets: &[Target],
     results: &[Compensated],
-) -> String {
+    unmet: Unmet,
+) -> Result<String, TargetError> {
     let corrected: Vec<JointTarget> = targets
         .iter()
         .zip(results)
-        .map(|(t, r)| JointTarget {
-            name: t.name.clone(),
-            joints_deg: r.q.iter().map(|v| v.to_degrees()).collect(),
+        .zip(rapid_names(targets))
+        .filter(|((_, r), _)| unmet == Unmet::Mark || is_met(r))
+        .map(|((t, r), id)| JointTarget {
+            name: id,
+            joints_deg: match finite(r) {
+                true => r.q.iter().map(|v| v.to_degrees()).collect(),
+                false => t.joints_deg.clone(),
+            },
             external: t.external.clone(),
             line: 0,
+            note: target_note(t, r),
         })
         .collect();
-    let mut header = header.to_vec();
-    for (t, r) in targets.iter().zip(results) {
-        if !r.outside_limits.is_empty() {
-            let joints: Vec<String> = r
-                .outside_limits
-                .iter()
-                .map(|j| format!("{}", j + 1))
-                .collect();
-            header.push(format!(
-                "{}: outside the limits of joint {} after correction",
-                t.name,
-                joints.join(", ")
-            ));
-        }
-    }
-    rapid::module(name, &header, &corrected, None)
+    rapid::module(name, header, &corrected, None).map_err(TargetError)
 }
 
 #[cfg(test)]
@@ -189,8 +240,13 @@ mod tests {
         let text =
             "MODULE m\nCONST jointtarget a:=[[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE";
         assert_eq!(rapid_targets(text, "m.mod", 6).unwrap()[0].name, "a");
-        let e = rapid_targets(text, "m.mod", 7).unwrap_err();
-        assert!(e.0.starts_with("m.mod:2: a has 6 robot axes"), "{e}");
+        // Seven axes: the seventh is the first external axis, here none.
+        let seven = rapid_targets(text, "m.mod", 7).unwrap();
+        assert_eq!(seven[0].joints_deg.len(), 7);
+        assert_eq!(seven[0].external.len(), 5);
+        // Four: the robot axes beyond four must be 9E9.
+        let e = rapid_targets(text, "m.mod", 4).unwrap_err();
+        assert!(e.0.starts_with("m.mod:2: a sets robot axes beyond"), "{e}");
         assert!(is_rapid("X.MOD") && is_rapid("a.prg") && !is_rapid("a.csv"));
     }
 }

@@ -4,7 +4,7 @@
 //! before the first real run.
 
 use crate::error::AcquireError;
-use cablecal_export::rapid::{JointTarget, Visit, module};
+use cablecal_export::rapid::{JointTarget, RapidName, Visit, comment_text, module};
 use std::path::Path;
 
 /// A plan as `acquire` would run it.
@@ -38,7 +38,7 @@ pub fn to_csv(plan: &PlanPreview) -> String {
     let joints = plan.poses.first().map_or(0, Vec::len);
     let mut out = format!(
         "# {}.\n# Read back unchanged by `acquire --poses FILE --points {}`.\n",
-        plan.describe(),
+        comment_text(&plan.describe()),
         plan.poses.len()
     );
     let header: Vec<String> = (1..=joints).map(|j| format!("q{j}")).collect();
@@ -54,16 +54,17 @@ pub fn to_csv(plan: &PlanPreview) -> String {
 
 /// The plan as the RAPID module `CalibPlan`: targets `cal_0001`, ... and the routine
 /// `VisitPlan` that moves to each in turn (`v200`, `fine`, `tool0`).
-pub fn to_rapid(plan: &PlanPreview) -> String {
+pub fn to_rapid(plan: &PlanPreview) -> Result<String, AcquireError> {
     let targets: Vec<JointTarget> = plan
         .poses
         .iter()
         .enumerate()
         .map(|(k, q)| JointTarget {
-            name: format!("cal_{:04}", k + 1),
+            name: RapidName::sanitised(&format!("cal_{:04}", k + 1)),
             joints_deg: q.clone(),
             external: Vec::new(),
             line: 0,
+            note: None,
         })
         .collect();
     let groups = plan.groups.iter().max().map_or(0, |g| g + 1);
@@ -71,13 +72,15 @@ pub fn to_rapid(plan: &PlanPreview) -> String {
         plan.describe(),
         format!("{groups} pose groups; VisitPlan moves through every target with MoveAbsJ."),
     ];
+    let id = RapidName::sanitised;
     let visit = Visit {
-        routine: "VisitPlan".into(),
-        speed: "v200".into(),
-        zone: "fine".into(),
-        tool: "tool0".into(),
+        routine: id("VisitPlan"),
+        speed: id("v200"),
+        zone: id("fine"),
+        tool: id("tool0"),
     };
-    module("CalibPlan", &header, &targets, Some(&visit))
+    module(&id("CalibPlan"), &header, &targets, Some(&visit))
+        .map_err(|e| AcquireError::bad(format!("the plan as RAPID: {e}")))
 }
 
 /// Writes `plan` to `path` in the format its extension names (`.csv` or `.mod`).
@@ -87,7 +90,7 @@ pub fn export(plan: &PlanPreview, path: &Path) -> Result<(), AcquireError> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     let text = match ext.as_deref() {
         Some("csv") => to_csv(plan),
-        Some("mod") => to_rapid(plan),
+        Some("mod") => to_rapid(plan)?,
         _ => {
             return Err(AcquireError::bad(format!(
                 "--export {}: the file name must end in .csv or .mod",
@@ -125,10 +128,10 @@ mod tests {
 
     #[test]
     fn the_rapid_module_declares_and_visits_every_pose() {
-        let text = to_rapid(&plan());
+        let text = to_rapid(&plan()).unwrap();
         let targets = parse_joint_targets(&text, "CalibPlan.mod").unwrap();
         assert_eq!(targets.len(), 3);
-        assert_eq!(targets[2].name, "cal_0003");
+        assert_eq!(targets[2].name.as_str(), "cal_0003");
         for (t, q) in targets.iter().zip(&plan().poses) {
             for (a, b) in t.joints_deg.iter().zip(q) {
                 assert!((a - b).abs() <= 5e-7, "{a} vs {b}");
@@ -136,6 +139,18 @@ mod tests {
         }
         assert_eq!(text.matches("MoveAbsJ cal_").count(), 3);
         assert!(text.contains("PROC VisitPlan()") && text.contains("2 pose groups"));
+    }
+
+    #[test]
+    fn a_robot_name_cannot_break_out_of_a_comment() {
+        let evil = PlanPreview {
+            robot: "Cell A\n  PROC main()\n  ENDPROC\n".into(),
+            ..plan()
+        };
+        let text = to_rapid(&evil).unwrap();
+        assert_eq!(text.matches("PROC ").count(), 1, "{text}");
+        let csv = to_csv(&evil);
+        assert!(csv.lines().take(2).all(|l| l.starts_with('#')), "{csv}");
     }
 
     #[test]
