@@ -254,11 +254,52 @@ fn a_calibrated_ur10_is_compensated_against_its_own_nominal_table() {
 /// where the nominal model meant the calibrated point, in the placement a cable can see.
 #[test]
 fn the_documented_workflow_with_no_options_compensates_the_simulated_cell() {
+    let runs: Vec<std::thread::JoinHandle<()>> = (1..=3)
+        .map(|seed| std::thread::spawn(move || documented_workflow(seed)))
+        .collect();
+    for r in runs {
+        r.join().expect("every seed passes");
+    }
+}
+
+/// The simulated cell of `config/sim.toml` with its plan and noise seeds set to `seed`
+/// (and a faster clock), written to `dir`.
+fn sim_config_with_seed(dir: &std::path::Path, seed: u64) -> String {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/sim.toml"),
+    )
+    .unwrap();
+    let text = text
+        .replace("\nseed = 1\n", &format!("\nseed = {seed}\n"))
+        .replace("\ntime_scale = 80\n", "\ntime_scale = 300\n");
+    assert_eq!(text.matches(&format!("\nseed = {seed}\n")).count(), 2);
+    let path = dir.join("sim.toml");
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+/// The median position correction of the compensation CSV `csv`, mm.
+fn median_correction(csv: &str) -> f64 {
+    let mut r = csv::Reader::from_reader(csv.as_bytes());
+    let column = r.headers().unwrap().iter().position(|h| h == "correction_mm");
+    let column = column.expect("a correction_mm column");
+    let mut v: Vec<f64> = r
+        .records()
+        .map(|x| x.unwrap()[column].parse().unwrap())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn documented_workflow(seed: u64) {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let config = sim_config_with_seed(dir.path(), seed);
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"))
         .args([
             "--sim",
+            "--config",
+            &config,
             "--points",
             "300",
             "--no-progress",
@@ -320,10 +361,32 @@ fn the_documented_workflow_with_no_options_compensates_the_simulated_cell() {
             turn * flange_pose(&true_links, &q).transform(&true_tool) + Vector3::z() * lift;
         worst = worst.max((reached - intended).norm());
     }
-    eprintln!("default workflow: worst miss {worst:.4} mm, test RMSE {test_rmse:.4} mm");
+    // Naming the calibrated point gives the same corrections.
+    let [x, y, z] = calibrated.cable.tool_mm;
+    let tool = format!("{x},{y},{z}");
+    let out = calibrate(&[
+        "compensate",
+        "--robot",
+        &path("cal.toml"),
+        &path("targets.csv"),
+        "--tool",
+        &tool,
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (default, named) = (
+        median_correction(&fixed),
+        median_correction(&String::from_utf8_lossy(&out.stdout)),
+    );
+    eprintln!(
+        "default workflow, seed {seed}: worst miss {worst:.4} mm, test RMSE {test_rmse:.4} mm; median correction {default:.3} mm, with --tool {named:.3} mm"
+    );
     assert!(
         worst <= 3.0 * test_rmse,
-        "worst miss {worst} mm, test RMSE {test_rmse} mm"
+        "seed {seed}: worst miss {worst} mm, test RMSE {test_rmse} mm"
+    );
+    assert!(
+        (default / named - 1.0).abs() <= 0.05,
+        "seed {seed}: {default} against {named}"
     );
 }
 
