@@ -281,7 +281,11 @@ fn sim_config_with_seed(dir: &std::path::Path, seed: u64) -> String {
 /// The median position correction of the compensation CSV `csv`, mm.
 fn median_correction(csv: &str) -> f64 {
     let mut r = csv::Reader::from_reader(csv.as_bytes());
-    let column = r.headers().unwrap().iter().position(|h| h == "correction_mm");
+    let column = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "correction_mm");
     let column = column.expect("a correction_mm column");
     let mut v: Vec<f64> = r
         .records()

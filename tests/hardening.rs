@@ -497,3 +497,56 @@ fn a_daemon_log_carries_the_plans_pose_groups_for_grouped_validation() {
         "{doc}"
     );
 }
+
+/// Second review (reliability-2026-12), items 6, 20 and 26: nothing left to fit, an
+/// absurd number of repeats, and a dangling `.active` link are bad input (exit 2) with
+/// a message that says what, never a panic or a failure worth a restart.
+#[test]
+fn nothing_to_fit_absurd_repeats_and_a_dangling_active_link_are_bad_input() {
+    let d1 = d1();
+    let d1 = d1.to_str().unwrap();
+    for args in [
+        vec!["--fix", "dh,p0,tool,offsets"],
+        vec!["--fix", "dh,p0,tool,offsets", "--method", "all"],
+    ] {
+        let mut all = vec![d1];
+        all.extend(args);
+        let out = calibrate(&all);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains("nothing left to fit"),
+            "{}",
+            stderr(&out)
+        );
+    }
+    let out = calibrate(&[d1, "--repeats", "100000000"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("--repeats 100000000: 1 to 1000"),
+        "{}",
+        stderr(&out)
+    );
+    #[cfg(unix)]
+    {
+        let dir = tempfile::tempdir().unwrap();
+        let first = dir.path().join("run.mcap");
+        std::os::unix::fs::symlink(
+            dir.path().join("elsewhere"),
+            dir.path().join("run.mcap.active"),
+        )
+        .unwrap();
+        let out = acquire(&[
+            "--sim",
+            "--points",
+            "2",
+            "--output",
+            first.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains("run.mcap.active: exists already"),
+            "{}",
+            stderr(&out)
+        );
+    }
+}

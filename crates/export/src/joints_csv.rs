@@ -22,6 +22,21 @@ pub enum JointCsvError {
     NotNumbers { line: u64, text: String },
 }
 
+/// The 1-based line of `text` that a CSV record at `pos` starts on, counted from its byte
+/// offset (the csv crate's own line count is one short after `\r\n` line ends, which
+/// spreadsheets write and the RobotCali files have). Every CSV reader of the project
+/// names lines by it.
+pub fn line_of(text: &str, pos: &csv::Position) -> u64 {
+    // After `\r\n` (and blank lines) the csv crate starts the next record at a line end
+    // before it: the record is where its first character is.
+    let bytes = text.as_bytes();
+    let mut end = usize::try_from(pos.byte()).map_or(bytes.len(), |b| b.min(bytes.len()));
+    while end < bytes.len() && matches!(bytes[end], b'\r' | b'\n') {
+        end += 1;
+    }
+    1 + bytes[..end].iter().filter(|&&b| b == b'\n').count() as u64
+}
+
 /// Every non-blank row of `text`; a first row that is not numbers is taken for a header.
 /// With `names`, a row whose first field is not a number and whose others are has that
 /// field as its name.
@@ -48,10 +63,10 @@ pub fn joint_rows(text: &str, names: bool) -> Result<Vec<JointRow>, JointCsvErro
     let mut rows = Vec::new();
     for (k, rec) in reader.records().enumerate() {
         let rec = rec.map_err(|e| JointCsvError::NotCsv {
-            line: e.position().map_or(0, |p| p.line()),
+            line: e.position().map_or(0, |p| line_of(text, p)),
             message: e.to_string(),
         })?;
-        let line = rec.position().map_or(0, |p| p.line());
+        let line = rec.position().map_or(0, |p| line_of(text, p));
         let fields: Vec<&str> = rec.iter().collect();
         if fields.iter().all(|f| f.trim().is_empty()) {
             continue;
@@ -112,6 +127,19 @@ mod tests {
             JointCsvError::NotNumbers {
                 line: 3,
                 text: "1,x".into()
+            }
+        );
+    }
+
+    #[test]
+    fn crlf_rows_are_on_the_lines_of_the_file() {
+        let text = "q1,q2\r\n1,2\r\n\r\n3,x\r\n";
+        let e = joint_rows(text, false).unwrap_err();
+        assert_eq!(
+            e,
+            JointCsvError::NotNumbers {
+                line: 4,
+                text: "3,x".into()
             }
         );
     }

@@ -117,11 +117,12 @@ pub fn sync_parent(path: &Path) -> Result<(), RecordError> {
 }
 
 /// Files of an earlier run that a run writing `first` (and its splits) would collide with:
-/// `first` itself, any `STEM-NNN.mcap`, and their `.active` files.
+/// `first` itself, any `STEM-NNN.mcap`, and their `.active` files (a symbolic link counts,
+/// even one that points nowhere: a new file cannot take its name).
 pub fn existing_logs(first: &Path) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = [first.to_path_buf(), active_path(first)]
         .into_iter()
-        .filter(|p| p.exists())
+        .filter(|p| p.symlink_metadata().is_ok())
         .collect();
     let stem = first
         .file_stem()
@@ -413,5 +414,14 @@ mod tests {
             "the log stays in its .active file"
         );
         sync_parent(&target).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_dangling_active_link_is_an_existing_log() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = dir.path().join("run.mcap");
+        std::os::unix::fs::symlink(dir.path().join("elsewhere"), active_path(&first)).unwrap();
+        assert_eq!(existing_logs(&first), vec![active_path(&first)]);
     }
 }

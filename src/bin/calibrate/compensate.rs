@@ -69,6 +69,7 @@ fn load_robot(path: Option<&PathBuf>) -> Result<RobotFile> {
 fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
     let joints = robot.joints.len();
     let mut all: Vec<Target> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for f in files {
         let name = f.display().to_string();
         let bytes = std::fs::read(f).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
@@ -91,7 +92,7 @@ fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
                     )));
                 }
             }
-            if all.iter().any(|o| o.name.eq_ignore_ascii_case(&t.name)) {
+            if !seen.insert(t.name.to_ascii_uppercase()) {
                 return Err(bad(format!(
                     "{name}: target {} is named twice (RAPID does not tell upper from lower case)",
                     t.name

@@ -138,7 +138,7 @@ struct Args {
     /// Seed of the split and of the stochastic methods.
     #[arg(long, default_value_t = 42)]
     seed: u64,
-    /// Number of seeded random splits (seeds seed, seed+1, ...).
+    /// Number of seeded random splits (seeds seed, seed+1, ...), 1 to 1000.
     #[arg(long, default_value_t = 1, help_heading = "Validation")]
     repeats: usize,
     /// Parameter groups held at their nominal or configured values.
@@ -370,8 +370,11 @@ fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
             args.train_fraction
         )));
     }
-    if args.repeats == 0 {
-        return Err(bad("--repeats must be at least 1"));
+    if !(1..=MAX_REPEATS).contains(&args.repeats) {
+        return Err(bad(format!(
+            "--repeats {}: 1 to {MAX_REPEATS}",
+            args.repeats
+        )));
     }
     if let Some((base, terms)) = args.model {
         s.model = base;
@@ -671,6 +674,10 @@ fn write_urdfs(args: &Args, cal: &Calibration, robot: &RobotFile) -> Result<()> 
 }
 
 /// A robot name as a URDF name: letters, digits and underscores.
+/// The most random splits one run may make: each is a whole calibration, and a thousand
+/// already give its spread to about 2%.
+const MAX_REPEATS: usize = 1000;
+
 fn run(args: &Args) -> Result<()> {
     let mapping = mapping_of(args)?;
     let settings = settings(args, mapping.as_ref())?;

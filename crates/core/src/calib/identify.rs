@@ -358,6 +358,8 @@ enum SpanSolver {
         DMatrix<f64>,
     ),
     Svd(Box<nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>>),
+    /// The span of no columns (or of columns without rows): nothing is in it.
+    Empty,
 }
 
 /// Least ratio of the smallest to the largest diagonal entry of a span's triangular factor
@@ -368,6 +370,12 @@ impl Span {
     /// The span of the columns `cols` of `jac`.
     pub fn of(jac: &DMatrix<f64>, cols: &[usize]) -> Span {
         let basis = DMatrix::from_fn(jac.nrows(), cols.len(), |i, j| jac[(i, cols[j])]);
+        if basis.is_empty() {
+            return Span {
+                basis,
+                solver: SpanSolver::Empty,
+            };
+        }
         let solver = Self::qr_of(&basis)
             .unwrap_or_else(|| SpanSolver::Svd(Box::new(basis.clone().svd(true, true))));
         Span { basis, solver }
@@ -408,6 +416,7 @@ impl Span {
                 }
                 Err(_) => unsolved(),
             },
+            SpanSolver::Empty => unsolved(),
         }
     }
 }

@@ -120,6 +120,8 @@ pub enum CalibError {
     Split(#[from] SplitError),
     #[error("invalid setting: {0}")]
     Setting(String),
+    #[error("nothing left to fit: every parameter group is fixed (--fix)")]
+    NothingToFit,
 }
 
 /// Train and test metrics of one parameter vector (for a tracker, of the positions), and
@@ -537,6 +539,9 @@ pub fn calibrate_and_validate(
         fixed,
         structural: Mutex::new(Vec::new()),
     };
+    if setup.structural(Terms::default()).1.is_empty() {
+        return Err(CalibError::NothingToFit);
+    }
     let groups = fold_labels(settings, &links, &train_all);
     let fold_list = folds(
         settings.split,

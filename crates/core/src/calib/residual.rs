@@ -103,15 +103,33 @@ fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
         return Vec::new();
     }
     let (mm, deg) = (layout.sigma.mm, layout.sigma.deg);
+    let floor_mm = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_mm));
+    let floor_deg = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_deg));
     points
         .iter()
         .map(|p| {
             let t = p.target.as_ref();
-            let own_mm = t.and_then(|t| t.sigma_mm).unwrap_or(mm);
-            let own_deg = t.and_then(|t| t.sigma_deg).unwrap_or(deg);
+            let own_mm = t.and_then(|t| t.sigma_mm).unwrap_or(mm).max(floor_mm);
+            let own_deg = t.and_then(|t| t.sigma_deg).unwrap_or(deg).max(floor_deg);
             [mm / own_mm, mm / own_deg.to_radians()]
         })
         .collect()
+}
+
+/// How much more than the median row one row may weigh: a row that claims a far smaller
+/// deviation than the others (an export glitch, 1e-9 mm) would otherwise decide the fit
+/// alone and make the solver crawl.
+pub const MAX_WEIGHT_OVER_MEDIAN: f64 = 100.0;
+
+/// The least standard deviation a row is weighed by: the median of the rows' own over
+/// [`MAX_WEIGHT_OVER_MEDIAN`] (none when no row has its own).
+fn weight_floor(sigmas: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = sigmas.collect();
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2] / MAX_WEIGHT_OVER_MEDIAN
 }
 
 impl<'a> MeasurementModel<'a> {
@@ -695,6 +713,12 @@ impl Scaled for tracker::Rows {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_row_weighs_more_than_a_hundred_median_rows() {
+        assert_eq!(weight_floor([0.05, 0.05, 1e-9, 0.04].into_iter()), 0.0005);
+        assert_eq!(weight_floor(std::iter::empty()), 0.0);
+    }
     use crate::calib::params::ModelKind;
     use cablecal_model::kinematics::links_of;
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};

@@ -44,6 +44,12 @@ struct Header {
     group: Option<usize>,
 }
 
+/// The 1-based line of `text` a record at `pos` starts on (see
+/// [`cablecal_export::joints_csv::line_of`]).
+pub(super) fn line_of(text: &str, pos: &csv::Position) -> usize {
+    usize::try_from(cablecal_export::joints_csv::line_of(text, pos)).unwrap_or(usize::MAX)
+}
+
 /// Where a problem is: the file, and within it a line and a column.
 struct At<'a> {
     origin: &'a str,
@@ -264,7 +270,7 @@ pub fn parse_csv_with(
     let record = |r: Option<Result<csv::StringRecord, csv::Error>>| match r {
         Some(Ok(rec)) => Ok(Some(rec)),
         Some(Err(e)) => {
-            let line = e.position().map_or(0, |p| p.line() as usize);
+            let line = e.position().map_or(0, |p| line_of(text, p));
             Err(at.err(line, None, format!("not CSV: {e}")))
         }
         None => Ok(None),
@@ -277,7 +283,7 @@ pub fn parse_csv_with(
             None => return Err(InputError::file(origin, "empty file: no header")),
         }
     };
-    let header_line = header.position().map_or(1, |p| p.line() as usize);
+    let header_line = header.position().map_or(1, |p| line_of(text, p));
     let header = Header::parse(&header, header_line, limits_deg.len(), &at)?;
     let mut data = Dataset::default();
     let mut lines_of_points = Vec::new();
@@ -287,7 +293,7 @@ pub fn parse_csv_with(
         }
         let row = Row {
             cells: rec.iter().map(str::trim).collect(),
-            line: rec.position().map_or(0, |p| p.line() as usize),
+            line: rec.position().map_or(0, |p| line_of(text, p)),
             header: &header,
             at: &at,
             decimal_comma,
@@ -365,6 +371,22 @@ mod tests {
         let e = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(2), Some("L")));
         assert!(e.to_string().starts_with("a.csv:2 (column L)"), "{e}");
+    }
+
+    #[test]
+    fn crlf_files_name_the_same_lines_as_lf_files() {
+        let lf = format!(
+            "\n{HEAD}1,2,3,4,5,6,7,8,9,10\n\n1,2,3,4,5,6,7,8,9,10\n1,2,3,4,5,abc,7,8,9,10\n"
+        );
+        let crlf = lf.replace('\n', "\r\n");
+        for text in [&lf, &crlf] {
+            let e = parse_csv(text, "a.csv", &LIMITS, "s").unwrap_err();
+            assert_eq!(
+                (e.line, e.column.as_deref()),
+                (Some(6), Some("q3")),
+                "{text:?}"
+            );
+        }
     }
 
     #[test]

@@ -264,12 +264,18 @@ struct Columns {
 
 fn locate(header: &csv::StringRecord, m: &Mapping, origin: &str) -> Result<Columns, InputError> {
     let find = |name: &String| {
-        header.iter().position(|h| h.trim() == name).ok_or_else(|| {
-            InputError::file(
+        let mut at = header.iter().enumerate().filter(|(_, h)| h.trim() == name);
+        match (at.next(), at.next()) {
+            (Some((c, _)), None) => Ok(c),
+            (Some(_), Some(_)) => Err(InputError::file(
+                origin,
+                format!("the header has the column {name:?} (named by the mapping) more than once"),
+            )),
+            (None, _) => Err(InputError::file(
                 origin,
                 format!("the header has no column {name:?} (named by the mapping)"),
-            )
-        })
+            )),
+        }
     };
     let all = |names: &[String]| names.iter().map(find).collect::<Result<Vec<_>, _>>();
     let group = match &m.labels.group {
@@ -319,12 +325,14 @@ pub fn parse_tracker_csv(
         return Err(InputError::file(origin, msg));
     }
     let mut data = Dataset::default();
-    for (k, record) in reader.records().enumerate() {
-        let line = k + 2;
+    for record in reader.records() {
         let record = record.map_err(|e| InputError {
-            line: Some(line),
+            line: e.position().map(|p| super::csv::line_of(text, p)),
             ..InputError::file(origin, format!("unreadable row: {e}"))
         })?;
+        let line = record
+            .position()
+            .map_or(0, |p| super::csv::line_of(text, p));
         if record.iter().all(str::is_empty) {
             continue;
         }
@@ -386,7 +394,35 @@ impl Row<'_> {
     fn numbers(&self, cols: &[usize]) -> Result<Vec<f64>, InputError> {
         cols.iter().map(|&c| self.number(c)).collect()
     }
+
+    /// The numbers of `cols` times `scale`, each refused unless `ok` (naming the column
+    /// and what a value must be).
+    fn checked(
+        &self,
+        cols: &[usize],
+        scale: f64,
+        ok: impl Fn(f64) -> bool,
+        must: &str,
+    ) -> Result<Vec<f64>, InputError> {
+        cols.iter()
+            .map(|&c| {
+                let v = self.number(c)? * scale;
+                match ok(v) {
+                    true => Ok(v),
+                    false => Err(self.err(c, format!("{v} is not {must}"))),
+                }
+            })
+            .collect()
+    }
 }
+
+/// The largest position a tracker export may hold, mm (1 km: no tracker measures further;
+/// beyond it a value is a unit or export error, and squares of it overflow the fit).
+pub const MAX_POSITION_MM: f64 = 1e6;
+
+/// The largest standard deviation a row may give, mm or degrees.
+const MAX_STD_MM: f64 = 1e4;
+const MAX_STD_DEG: f64 = 180.0;
 
 fn rms(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
@@ -419,7 +455,12 @@ fn read_point(
         q.push(v);
     }
     let scale = length_unit(&m.position.unit).unwrap_or(1.0);
-    let p = row.numbers(&cols.pos)?;
+    let p = row.checked(
+        &cols.pos,
+        scale,
+        |v| v.abs() <= MAX_POSITION_MM,
+        &format!("a position within {MAX_POSITION_MM} mm of the tracker (1 km)"),
+    )?;
     let rotation = match &m.orientation {
         Some(o) => {
             let turn = turn_of(o).map_err(|e| row.err(cols.turn[0], e))?;
@@ -434,8 +475,21 @@ fn read_point(
         .as_ref()
         .and_then(|o| o.unit.as_deref())
         .map_or(1.0, |u| if u == "rad" { 1f64.to_degrees() } else { 1.0 });
-    let sigma_mm = rms(&row.numbers(&cols.std_pos)?).map(|s| s * scale);
-    let sigma_deg = rms(&row.numbers(&cols.std_turn)?).map(|s| s * std_deg_unit);
+    let positive = |max: f64| move |v: f64| v > 0.0 && v <= max;
+    let must =
+        |max: f64, unit: &str| format!("a standard deviation above 0 and at most {max} {unit}");
+    let sigma_mm = rms(&row.checked(
+        &cols.std_pos,
+        scale,
+        positive(MAX_STD_MM),
+        &must(MAX_STD_MM, "mm"),
+    )?);
+    let sigma_deg = rms(&row.checked(
+        &cols.std_turn,
+        std_deg_unit,
+        positive(MAX_STD_DEG),
+        &must(MAX_STD_DEG, "deg"),
+    )?);
     let session = match cols.session {
         Some(c) => row.text(c)?.to_string(),
         None => default_session.to_string(),
@@ -453,7 +507,7 @@ fn read_point(
         xyz: None,
         group: data.group_index(&group),
         target: Some(Target {
-            position: [p[0] * scale, p[1] * scale, p[2] * scale],
+            position: [p[0], p[1], p[2]],
             rotation,
             sigma_mm: sigma_mm.filter(|s| *s > 0.0),
             sigma_deg: sigma_deg.filter(|s| *s > 0.0),
@@ -541,5 +595,38 @@ group = ["x", "y"]
         let e = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("qx")));
         assert!(e.message.contains("length 0.0000"), "{}", e.message);
+    }
+
+    /// The review's items 7, 8 and 9: standard deviations that are not, positions beyond
+    /// any tracker, and a mapped column twice in the header, refused naming line and column.
+    #[test]
+    fn absurd_values_and_duplicate_columns_are_refused_where_they_are() {
+        let with_std = format!("{MAPPING}[std]\nposition = [\"s\"]\n");
+        let m = Mapping::parse(&with_std, "map.toml").unwrap();
+        let row = |x: &str, s: &str| {
+            format!("a;b;x;y;z;rx;ry;rz;s\n0;0;1;2;3;0;0;0;0,001\n0;0;{x};2;3;0;0;0;{s}\n")
+        };
+        assert!(parse_tracker_csv(&row("1", "0,0001"), "t.csv", &m, &[], "f1").is_ok());
+        for (x, s, column) in [
+            ("1", "-0,01", "s"),
+            ("1", "0", "s"),
+            ("1", "1e200", "s"),
+            ("1e200", "0,001", "x"),
+            ("1e4", "0,001", "x"),
+        ] {
+            let e = parse_tracker_csv(&row(x, s), "t.csv", &m, &[], "f1").unwrap_err();
+            assert_eq!(
+                (e.line, e.column.as_deref()),
+                (Some(3), Some(column)),
+                "{x} {s}: {e}"
+            );
+        }
+        let twice = "a;b;x;y;z;rx;ry;x\n0;0;1;2;3;0;0;5\n";
+        let e = parse_tracker_csv(twice, "t.csv", &m, &[], "f1").unwrap_err();
+        assert!(
+            e.message
+                .contains("\"x\" (named by the mapping) more than once"),
+            "{e}"
+        );
     }
 }
