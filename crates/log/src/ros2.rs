@@ -508,7 +508,8 @@ fn joints_by_name(
 }
 
 /// The joint and length samples of a ROS 2 bag from `joint_topic` (JointState) and
-/// `length_topic` (Float64); timed by the JointState stamp and by the Float64's log time.
+/// `length_topic` (Float64), both timed by their log time (the recorder's clock; the
+/// JointState's header stamp is the driver's, which may be another).
 /// The joint positions are taken by name, in the order of `joint_names` (the robot
 /// file's); a JointState without one of them is an error naming it.
 pub fn read_bag(
@@ -535,9 +536,11 @@ pub fn read_bag(
                     "{joint_topic}: schema {schema:?}, {JOINT_STATE} expected"
                 )));
             }
+            // Timed by the recorder's clock, as the lengths are (a Float64 has no stamp of
+            // its own): a driver's header stamps may run on another clock.
             let picked = match decode_joint_state(&m.data) {
                 Ok(js) => joints_by_name(&js, joint_names, &mut order, joint_topic)?
-                    .map(|q| (js.stamp_ns, q)),
+                    .map(|q| (m.log_time, q)),
                 Err(_) => None,
             };
             match picked {
@@ -680,5 +683,18 @@ mod tests {
         bag.write(bag.lengths, 3, 3, &encode_float64(0.5)).unwrap();
         let s = read_bag(&bag.finish().unwrap(), JOINT_TOPIC, LENGTH_TOPIC, &robot).unwrap();
         assert_eq!((s.joints.len(), s.skipped), (1, 1));
+    }
+
+    /// The review's item 27: joints and lengths are paired on one clock, the recorder's,
+    /// whatever the driver writes into the JointState header.
+    #[test]
+    fn joint_states_are_timed_by_the_recorder_like_the_lengths() {
+        let robot = names(&["joint_1"]);
+        let mut bag = BagWriter::new(None, None).unwrap();
+        let shifted = encode_joint_state(1_000_000_000 + 5, &robot, &[1.0]);
+        bag.write(bag.joints, 1, 5, &shifted).unwrap();
+        bag.write(bag.lengths, 2, 6, &encode_float64(0.5)).unwrap();
+        let s = read_bag(&bag.finish().unwrap(), JOINT_TOPIC, LENGTH_TOPIC, &robot).unwrap();
+        assert_eq!((s.joints[0].0, s.lengths[0].0), (5, 6));
     }
 }
