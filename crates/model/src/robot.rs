@@ -378,13 +378,18 @@ impl RobotFile {
         }
     }
 
-    /// Serialises the robot file as TOML with a provenance comment.
+    /// Serialises the robot file as TOML with a provenance comment (one `#` line per line
+    /// of `comment`; control characters, which TOML comments may not hold, become `?`).
     pub fn to_toml(&self, comment: &str) -> String {
         let body = toml::to_string_pretty(self).unwrap_or_default();
         let mut out = String::new();
         for line in comment.lines() {
             out.push_str("# ");
-            out.push_str(line);
+            out.extend(line.chars().map(|c| match c {
+                '\t' => c,
+                c if c.is_control() => '?',
+                c => c,
+            }));
             out.push('\n');
         }
         out.push('\n');
@@ -494,5 +499,16 @@ mod tests {
         let nominal = RobotFile::parse(IRB120_NOMINAL, "irb120.toml").unwrap();
         let text = nominal.to_toml("round trip");
         assert_eq!(RobotFile::parse(&text, "rt").unwrap(), nominal);
+    }
+
+    /// The review's item 19: a provenance comment with control characters (an input path
+    /// with a carriage return or an escape) still gives a robot file that reads back.
+    #[test]
+    fn a_comment_with_control_characters_reads_back() {
+        let robot = RobotFile::parse(IRB120_NOMINAL, "r").unwrap();
+        let text = robot.to_toml("inputs: d1\rx.csv, d1\u{1b}x.csv\nsecond line");
+        let back = RobotFile::parse(&text, "back").unwrap();
+        assert_eq!(back.joints, robot.joints);
+        assert!(text.starts_with("# inputs: d1?x.csv, d1?x.csv\n# second line\n"), "{text}");
     }
 }
