@@ -550,3 +550,29 @@ fn nothing_to_fit_absurd_repeats_and_a_dangling_active_link_are_bad_input() {
         );
     }
 }
+
+/// Second review, items 22 and 23: a copy of an input under another name is read once, and
+/// `--validate` with (a copy of) a training input says its figure is no validation.
+#[test]
+fn copies_of_an_input_are_read_once_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("D1copy.csv");
+    std::fs::copy(d1(), &copy).unwrap();
+    let (d1, copy) = (d1(), copy.to_str().unwrap().to_string());
+    let out = calibrate(&[d1.to_str().unwrap(), &copy, "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["points"], 120);
+    assert!(
+        stderr(&out).contains("the same bytes as"),
+        "{}",
+        stderr(&out)
+    );
+    let out = calibrate(&[d1.to_str().unwrap(), "--validate", &copy]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("not a validation"),
+        "{}",
+        stderr(&out)
+    );
+}

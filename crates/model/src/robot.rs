@@ -509,6 +509,9 @@ mod tests {
         let text = robot.to_toml("inputs: d1\rx.csv, d1\u{1b}x.csv\nsecond line");
         let back = RobotFile::parse(&text, "back").unwrap();
         assert_eq!(back.joints, robot.joints);
-        assert!(text.starts_with("# inputs: d1?x.csv, d1?x.csv\n# second line\n"), "{text}");
+        assert!(
+            text.starts_with("# inputs: d1?x.csv, d1?x.csv\n# second line\n"),
+            "{text}"
+        );
     }
 }

@@ -13,7 +13,9 @@ use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize, to_csv};
 use cablecal_core::input::tracker_csv::Mapping;
-use cablecal_core::input::{BagTopics, CsvFormat, Dataset, HowToRead, Loaded, load_inputs_as};
+use cablecal_core::input::{
+    BagTopics, CsvFormat, Dataset, HowToRead, Loaded, fingerprint, load_inputs_as,
+};
 use cablecal_core::report;
 use cablecal_export::urdf;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
@@ -576,6 +578,18 @@ fn load_validation(
 ) -> Result<Option<Dataset>> {
     if args.validate.is_empty() {
         return Ok(None);
+    }
+    for v in &args.validate {
+        let print = fingerprint(v);
+        if let Some(t) = args
+            .inputs
+            .iter()
+            .find(|t| print.is_some() && fingerprint(t) == print)
+        {
+            note!(
+                "calibrate: warning: --validate {v} holds the same bytes as the input {t}: its figure is the training fit, not a validation"
+            );
+        }
     }
     // Its own labels: a file without a session column is a new session (a new cable
     // zero, a new tracker placement), one with a session the inputs had shares it.

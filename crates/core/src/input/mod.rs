@@ -67,6 +67,18 @@ pub fn load_inputs_with(
     )
 }
 
+/// What identifies a file's content: its length and a hash of its bytes.
+pub type Fingerprint = (u64, u64);
+
+/// The [`Fingerprint`] of the file at `path`, if it can be read.
+pub fn fingerprint(path: &str) -> Option<Fingerprint> {
+    use std::hash::{Hash, Hasher};
+    let bytes = std::fs::read(path).ok()?;
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    bytes.hash(&mut h);
+    Some((bytes.len() as u64, h.finish()))
+}
+
 /// Whether the MCAP file at `path` is a ROS 2 bag (`ros2msg` schemas) rather than a log.
 fn is_bag(path: &str) -> bool {
     std::fs::read(path).is_ok_and(|b| cablecal_log::ros2::is_ros2_bag(&b))
@@ -125,14 +137,22 @@ pub fn load_inputs_as(
     let mut all = Dataset::default();
     let mut notes = Vec::new();
     let mut tool_mm = None;
-    let mut read: Vec<std::path::PathBuf> = Vec::new();
+    let mut read: Vec<(std::path::PathBuf, Option<Fingerprint>, &str)> = Vec::new();
     for (k, path) in paths.iter().enumerate() {
         let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.into());
-        if read.contains(&canonical) {
+        let print = fingerprint(path);
+        if read.iter().any(|r| r.0 == canonical) {
             notes.push(format!("{path}: given more than once; read once"));
             continue;
         }
-        read.push(canonical);
+        if let Some(first) = read.iter().find(|r| print.is_some() && r.1 == print) {
+            notes.push(format!(
+                "{path}: the same bytes as {}; read once (a copy would put twins of training points among the test points)",
+                first.2
+            ));
+            continue;
+        }
+        read.push((canonical, print, path));
         let ext = Path::new(path)
             .extension()
             .and_then(|e| e.to_str())
