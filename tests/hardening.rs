@@ -576,3 +576,42 @@ fn copies_of_an_input_are_read_once_and_named() {
         stderr(&out)
     );
 }
+
+/// Second review, item 10: a result that cannot be written to standard output (a full
+/// disk) is exit 1 naming standard output; a reader that closes the pipe early is not.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_standard_output_is_a_failure_and_a_closed_pipe_is_not() {
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    let d1 = d1();
+    let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+        .args([d1.to_str().unwrap(), "--json"])
+        .stdout(full())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("cannot write standard output"),
+        "{}",
+        stderr(&out)
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .arg("--print-default-config")
+        .stdout(full())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+        .args([d1.to_str().unwrap(), "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+}

@@ -521,7 +521,18 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    match rt.block_on(run(cli)) {
+    // A run's standard output is its progress events, best effort like a journal: a
+    // finished run must not fail (and be restarted) for them. The subcommands' and
+    // --print-default-config's output is their result.
+    let result_is_output = cli.command.is_some() || cli.print_default_config;
+    let result = rt.block_on(run(cli)).and_then(|()| match result_is_output {
+        true => console::stdout_status().map_err(|e| AcquireError::Failed {
+            message: e,
+            source: None,
+        }),
+        false => Ok(()),
+    });
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             note!("acquire: error: {e}");

@@ -739,6 +739,7 @@ fn main() -> ExitCode {
         Some(Command::Compensate(c)) => compensate::run(c),
         None => run(&args),
     };
+    let result = result.and_then(|()| console::stdout_status().map_err(anyhow::Error::msg));
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
