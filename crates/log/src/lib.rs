@@ -11,10 +11,12 @@
 //! - [`ros2`]: the joint stream and the cable length as a ROS 2 bag (CDR, `ros2msg`), and
 //!   such a bag read back; [`ros2_static`]: what such a bag carries beside the streams
 //!   (the URDF, the guessed frames, the run).
+//! - `cdr`: the CDR writer the ROS 2 messages are made with.
 //! - [`validate`]: the bounds check that makes a damaged file read like a cut-off one.
 //! - [`measure`]: the measurement window, the definition of a point: the I/O-free state
 //!   machine the daemon runs live and the reader re-runs over the raw streams.
 
+mod cdr;
 pub mod foxglove;
 pub mod measure;
 pub mod reader;

@@ -7,6 +7,7 @@
 //! CDR here is XCDR1 little-endian (encapsulation `00 01 00 00`), each primitive aligned to
 //! its size from the start of the payload after the encapsulation header.
 
+use crate::cdr::CdrWriter;
 use crate::records::{EgmMsg, LengthMsg, RunMsg, Topic};
 use crate::ros2_static::{
     DESCRIPTION_TOPIC, RUN_KEY, RUN_METADATA, STRING, STRING_DEFINITION, StaticFrame, TF_MESSAGE,
@@ -25,54 +26,11 @@ pub const LENGTH_TOPIC: &str = "/cable_length";
 /// `sensor_msgs/msg/JointState` with the definitions it depends on, as `ros2msg`.
 const JOINT_STATE_DEFINITION: &str = "std_msgs/Header header\n\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n\n================================================================================\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n\n================================================================================\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
 const FLOAT64_DEFINITION: &str = "float64 data\n";
-const ENCAPSULATION: [u8; 4] = [0, 1, 0, 0];
 
 /// A ROS 2 bag that cannot be written or read; the message says what and where.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
 pub struct Ros2Error(pub String);
-
-/// A CDR payload being written.
-pub(crate) struct CdrWriter(pub(crate) Vec<u8>);
-
-impl CdrWriter {
-    pub(crate) fn new() -> Self {
-        CdrWriter(ENCAPSULATION.to_vec())
-    }
-    /// A `builtin_interfaces/Time` of `ns` nanoseconds.
-    pub(crate) fn stamp(&mut self, ns: u64) {
-        self.i32((ns / 1_000_000_000) as i32);
-        self.u32((ns % 1_000_000_000) as u32);
-    }
-    fn align(&mut self, n: usize) {
-        while !(self.0.len() - 4).is_multiple_of(n) {
-            self.0.push(0);
-        }
-    }
-    pub(crate) fn u32(&mut self, v: u32) {
-        self.align(4);
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    pub(crate) fn i32(&mut self, v: i32) {
-        self.align(4);
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    pub(crate) fn f64(&mut self, v: f64) {
-        self.align(8);
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    pub(crate) fn string(&mut self, s: &str) {
-        self.u32(s.len() as u32 + 1);
-        self.0.extend_from_slice(s.as_bytes());
-        self.0.push(0);
-    }
-    fn f64s(&mut self, v: &[f64]) {
-        self.u32(v.len() as u32);
-        for x in v {
-            self.f64(*x);
-        }
-    }
-}
 
 /// A CDR payload being read; every read checks the bounds.
 struct CdrReader<'a> {
@@ -578,6 +536,7 @@ pub fn read_bag(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cdr::ENCAPSULATION;
 
     #[test]
     fn joint_states_round_trip_through_cdr_with_the_alignment_ros_uses() {

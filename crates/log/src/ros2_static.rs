@@ -67,14 +67,14 @@ pub fn guessed_frames(run: &RunMsg) -> Vec<StaticFrame> {
 
 /// CDR of a `std_msgs/msg/String`.
 pub fn encode_string(text: &str) -> Vec<u8> {
-    let mut w = crate::ros2::CdrWriter::new();
+    let mut w = crate::cdr::CdrWriter::new();
     w.string(text);
     w.0
 }
 
 /// CDR of a `tf2_msgs/msg/TFMessage` of `frames`, every one stamped `stamp_ns`.
 pub fn encode_tf_message(stamp_ns: u64, frames: &[StaticFrame]) -> Vec<u8> {
-    let mut w = crate::ros2::CdrWriter::new();
+    let mut w = crate::cdr::CdrWriter::new();
     w.u32(frames.len() as u32);
     for f in frames {
         w.stamp(stamp_ns);

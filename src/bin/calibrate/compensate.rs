@@ -215,26 +215,39 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         None => say_raw!("{csv}"),
     }
     if let Some(path) = &args.rapid {
-        let module = path
-            .file_stem()
-            .map(|s| RapidName::sanitised(&s.to_string_lossy()))
-            .unwrap_or_else(|| RapidName::sanitised("Compensated"));
-        let header = [
-            format!(
-                "Targets corrected by calibrate {} for {} (nominal: {})",
-                env!("CARGO_PKG_VERSION"),
-                calibrated.name,
-                nominal.name
-            ),
-            format!("Note: {UNSEEN}."),
-        ];
-        let unmet = match args.skip_unmet {
-            true => Unmet::Skip,
-            false => Unmet::Mark,
-        };
-        let text = targets::corrected_module(&module, &header, &targets, &results, unmet)
-            .map_err(|e| bad(format!("{}: {e}", path.display())))?;
-        write_text(path, &text)?;
+        let robots = (&calibrated, &nominal);
+        write_rapid(path, robots, &targets, &results, args.skip_unmet)?;
     }
     Ok(())
+}
+
+/// The corrected targets as the RAPID module `path` (named for its file), for the
+/// `(calibrated, nominal)` robots.
+fn write_rapid(
+    path: &std::path::Path,
+    (calibrated, nominal): (&RobotFile, &RobotFile),
+    targets: &[Target],
+    results: &[Compensated],
+    skip_unmet: bool,
+) -> Result<()> {
+    let module = path
+        .file_stem()
+        .map(|s| RapidName::sanitised(&s.to_string_lossy()))
+        .unwrap_or_else(|| RapidName::sanitised("Compensated"));
+    let header = [
+        format!(
+            "Targets corrected by calibrate {} for {} (nominal: {})",
+            env!("CARGO_PKG_VERSION"),
+            calibrated.name,
+            nominal.name
+        ),
+        format!("Note: {UNSEEN}."),
+    ];
+    let unmet = match skip_unmet {
+        true => Unmet::Skip,
+        false => Unmet::Mark,
+    };
+    let text = targets::corrected_module(&module, &header, targets, results, unmet)
+        .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+    write_text(path, &text)
 }

@@ -67,6 +67,27 @@ pub fn load_inputs_with(
     )
 }
 
+/// An input read already: its canonical path, its content and the name it was given.
+type ReadFile<'a> = (std::path::PathBuf, Option<Fingerprint>, &'a str);
+
+/// Why `path` is not to be read again (the same file, or the same bytes, as one in
+/// `read`), or `None` after adding it to `read`.
+fn read_before<'a>(read: &mut Vec<ReadFile<'a>>, path: &'a str) -> Option<String> {
+    let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.into());
+    let print = fingerprint(path);
+    if read.iter().any(|r| r.0 == canonical) {
+        return Some(format!("{path}: given more than once; read once"));
+    }
+    if let Some(first) = read.iter().find(|r| print.is_some() && r.1 == print) {
+        return Some(format!(
+            "{path}: the same bytes as {}; read once (a copy would put twins of training points among the test points)",
+            first.2
+        ));
+    }
+    read.push((canonical, print, path));
+    None
+}
+
 /// What identifies a file's content: its length and a hash of its bytes.
 pub type Fingerprint = (u64, u64);
 
@@ -137,22 +158,12 @@ pub fn load_inputs_as(
     let mut all = Dataset::default();
     let mut notes = Vec::new();
     let mut tool_mm = None;
-    let mut read: Vec<(std::path::PathBuf, Option<Fingerprint>, &str)> = Vec::new();
+    let mut read: Vec<ReadFile<'_>> = Vec::new();
     for (k, path) in paths.iter().enumerate() {
-        let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.into());
-        let print = fingerprint(path);
-        if read.iter().any(|r| r.0 == canonical) {
-            notes.push(format!("{path}: given more than once; read once"));
+        if let Some(note) = read_before(&mut read, path) {
+            notes.push(note);
             continue;
         }
-        if let Some(first) = read.iter().find(|r| print.is_some() && r.1 == print) {
-            notes.push(format!(
-                "{path}: the same bytes as {}; read once (a copy would put twins of training points among the test points)",
-                first.2
-            ));
-            continue;
-        }
-        read.push((canonical, print, path));
         let ext = Path::new(path)
             .extension()
             .and_then(|e| e.to_str())

@@ -428,14 +428,13 @@ fn rms(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
 }
 
-fn read_point(
+/// The joints of a row in radians, each within the robot's limits (`limits_deg`).
+fn read_joints(
     row: &Row<'_>,
     m: &Mapping,
     cols: &Columns,
     limits_deg: &[(f64, f64)],
-    data: &mut Dataset,
-    default_session: &str,
-) -> Result<Point, InputError> {
+) -> Result<Vec<f64>, InputError> {
     let units = m.joint_units().unwrap_or_default();
     let mut q = Vec::with_capacity(cols.q.len());
     for (j, (&c, u)) in cols.q.iter().zip(&units).enumerate() {
@@ -454,22 +453,17 @@ fn read_point(
         }
         q.push(v);
     }
-    let scale = length_unit(&m.position.unit).unwrap_or(1.0);
-    let p = row.checked(
-        &cols.pos,
-        scale,
-        |v| v.abs() <= MAX_POSITION_MM,
-        &format!("a position within {MAX_POSITION_MM} mm of the tracker (1 km)"),
-    )?;
-    let rotation = match &m.orientation {
-        Some(o) => {
-            let turn = turn_of(o).map_err(|e| row.err(cols.turn[0], e))?;
-            let r = rotation_of(turn, &row.numbers(&cols.turn)?)
-                .map_err(|e| row.err(cols.turn[0], e))?;
-            Some(std::array::from_fn(|a| std::array::from_fn(|b| r[(a, b)])))
-        }
-        None => None,
-    };
+    Ok(q)
+}
+
+/// The row's own position (mm, `scale` per unit of the file) and orientation (degrees)
+/// standard deviations, each the RMS of its columns, every value above 0 and bounded.
+fn read_deviations(
+    row: &Row<'_>,
+    m: &Mapping,
+    cols: &Columns,
+    scale: f64,
+) -> Result<(Option<f64>, Option<f64>), InputError> {
     let std_deg_unit = m
         .orientation
         .as_ref()
@@ -490,6 +484,35 @@ fn read_point(
         positive(MAX_STD_DEG),
         &must(MAX_STD_DEG, "deg"),
     )?);
+    Ok((sigma_mm, sigma_deg))
+}
+
+fn read_point(
+    row: &Row<'_>,
+    m: &Mapping,
+    cols: &Columns,
+    limits_deg: &[(f64, f64)],
+    data: &mut Dataset,
+    default_session: &str,
+) -> Result<Point, InputError> {
+    let q = read_joints(row, m, cols, limits_deg)?;
+    let scale = length_unit(&m.position.unit).unwrap_or(1.0);
+    let p = row.checked(
+        &cols.pos,
+        scale,
+        |v| v.abs() <= MAX_POSITION_MM,
+        &format!("a position within {MAX_POSITION_MM} mm of the tracker (1 km)"),
+    )?;
+    let rotation = match &m.orientation {
+        Some(o) => {
+            let turn = turn_of(o).map_err(|e| row.err(cols.turn[0], e))?;
+            let r = rotation_of(turn, &row.numbers(&cols.turn)?)
+                .map_err(|e| row.err(cols.turn[0], e))?;
+            Some(std::array::from_fn(|a| std::array::from_fn(|b| r[(a, b)])))
+        }
+        None => None,
+    };
+    let (sigma_mm, sigma_deg) = read_deviations(row, m, cols, scale)?;
     let session = match cols.session {
         Some(c) => row.text(c)?.to_string(),
         None => default_session.to_string(),
