@@ -148,7 +148,9 @@ mod tests {
             ..plan()
         };
         let text = to_rapid(&evil).unwrap();
-        assert_eq!(text.matches("PROC ").count(), 1, "{text}");
+        cablecal_export::rapid::check_module(&text).unwrap();
+        let procs = text.lines().filter(|l| l.trim_start().starts_with("PROC "));
+        assert_eq!(procs.count(), 1, "{text}");
         let csv = to_csv(&evil);
         assert!(csv.lines().take(2).all(|l| l.starts_with('#')), "{csv}");
     }
