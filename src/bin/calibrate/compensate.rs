@@ -199,9 +199,10 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         })
         .collect();
     tell(&targets, &results);
+    let names = targets::rapid_names(&targets);
     let renamed = targets
         .iter()
-        .zip(targets::rapid_names(&targets))
+        .zip(&names)
         .filter(|(t, id)| t.name != id.as_str())
         .count();
     if renamed > 0 && args.rapid.is_some() {
@@ -209,25 +210,25 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
             "calibrate compensate: warning: {renamed} target name(s) are not RAPID names (a letter, then letters, digits and _, at most 32, unique without regard to case) and are written as the CSV's rapid_name column says"
         );
     }
-    let csv = targets::corrections_csv(&targets, &results);
+    let csv = targets::corrections_csv(&targets, &results, &names);
     match &args.csv {
         Some(path) => write_text(path, &csv)?,
         None => say_raw!("{csv}"),
     }
     if let Some(path) = &args.rapid {
         let robots = (&calibrated, &nominal);
-        write_rapid(path, robots, &targets, &results, args.skip_unmet)?;
+        let module = (targets.as_slice(), results.as_slice(), names.as_slice());
+        write_rapid(path, robots, module, args.skip_unmet)?;
     }
     Ok(())
 }
 
 /// The corrected targets as the RAPID module `path` (named for its file), for the
-/// `(calibrated, nominal)` robots.
+/// `(calibrated, nominal)` robots: the `(targets, their results, their RAPID names)`.
 fn write_rapid(
     path: &std::path::Path,
     (calibrated, nominal): (&RobotFile, &RobotFile),
-    targets: &[Target],
-    results: &[Compensated],
+    (targets, results, names): (&[Target], &[Compensated], &[RapidName]),
     skip_unmet: bool,
 ) -> Result<()> {
     let module = path
@@ -247,7 +248,7 @@ fn write_rapid(
         true => Unmet::Skip,
         false => Unmet::Mark,
     };
-    let text = targets::corrected_module(&module, &header, targets, results, unmet)
+    let text = targets::corrected_module(&module, &header, targets, results, names, unmet)
         .map_err(|e| bad(format!("{}: {e}", path.display())))?;
     write_text(path, &text)
 }

@@ -579,13 +579,10 @@ fn load_validation(
     if args.validate.is_empty() {
         return Ok(None);
     }
+    let inputs: Vec<_> = args.inputs.iter().map(|t| (t, fingerprint(t))).collect();
     for v in &args.validate {
         let print = fingerprint(v);
-        if let Some(t) = args
-            .inputs
-            .iter()
-            .find(|t| print.is_some() && fingerprint(t) == print)
-        {
+        if let Some((t, _)) = inputs.iter().find(|(_, p)| print.is_some() && *p == print) {
             note!(
                 "calibrate: warning: --validate {v} holds the same bytes as the input {t}: its figure is the training fit, not a validation"
             );

@@ -917,11 +917,10 @@ fn fit_refined(
 /// fitted), so that a fold the verdict holds at nominal scores what nominal scores.
 fn nominal_fit(train_model: &MeasurementModel<'_>, before_x: &[f64]) -> Fit {
     let rows = train_model.residual_vec(before_x);
-    let rms = (rows.iter().map(|r| r * r).sum::<f64>() / rows.len().max(1) as f64).sqrt();
     Fit {
         x: before_x.to_vec(),
         iterations: 0,
-        history: vec![rms],
+        history: vec![Metrics::of(&rows).map_or(0.0, |m| m.rmse)],
         correction: None,
         prior: None,
     }

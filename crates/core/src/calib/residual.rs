@@ -713,15 +713,15 @@ impl Scaled for tracker::Rows {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::calib::params::ModelKind;
+    use cablecal_model::kinematics::links_of;
+    use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 
     #[test]
     fn no_row_weighs_more_than_a_hundred_median_rows() {
         assert_eq!(weight_floor([0.05, 0.05, 1e-9, 0.04].into_iter()), 0.0005);
         assert_eq!(weight_floor(std::iter::empty()), 0.0);
     }
-    use crate::calib::params::ModelKind;
-    use cablecal_model::kinematics::links_of;
-    use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 
     fn points() -> Vec<Point> {
         (0..12)

@@ -106,8 +106,8 @@ pub fn rapid_names(targets: &[Target]) -> Vec<RapidName> {
 /// The corrections as CSV: target, corrected joints and their change (degrees), the
 /// position correction and what is left (mm), the orientation left (degrees), which
 /// joints the corrected target puts outside their limits, whether the target was met, and
-/// the name it has in the RAPID module.
-pub fn corrections_csv(targets: &[Target], results: &[Compensated]) -> String {
+/// the name it has in the RAPID module (`names`, from [`rapid_names`]).
+pub fn corrections_csv(targets: &[Target], results: &[Compensated], names: &[RapidName]) -> String {
     let joints = targets.first().map_or(0, |t| t.joints_deg.len());
     let mut head = vec!["target".to_string()];
     head.extend((1..=joints).map(|j| format!("q{j}_deg")));
@@ -125,7 +125,7 @@ pub fn corrections_csv(targets: &[Target], results: &[Compensated]) -> String {
     );
     let mut w = csv::Writer::from_writer(Vec::new());
     let _ = w.write_record(&head);
-    for ((t, r), id) in targets.iter().zip(results).zip(rapid_names(targets)) {
+    for ((t, r), id) in targets.iter().zip(results).zip(names) {
         let mut row = vec![t.name.clone()];
         row.extend(r.q.iter().map(|v| fixed(v.to_degrees(), 9)));
         row.extend(r.dq.iter().map(|v| fixed(v.to_degrees(), 9)));
@@ -188,7 +188,8 @@ fn target_note(t: &Target, r: &Compensated) -> Option<String> {
     ))
 }
 
-/// The corrected targets as a RAPID module under their RAPID names ([`rapid_names`]). A
+/// The corrected targets as a RAPID module under their RAPID names (`names`, from
+/// [`rapid_names`]). A
 /// target the correction pushes outside a joint limit keeps its corrected value and is
 /// marked; one it cannot meet is written as it was, marked, or left out (`unmet`).
 pub fn corrected_module(
@@ -196,15 +197,16 @@ pub fn corrected_module(
     header: &[String],
     targets: &[Target],
     results: &[Compensated],
+    names: &[RapidName],
     unmet: Unmet,
 ) -> Result<String, TargetError> {
     let corrected: Vec<JointTarget> = targets
         .iter()
         .zip(results)
-        .zip(rapid_names(targets))
+        .zip(names)
         .filter(|((_, r), _)| unmet == Unmet::Mark || is_met(r))
         .map(|((t, r), id)| JointTarget {
-            name: id,
+            name: id.clone(),
             joints_deg: match finite(r) {
                 true => r.q.iter().map(|v| v.to_degrees()).collect(),
                 false => t.joints_deg.clone(),

@@ -532,8 +532,8 @@ fn read_point(
         target: Some(Target {
             position: [p[0], p[1], p[2]],
             rotation,
-            sigma_mm: sigma_mm.filter(|s| *s > 0.0),
-            sigma_deg: sigma_deg.filter(|s| *s > 0.0),
+            sigma_mm,
+            sigma_deg,
         }),
     })
 }
