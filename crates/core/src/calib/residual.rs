@@ -109,8 +109,11 @@ fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
         .iter()
         .map(|p| {
             let t = p.target.as_ref();
-            let own_mm = t.and_then(|t| t.sigma_mm).unwrap_or(mm).max(floor_mm);
-            let own_deg = t.and_then(|t| t.sigma_deg).unwrap_or(deg).max(floor_deg);
+            // The floor bounds what a row claims of itself, not the default `--sigma`.
+            let own_mm = t.and_then(|t| t.sigma_mm).map_or(mm, |s| s.max(floor_mm));
+            let own_deg = t
+                .and_then(|t| t.sigma_deg)
+                .map_or(deg, |s| s.max(floor_deg));
             [mm / own_mm, mm / own_deg.to_radians()]
         })
         .collect()
