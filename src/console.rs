@@ -29,6 +29,28 @@ pub(crate) fn stdout_status() -> Result<(), String> {
     }
 }
 
+/// Set by `-q`: notes, warnings and progress are not written.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Turns notes, warnings and progress on standard error off (`-q`).
+pub(crate) fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether `-q` was given.
+pub(crate) fn quiet() -> bool {
+    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// A note or warning on standard error, as [`note!`] writes it, unless `-q` was given.
+macro_rules! tell {
+    ($($arg:tt)*) => {{
+        if !$crate::console::quiet() {
+            note!($($arg)*);
+        }
+    }};
+}
+
 /// Writes to standard error, ignoring a broken stream: a closed journal or `2>/dev/full`
 /// must not turn a finished run into a crash (and systemd into re-running it).
 macro_rules! note {

@@ -3,14 +3,17 @@
 mod common;
 mod compensation;
 mod coverage;
+mod docs;
 
 mod acquire_cli;
 mod acquire_run;
 mod calibrate_cli;
+mod cli_conventions;
 mod generalisation;
 mod hardening;
 mod independent;
 mod layers;
+mod package;
 mod paper_data;
 mod pose_stepping;
 mod recovery;

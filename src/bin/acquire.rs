@@ -17,6 +17,8 @@ use std::process::ExitCode;
 #[macro_use]
 #[path = "../console.rs"]
 mod console;
+#[path = "../cli.rs"]
+mod cli;
 
 /// Examples and exit codes, after the options in `--help`.
 const AFTER_HELP: &str = "\
@@ -36,7 +38,12 @@ Exit codes:
   4  a device missing or silent at start";
 
 #[derive(Debug, Parser)]
-#[command(version, about = "Robot calibration data acquisition", after_help = AFTER_HELP)]
+#[command(
+    name = "acquire",
+    version,
+    about = "Robot calibration data acquisition",
+    after_help = AFTER_HELP
+)]
 struct Cli {
     /// Print the documented default configuration and exit.
     #[arg(long)]
@@ -71,6 +78,8 @@ struct Cli {
     /// No progress bar on a terminal.
     #[arg(long, help_heading = "Run")]
     no_progress: bool,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -114,6 +123,8 @@ enum Command {
     },
     /// Run the simulated indicator standalone and print its serial port's path.
     SimIndicator,
+    #[command(flatten)]
+    Generate(cli::Generate),
     /// Write a log's joint stream (sensor_msgs/msg/JointState, radians) and cable length
     /// (std_msgs/msg/Float64, metres) as a ROS 2 bag in MCAP (CDR, ros2msg schemas), for
     /// `ros2 bag info/play`; `calibrate` reads such a bag back.
@@ -202,7 +213,7 @@ fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
         }
     );
     if let Some(why) = &counts.cut_off {
-        note!(
+        tell!(
             "acquire: warning: {}: {why}; exported what came before",
             log.display()
         );
@@ -213,7 +224,7 @@ fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
 /// The closing summary: on standard error when standard output carries JSON lines.
 fn print_summary(json: bool, text: &str) {
     if json {
-        note!("{text}");
+        tell!("{text}");
     } else {
         say!("{text}");
     }
@@ -268,7 +279,7 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         output: cli.output,
         resume: cli.resume,
         resume_unfinished: cli.resume_unfinished,
-        progress: !cli.no_progress,
+        progress: !cli.no_progress && !cli.verbosity.quiet,
     };
     let summary = acquire(args, shutdown.wait()).await?;
     let files: Vec<String> = summary
@@ -276,7 +287,7 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         .iter()
         .map(|f| f.display().to_string())
         .collect();
-    note!(
+    tell!(
         "acquire: {} points stored, {} windows measured again, {} poses given up{}; log: {}",
         summary.points,
         summary.remeasured,
@@ -461,6 +472,10 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             .await
         }
         Some(Command::SimIndicator) => sim_indicator(config.as_deref(), shutdown).await,
+        Some(Command::Generate(what)) => {
+            cli::generate(<Cli as clap::CommandFactory>::command(), &what)
+                .map_err(|e| AcquireError::failed("cannot write the generated file".to_string(), e))
+        }
         Some(Command::ExportRos2 { log, out }) => export_ros2(&log, &out),
         Some(Command::Plan {
             points,
@@ -483,32 +498,10 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
     }
 }
 
-/// Logs go to journald when systemd connected standard error to the journal, else to the
-/// terminal; `RUST_LOG` sets the level (default info).
-fn init_logging() {
-    use tracing_subscriber::prelude::*;
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let journald = std::env::var_os("JOURNAL_STREAM").and_then(|_| tracing_journald::layer().ok());
-    let fmt = journald.is_none().then(|| {
-        tracing_subscriber::fmt::layer()
-            .with_writer(std::io::stderr)
-            .with_target(false)
-            // Colour only on a terminal; a file, pipe or journal gets plain text.
-            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-            // A broken standard error is not worth a panic of the diagnostics.
-            .log_internal_errors(false)
-    });
-    let _ = tracing_subscriber::registry()
-        .with(filter)
-        .with(journald)
-        .with(fmt)
-        .try_init();
-}
-
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    init_logging();
+    let cli: Cli = cli::parse();
+    console::set_quiet(cli.verbosity.quiet);
+    cli::init_logging(cli.verbosity);
     // One thread carries all of the daemon's I/O (a few hundred events per second); the
     // simulators' timing-critical parts have their own threads.
     let rt = match tokio::runtime::Builder::new_current_thread()

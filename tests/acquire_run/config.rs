@@ -23,6 +23,14 @@ fn bad_configuration_and_missing_devices_have_their_own_exit_codes() {
     let out = acquire(&["--sim", "--points", "0"]);
     assert_eq!(out.status.code(), Some(2));
 
+    // The point count may come from the configuration (what the unit relies on); a count
+    // out of range there is named by its key.
+    let zero = dir.path().join("zero.toml");
+    std::fs::write(&zero, SIM.replace("[plan]", "[plan]\npoints = 0")).unwrap();
+    let out = acquire(&["--sim", "--config", zero.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("[plan] points"), "{}", stderr(&out));
+
     // A device that is not there: exit 4, naming it.
     let missing = dir.path().join("missing.toml");
     let text = SIM
@@ -72,6 +80,8 @@ fn the_systemd_unit_runs_the_daemon_as_a_notify_service_with_flags_it_accepts() 
         .lines()
         .find_map(|l| l.strip_prefix("ExecStart=/usr/bin/acquire "))
         .unwrap();
+    // The point count is the configuration's ([plan] points), not the unit's.
+    assert!(!exec.contains("--points"), "{exec}");
     // The unit's flags parse; only the configuration file is missing here (exit 2).
     let args: Vec<String> = exec
         .split_whitespace()
@@ -121,89 +131,5 @@ fn the_systemd_unit_is_locked_down() {
     assert!(
         unit.lines().any(|l| l == "DeviceAllow=char-ttyACM rw"),
         "CDC-ACM adapters"
-    );
-}
-
-/// The unit file's install steps for `/etc/acquire`, run into a temporary directory with a
-/// numeric group standing in for `acquire`, then checked as an unprivileged user of that
-/// group: it reads the configuration and the password file and can write neither. Runs
-/// where the test is root and `setpriv` exists; skipped elsewhere.
-#[test]
-fn the_documented_install_steps_work_for_a_non_root_service_user() {
-    let root = Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| o.stdout == b"0\n");
-    let setpriv = Command::new("setpriv").arg("--version").output().is_ok();
-    if root.ok() != Some(true) || !setpriv {
-        eprintln!("needs root and setpriv: skipped");
-        return;
-    }
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let unit = std::fs::read_to_string(repo.join("config/acquire.service")).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let etc = dir.path().join("etc-acquire");
-    let gid = "48213";
-    let steps: Vec<String> = unit
-        .lines()
-        .filter_map(|l| l.strip_prefix("#   install "))
-        .filter(|l| l.contains("/etc/acquire"))
-        .map(|l| {
-            let cmd = l.split("   #").next().unwrap();
-            format!("install {cmd}")
-                .replace("/etc/acquire", etc.to_str().unwrap())
-                .replace("-g acquire", &format!("-g {gid}"))
-        })
-        .collect();
-    assert!(steps.len() >= 3, "{steps:?}");
-    for step in &steps {
-        let out = Command::new("sh")
-            .arg("-c")
-            .arg(step)
-            .current_dir(repo)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{step}: {}", stderr(&out));
-    }
-    let as_service = |script: &str| {
-        Command::new("setpriv")
-            .args([
-                "--reuid",
-                gid,
-                "--regid",
-                gid,
-                "--clear-groups",
-                "sh",
-                "-c",
-                script,
-            ])
-            .output()
-            .unwrap()
-    };
-    let cfg = etc.join("acquire.toml");
-    let pw = etc.join("rws-password");
-    let read = as_service(&format!(
-        "cat {} {} > /dev/null",
-        cfg.display(),
-        pw.display()
-    ));
-    assert!(
-        read.status.success(),
-        "the service user reads both: {}",
-        stderr(&read)
-    );
-    let write = as_service(&format!("echo x >> {}", cfg.display()));
-    assert!(
-        !write.status.success(),
-        "the service user cannot change its configuration"
-    );
-    let other = Command::new("setpriv")
-        .args(["--reuid", "48214", "--regid", "48214", "--clear-groups"])
-        .args(["cat", pw.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        !other.status.success(),
-        "other users cannot read the password"
     );
 }

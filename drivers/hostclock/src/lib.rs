@@ -15,9 +15,8 @@ pub struct Stamp {
 impl Stamp {
     /// Now, on both clocks.
     pub fn now() -> Stamp {
-        let mono = nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC)
-            .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
-            .unwrap_or(0);
+        let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
+        let mono = t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64;
         let wall = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)

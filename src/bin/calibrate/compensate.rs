@@ -117,7 +117,7 @@ fn tell(targets: &[Target], results: &[Compensated]) {
         .iter()
         .map(|r| r.orientation_residual_deg)
         .fold(0.0, f64::max);
-    note!(
+    tell!(
         "calibrate compensate: {} targets; position correction median {median:.3} mm, largest {:.3} mm; largest miss left {worst:.2e} mm; flange orientation off the nominal by up to {turned:.3} deg",
         results.len(),
         corrections.last().copied().unwrap_or(0.0)
@@ -129,7 +129,7 @@ fn tell(targets: &[Target], results: &[Compensated]) {
                 .iter()
                 .map(|j| (j + 1).to_string())
                 .collect();
-            note!(
+            tell!(
                 "calibrate compensate: warning: {}: the correction puts joint {} outside its limits (kept, not clipped)",
                 t.name,
                 joints.join(", ")
@@ -140,14 +140,14 @@ fn tell(targets: &[Target], results: &[Compensated]) {
                 true => "the target is at or near a singular pose, or out of reach",
                 false => "the correction failed (not a number): check --tool and the robot files",
             };
-            note!(
+            tell!(
                 "calibrate compensate: warning: {}: not met: the calibrated arm misses the intended point by {:.2e} mm: {why}",
                 t.name,
                 r.residual_mm
             );
         }
     }
-    note!("calibrate compensate: note: {UNSEEN}");
+    tell!("calibrate compensate: note: {UNSEEN}");
 }
 
 /// Runs the subcommand.
@@ -173,7 +173,7 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         )));
     }
     let targets = read_targets(&args.targets, &nominal)?;
-    note!(
+    tell!(
         "calibrate compensate: the targets mean the point {point:?} mm of the flange ({}); give --tool X,Y,Z if the tool centre point is elsewhere",
         if args.tool.is_some() {
             "--tool"
@@ -206,7 +206,7 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         .filter(|(t, id)| t.name != id.as_str())
         .count();
     if renamed > 0 && args.rapid.is_some() {
-        note!(
+        tell!(
             "calibrate compensate: warning: {renamed} target name(s) are not RAPID names (a letter, then letters, digits and _, at most 32, unique without regard to case) and are written as the CSV's rapid_name column says"
         );
     }

@@ -26,6 +26,8 @@ use std::process::ExitCode;
 #[macro_use]
 #[path = "../../console.rs"]
 mod console;
+#[path = "../../cli.rs"]
+mod cli;
 
 mod compensate;
 
@@ -36,6 +38,8 @@ enum Command {
     /// which the calibrated robot puts the tool point where the nominal model (the
     /// controller's) puts it at the original target; as CSV and a RAPID module.
     Compensate(compensate::CompensateArgs),
+    #[command(flatten)]
+    Generate(cli::Generate),
 }
 
 /// Examples and exit codes, after the options in `--help`.
@@ -111,6 +115,7 @@ enum PositionArg {
 /// Calibrate a robot from joint angles and drawstring cable lengths.
 #[derive(Debug, Parser)]
 #[command(
+    name = "calibrate",
     version,
     about = "Calibrate a robot's kinematics from joint angles and drawstring cable lengths",
     after_help = AFTER_HELP,
@@ -128,11 +133,13 @@ struct Args {
     /// Methods (the paper's M1-M12), comma-separated, or all.
     #[arg(long, default_value = "lm", value_delimiter = ',', value_parser = MethodName, help_heading = "Methods")]
     method: Vec<String>,
-    /// random, sequential, kfold:K, blocks (leave one pose group out), groups:K (K folds
-    /// of whole pose groups), runs:K (K folds of consecutive pose groups: parts of the
+    /// random, sequential, kfold:K, blocks (leave one pose group out), groups:K (K folds of
+    /// whole pose groups), runs:K (K folds of consecutive pose groups: parts of the
     /// workspace recorded apart), regions:K (K workspace regions), sessions (leave one
-    /// recording out) or none. Default: random, or none with --validate.
-    #[arg(long, value_parser = parse_split_arg, value_name = "random|sequential|kfold:K|blocks|groups:K|runs:K|regions:K|sessions|none", help_heading = "Validation")]
+    /// recording out) or none.
+    ///
+    /// Default: random, or none with --validate.
+    #[arg(long, value_parser = parse_split_arg, value_name = "SPLIT", help_heading = "Validation")]
     split: Option<Split>,
     /// Fraction of points used for training (random and sequential splits).
     #[arg(long, default_value_t = 0.8, help_heading = "Validation")]
@@ -152,8 +159,9 @@ struct Args {
     /// Kinematic model: dh (standard DH) or hayati (extra beta on parallel axes), with
     /// optional parts +compliance (joint deflection under gravity) and +harmonic
     /// (first-harmonic joint errors) or +harmonic:N (harmonics 1..N, N up to 64), e.g.
-    /// dh+compliance or hayati+compliance+harmonic:8. Default: dh, with the parts the
-    /// model selection chooses.
+    /// dh+compliance or hayati+compliance+harmonic:8.
+    ///
+    /// Default: dh, with the parts the model selection chooses.
     #[arg(long, value_parser = parse_model, help_heading = "Model")]
     model: Option<(ModelKind, Terms)>,
     /// LM prior toward the nominal DH and tool: "auto" (chosen by cross-validation over
@@ -231,7 +239,7 @@ struct Args {
     #[arg(long, default_value_t = 0.001, help_heading = "Synthetic data")]
     joint_noise_deg: f64,
     /// CSV delimiter: "," or ";" (default: found from the header line).
-    #[arg(long, value_parser = [",", ";"], help_heading = "Input")]
+    #[arg(long, value_parser = [",", ";"], hide_possible_values = true, help_heading = "Input")]
     delimiter: Option<String>,
     /// CSV numbers use a decimal comma (12,5); the default with a ";" delimiter.
     #[arg(long, help_heading = "Input")]
@@ -250,8 +258,9 @@ struct Args {
     #[arg(long, help_heading = "Synthetic data")]
     write_data: Option<PathBuf>,
     /// What the inputs measure: cable (drawstring lengths), point (a tracker's 3-D target
-    /// positions) or pose (positions and orientations). Default: from --mapping (pose when
-    /// it maps an orientation, else point), else cable.
+    /// positions) or pose (positions and orientations).
+    ///
+    /// Default: from --mapping (pose when it maps an orientation, else point), else cable.
     #[arg(long, value_parser = ["cable", "point", "pose"], help_heading = "Model")]
     measurement: Option<String>,
     /// A TOML column mapping for tracker exports (CSV): which columns are the joints, the
@@ -266,6 +275,8 @@ struct Args {
     /// per axis; --noise-mm is then the position noise per axis).
     #[arg(long, default_value_t = 0.001, help_heading = "Synthetic data")]
     noise_deg: f64,
+    #[command(flatten)]
+    verbosity: cli::Verbosity,
 }
 
 /// The mapping file of `--mapping`, if given.
@@ -565,7 +576,7 @@ fn read_inputs(
     let mut loaded =
         load_inputs_as(paths, &limits_of(robot), &how).map_err(|e| bad(e.to_string()))?;
     for n in std::mem::take(&mut loaded.notes) {
-        note!("calibrate: warning: {n}");
+        warn_once(&n);
     }
     Ok(loaded)
 }
@@ -583,9 +594,9 @@ fn load_validation(
     for v in &args.validate {
         let print = fingerprint(v);
         if let Some((t, _)) = inputs.iter().find(|(_, p)| print.is_some() && *p == print) {
-            note!(
-                "calibrate: warning: --validate {v} holds the same bytes as the input {t}: its figure is the training fit, not a validation"
-            );
+            warn_once(&format!(
+                "--validate {v} holds the same bytes as the input {t}: its figure is the training fit, not a validation"
+            ));
         }
     }
     // Its own labels: a file without a session column is a new session (a new cable
@@ -665,8 +676,58 @@ fn write_robot_file(
     write_text(path, &file.to_toml(&comment))
 }
 
+/// Writes an output document: to standard output when `path` is `-`, else to the file,
+/// which is then listed in the closing summary.
 fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+    if path == std::path::Path::new("-") {
+        say_raw!("{text}");
+        return Ok(());
+    }
+    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))?;
+    WRITTEN
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(path.display().to_string());
+    Ok(())
+}
+
+/// The files this run wrote, for the closing summary.
+static WRITTEN: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// The warnings told so far: each is told once.
+static WARNED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// Tells `text` as a warning on standard error unless it was told before (or `-q`).
+fn warn_once(text: &str) {
+    let mut told = WARNED.lock().unwrap_or_else(|e| e.into_inner());
+    if !told.iter().any(|t| t == text) {
+        tell!("calibrate: warning: {text}");
+        told.push(text.to_string());
+    }
+}
+
+/// The output flag given as `-` (standard output), if any; at most one may be, and not
+/// with --json, whose document standard output already carries.
+fn stdout_output(args: &Args) -> Result<Option<&'static str>> {
+    let dash = |p: &Option<PathBuf>| p.as_deref() == Some(std::path::Path::new("-"));
+    let flags = [
+        ("--output", dash(&args.output)),
+        ("--output-urdf", dash(&args.output_urdf)),
+        ("--nominal-urdf", dash(&args.nominal_urdf)),
+        ("--export-points", dash(&args.export_points)),
+    ];
+    let given: Vec<&str> = flags.iter().filter(|f| f.1).map(|f| f.0).collect();
+    match given.as_slice() {
+        [] => Ok(None),
+        [one] if !args.json => Ok(Some(one)),
+        [one] => Err(bad(format!(
+            "{one} -: standard output carries the --json document; give {one} a file name"
+        ))),
+        _ => Err(bad(format!(
+            "{}: only one output can go to standard output (-)",
+            given.join(", ")
+        ))),
+    }
 }
 
 /// The URDF outputs: the calibrated robot and the nominal one, as asked.
@@ -684,12 +745,12 @@ fn write_urdfs(args: &Args, cal: &Calibration, robot: &RobotFile) -> Result<()> 
     Ok(())
 }
 
-/// A robot name as a URDF name: letters, digits and underscores.
 /// The most random splits one run may make: each is a whole calibration, and a thousand
 /// already give its spread to about 2%.
 const MAX_REPEATS: usize = 1000;
 
 fn run(args: &Args) -> Result<()> {
+    let piped = stdout_output(args)?;
     let mapping = mapping_of(args)?;
     let settings = settings(args, mapping.as_ref())?;
     let mut robot = match &args.robot {
@@ -702,13 +763,18 @@ fn run(args: &Args) -> Result<()> {
     let cal = calibrate_and_validate(&robot, &data, validation.as_ref(), &settings)
         .map_err(|e| bad(e.to_string()))?;
     let summary = report::summarise(&cal);
+    if args.verbosity.verbose > 0 {
+        for line in report::fold_lines(&cal) {
+            tell!("{line}");
+        }
+    }
     for w in report::warnings(&cal) {
-        note!("calibrate: warning: {w}");
+        warn_once(&w);
     }
     if args.json {
         let doc = report::to_json(&cal, &inputs, &settings.split.name());
         say!("{}", serde_json::to_string_pretty(&doc)?);
-    } else {
+    } else if piped.is_none() {
         print_tables(&cal, &summary);
     }
     if let Some(path) = &args.output {
@@ -721,19 +787,25 @@ fn run(args: &Args) -> Result<()> {
     }
     if let Some(dir) = &args.report {
         let files = report::write_report(&cal, dir)?;
-        if !args.json {
-            for f in files {
-                say!("wrote {}", f.display());
-            }
-        }
+        let mut written = WRITTEN.lock().unwrap_or_else(|e| e.into_inner());
+        written.extend(files.iter().map(|f| f.display().to_string()));
     }
+    let written = WRITTEN.lock().unwrap_or_else(|e| e.into_inner());
+    let warned = WARNED.lock().map_or(0, |w| w.len());
+    tell!("{}", report::closing_line(&cal, &summary, &written, warned));
     Ok(())
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args: Args = cli::parse();
+    console::set_quiet(args.verbosity.quiet);
+    cli::init_logging(args.verbosity);
     let result = match &args.command {
         Some(Command::Compensate(c)) => compensate::run(c),
+        Some(Command::Generate(what)) => {
+            cli::generate(<Args as clap::CommandFactory>::command(), what)
+                .context("cannot write the generated file")
+        }
         None => run(&args),
     };
     let result = result.and_then(|()| console::stdout_status().map_err(anyhow::Error::msg));

@@ -79,7 +79,7 @@ impl Terms {
 
 /// The highest harmonic order the selection offers a tracker. Orders above it fitted the
 /// UR10 series better within a recording and worse on its parts the fit did not see
-/// (README, "Higher joint harmonics").
+/// (docs/calibrate.md, "Higher joint harmonics").
 pub const TRACKER_MAX_HARMONIC: u8 = 4;
 
 /// Prior standard deviations (mm) of the candidate grid; the angle's is a tenth of it in

@@ -66,6 +66,15 @@ impl At<'_> {
     }
 }
 
+/// What a missing column usually means, and the flag that reads such a file.
+fn missing_column_hint(joints: usize) -> String {
+    format!(
+        "missing column: a cable CSV has q1..q{joints} and L; a laser-tracker export is read \
+         with --mapping FILE (see config/mappings/), a robot with another number of joints \
+         with --robot FILE"
+    )
+}
+
 impl Header {
     /// Reads the header record (1-based `line`) of a file with `joints` joints.
     fn parse(
@@ -93,7 +102,7 @@ impl Header {
         }
         let find = |name: &str| names.iter().position(|n| n == name);
         let need = |name: &str| {
-            find(name).ok_or_else(|| at.err(line, Some(name), "missing column".into()))
+            find(name).ok_or_else(|| at.err(line, Some(name), missing_column_hint(joints)))
         };
         let q = (1..=joints)
             .map(|j| need(&format!("q{j}")))

@@ -1,5 +1,5 @@
 //! Tracker export files: a CSV whose columns a small TOML mapping file names (see
-//! config/mappings/ for ready ones and the README for every key).
+//! config/mappings/ for ready ones and docs/calibrate.md for every key).
 //!
 //! ```toml
 //! delimiter = ";"            # or ","

@@ -2,6 +2,7 @@
 //! JSON object of the command-line contract, the calibrated robot file, SVG plots and the
 //! per-point CSV.
 
+mod closing;
 mod json;
 mod plots;
 mod points;
@@ -9,6 +10,7 @@ mod summary;
 mod table;
 mod warnings;
 
+pub use closing::{closing_line, fold_lines};
 pub use json::to_json;
 pub use plots::write_report;
 pub use points::points_csv;

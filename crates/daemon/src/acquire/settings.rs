@@ -87,10 +87,16 @@ impl Default for AcquireTable {
     }
 }
 
+/// Most points one run may plan (`--points`, `[plan] points`): days of a cell at a point
+/// a second.
+pub const MAX_PLAN_POINTS: usize = 100_000;
+
 /// `[plan]`: generated calibration poses.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlanTable {
+    /// Poses a run measures when `--points` is not given (what the systemd unit runs).
+    pub points: Option<usize>,
     pub seed: u64,
     /// Fraction of each joint's range (centred) that poses are drawn from.
     pub range_fraction: f64,
@@ -106,6 +112,7 @@ pub struct PlanTable {
 impl Default for PlanTable {
     fn default() -> Self {
         PlanTable {
+            points: None,
             seed: 1,
             range_fraction: 0.8,
             wrist_limit_deg: 180.0,
@@ -224,6 +231,11 @@ impl PlanTable {
             .into());
         }
         within("[plan] wrist_limit_deg", self.wrist_limit_deg, 1.0, 360.0)?;
+        if let Some(n) = self.points
+            && !(1..=MAX_PLAN_POINTS).contains(&n)
+        {
+            return Err(format!("[plan] points: {n} (1 to {MAX_PLAN_POINTS})").into());
+        }
         let [lo, hi] = self.cable_range_mm;
         if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi) {
             return Err(format!("[plan] cable_range_mm: [{lo}, {hi}] is not a range").into());

@@ -45,7 +45,7 @@ pub struct RunArgs {
 }
 
 /// Most points one run may plan.
-pub const MAX_POINTS: usize = 100_000;
+pub const MAX_POINTS: usize = super::settings::MAX_PLAN_POINTS;
 
 fn bad(e: impl std::fmt::Display) -> AcquireError {
     AcquireError::bad(e)
@@ -160,9 +160,12 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
         .map_err(bad)?;
         return Ok(planned);
     }
-    let n = args
-        .points
-        .ok_or_else(|| bad("give --points N (or --resume FILE); see --help"))?;
+    let n = args.points.or(plan_table.points).ok_or_else(|| {
+        bad(format!(
+            "give --points N or [plan] points in {} (or --resume FILE); see --help",
+            cfg.origin
+        ))
+    })?;
     if n > MAX_POINTS {
         return Err(bad(format!(
             "--points {n}: at most {MAX_POINTS} (a plan of days at a point a second)"
