@@ -78,6 +78,11 @@ struct Cli {
     /// No progress bar on a terminal.
     #[arg(long, help_heading = "Run")]
     no_progress: bool,
+    /// Stream the run live to Foxglove (its WebSocket protocol) from this address, e.g.
+    /// 127.0.0.1:8765; off by default. The same channels as the log, which it does not
+    /// change.
+    #[arg(long, value_name = "ADDR", help_heading = "Run")]
+    live: Option<SocketAddr>,
     #[command(flatten)]
     verbosity: cli::Verbosity,
     #[command(subcommand)]
@@ -280,6 +285,7 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         resume: cli.resume,
         resume_unfinished: cli.resume_unfinished,
         progress: !cli.no_progress && !cli.verbosity.quiet,
+        live: cli.live,
     };
     let summary = acquire(args, shutdown.wait()).await?;
     let files: Vec<String> = summary

@@ -6,6 +6,7 @@
 
 mod config;
 mod faults;
+mod live;
 mod log;
 mod plan;
 mod ros2;

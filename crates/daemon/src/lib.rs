@@ -4,6 +4,8 @@
 //!   indicator), the run loop that measures points into the log, commissioning commands.
 //! - [`error`]: the error of every `acquire` command and its exit code.
 //! - [`cell`]: joint-space motion profiles as a controller executes them (pure).
+//! - [`live`]: the live view (`--live`): the log's channels over Foxglove's WebSocket
+//!   protocol while a run goes on.
 //! - [`sim`]: the simulated cell: a controller that speaks EGM and RWS on loopback and
 //!   follows true kinematics its nominal model does not know, and a simulated indicator.
 //!
@@ -12,4 +14,5 @@
 pub mod acquire;
 pub mod cell;
 pub mod error;
+pub mod live;
 pub mod sim;

@@ -38,8 +38,11 @@ enum Cmd {
 /// Finished files, or the first write error.
 type Outcome = Result<Vec<PathBuf>, RecordError>;
 
+/// A copy of every message as it is logged (topic, log time, JSON bytes), for a live view.
+/// It must not block: it runs in the loop that stamps arriving data.
+pub type Tap = Box<dyn FnMut(Topic, u64, &[u8]) + Send>;
+
 /// The run loop's end of the writer thread.
-#[derive(Debug)]
 pub struct LogWriter {
     tx: Option<mpsc::Sender<Cmd>>,
     thread: Option<JoinHandle<Outcome>>,
@@ -48,6 +51,20 @@ pub struct LogWriter {
     bytes: u64,
     opened: Instant,
     pending: Vec<Msg>,
+    /// The current file's `/run` message, which a tap set later is given first.
+    run: Vec<u8>,
+    tap: Option<Tap>,
+}
+
+impl std::fmt::Debug for LogWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LogWriter")
+            .field("target", &self.target)
+            .field("bytes", &self.bytes)
+            .field("pending", &self.pending.len())
+            .field("tap", &self.tap.is_some())
+            .finish_non_exhaustive()
+    }
 }
 
 fn json<T: Serialize>(target: &Path, msg: &T) -> Result<Vec<u8>, RecordError> {
@@ -108,7 +125,8 @@ impl LogWriter {
         head: FileHead,
         run: &RunMsg,
     ) -> Result<LogWriter, RecordError> {
-        let rec = open(target, &opts, &head, &json(target, run)?)?;
+        let run = json(target, run)?;
+        let rec = open(target, &opts, &head, &run)?;
         let (tx, rx) = mpsc::channel();
         let o = opts.clone();
         let thread = std::thread::Builder::new()
@@ -126,7 +144,15 @@ impl LogWriter {
             bytes: 0,
             opened: Instant::now(),
             pending: Vec::with_capacity(BATCH),
+            run,
+            tap: None,
         })
+    }
+
+    /// Copies every message from now on to `tap`, starting with the file's `/run`.
+    pub fn set_tap(&mut self, mut tap: Tap) {
+        tap(Topic::Run, hostclock::Stamp::now().wall_ns, &self.run);
+        self.tap = Some(tap);
     }
 
     /// The file being written.
@@ -145,6 +171,9 @@ impl LogWriter {
         msg: &T,
     ) -> Result<(), RecordError> {
         let data = json(&self.target, msg)?;
+        if let Some(tap) = self.tap.as_mut() {
+            tap(topic, log_ns, &data);
+        }
         // Record header plus message header, as the file will hold them.
         self.bytes += data.len() as u64 + 31;
         self.pending.push(Msg {
@@ -181,6 +210,10 @@ impl LogWriter {
     pub fn split(&mut self, target: &Path, run: &RunMsg) -> Result<(), RecordError> {
         self.hand_over()?;
         let run = json(target, run)?;
+        if let Some(tap) = self.tap.as_mut() {
+            tap(Topic::Run, hostclock::Stamp::now().wall_ns, &run);
+        }
+        self.run = run.clone();
         self.send(Cmd::Split {
             target: target.to_path_buf(),
             run,

@@ -13,6 +13,7 @@ use super::run::view::View;
 use super::run::{Devices, RunError, RunSetup, RunSummary, run};
 use super::settings::{AcquireTable, PlanTable};
 use crate::error::AcquireError;
+use crate::live::LiveView;
 use crate::sim::cell::SimCell;
 use crate::sim::options::SimTable;
 use abb_egm::EgmReceiver;
@@ -42,6 +43,8 @@ pub struct RunArgs {
     /// (what the systemd unit does, so that a restart continues instead of starting over).
     pub resume_unfinished: bool,
     pub progress: bool,
+    /// Serve the live view (Foxglove WebSocket) here while the run goes on.
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Most points one run may plan.
@@ -621,6 +624,7 @@ fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> 
         tares: planned.tares,
         groups,
         view: View::new(&cfg.robot, acq.tool_mm, acq.anchor_mm, acq.foxglove_hz),
+        live: None,
     }
 }
 
@@ -653,6 +657,21 @@ pub fn plan_of(args: &RunArgs) -> Result<super::plan_export::PlanPreview, Acquir
     })
 }
 
+/// The live view of `--live ADDR`, listening before the devices are opened so that a
+/// viewer can connect before the first message.
+fn start_live_view(
+    addr: Option<std::net::SocketAddr>,
+    session: &str,
+) -> Result<Option<LiveView>, AcquireError> {
+    let Some(addr) = addr else {
+        return Ok(None);
+    };
+    let view = LiveView::start(addr, format!("acquire {session}"))
+        .map_err(|e| bad(format!("--live {addr}: cannot listen: {e}")))?;
+    tracing::info!(url = %format!("ws://{}", view.addr()), "live view: open it in Foxglove (Open connection, Foxglove WebSocket)");
+    Ok(Some(view))
+}
+
 /// Runs `acquire` with these arguments until the plan is done or `shutdown`.
 pub async fn acquire(
     args: RunArgs,
@@ -663,8 +682,10 @@ pub async fn acquire(
     let output = output_path(&args, cfg.acq.output_dir.as_deref());
     refuse_existing_output(&output)?;
     check_writable(&output)?;
+    let live = start_live_view(args.live, &planned.session)?;
     let opened = open_devices(&args, &cfg).await?;
-    let setup = run_setup(&args, cfg, planned, output);
+    let mut setup = run_setup(&args, cfg, planned, output);
+    setup.live = live.as_ref().map(LiveView::feed);
     if setup.first_pose >= setup.poses.len() {
         if let Some(c) = opened.cell {
             c.stop();

@@ -45,6 +45,8 @@ pub struct RunSetup {
     pub groups: Vec<usize>,
     /// What the Foxglove channels show (the nominal robot, cable point and anchor guess).
     pub view: view::View,
+    /// The live view (`--live`) every logged message is copied to.
+    pub live: Option<crate::live::LiveFeed>,
 }
 
 /// The connected devices, with names for error messages.
@@ -174,7 +176,10 @@ pub async fn run(
     };
     let first = run_msg(setup, 0, setup.first_pose);
     let target = split_path(&setup.output, 0);
-    let rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
+    let mut rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
+    if let Some(live) = &setup.live {
+        rec.set_tap(live.tap());
+    }
     let mut run = new_run(setup, rec, counters, cmd_tx);
     let result = async {
         run.foxglove_head()?;
