@@ -7,7 +7,7 @@ use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::params::{Group, Measurement, ModelKind, TrackerSigma};
 use cablecal_core::calib::pipeline::Calibration;
 use cablecal_core::calib::pipeline::{
-    PositionModel, PriorChoice, Settings, calibrate_and_validate,
+    PositionModel, PriorChoice, Progress, Settings, calibrate_with_progress,
 };
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
@@ -745,6 +745,40 @@ fn write_urdfs(args: &Args, cal: &Calibration, robot: &RobotFile) -> Result<()> 
     Ok(())
 }
 
+/// A bar on standard error for runs of several steps (methods times folds), on a
+/// terminal and without `-q`; hidden otherwise.
+struct StepBar(indicatif::ProgressBar);
+
+impl StepBar {
+    fn new() -> StepBar {
+        let shown = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !console::quiet();
+        let style = indicatif::ProgressStyle::with_template(
+            "calibrating [{bar:30}] {pos}/{len} fits, about {eta} left",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("#>-");
+        let bar = match shown {
+            true => indicatif::ProgressBar::new(0).with_style(style),
+            false => indicatif::ProgressBar::hidden(),
+        };
+        StepBar(bar)
+    }
+}
+
+impl Progress for StepBar {
+    fn steps(&self, total: usize) {
+        if total < 2 {
+            self.0
+                .set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        }
+        self.0.set_length(total as u64);
+    }
+
+    fn step_done(&self) {
+        self.0.inc(1);
+    }
+}
+
 /// The most random splits one run may make: each is a whole calibration, and a thousand
 /// already give its spread to about 2%.
 const MAX_REPEATS: usize = 1000;
@@ -760,8 +794,10 @@ fn run(args: &Args) -> Result<()> {
     };
     let (data, inputs) = load(args, &mut robot, mapping.as_ref())?;
     let validation = load_validation(args, &robot, mapping.as_ref())?;
-    let cal = calibrate_and_validate(&robot, &data, validation.as_ref(), &settings)
+    let bar = StepBar::new();
+    let cal = calibrate_with_progress(&robot, &data, validation.as_ref(), &settings, &bar)
         .map_err(|e| bad(e.to_string()))?;
+    bar.0.finish_and_clear();
     let summary = report::summarise(&cal);
     if args.verbosity.verbose > 0 {
         for line in report::fold_lines(&cal) {

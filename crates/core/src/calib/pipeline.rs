@@ -246,6 +246,7 @@ struct Setup<'a> {
     fixed: Vec<Group>,
     /// Structural analysis and free set of each term set, computed on first use.
     structural: Mutex<Vec<(Terms, Analysis, Vec<usize>)>>,
+    progress: &'a dyn Progress,
 }
 
 impl Setup<'_> {
@@ -499,6 +500,20 @@ pub fn calibrate(
     calibrate_and_validate(robot, data, None, settings)
 }
 
+/// What a long calibration tells as it goes (a progress bar): how many steps there are
+/// (one method in one fold each), then each finished step. Called from the folds' threads;
+/// it sees the work, never changes it.
+pub trait Progress: Sync {
+    fn steps(&self, _total: usize) {}
+    fn step_done(&self) {}
+}
+
+/// No progress to tell.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Silent;
+
+impl Progress for Silent {}
+
 /// As [`calibrate`]; the points of `validation` (a separate recording, sessions matched by
 /// label) are then predicted by every method's fit of the first fold with the robot held
 /// and only the setup refitted (see [`validation`]).
@@ -507,6 +522,17 @@ pub fn calibrate_and_validate(
     data: &Dataset,
     validation: Option<&Dataset>,
     settings: &Settings,
+) -> Result<Calibration, CalibError> {
+    calibrate_with_progress(robot, data, validation, settings, &Silent)
+}
+
+/// As [`calibrate_and_validate`], telling `progress` each method of each fold as it ends.
+pub fn calibrate_with_progress(
+    robot: &RobotFile,
+    data: &Dataset,
+    validation: Option<&Dataset>,
+    settings: &Settings,
+    progress: &dyn Progress,
 ) -> Result<Calibration, CalibError> {
     validate(robot, data, settings)?;
     // One dataset, so that the layout has an offset for every session of either.
@@ -538,6 +564,7 @@ pub fn calibrate_and_validate(
         x_nom,
         fixed,
         structural: Mutex::new(Vec::new()),
+        progress,
     };
     if setup.structural(Terms::default()).1.is_empty() {
         return Err(CalibError::NothingToFit);
@@ -550,6 +577,7 @@ pub fn calibrate_and_validate(
         settings.seed,
         settings.repeats,
     )?;
+    progress.steps(fold_list.len() * settings.methods.len());
     // Folds are independent (each with its own seeds): they run in parallel and are
     // collected in order, so the result does not depend on the number of threads.
     let mut results = fold_list
@@ -797,7 +825,7 @@ fn run_fold(
         .iter()
         .map(|&m| {
             let seed = settings.seed.wrapping_add(r as u64);
-            run_one(
+            let run = run_one(
                 setup,
                 &ctx,
                 &before_x,
@@ -805,7 +833,9 @@ fn run_fold(
                 m,
                 &method_settings,
                 seed,
-            )
+            );
+            setup.progress.step_done();
+            run
         })
         .collect();
     Ok(FoldResult {

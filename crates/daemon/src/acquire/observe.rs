@@ -5,26 +5,32 @@
 use super::run::RunObserver;
 use cablecal_log::records::{PointMsg, ProgressMsg};
 use drawstring::reading::rfc3339;
+use indicatif::{ProgressBar, ProgressStyle};
 use sd_notify::NotifyState;
 use std::io::{IsTerminal, Write};
 use std::path::Path;
-use std::time::{Duration, Instant};
 
 /// The terminal / journal / systemd observer.
 #[derive(Debug)]
 pub struct Console {
-    bar: bool,
+    /// The bar on a terminal (indicatif draws it on standard error, at most 20 times a
+    /// second); `None`: JSON lines on standard output.
+    bar: Option<ProgressBar>,
     watchdog: bool,
-    last_draw: Option<Instant>,
 }
 
 impl Console {
     /// A bar when standard error is a terminal and `progress` is on; JSON lines otherwise.
     pub fn new(progress: bool) -> Console {
+        let bar = (progress && std::io::stderr().is_terminal()).then(|| {
+            let style = ProgressStyle::with_template("[{bar:30}] {pos}/{len} points  {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("#>-");
+            ProgressBar::new(0).with_style(style)
+        });
         Console {
-            bar: progress && std::io::stderr().is_terminal(),
+            bar,
             watchdog: sd_notify::watchdog_enabled().is_some(),
-            last_draw: None,
         }
     }
 
@@ -33,32 +39,15 @@ impl Console {
         let _ = sd_notify::notify(states);
     }
 
-    fn draw(&mut self, p: &ProgressMsg, force: bool) {
-        if self
-            .last_draw
-            .is_some_and(|t| !force && t.elapsed() < Duration::from_millis(100))
-        {
-            return;
-        }
-        self.last_draw = Some(Instant::now());
-        let width = 30;
-        let filled = (width * p.done.min(p.total))
-            .checked_div(p.total)
-            .unwrap_or(width);
+    /// Points done, rate and time left, as the run estimates them (its rate knows the
+    /// plan's moves, which a bar's own guess would not).
+    fn draw(bar: &ProgressBar, p: &ProgressMsg) {
+        bar.set_length(p.total as u64);
+        bar.set_position(p.done.min(p.total) as u64);
         let eta = p.eta_s.map_or("--".to_string(), |s| {
             format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
         });
-        let mut err = std::io::stderr().lock();
-        let _ = write!(
-            err,
-            "\r[{}{}] {}/{} points  {:.1} pt/s  ETA {eta}   ",
-            "#".repeat(filled),
-            " ".repeat(width - filled),
-            p.done,
-            p.total,
-            p.rate_per_s
-        );
-        let _ = err.flush();
+        bar.set_message(format!("{:.1} pt/s  ETA {eta}", p.rate_per_s));
     }
 
     fn line(&self, v: serde_json::Value) {
@@ -85,8 +74,8 @@ impl RunObserver for Console {
     }
 
     fn point(&mut self, point: &PointMsg, wall_ns: u64, p: &ProgressMsg) {
-        if self.bar {
-            self.draw(p, p.done == p.total);
+        if let Some(bar) = &self.bar {
+            Self::draw(bar, p);
         } else {
             self.line(serde_json::json!({
                 "event": "point",
@@ -102,8 +91,8 @@ impl RunObserver for Console {
     }
 
     fn progress(&mut self, p: &ProgressMsg) {
-        if self.bar {
-            self.draw(p, true);
+        if let Some(bar) = &self.bar {
+            Self::draw(bar, p);
         } else {
             self.line(serde_json::json!({
                 "event": "progress",
@@ -127,8 +116,8 @@ impl RunObserver for Console {
     }
 
     fn file_finished(&mut self, path: &Path) {
-        if self.bar {
-            let _ = writeln!(std::io::stderr());
+        if let Some(bar) = &self.bar {
+            bar.finish();
         }
         tracing::info!(file = %path.display(), "log finished");
     }
