@@ -142,6 +142,8 @@ fn every_documented_command_is_current() {
     let commands = all_commands();
     assert!(commands.len() > 30, "{} commands found", commands.len());
     let mut ran = 0;
+    // What commands that need a cell write: a later command reading it needs the cell too.
+    let mut made_by_cell: Vec<String> = Vec::new();
     for c in &commands {
         for p in repo_paths(&c.words) {
             let exists = if p.contains('*') {
@@ -161,7 +163,11 @@ fn every_documented_command_is_current() {
             );
             continue;
         };
-        if runs_in_full(&args, full) {
+        if needs_a_cell(&args) || args.iter().any(|a| made_by_cell.contains(a)) {
+            made_by_cell.extend(outputs_of(&args));
+        }
+        let cell = args.iter().any(|a| made_by_cell.contains(a));
+        if runs_in_full(&args, full) && !cell {
             // A documented run's output is refused if it exists: each run starts afresh.
             if let Some(i) = args.iter().position(|a| a == "--output") {
                 let _ = std::fs::remove_file(scratch.path().join(&args[i + 1]));
@@ -223,6 +229,14 @@ fn runs_in_full(args: &[String], full: bool) -> bool {
         && inputs_in_repo
         && writes_here
         && !slow
+}
+
+/// The files a command writes (`--output`, `--export`, `--output-urdf`, ...).
+fn outputs_of(args: &[String]) -> Vec<String> {
+    args.windows(2)
+        .filter(|w| w[0] == "--output" || w[0] == "--export" || w[0].starts_with("--output-"))
+        .map(|w| w[1].clone())
+        .collect()
 }
 
 /// A command that needs a real cell, a file of the user's, or runs until stopped.
