@@ -143,9 +143,9 @@ enum Command {
     /// same order) as CSV (read back by --poses) or as a RAPID module to review in
     /// RobotStudio; nothing moves.
     Plan {
-        /// Poses to plan (as the run's --points).
+        /// Poses to plan (as the run's --points; default the configuration's [plan] points).
         #[arg(short = 'n', long)]
-        points: usize,
+        points: Option<usize>,
         /// The built-in simulated cell's configuration (as the run's --sim).
         #[arg(long)]
         sim: bool,
@@ -492,7 +492,7 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             let args = RunArgs {
                 config,
                 sim,
-                points: Some(points),
+                points,
                 poses,
                 ..RunArgs::default()
             };

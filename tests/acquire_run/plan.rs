@@ -87,3 +87,32 @@ fn a_plan_export_with_a_bad_name_or_no_points_is_refused() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("--points"), "{}", stderr(&out));
 }
+
+/// Without `--points`, the plan has the configuration's `[plan] points` poses (what the
+/// service runs); with neither, the message names both.
+#[test]
+fn a_plan_takes_its_point_count_from_the_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("seven.toml");
+    let sim = cablecal_daemon::acquire::config::SIM;
+    std::fs::write(&config, sim.replace("[plan]", "[plan]\npoints = 7")).unwrap();
+    let csv = dir.path().join("plan.csv");
+    let out = acquire(&[
+        "plan",
+        "--sim",
+        "--config",
+        config.to_str().unwrap(),
+        "--export",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(csv_poses(&std::fs::read_to_string(&csv).unwrap()).len(), 7);
+    let other = dir.path().join("other.csv");
+    let out = acquire(&["plan", "--sim", "--export", other.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("--points") && stderr(&out).contains("[plan] points"),
+        "{}",
+        stderr(&out)
+    );
+}
