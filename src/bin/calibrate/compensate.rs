@@ -152,6 +152,14 @@ fn tell(targets: &[Target], results: &[Compensated]) {
 
 /// Runs the subcommand.
 pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
+    let outs: Vec<(&str, &std::path::Path)> = [("--csv", &args.csv), ("--rapid", &args.rapid)]
+        .iter()
+        .filter_map(|(flag, p)| p.as_deref().map(|p| (*flag, p)))
+        .collect();
+    let mut inputs: Vec<&std::path::Path> = args.targets.iter().map(|p| p.as_path()).collect();
+    inputs.push(&args.robot);
+    inputs.extend(args.nominal.as_deref());
+    super::outputs::refuse_inputs_as_outputs(&outs, &inputs)?;
     let calibrated = load_robot(Some(&args.robot))?;
     let nominal = match (&args.nominal, calibrated.controller_robot()) {
         (None, Some(believed)) => believed,

@@ -30,6 +30,7 @@ mod console;
 mod cli;
 
 mod compensate;
+mod outputs;
 
 /// What `calibrate` does besides calibrating.
 #[derive(Debug, clap::Subcommand)]
@@ -535,8 +536,7 @@ fn load(
         };
         let data = synthesize(&truth, robot, &spec);
         if let Some(path) = &args.write_data {
-            std::fs::write(path, to_csv(&data))
-                .with_context(|| format!("{}: cannot write", path.display()))?;
+            write_text(path, &to_csv(&data))?;
         }
         return Ok((data, vec![format!("synthetic:{n}")]));
     }
@@ -683,7 +683,7 @@ fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
         say_raw!("{text}");
         return Ok(());
     }
-    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))?;
+    outputs::write_atomically(path, text)?;
     WRITTEN
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -779,12 +779,37 @@ impl Progress for StepBar {
     }
 }
 
+/// Checks, before any work, that no output file is one of the run's input files.
+fn refuse_overwriting_inputs(args: &Args) -> Result<()> {
+    let outs = [
+        ("--output", &args.output),
+        ("--output-urdf", &args.output_urdf),
+        ("--nominal-urdf", &args.nominal_urdf),
+        ("--export-points", &args.export_points),
+        ("--write-data", &args.write_data),
+    ];
+    let outs: Vec<(&str, &std::path::Path)> = outs
+        .iter()
+        .filter_map(|(flag, p)| p.as_deref().map(|p| (*flag, p)))
+        .collect();
+    let mut inputs: Vec<&std::path::Path> = args
+        .inputs
+        .iter()
+        .chain(&args.validate)
+        .map(std::path::Path::new)
+        .collect();
+    inputs.extend(args.robot.as_deref());
+    inputs.extend(args.mapping.as_deref());
+    outputs::refuse_inputs_as_outputs(&outs, &inputs)
+}
+
 /// The most random splits one run may make: each is a whole calibration, and a thousand
 /// already give its spread to about 2%.
 const MAX_REPEATS: usize = 1000;
 
 fn run(args: &Args) -> Result<()> {
     let piped = stdout_output(args)?;
+    refuse_overwriting_inputs(args)?;
     let mapping = mapping_of(args)?;
     let settings = settings(args, mapping.as_ref())?;
     let mut robot = match &args.robot {

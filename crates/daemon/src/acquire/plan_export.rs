@@ -98,8 +98,24 @@ pub fn export(plan: &PlanPreview, path: &Path) -> Result<(), AcquireError> {
             )));
         }
     };
-    std::fs::write(path, text)
+    write_atomically(path, &text)
         .map_err(|e| AcquireError::failed(format!("--export {}: cannot write", path.display()), e))
+}
+
+/// Writes through a temporary file in the same directory, renamed into place: a failed
+/// write leaves the old file or none, never half of one.
+fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".acquire-")
+        .tempfile_in(dir)?;
+    tmp.write_all(text.as_bytes())?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map(|_| ()).map_err(|e| e.error)
 }
 
 #[cfg(test)]

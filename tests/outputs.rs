@@ -1,0 +1,164 @@
+//! `calibrate`'s outputs (review items 3 and 11): an output that is one of the inputs, by
+//! another name or a link too, is refused before any work and the input is left as it
+//! was; a write that fails leaves neither half a file nor a temporary one.
+
+use crate::common::{calibrate, d1, robot_file, stderr};
+use std::path::Path;
+
+fn temporaries_in(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".calibrate-"))
+        .collect()
+}
+
+#[test]
+fn an_output_onto_an_input_is_refused_and_the_input_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("cell.csv");
+    std::fs::copy(d1(), &data).unwrap();
+    let link = dir.path().join("same-cell.csv");
+    std::fs::hard_link(&data, &link).unwrap();
+    let before = std::fs::read(&data).unwrap();
+    for (flag, target) in [
+        ("--export-points", &data),
+        ("--output", &link),
+        ("--output-urdf", &data),
+    ] {
+        let out = calibrate(&[data.to_str().unwrap(), flag, target.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains(flag) && stderr(&out).contains("input"),
+            "{}",
+            stderr(&out)
+        );
+        assert_eq!(
+            std::fs::read(&data).unwrap(),
+            before,
+            "{flag}: the input changed"
+        );
+    }
+    let robot = dir.path().join("robot.toml");
+    std::fs::copy(robot_file("irb120.toml"), &robot).unwrap();
+    let out = calibrate(&[
+        data.to_str().unwrap(),
+        "--robot",
+        robot.to_str().unwrap(),
+        "--output",
+        robot.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+}
+
+#[test]
+fn compensate_never_writes_its_module_over_the_program_it_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let module = dir.path().join("Cell.mod");
+    let program = "MODULE Cell\n  CONST jointtarget p1:=[[10,20,-10,5,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n";
+    std::fs::write(&module, program).unwrap();
+    let robot = robot_file("irb120.toml");
+    for flag in ["--rapid", "--csv"] {
+        let out = calibrate(&[
+            "compensate",
+            "--robot",
+            &robot,
+            module.to_str().unwrap(),
+            flag,
+            module.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {}", stderr(&out));
+        assert_eq!(
+            std::fs::read_to_string(&module).unwrap(),
+            program,
+            "{flag}: the program changed"
+        );
+    }
+    let fixed = dir.path().join("CellCompensated.mod");
+    let out = calibrate(&[
+        "compensate",
+        "--robot",
+        &robot,
+        module.to_str().unwrap(),
+        "--rapid",
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(std::fs::read_to_string(&fixed).unwrap().contains("p1"));
+}
+
+#[test]
+fn a_failed_write_leaves_no_half_file_and_no_temporary() {
+    let dir = tempfile::tempdir().unwrap();
+    let d1 = d1();
+    // A directory where the robot file should go: the rename fails after the write.
+    let target = dir.path().join("calibrated.toml");
+    std::fs::create_dir(&target).unwrap();
+    let out = calibrate(&[d1.to_str().unwrap(), "--output", target.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("calibrated.toml"), "{}", stderr(&out));
+    assert!(target.is_dir());
+    assert_eq!(temporaries_in(dir.path()), Vec::<String>::new());
+    // A good write replaces an old file whole.
+    let file = dir.path().join("robot.toml");
+    std::fs::write(&file, "old").unwrap();
+    let out = calibrate(&[d1.to_str().unwrap(), "--output", file.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(cablecal_model::robot::RobotFile::parse(&text, "robot.toml").is_ok());
+    assert_eq!(temporaries_in(dir.path()), Vec::<String>::new());
+}
+
+/// A tmpfs of a few pages, unmounted on drop; `None` where mounting is not allowed.
+struct TinyDisk(tempfile::TempDir);
+
+impl TinyDisk {
+    fn mount(bytes: usize) -> Option<TinyDisk> {
+        let dir = tempfile::tempdir().ok()?;
+        let ok = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={bytes}"), "tmpfs"])
+            .arg(dir.path())
+            .output()
+            .is_ok_and(|o| o.status.success());
+        ok.then_some(TinyDisk(dir))
+    }
+}
+
+impl Drop for TinyDisk {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount")
+            .arg(self.0.path())
+            .output();
+    }
+}
+
+/// On a full disk the old output survives whole (review item 11: a failed write used to
+/// truncate it first). Runs where the test may mount a tmpfs (root); skipped elsewhere.
+#[test]
+fn a_full_disk_keeps_the_old_output_whole() {
+    let Some(disk) = TinyDisk::mount(32 * 1024) else {
+        eprintln!("cannot mount a tmpfs here: skipped");
+        return;
+    };
+    let points = disk.0.path().join("points.csv");
+    std::fs::write(&points, "old\n").unwrap();
+    // Fill every page that is left.
+    let mut filler = std::fs::File::create(disk.0.path().join("filler")).unwrap();
+    let page = vec![0u8; 4096];
+    while std::io::Write::write_all(&mut filler, &page).is_ok() {}
+    drop(filler);
+    let d1 = d1();
+    let out = calibrate(&[
+        d1.to_str().unwrap(),
+        "--export-points",
+        points.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("points.csv"), "{}", stderr(&out));
+    assert_eq!(
+        std::fs::read_to_string(&points).unwrap(),
+        "old\n",
+        "the old file was cut"
+    );
+    assert_eq!(temporaries_in(disk.0.path()), Vec::<String>::new());
+}
