@@ -162,3 +162,29 @@ fn a_full_disk_keeps_the_old_output_whole() {
     );
     assert_eq!(temporaries_in(disk.0.path()), Vec::<String>::new());
 }
+
+/// `--report DIR` replaces a symbolic link planted in DIR instead of writing through it
+/// (review item 18): the file the link pointed at is left as it was.
+#[test]
+fn a_report_does_not_write_through_a_planted_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    std::fs::create_dir(&report).unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "keep me").unwrap();
+    std::os::unix::fs::symlink(&victim, report.join("residuals.svg")).unwrap();
+    let d1 = d1();
+    let out = calibrate(&[d1.to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+    let written = std::fs::symlink_metadata(report.join("residuals.svg")).unwrap();
+    assert!(written.is_file(), "the link was replaced by the plot");
+    let svg = std::fs::read_to_string(report.join("residuals.svg")).unwrap();
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(60)]);
+    let leftovers: Vec<_> = std::fs::read_dir(&report)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}

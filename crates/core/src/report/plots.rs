@@ -91,19 +91,45 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotE
         path: f.to_path_buf(),
         message: e.to_string(),
     };
-    per_point(&files[0], &series, set, what.0).map_err(|e| err(&files[0], e))?;
-    histogram(&files[1], &series, set, what.1).map_err(|e| err(&files[1], e))?;
-    convergence(&files[2], &curves, what.2).map_err(|e| err(&files[2], e))?;
+    let mut svgs = [String::new(), String::new(), String::new()];
+    per_point(&mut svgs[0], &series, set, what.0).map_err(|e| err(&files[0], e))?;
+    histogram(&mut svgs[1], &series, set, what.1).map_err(|e| err(&files[1], e))?;
+    convergence(&mut svgs[2], &curves, what.2).map_err(|e| err(&files[2], e))?;
+    for (f, svg) in files.iter().zip(&svgs) {
+        replace_file(f, svg).map_err(|e| err(f, Box::new(e)))?;
+    }
     Ok(files.to_vec())
+}
+
+/// Writes `text` to a new file beside `path` (created exclusively: a link planted under
+/// that name is not followed) and renames it over `path`, which replaces whatever `path`
+/// was, a symbolic link included, instead of writing through it. A failed write leaves
+/// the old file.
+fn replace_file(path: &Path, text: &str) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let name = path
+        .file_name()
+        .map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let written = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// One panel per method: its absolute error per point over the "before" error in grey
 /// (the paper's Figure 5, with a panel each so that twelve methods stay readable).
-fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str, what: &str) -> PlotResult {
+fn per_point(svg: &mut String, series: &[(String, Vec<f64>)], set: &str, what: &str) -> PlotResult {
     let panels = series.len().saturating_sub(1).max(1);
     let cols = panels.min(3);
     let rows = panels.div_ceil(cols);
-    let root = SVGBackend::new(path, (1200, 60 + 260 * rows as u32)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (1200, 60 + 260 * rows as u32)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(
         &format!("Absolute {what} per {set} point"),
@@ -152,8 +178,8 @@ fn per_point(path: &Path, series: &[(String, Vec<f64>)], set: &str, what: &str) 
     Ok(())
 }
 
-fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str, axis: &str) -> PlotResult {
-    let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
+fn histogram(svg: &mut String, series: &[(String, Vec<f64>)], set: &str, axis: &str) -> PlotResult {
+    let root = SVGBackend::with_string(svg, (1000, 520)).into_drawing_area();
     root.fill(&WHITE)?;
     let lim = series
         .iter()
@@ -210,8 +236,8 @@ fn histogram(path: &Path, series: &[(String, Vec<f64>)], set: &str, axis: &str) 
     Ok(())
 }
 
-fn convergence(path: &Path, curves: &[(String, Vec<f64>)], axis: &str) -> PlotResult {
-    let root = SVGBackend::new(path, (1000, 520)).into_drawing_area();
+fn convergence(svg: &mut String, curves: &[(String, Vec<f64>)], axis: &str) -> PlotResult {
+    let root = SVGBackend::with_string(svg, (1000, 520)).into_drawing_area();
     root.fill(&WHITE)?;
     let n = curves.iter().map(|c| c.1.len()).max().unwrap_or(2).max(2);
     let positive = |v: &f64| *v > 0.0 && v.is_finite();
