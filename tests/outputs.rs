@@ -124,6 +124,15 @@ impl TinyDisk {
     }
 }
 
+impl TinyDisk {
+    /// Fills every page that is left with a file named `filler`.
+    fn fill(&self) {
+        let mut filler = std::fs::File::create(self.0.path().join("filler")).unwrap();
+        let page = vec![0u8; 4096];
+        while std::io::Write::write_all(&mut filler, &page).is_ok() {}
+    }
+}
+
 impl Drop for TinyDisk {
     fn drop(&mut self) {
         let _ = std::process::Command::new("umount")
@@ -142,11 +151,7 @@ fn a_full_disk_keeps_the_old_output_whole() {
     };
     let points = disk.0.path().join("points.csv");
     std::fs::write(&points, "old\n").unwrap();
-    // Fill every page that is left.
-    let mut filler = std::fs::File::create(disk.0.path().join("filler")).unwrap();
-    let page = vec![0u8; 4096];
-    while std::io::Write::write_all(&mut filler, &page).is_ok() {}
-    drop(filler);
+    disk.fill();
     let d1 = d1();
     let out = calibrate(&[
         d1.to_str().unwrap(),
@@ -187,4 +192,46 @@ fn a_report_does_not_write_through_a_planted_link() {
         .filter(|n| n.ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+/// `acquire export-ros2` onto a full disk leaves no partial bag, so the rerun with room is
+/// not refused (review item 12); an existing bag is still refused. Runs where a tmpfs can
+/// be mounted.
+#[test]
+fn a_failed_bag_export_leaves_nothing_and_the_rerun_works() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let run =
+        crate::acquire_run::acquire(&["--sim", "--points", "3", "--output", log.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let Some(disk) = TinyDisk::mount(32 * 1024) else {
+        eprintln!("cannot mount a tmpfs here: skipped");
+        return;
+    };
+    disk.fill();
+    let bag = disk.0.path().join("run.bag.mcap");
+    let out =
+        crate::acquire_run::acquire(&["export-ros2", log.to_str().unwrap(), bag.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("run.bag.mcap"), "{}", stderr(&out));
+    let left: Vec<_> = std::fs::read_dir(disk.0.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n != "filler")
+        .collect();
+    assert!(left.is_empty(), "a partial file was left: {left:?}");
+    let roomy = dir.path().join("run.bag.mcap");
+    let out = crate::acquire_run::acquire(&[
+        "export-ros2",
+        log.to_str().unwrap(),
+        roomy.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let again = crate::acquire_run::acquire(&[
+        "export-ros2",
+        log.to_str().unwrap(),
+        roomy.to_str().unwrap(),
+    ]);
+    assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
+    assert!(stderr(&again).contains("exists"), "{}", stderr(&again));
 }

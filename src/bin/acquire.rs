@@ -175,6 +175,39 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
         .map_err(AcquireError::bad)
 }
 
+/// Writes `bytes` to `out`, which must not exist: through a temporary file in the same
+/// directory, linked into place only when whole, so that a failed write (a full disk)
+/// leaves no partial file and a rerun is not refused.
+fn write_new_file(out: &Path, bytes: &[u8]) -> Result<(), AcquireError> {
+    let exists = |out: &Path| {
+        AcquireError::bad(format!(
+            "{}: exists; refused, never overwritten",
+            out.display()
+        ))
+    };
+    if out.symlink_metadata().is_ok() {
+        return Err(exists(out));
+    }
+    let failed =
+        |e: std::io::Error| AcquireError::failed(format!("{}: cannot write", out.display()), e);
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".acquire-")
+        .tempfile_in(dir)
+        .map_err(failed)?;
+    std::io::Write::write_all(&mut tmp, bytes)
+        .and_then(|()| tmp.as_file().sync_all())
+        .map_err(failed)?;
+    match tmp.persist_noclobber(out) {
+        Ok(_) => Ok(()),
+        Err(e) if e.error.kind() == std::io::ErrorKind::AlreadyExists => Err(exists(out)),
+        Err(e) => Err(failed(e.error)),
+    }
+}
+
 /// `acquire export-ros2`: the log's streams as a ROS 2 bag.
 fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
     let bytes = std::fs::read(log)
@@ -196,14 +229,7 @@ fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
             log.display()
         )));
     }
-    let mut file = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(out)
-        .map_err(|e| AcquireError::bad(format!("{}: cannot create: {e}", out.display())))?;
-    std::io::Write::write_all(&mut file, &bag)
-        .and_then(|()| file.sync_all())
-        .map_err(|e| AcquireError::failed(format!("{}: cannot write", out.display()), e))?;
+    write_new_file(out, &bag)?;
     say!(
         "wrote {}: {} joint states on {}, {} cable lengths on {}{}",
         out.display(),
