@@ -615,3 +615,43 @@ fn a_full_standard_output_is_a_failure_and_a_closed_pipe_is_not() {
     drop(child.stdout.take());
     assert_eq!(child.wait().unwrap().code(), Some(0));
 }
+
+/// Review item 14: a second `acquire --resume-unfinished` in the directory of a run that is
+/// still writing its log is refused (exit 2, naming the holder) instead of resuming that
+/// log and measuring its poses again; the first run is not disturbed.
+#[test]
+fn a_second_run_in_a_busy_log_directory_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let quoted = format!("{:?}", dir.path().to_str().unwrap());
+    let cfg = sim_with(dir.path(), "acquire", "output_dir", &quoted);
+    let cfg = cfg.to_str().unwrap();
+    let args = ["--sim", "--config", cfg, "--points", "400", "--no-progress"];
+    let mut first = Command::new(env!("CARGO_BIN_EXE_acquire"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let writing = || {
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().ends_with(".mcap.active"))
+    };
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !writing() && Instant::now() < deadline && first.try_wait().unwrap().is_none() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(writing(), "the first run never started its log");
+    let mut second_args = args.to_vec();
+    second_args.push("--resume-unfinished");
+    let second = acquire(&second_args);
+    let _ = Command::new("kill").arg(first.id().to_string()).status();
+    let _ = first.wait();
+    assert_eq!(second.status.code(), Some(2), "{}", stderr(&second));
+    assert!(
+        stderr(&second).contains("another acquire"),
+        "{}",
+        stderr(&second)
+    );
+}

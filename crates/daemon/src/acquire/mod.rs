@@ -7,6 +7,7 @@
 pub mod clock;
 pub mod commission;
 pub mod config;
+pub mod dir_lock;
 pub mod observe;
 pub mod plan;
 pub mod plan_export;

@@ -288,6 +288,14 @@ pub fn log_dir(output_dir: Option<&str>) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("recordings"))
 }
 
+/// The directory the run's log goes to (that of `--output`, else the configured one).
+fn log_directory(args: &RunArgs, cfg: &Loaded) -> PathBuf {
+    match &args.output {
+        Some(o) => directory_of(o),
+        None => log_dir(cfg.acq.output_dir.as_deref()),
+    }
+}
+
 fn output_path(args: &RunArgs, dir: Option<&str>) -> PathBuf {
     if let Some(o) = &args.output {
         return o.clone();
@@ -678,10 +686,21 @@ pub async fn acquire(
     shutdown: impl Future<Output = ()>,
 ) -> Result<RunSummary, AcquireError> {
     let cfg = load_configuration(&args)?;
+    // The log directory is the run's until it ends; a run that may resume a log there
+    // owns it before it looks for one.
+    let lock = |dir: &Path| super::dir_lock::lock_log_dir(dir);
+    let early = match args.resume_unfinished {
+        true => Some(lock(&log_directory(&args, &cfg))?),
+        false => None,
+    };
     let planned = plan_run(&args, &cfg)?;
     let output = output_path(&args, cfg.acq.output_dir.as_deref());
     refuse_existing_output(&output)?;
     check_writable(&output)?;
+    let _dir_lock = match early {
+        Some(l) => l,
+        None => lock(&directory_of(&output))?,
+    };
     let live = start_live_view(args.live, &planned.session)?;
     let opened = open_devices(&args, &cfg).await?;
     let mut setup = run_setup(&args, cfg, planned, output);
