@@ -225,6 +225,12 @@ fn the_global_config_flag_and_variable_reach_every_subcommand() {
 }
 
 /// The built-in simulated cell's configuration with `table.key` set to `value` (TOML).
+/// The simulated cell's configuration with its log directory (`output_dir`) in `dir`.
+fn sim_logging_into(dir: &std::path::Path) -> std::path::PathBuf {
+    let quoted = format!("{:?}", dir.to_str().unwrap());
+    sim_with(dir, "acquire", "output_dir", &quoted)
+}
+
 fn sim_with(dir: &std::path::Path, table: &str, key: &str, value: &str) -> std::path::PathBuf {
     let mut doc: toml::Table = toml::from_str(cablecal_daemon::acquire::config::SIM).unwrap();
     let v: toml::Table = toml::from_str(&format!("v = {value}")).unwrap();
@@ -398,8 +404,7 @@ fn a_resume_after_a_tare_continues_in_a_new_session() {
 #[test]
 fn a_restart_continues_the_unfinished_log_of_the_same_plan() {
     let dir = tempfile::tempdir().unwrap();
-    let quoted = format!("{:?}", dir.path().to_str().unwrap());
-    let cfg = sim_with(dir.path(), "acquire", "output_dir", &quoted);
+    let cfg = sim_logging_into(dir.path());
     let cfg = cfg.to_str().unwrap();
     let whole = dir.path().join("whole.mcap");
     let out = acquire(&[
@@ -622,8 +627,7 @@ fn a_full_standard_output_is_a_failure_and_a_closed_pipe_is_not() {
 #[test]
 fn a_second_run_in_a_busy_log_directory_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let quoted = format!("{:?}", dir.path().to_str().unwrap());
-    let cfg = sim_with(dir.path(), "acquire", "output_dir", &quoted);
+    let cfg = sim_logging_into(dir.path());
     let cfg = cfg.to_str().unwrap();
     let args = ["--sim", "--config", cfg, "--points", "400", "--no-progress"];
     let mut first = Command::new(env!("CARGO_BIN_EXE_acquire"))
