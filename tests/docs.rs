@@ -6,7 +6,7 @@
 //! names exists; and the by-hand install steps for `/etc/acquire` run into a scratch
 //! directory. A command of any other program must be one the list below knows.
 
-use crate::common::stderr;
+use crate::common::{assert_service_user_reads_only, root_with_setpriv, stderr};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -167,38 +167,26 @@ fn every_documented_command_is_current() {
             made_by_cell.extend(outputs_of(&args));
         }
         let cell = args.iter().any(|a| made_by_cell.contains(a));
+        let mut cmd = Command::new(bin);
+        cmd.args(&args);
         if runs_in_full(&args, full) && !cell {
             // A documented run's output is refused if it exists: each run starts afresh.
             if let Some(i) = args.iter().position(|a| a == "--output") {
                 let _ = std::fs::remove_file(scratch.path().join(&args[i + 1]));
             }
-            let out = Command::new(bin)
-                .args(&args)
-                .current_dir(scratch.path())
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{}: {:?}: {}",
-                c.place,
-                c.words,
-                stderr(&out)
-            );
+            cmd.current_dir(scratch.path());
             ran += 1;
         } else {
-            let out = Command::new(bin)
-                .args(&args)
-                .arg("--help")
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{}: {:?}: {}",
-                c.place,
-                c.words,
-                stderr(&out)
-            );
+            cmd.arg("--help");
         }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}: {:?}: {}",
+            c.place,
+            c.words,
+            stderr(&out)
+        );
     }
     assert!(ran >= 3, "only {ran} commands ran in full");
 }
@@ -262,17 +250,13 @@ fn needs_a_cell(args: &[String]) -> bool {
 /// can write neither. Runs where the test is root and `setpriv` exists.
 #[test]
 fn the_by_hand_install_steps_work_for_a_non_root_service_user() {
-    let is_root = Command::new("id")
-        .arg("-u")
-        .output()
-        .is_ok_and(|o| o.stdout == b"0\n");
-    if !is_root || Command::new("setpriv").arg("--version").output().is_err() {
+    if !root_with_setpriv() {
         eprintln!("needs root and setpriv: skipped");
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let etc = dir.path().join("etc-acquire");
-    let gid = "48213";
+    let gid = 48213;
     let steps: Vec<String> = all_commands()
         .into_iter()
         .filter(|c| c.place.starts_with("docs/commissioning.md") && c.words[0] == "install")
@@ -293,28 +277,7 @@ fn the_by_hand_install_steps_work_for_a_non_root_service_user() {
             .unwrap();
         assert!(out.status.success(), "{step}: {}", stderr(&out));
     }
-    let as_service = |script: String| {
-        Command::new("setpriv")
-            .args([
-                "--reuid",
-                gid,
-                "--regid",
-                gid,
-                "--clear-groups",
-                "sh",
-                "-c",
-                &script,
-            ])
-            .output()
-            .unwrap()
-    };
-    for file in ["acquire.toml", "rws-password"] {
-        let path = etc.join(file);
-        let read = as_service(format!("cat '{}' >/dev/null", path.display()));
-        assert!(read.status.success(), "{file}: {}", stderr(&read));
-        let write = as_service(format!("echo x >> '{}'", path.display()));
-        assert!(!write.status.success(), "the service user can write {file}");
-    }
+    assert_service_user_reads_only(&etc, gid, gid);
 }
 
 #[test]

@@ -9,7 +9,7 @@ fn temporaries_in(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(".calibrate-"))
+        .filter(|n| n.starts_with(".cablecal-"))
         .collect()
 }
 
@@ -186,12 +186,7 @@ fn a_report_does_not_write_through_a_planted_link() {
     assert!(written.is_file(), "the link was replaced by the plot");
     let svg = std::fs::read_to_string(report.join("residuals.svg")).unwrap();
     assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(60)]);
-    let leftovers: Vec<_> = std::fs::read_dir(&report)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".tmp"))
-        .collect();
-    assert!(leftovers.is_empty(), "{leftovers:?}");
+    assert_eq!(temporaries_in(&report), Vec::<String>::new());
 }
 
 /// `acquire export-ros2` onto a full disk leaves no partial bag, so the rerun with room is

@@ -2,7 +2,7 @@
 //! package unpacked into a scratch root holds what a cell PC needs, with a unit that
 //! systemd accepts, rates as locked down, and that nothing enables or starts.
 
-use crate::common::stderr;
+use crate::common::{assert_service_user_reads_only, exposure_score, root_with_setpriv, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -126,17 +126,8 @@ fn check_unit(root: &Path, scratch: &Path) {
         .arg(format!("--root={}", root.display()))
         .arg("acquire.service"));
     let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .find(|l| l.contains("Overall exposure level"))
-        .unwrap_or_else(|| panic!("no score: {text}"));
-    let score: f64 = line
-        .split(':')
-        .nth(1)
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("{line}"));
-    assert!(score <= 2.0, "{line}");
+    let score = exposure_score(&text).unwrap_or_else(|| panic!("no score: {text}"));
+    assert!(score <= 2.0, "{text}");
 }
 
 /// Nothing in the maintainer scripts enables or starts the unit, and no `.wants` link is
@@ -199,35 +190,11 @@ fn configure(root: &Path, control: &Path) -> (u32, u32) {
 /// As the service user (where this test is root and setpriv exists): it reads the
 /// configuration and the password file and can write neither.
 fn check_service_user_access(root: &Path, uid: u32, gid: u32) {
-    let is_root = Command::new("id")
-        .arg("-u")
-        .output()
-        .is_ok_and(|o| o.stdout == b"0\n");
-    if !is_root || Command::new("setpriv").arg("--version").output().is_err() {
+    if !root_with_setpriv() {
         eprintln!("needs root and setpriv: the service user's access is not checked");
         return;
     }
-    let etc = root.join("etc/acquire");
-    let as_service = |script: String| {
-        Command::new("setpriv")
-            .args([
-                "--reuid",
-                &uid.to_string(),
-                "--regid",
-                &gid.to_string(),
-                "--clear-groups",
-            ])
-            .args(["sh", "-c", &script])
-            .output()
-            .unwrap()
-    };
-    for file in ["acquire.toml", "rws-password"] {
-        let path = etc.join(file);
-        let read = as_service(format!("cat '{}' >/dev/null", path.display()));
-        assert!(read.status.success(), "{file}: {}", stderr(&read));
-        let write = as_service(format!("echo x >> '{}'", path.display()));
-        assert!(!write.status.success(), "the service user can write {file}");
-    }
+    assert_service_user_reads_only(&root.join("etc/acquire"), uid, gid);
 }
 
 #[test]

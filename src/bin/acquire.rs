@@ -19,6 +19,8 @@ use std::process::ExitCode;
 mod console;
 #[path = "../cli.rs"]
 mod cli;
+#[path = "../files.rs"]
+mod files;
 
 /// Examples and exit codes, after the options in `--help`.
 const AFTER_HELP: &str = "\
@@ -175,39 +177,6 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
         .map_err(AcquireError::bad)
 }
 
-/// Writes `bytes` to `out`, which must not exist: through a temporary file in the same
-/// directory, linked into place only when whole, so that a failed write (a full disk)
-/// leaves no partial file and a rerun is not refused.
-fn write_new_file(out: &Path, bytes: &[u8]) -> Result<(), AcquireError> {
-    let exists = |out: &Path| {
-        AcquireError::bad(format!(
-            "{}: exists; refused, never overwritten",
-            out.display()
-        ))
-    };
-    if out.symlink_metadata().is_ok() {
-        return Err(exists(out));
-    }
-    let failed =
-        |e: std::io::Error| AcquireError::failed(format!("{}: cannot write", out.display()), e);
-    let dir = match out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".acquire-")
-        .tempfile_in(dir)
-        .map_err(failed)?;
-    std::io::Write::write_all(&mut tmp, bytes)
-        .and_then(|()| tmp.as_file().sync_all())
-        .map_err(failed)?;
-    match tmp.persist_noclobber(out) {
-        Ok(_) => Ok(()),
-        Err(e) if e.error.kind() == std::io::ErrorKind::AlreadyExists => Err(exists(out)),
-        Err(e) => Err(failed(e.error)),
-    }
-}
-
 /// `acquire export-ros2`: the log's streams as a ROS 2 bag.
 fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
     let bytes = std::fs::read(log)
@@ -229,7 +198,13 @@ fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
             log.display()
         )));
     }
-    write_new_file(out, &bag)?;
+    files::write_new(out, &bag).map_err(|e| match e.kind() {
+        std::io::ErrorKind::AlreadyExists => AcquireError::bad(format!(
+            "{}: exists; refused, never overwritten",
+            out.display()
+        )),
+        _ => AcquireError::failed(format!("{}: cannot write", out.display()), e),
+    })?;
     say!(
         "wrote {}: {} joint states on {}, {} cable lengths on {}{}",
         out.display(),
@@ -523,7 +498,10 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
                 ..RunArgs::default()
             };
             let plan = plan_of(&args)?;
-            plan_export::export(&plan, &export)?;
+            let text = plan_export::render(&plan, &export)?;
+            files::write_atomically(&export, text.as_bytes()).map_err(|e| {
+                AcquireError::failed(format!("--export {}: cannot write", export.display()), e)
+            })?;
             say!("wrote {} poses to {}", plan.poses.len(), export.display());
             Ok(())
         }

@@ -2,7 +2,7 @@
 //! the daemon with flags it accepts.
 
 use super::acquire;
-use crate::common::stderr;
+use crate::common::{exposure_score, stderr};
 use cablecal_daemon::acquire::config::SIM;
 use std::path::Path;
 use std::process::Command;
@@ -113,20 +113,15 @@ fn the_systemd_unit_is_locked_down() {
         return;
     };
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    let Some(line) = text.lines().find(|l| l.contains("Overall exposure level")) else {
+    if !text.contains("Overall exposure level") {
         eprintln!(
             "systemd-analyze has no offline security check: skipped ({})",
             stderr(&out)
         );
         return;
-    };
-    let score: f64 = line
-        .split(':')
-        .nth(1)
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("{line}"));
-    assert!(score <= 2.0, "{line}\n{text}");
+    }
+    let score = exposure_score(&text).unwrap_or_else(|| panic!("unreadable score: {text}"));
+    assert!(score <= 2.0, "{text}");
     let unit = std::fs::read_to_string(&unit).unwrap();
     assert!(
         unit.lines().any(|l| l == "DeviceAllow=char-ttyACM rw"),

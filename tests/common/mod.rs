@@ -154,3 +154,43 @@ pub(crate) fn log_writer(
     };
     cablecal_log::writer::LogWriter::start(path, opts, head, run).expect("the log starts")
 }
+
+/// Whether this test runs as root with `setpriv`, which checking a service user's file
+/// access needs.
+pub(crate) fn root_with_setpriv() -> bool {
+    let is_root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout == b"0\n");
+    is_root && Command::new("setpriv").arg("--version").output().is_ok()
+}
+
+/// As the user `uid` in the group `gid` only: the configuration and the password file in
+/// `etc` (an `/etc/acquire`) are readable, and neither is writable.
+pub(crate) fn assert_service_user_reads_only(etc: &Path, uid: u32, gid: u32) {
+    let as_service = |script: String| {
+        Command::new("setpriv")
+            .args(["--reuid", &uid.to_string(), "--regid", &gid.to_string()])
+            .args(["--clear-groups", "sh", "-c", &script])
+            .output()
+            .unwrap()
+    };
+    for file in ["acquire.toml", "rws-password"] {
+        let path = etc.join(file);
+        let read = as_service(format!("cat '{}' >/dev/null", path.display()));
+        assert!(read.status.success(), "{file}: {}", stderr(&read));
+        let write = as_service(format!("echo x >> '{}'", path.display()));
+        assert!(!write.status.success(), "the service user can write {file}");
+    }
+}
+
+/// The score of `systemd-analyze security`'s "Overall exposure level" line in `text`.
+pub(crate) fn exposure_score(text: &str) -> Option<f64> {
+    let line = text
+        .lines()
+        .find(|l| l.contains("Overall exposure level"))?;
+    line.split(':')
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+}

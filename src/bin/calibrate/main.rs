@@ -28,6 +28,8 @@ use std::process::ExitCode;
 mod console;
 #[path = "../../cli.rs"]
 mod cli;
+#[path = "../../files.rs"]
+mod files;
 
 mod compensate;
 mod outputs;
@@ -691,6 +693,15 @@ fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
     Ok(())
 }
 
+/// `--report DIR`: the SVG plots, each written as every output is.
+fn write_report(cal: &Calibration, dir: &std::path::Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    for (name, svg) in report::render_report(cal)? {
+        write_text(&dir.join(name), &svg)?;
+    }
+    Ok(())
+}
+
 /// The files this run wrote, for the closing summary.
 static WRITTEN: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
 
@@ -706,17 +717,28 @@ fn warn_once(text: &str) {
     }
 }
 
+/// Every output file given, with its flag.
+fn output_files(args: &Args) -> Vec<(&'static str, &std::path::Path)> {
+    [
+        ("--output", &args.output),
+        ("--output-urdf", &args.output_urdf),
+        ("--nominal-urdf", &args.nominal_urdf),
+        ("--export-points", &args.export_points),
+        ("--write-data", &args.write_data),
+    ]
+    .into_iter()
+    .filter_map(|(flag, p)| p.as_deref().map(|p| (flag, p)))
+    .collect()
+}
+
 /// The output flag given as `-` (standard output), if any; at most one may be, and not
 /// with --json, whose document standard output already carries.
 fn stdout_output(args: &Args) -> Result<Option<&'static str>> {
-    let dash = |p: &Option<PathBuf>| p.as_deref() == Some(std::path::Path::new("-"));
-    let flags = [
-        ("--output", dash(&args.output)),
-        ("--output-urdf", dash(&args.output_urdf)),
-        ("--nominal-urdf", dash(&args.nominal_urdf)),
-        ("--export-points", dash(&args.export_points)),
-    ];
-    let given: Vec<&str> = flags.iter().filter(|f| f.1).map(|f| f.0).collect();
+    let given: Vec<&str> = output_files(args)
+        .into_iter()
+        .filter(|(_, p)| *p == std::path::Path::new("-"))
+        .map(|(flag, _)| flag)
+        .collect();
     match given.as_slice() {
         [] => Ok(None),
         [one] if !args.json => Ok(Some(one)),
@@ -781,17 +803,7 @@ impl Progress for StepBar {
 
 /// Checks, before any work, that no output file is one of the run's input files.
 fn refuse_overwriting_inputs(args: &Args) -> Result<()> {
-    let outs = [
-        ("--output", &args.output),
-        ("--output-urdf", &args.output_urdf),
-        ("--nominal-urdf", &args.nominal_urdf),
-        ("--export-points", &args.export_points),
-        ("--write-data", &args.write_data),
-    ];
-    let outs: Vec<(&str, &std::path::Path)> = outs
-        .iter()
-        .filter_map(|(flag, p)| p.as_deref().map(|p| (*flag, p)))
-        .collect();
+    let outs = output_files(args);
     let mut inputs: Vec<&std::path::Path> = args
         .inputs
         .iter()
@@ -847,9 +859,7 @@ fn run(args: &Args) -> Result<()> {
         write_text(path, &text)?;
     }
     if let Some(dir) = &args.report {
-        let files = report::write_report(&cal, dir)?;
-        let mut written = WRITTEN.lock().unwrap_or_else(|e| e.into_inner());
-        written.extend(files.iter().map(|f| f.display().to_string()));
+        write_report(&cal, dir)?;
     }
     let written = WRITTEN.lock().unwrap_or_else(|e| e.into_inner());
     let warned = WARNED.lock().map_or(0, |w| w.len());

@@ -1,11 +1,9 @@
 //! How `calibrate` writes its files: never onto one of its inputs (checked before the work
 //! starts, by file identity, so another name or a link to the input is caught too), and
-//! atomically (a temporary file in the same directory, renamed over the target), so that a
-//! failed write leaves the old file or none, never half of one.
+//! whole or not at all ([`crate::files`]).
 
 use super::bad;
 use anyhow::{Context, Result};
-use std::io::Write as _;
 use std::os::unix::fs::MetadataExt as _;
 use std::path::Path;
 
@@ -37,19 +35,8 @@ pub(crate) fn refuse_inputs_as_outputs(outputs: &[(&str, &Path)], inputs: &[&Pat
     Ok(())
 }
 
-/// Writes `text` to `path` through a temporary file in its directory, renamed into place.
+/// Writes `text` to `path` whole or not at all (see [`crate::files`]).
 pub(crate) fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let what = || format!("{}: cannot write", path.display());
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".calibrate-")
-        .tempfile_in(dir)
-        .with_context(what)?;
-    tmp.write_all(text.as_bytes()).with_context(what)?;
-    tmp.as_file().sync_all().with_context(what)?;
-    tmp.persist(path).map_err(|e| e.error).with_context(what)?;
-    Ok(())
+    crate::files::write_atomically(path, text.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))
 }

@@ -12,7 +12,7 @@ mod warnings;
 
 pub use closing::{closing_line, fold_lines};
 pub use json::to_json;
-pub use plots::write_report;
+pub use plots::render_report;
 pub use points::points_csv;
 pub use summary::{MethodSummary, Summary, summarise};
 pub use table::{

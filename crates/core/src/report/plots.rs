@@ -4,7 +4,7 @@
 use crate::calib::metrics::point_errors;
 use crate::calib::pipeline::Calibration;
 use plotters::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 const COLOURS: [RGBColor; 13] = [
     RGBColor(90, 90, 90),
@@ -28,7 +28,7 @@ fn colour(i: usize) -> RGBColor {
     COLOURS[i % COLOURS.len()]
 }
 
-/// A plot that could not be written: the file, and why.
+/// A plot that could not be drawn: the file it is for, and why.
 #[derive(Debug, thiserror::Error)]
 #[error("{}: {message}", path.display())]
 pub struct PlotError {
@@ -36,13 +36,9 @@ pub struct PlotError {
     pub message: String,
 }
 
-/// Writes `residuals.svg`, `histogram.svg` and `convergence.svg` (all methods, as Figure
-/// 4) into `dir`, from the first fold. Returns the files written.
-pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    std::fs::create_dir_all(dir).map_err(|e| PlotError {
-        path: dir.to_path_buf(),
-        message: format!("cannot create: {e}"),
-    })?;
+/// Renders `residuals.svg`, `histogram.svg` and `convergence.svg` (all methods, as Figure
+/// 4) from the first fold: each file's name and its SVG text (the caller writes them).
+pub fn render_report(cal: &Calibration) -> Result<Vec<(&'static str, String)>, PlotError> {
     let fold = &cal.folds[0];
     let use_test = !fold.test.is_empty();
     let set = if use_test { "test" } else { "train" };
@@ -77,50 +73,21 @@ pub fn write_report(cal: &Calibration, dir: &Path) -> Result<Vec<PathBuf>, PlotE
             "train RMSE (mm)",
         )
     };
-    let files = [
-        dir.join("residuals.svg"),
-        dir.join("histogram.svg"),
-        dir.join("convergence.svg"),
-    ];
+    let files = ["residuals.svg", "histogram.svg", "convergence.svg"];
     let curves: Vec<(String, Vec<f64>)> = fold
         .runs
         .iter()
         .map(|r| (r.method.name().to_string(), r.history.clone()))
         .collect();
-    let err = |f: &Path, e: Box<dyn std::error::Error>| PlotError {
-        path: f.to_path_buf(),
+    let err = |f: &str, e: Box<dyn std::error::Error>| PlotError {
+        path: PathBuf::from(f),
         message: e.to_string(),
     };
     let mut svgs = [String::new(), String::new(), String::new()];
-    per_point(&mut svgs[0], &series, set, what.0).map_err(|e| err(&files[0], e))?;
-    histogram(&mut svgs[1], &series, set, what.1).map_err(|e| err(&files[1], e))?;
-    convergence(&mut svgs[2], &curves, what.2).map_err(|e| err(&files[2], e))?;
-    for (f, svg) in files.iter().zip(&svgs) {
-        replace_file(f, svg).map_err(|e| err(f, Box::new(e)))?;
-    }
-    Ok(files.to_vec())
-}
-
-/// Writes `text` to a new file beside `path` (created exclusively: a link planted under
-/// that name is not followed) and renames it over `path`, which replaces whatever `path`
-/// was, a symbolic link included, instead of writing through it. A failed write leaves
-/// the old file.
-fn replace_file(path: &Path, text: &str) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let name = path
-        .file_name()
-        .map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let written = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.sync_all()))
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    per_point(&mut svgs[0], &series, set, what.0).map_err(|e| err(files[0], e))?;
+    histogram(&mut svgs[1], &series, set, what.1).map_err(|e| err(files[1], e))?;
+    convergence(&mut svgs[2], &curves, what.2).map_err(|e| err(files[2], e))?;
+    Ok(files.into_iter().zip(svgs).collect())
 }
 
 /// One panel per method: its absolute error per point over the "before" error in grey

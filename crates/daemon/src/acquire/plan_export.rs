@@ -83,39 +83,20 @@ pub fn to_rapid(plan: &PlanPreview) -> Result<String, AcquireError> {
         .map_err(|e| AcquireError::bad(format!("the plan as RAPID: {e}")))
 }
 
-/// Writes `plan` to `path` in the format its extension names (`.csv` or `.mod`).
-pub fn export(plan: &PlanPreview, path: &Path) -> Result<(), AcquireError> {
+/// `plan` in the format the extension of `path` names (`.csv` or `.mod`); the caller
+/// writes it.
+pub fn render(plan: &PlanPreview, path: &Path) -> Result<String, AcquireError> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    let text = match ext.as_deref() {
-        Some("csv") => to_csv(plan),
-        Some("mod") => to_rapid(plan)?,
-        _ => {
-            return Err(AcquireError::bad(format!(
-                "--export {}: the file name must end in .csv or .mod",
-                path.display()
-            )));
-        }
-    };
-    write_atomically(path, &text)
-        .map_err(|e| AcquireError::failed(format!("--export {}: cannot write", path.display()), e))
-}
-
-/// Writes through a temporary file in the same directory, renamed into place: a failed
-/// write leaves the old file or none, never half of one.
-fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".acquire-")
-        .tempfile_in(dir)?;
-    tmp.write_all(text.as_bytes())?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map(|_| ()).map_err(|e| e.error)
+    match ext.as_deref() {
+        Some("csv") => Ok(to_csv(plan)),
+        Some("mod") => to_rapid(plan),
+        _ => Err(AcquireError::bad(format!(
+            "--export {}: the file name must end in .csv or .mod",
+            path.display()
+        ))),
+    }
 }
 
 #[cfg(test)]
@@ -173,7 +154,7 @@ mod tests {
 
     #[test]
     fn other_extensions_are_refused() {
-        let e = export(&plan(), Path::new("/nonexistent/plan.txt")).unwrap_err();
+        let e = render(&plan(), Path::new("/nonexistent/plan.txt")).unwrap_err();
         assert!(e.to_string().contains(".csv or .mod"), "{e}");
     }
 }

@@ -688,9 +688,10 @@ pub async fn acquire(
     let cfg = load_configuration(&args)?;
     // The log directory is the run's until it ends; a run that may resume a log there
     // owns it before it looks for one.
-    let lock = |dir: &Path| super::dir_lock::lock_log_dir(dir);
+    let dir = log_directory(&args, &cfg);
+    let lock = || super::dir_lock::lock_log_dir(&dir);
     let early = match args.resume_unfinished {
-        true => Some(lock(&log_directory(&args, &cfg))?),
+        true => Some(lock()?),
         false => None,
     };
     let planned = plan_run(&args, &cfg)?;
@@ -699,7 +700,7 @@ pub async fn acquire(
     check_writable(&output)?;
     let _dir_lock = match early {
         Some(l) => l,
-        None => lock(&directory_of(&output))?,
+        None => lock()?,
     };
     let live = start_live_view(args.live, &planned.session)?;
     let opened = open_devices(&args, &cfg).await?;
