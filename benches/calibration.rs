@@ -64,6 +64,19 @@ fn bench(c: &mut Criterion) {
     });
     group.finish();
 
+    // Reading: D1's rows repeated, each its own pose group, at two sizes; the time per row
+    // stays the same when the rows double (labels and line numbers are found in constant
+    // time).
+    let mut read = c.benchmark_group("read");
+    read.sample_size(10);
+    for rows in [20_000, 40_000] {
+        let text = repeated_rows_with_groups(rows);
+        read.bench_function(format!("csv_{rows}_rows_unique_groups"), |b| {
+            b.iter(|| black_box(parse_csv(&text, "big", &[(-400.0, 400.0); 6], "1").unwrap()))
+        });
+    }
+    read.finish();
+
     let mut process = c.benchmark_group("process");
     process.sample_size(20);
     let d1_path = concat!(
@@ -126,6 +139,24 @@ fn bench(c: &mut Criterion) {
         })
     });
     process.finish();
+}
+
+/// D1's rows repeated to `rows`, each with a pose group of its own; each copy's joints
+/// moved a little so no row repeats another.
+fn repeated_rows_with_groups(rows: usize) -> String {
+    let mut lines = D1.lines();
+    let header = lines.next().unwrap_or_default().trim_end();
+    let data: Vec<&str> = lines.filter(|l| !l.trim().is_empty()).collect();
+    let mut text = format!("{header},group\n");
+    for k in 0..rows {
+        let cells: Vec<&str> = data[k % data.len()].trim_end().split(',').collect();
+        let nudged = (k / data.len()) as f64 * 1e-4;
+        let q1 = cells[3].parse::<f64>().unwrap_or(0.0) + nudged;
+        let mut row: Vec<String> = cells.iter().map(|c| c.to_string()).collect();
+        row[3] = format!("{q1:.4}");
+        text.push_str(&format!("{},{k}\n", row.join(",")));
+    }
+    text
 }
 
 criterion_group!(benches, bench);

@@ -1,7 +1,7 @@
 //! The `acquire` commissioning commands against the standalone simulated indicator, as a
 //! technician would run them.
 
-use crate::common::{Killed, free_udp_port, start_sim_indicator, stderr};
+use crate::common::{Killed, free_udp_port, start_sim_indicator, start_sim_indicator_with, stderr};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -51,6 +51,53 @@ fn indicator_command_prints_json_lines_from_the_simulator() {
         stderr(&out)
     );
     assert!(start.elapsed() < Duration::from_secs(30));
+}
+
+/// Review item 13: a tare from a shell was counted in `./recordings`, where the service's
+/// resume never looks. It is now counted only in a directory named for it (`--log-dir`,
+/// `[acquire] output_dir` or the service's `$STATE_DIRECTORY`), and refused before anything
+/// is sent when there is none.
+#[test]
+fn a_tare_is_counted_beside_the_logs_it_concerns_or_not_sent() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = "[indicator]\ntype = \"i32\"\nscale = 0.01\nbaud = 115200\ntare_register = 8\ntare_value = 1\n";
+    let sim_cfg = dir.path().join("sim.toml");
+    // The simulator makes its own port; the key is still required.
+    std::fs::write(&sim_cfg, format!("{table}port = \"unused\"\n")).unwrap();
+    let (_sim, port) = start_sim_indicator_with(Some(&sim_cfg));
+    let cfg = dir.path().join("tare.toml");
+    std::fs::write(&cfg, format!("{table}port = \"{port}\"\n")).unwrap();
+    let logs = dir.path().join("logs");
+    std::fs::create_dir(&logs).unwrap();
+    let tare = |extra: &[&str], state: Option<&std::path::Path>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_acquire"));
+        c.current_dir(dir.path()).env_remove("STATE_DIRECTORY");
+        if let Some(s) = state {
+            c.env("STATE_DIRECTORY", s);
+        }
+        c.args(["indicator", "--config", cfg.to_str().unwrap(), "--tare"]);
+        c.args(extra).output().expect("acquire runs")
+    };
+    // From a shell, with nothing naming the directory: refused, nothing counted anywhere.
+    let out = tare(&[], None);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--log-dir"), "{}", stderr(&out));
+    assert!(!dir.path().join("recordings").exists());
+    // A directory that does not exist is refused too.
+    let gone = dir.path().join("gone");
+    let out = tare(&["--log-dir", gone.to_str().unwrap()], None);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    // Named by the flag, or by the service's state directory: counted there.
+    let out = tare(&["--log-dir", logs.to_str().unwrap()], None);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let out = tare(&[], Some(&logs));
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(cablecal_daemon::acquire::tare::count(&logs), 2);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("tare 2 counted in"), "{said}");
+    // --log-dir means nothing without --tare.
+    let out = acquire(&["indicator", "--log-dir", logs.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
 }
 
 #[test]

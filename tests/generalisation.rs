@@ -207,7 +207,7 @@ fn a_separate_recording_with_a_moved_anchor_and_a_new_zero_validates_at_the_nois
                 ..SynthSpec::default()
             },
         );
-        other.sessions = vec!["recorded-later".into()];
+        other.sessions = vec!["recorded-later".to_string()].into();
         let settings = Settings {
             split: Split::None,
             prior: PriorChoice::Given(None),
@@ -340,7 +340,7 @@ fn random_pose_tracker(points: usize, seed: u64, label: &str) -> cablecal_model:
         p.group = i;
     }
     data.groups = (0..points).map(|i| format!("{label}:pose{i}")).collect();
-    data.sessions = vec![label.to_string()];
+    data.sessions = vec![label.to_string()].into();
     data
 }
 
@@ -396,7 +396,7 @@ fn a_validation_recording_of_a_trained_setup_keeps_its_transform() {
     );
     // The same points as a placement of their own: the transform is refitted on them.
     let mut moved = same.clone();
-    moved.sessions = vec!["moved".into()];
+    moved.sessions = vec!["moved".to_string()].into();
     let cal = calibrate_and_validate(&nominal, &train, Some(&moved), &tracker_settings()).unwrap();
     let v = cal.folds[0].runs[0].validation.as_ref().unwrap();
     assert_eq!(v.after.refitted.len(), 6, "{:?}", v.after.refitted);
@@ -469,7 +469,7 @@ fn several_recordings_calibrate_jointly_and_leave_one_out() {
     for p in &mut later.points {
         p.group += 200;
     }
-    later.sessions = vec!["tuesday".into()];
+    later.sessions = vec!["tuesday".to_string()].into();
     data.extend(later);
     assert_eq!(data.sessions.len(), 2);
     let cal = calibrate_and_validate(&nominal, &data, None, &tracker_settings()).unwrap();
@@ -513,7 +513,7 @@ fn cable_recordings_each_keep_their_own_anchor() {
                 ..SynthSpec::default()
             },
         );
-        day.sessions = vec![format!("day{}", k + 1)];
+        day.sessions = vec![format!("day{}", k + 1)].into();
         for p in &mut day.points {
             p.group += 100 * k;
         }

@@ -659,3 +659,36 @@ fn a_second_run_in_a_busy_log_directory_is_refused() {
         stderr(&second)
     );
 }
+
+/// Review item 24: an IRB 120 log calibrated with `--robot ur10.toml` gave exit 0 and a
+/// "test" figure of 0.008 mm with only the generic warning. The log's recorded robot file
+/// is now compared with the one given, and another model is named.
+#[test]
+fn a_log_calibrated_with_another_robot_model_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("irb.mcap");
+    let out = acquire(&[
+        "--sim",
+        "--points",
+        "40",
+        "--no-progress",
+        "--output",
+        log.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let ur10 = crate::common::robot_file("ur10.toml");
+    let out = calibrate(&[log.to_str().unwrap(), "--robot", &ur10, "--split", "none"]);
+    let text = stderr(&out);
+    assert!(
+        text.contains("was recorded with the robot") && text.contains("is another model"),
+        "{text}"
+    );
+    assert!(text.contains("a2 ") && text.contains("UR10"), "{text}");
+    // With the robot it was recorded with (calibrated or not) nothing is said.
+    for robot in ["irb120.toml", "irb120_table4.toml"] {
+        let file = crate::common::robot_file(robot);
+        let out = calibrate(&[log.to_str().unwrap(), "--robot", &file, "--split", "none"]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(!stderr(&out).contains("another model"), "{}", stderr(&out));
+    }
+}

@@ -13,6 +13,7 @@ mod generalisation;
 mod hardening;
 mod independent;
 mod layers;
+mod output_kinds;
 mod outputs;
 mod package;
 mod paper_data;

@@ -91,18 +91,40 @@ fn compensate_never_writes_its_module_over_the_program_it_read() {
 fn a_failed_write_leaves_no_half_file_and_no_temporary() {
     let dir = tempfile::tempdir().unwrap();
     let d1 = d1();
-    // A directory where the robot file should go: the rename fails after the write.
+    // A directory where the robot file should go: refused before the work (it was a failed
+    // rename after it), even with --force.
     let target = dir.path().join("calibrated.toml");
     std::fs::create_dir(&target).unwrap();
-    let out = calibrate(&[d1.to_str().unwrap(), "--output", target.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    assert!(stderr(&out).contains("calibrated.toml"), "{}", stderr(&out));
-    assert!(target.is_dir());
-    assert_eq!(temporaries_in(dir.path()), Vec::<String>::new());
-    // A good write replaces an old file whole.
+    for force in [false, true] {
+        let mut args = vec![d1.to_str().unwrap(), "--output", target.to_str().unwrap()];
+        args.extend(force.then_some("--force"));
+        let out = calibrate(&args);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains("calibrated.toml: is a directory"),
+            "{}",
+            stderr(&out)
+        );
+        assert!(target.is_dir());
+        assert_eq!(temporaries_in(dir.path()), Vec::<String>::new());
+    }
+    // An old file is kept without --force, and replaced whole with it.
     let file = dir.path().join("robot.toml");
     std::fs::write(&file, "old").unwrap();
     let out = calibrate(&[d1.to_str().unwrap(), "--output", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("exists; give --force"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "old");
+    let out = calibrate(&[
+        d1.to_str().unwrap(),
+        "--output",
+        file.to_str().unwrap(),
+        "--force",
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(cablecal_model::robot::RobotFile::parse(&text, "robot.toml").is_ok());
@@ -157,6 +179,7 @@ fn a_full_disk_keeps_the_old_output_whole() {
         d1.to_str().unwrap(),
         "--export-points",
         points.to_str().unwrap(),
+        "--force",
     ]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("points.csv"), "{}", stderr(&out));
@@ -179,7 +202,21 @@ fn a_report_does_not_write_through_a_planted_link() {
     std::fs::write(&victim, "keep me").unwrap();
     std::os::unix::fs::symlink(&victim, report.join("residuals.svg")).unwrap();
     let d1 = d1();
+    // A directory that holds files already is refused without --force.
     let out = calibrate(&[d1.to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("holds files already"),
+        "{}",
+        stderr(&out)
+    );
+    let args = [
+        d1.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--force",
+    ];
+    let out = calibrate(&args);
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
     let written = std::fs::symlink_metadata(report.join("residuals.svg")).unwrap();
@@ -229,4 +266,33 @@ fn a_failed_bag_export_leaves_nothing_and_the_rerun_works() {
     ]);
     assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
     assert!(stderr(&again).contains("exists"), "{}", stderr(&again));
+}
+
+/// Files written whole get the mode a plain write gives them (0666 less the umask, or the
+/// replaced file's own), not the temporary file's private 0600, which would hide a
+/// calibrated robot file from the service user and the group.
+#[test]
+fn outputs_get_the_mode_a_plain_write_would_give() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    let plain = dir.path().join("plain");
+    std::fs::write(&plain, "x").unwrap();
+    let d1 = d1();
+    let fresh = dir.path().join("fresh.toml");
+    let out = calibrate(&[d1.to_str().unwrap(), "--output", fresh.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(mode(&fresh), mode(&plain));
+    let old = dir.path().join("old.csv");
+    std::fs::write(&old, "old").unwrap();
+    std::fs::set_permissions(&old, std::fs::Permissions::from_mode(0o640)).unwrap();
+    let args = [
+        d1.to_str().unwrap(),
+        "--export-points",
+        old.to_str().unwrap(),
+        "--force",
+    ];
+    let out = calibrate(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(mode(&old), 0o640);
 }

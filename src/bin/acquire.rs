@@ -100,9 +100,14 @@ enum Command {
         /// Print readings as JSON lines (the summary goes to standard error).
         #[arg(long)]
         json: bool,
-        /// Send the configured tare (zero) command instead of reading.
+        /// Send the configured tare (zero) command instead of reading, and count it in the
+        /// log directory (--log-dir, else [acquire] output_dir, else $STATE_DIRECTORY), so
+        /// that a resumed run starts a new session.
         #[arg(long)]
         tare: bool,
+        /// The log directory the tare concerns (the service's is /var/lib/acquire).
+        #[arg(long, value_name = "DIR", requires = "tare")]
+        log_dir: Option<PathBuf>,
     },
     /// Listen to the robot's EGM stream and print joint readings, then a summary.
     Robot {
@@ -138,8 +143,11 @@ enum Command {
     ExportRos2 {
         /// The log of `acquire` (.mcap, also a cut-off .mcap.active).
         log: PathBuf,
-        /// The bag to write (refused if it exists).
+        /// The bag to write (refused if it exists, unless --force).
         out: PathBuf,
+        /// Replace the bag if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Write the pose plan `acquire --points N` would run (same configuration, same poses,
     /// same order) as CSV (read back by --poses) or as a RAPID module to review in
@@ -157,6 +165,9 @@ enum Command {
         /// Where to write the plan: FILE.csv or FILE.mod.
         #[arg(long, value_name = "FILE")]
         export: PathBuf,
+        /// Replace the --export file if it exists (default: refuse it).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -178,7 +189,10 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
 }
 
 /// `acquire export-ros2`: the log's streams as a ROS 2 bag.
-fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
+fn export_ros2(log: &Path, out: &Path, force: bool) -> Result<(), AcquireError> {
+    files::check_not_input("the bag", out, &[log])
+        .and_then(|()| files::check_output("the bag", out, force))
+        .map_err(AcquireError::bad)?;
     let bytes = std::fs::read(log)
         .map_err(|e| AcquireError::bad(format!("{}: cannot read: {e}", log.display())))?;
     // The joints as the run's robot file names them (joint_1, ... by default).
@@ -198,7 +212,11 @@ fn export_ros2(log: &Path, out: &Path) -> Result<(), AcquireError> {
             log.display()
         )));
     }
-    files::write_new(out, &bag).map_err(|e| match e.kind() {
+    let written = match force {
+        true => files::write_atomically(out, &bag),
+        false => files::write_new(out, &bag),
+    };
+    written.map_err(|e| match e.kind() {
         std::io::ErrorKind::AlreadyExists => AcquireError::bad(format!(
             "{}: exists; refused, never overwritten",
             out.display()
@@ -317,15 +335,22 @@ async fn indicator(
     config: &Path,
     count: u64,
     json: bool,
-    tare: bool,
+    tare: Option<Option<PathBuf>>,
     shutdown: Shutdown,
 ) -> Result<(), AcquireError> {
     let cfg = load_indicator(config)?;
-    if tare {
-        tare_indicator(cfg).await?;
-        // Counted where the daemon looks, so that a resumed run starts a new session.
+    if let Some(flag) = tare {
+        // Counted where the daemon looks, so that a resumed run starts a new session; the
+        // directory is settled before anything is sent.
         let output_dir = load_file(config)?.acquire.and_then(|a| a.output_dir);
-        let dir = cablecal_daemon::acquire::start::log_dir(output_dir.as_deref());
+        let state = std::env::var_os("STATE_DIRECTORY");
+        let dir = cablecal_daemon::acquire::tare::directory(
+            flag.as_deref(),
+            output_dir.as_deref(),
+            state.as_deref(),
+        )
+        .map_err(AcquireError::bad)?;
+        tare_indicator(cfg).await?;
         let n = cablecal_daemon::acquire::tare::record(&dir).map_err(|e| {
             AcquireError::failed(format!("{}: cannot count the tare", dir.display()), e)
         })?;
@@ -455,7 +480,13 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
     let config = cli.config.clone();
     match cli.command {
         None => measure(cli, shutdown).await,
-        Some(Command::Indicator { count, json, tare }) => {
+        Some(Command::Indicator {
+            count,
+            json,
+            tare,
+            log_dir,
+        }) => {
+            let tare = tare.then_some(log_dir);
             indicator(&config_path(&config), count, json, tare, shutdown).await
         }
         Some(Command::Robot { count, json }) => {
@@ -483,13 +514,18 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             cli::generate(<Cli as clap::CommandFactory>::command(), &what)
                 .map_err(|e| AcquireError::failed("cannot write the generated file".to_string(), e))
         }
-        Some(Command::ExportRos2 { log, out }) => export_ros2(&log, &out),
+        Some(Command::ExportRos2 { log, out, force }) => export_ros2(&log, &out, force),
         Some(Command::Plan {
             points,
             sim,
             poses,
             export,
+            force,
         }) => {
+            let inputs: Vec<&Path> = poses.iter().chain(&config).map(PathBuf::as_path).collect();
+            files::check_not_input("--export", &export, &inputs)
+                .and_then(|()| files::check_output("--export", &export, force))
+                .map_err(AcquireError::bad)?;
             let args = RunArgs {
                 config,
                 sim,

@@ -56,6 +56,9 @@ fn injected_faults_never_reach_a_stored_point() {
         egm.iter().filter(|e| e.2).count() > 10,
         "EGM loss shows as gaps"
     );
+    // The window logic's rule (`Measurer::poll`): a point's window overlaps no failed
+    // poll, from its request to the moment the failure was told. It holds however late the
+    // run loop runs: a window is a point only once the indicator has reported past its end.
     for p in &l.points {
         let m = &p.measured;
         assert!(

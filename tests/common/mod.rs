@@ -111,7 +111,16 @@ pub(crate) fn start_sim_robot(egm_port: u16) -> (Killed, String) {
 
 /// Starts `acquire sim-indicator` and returns it with the port path it printed.
 pub(crate) fn start_sim_indicator() -> (Killed, String) {
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"))
+    start_sim_indicator_with(None)
+}
+
+/// [`start_sim_indicator`] with the `[indicator]` table of `config` (its tare command, say).
+pub(crate) fn start_sim_indicator_with(config: Option<&std::path::Path>) -> (Killed, String) {
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"));
+    if let Some(c) = config {
+        command.arg("--config").arg(c);
+    }
+    let mut child = command
         .arg("sim-indicator")
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())

@@ -25,16 +25,58 @@ pub enum JointCsvError {
 /// The 1-based line of `text` that a CSV record at `pos` starts on, counted from its byte
 /// offset (the csv crate's own line count is one short after `\r\n` line ends, which
 /// spreadsheets write and the RobotCali files have). Every CSV reader of the project
-/// names lines by it.
+/// names lines by it; one that names every record uses a [`LineCounter`] instead, which
+/// does the same in one pass.
 pub fn line_of(text: &str, pos: &csv::Position) -> u64 {
-    // After `\r\n` (and blank lines) the csv crate starts the next record at a line end
-    // before it: the record is where its first character is.
-    let bytes = text.as_bytes();
-    let mut end = usize::try_from(pos.byte()).map_or(bytes.len(), |b| b.min(bytes.len()));
-    while end < bytes.len() && matches!(bytes[end], b'\r' | b'\n') {
-        end += 1;
+    LineCounter::new(text).line_of(pos)
+}
+
+/// [`line_of`] for the records of one text in order: each call counts on from the last,
+/// so naming every record of a file is linear in its size, not quadratic.
+#[derive(Debug, Clone)]
+pub struct LineCounter<'a> {
+    bytes: &'a [u8],
+    /// Byte offset counted up to, and the newlines before it.
+    end: usize,
+    newlines: u64,
+    /// Bytes looked at so far, over all calls.
+    scanned: u64,
+}
+
+impl<'a> LineCounter<'a> {
+    pub fn new(text: &'a str) -> LineCounter<'a> {
+        LineCounter {
+            bytes: text.as_bytes(),
+            end: 0,
+            newlines: 0,
+            scanned: 0,
+        }
     }
-    1 + bytes[..end].iter().filter(|&&b| b == b'\n').count() as u64
+
+    /// How many bytes the counter has looked at so far: for records asked in order, never
+    /// more than the text's length.
+    pub fn bytes_scanned(&self) -> u64 {
+        self.scanned
+    }
+
+    /// The 1-based line a record at `pos` starts on (a position before the last one asked
+    /// counts again from the start).
+    pub fn line_of(&mut self, pos: &csv::Position) -> u64 {
+        let bytes = self.bytes;
+        // After `\r\n` (and blank lines) the csv crate starts the next record at a line
+        // end before it: the record is where its first character is.
+        let mut end = usize::try_from(pos.byte()).map_or(bytes.len(), |b| b.min(bytes.len()));
+        while end < bytes.len() && matches!(bytes[end], b'\r' | b'\n') {
+            end += 1;
+        }
+        if end < self.end {
+            (self.end, self.newlines) = (0, 0);
+        }
+        self.newlines += bytes[self.end..end].iter().filter(|&&b| b == b'\n').count() as u64;
+        self.scanned += (end - self.end) as u64;
+        self.end = end;
+        1 + self.newlines
+    }
 }
 
 /// Every non-blank row of `text`; a first row that is not numbers is taken for a header.
@@ -61,12 +103,13 @@ pub fn joint_rows(text: &str, names: bool) -> Result<Vec<JointRow>, JointCsvErro
         }
     };
     let mut rows = Vec::new();
+    let mut lines = LineCounter::new(text);
     for (k, rec) in reader.records().enumerate() {
         let rec = rec.map_err(|e| JointCsvError::NotCsv {
             line: e.position().map_or(0, |p| line_of(text, p)),
             message: e.to_string(),
         })?;
-        let line = rec.position().map_or(0, |p| line_of(text, p));
+        let line = rec.position().map_or(0, |p| lines.line_of(p));
         let fields: Vec<&str> = rec.iter().collect();
         if fields.iter().all(|f| f.trim().is_empty()) {
             continue;
@@ -103,6 +146,38 @@ pub fn joint_rows(text: &str, names: bool) -> Result<Vec<JointRow>, JointCsvErro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_record_of_a_crlf_file_is_named_in_one_pass() {
+        let mut text = String::from("q1,q2\r\n\r\n");
+        for k in 0..2000 {
+            text.push_str(&format!("{k},1\r\n"));
+            if k % 7 == 0 {
+                text.push_str("\r\n");
+            }
+        }
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes());
+        let mut lines = LineCounter::new(&text);
+        let mut last = 0;
+        for rec in reader.records() {
+            let rec = rec.unwrap();
+            let pos = rec.position().unwrap();
+            let line = lines.line_of(pos);
+            // The same line as counting from the start, and the row's own first character
+            // is on that line.
+            assert_eq!(line, line_of(&text, pos));
+            let start = text.lines().nth(line as usize - 1).unwrap();
+            assert!(start.starts_with(&rec[0]), "line {line}: {start:?}");
+            assert!(line > last);
+            last = line;
+        }
+        assert!(lines.bytes_scanned() <= text.len() as u64);
+        // Asked out of order, it counts again and is still right.
+        let first = csv::Position::new();
+        assert_eq!(lines.line_of(&first), 1);
+    }
 
     #[test]
     fn rows_with_headers_comments_names_and_decimal_commas() {

@@ -322,19 +322,28 @@ impl Measurer {
     }
 
     /// Finishes the window once both streams have reported past its end, or once `now_ns`
-    /// is a stream gap past it (a silent stream then shows as a gap). A disturbed window
-    /// starts the settle wait again.
+    /// is a stream gap past it. Only the first can give a point: the indicator polls one
+    /// request at a time, so once it has reported (a reading or a fault) past the end, every
+    /// poll that went out inside the window has been told, and a failed one disturbs it. A
+    /// window still waiting on a stream a gap after its end is disturbed by that stream's
+    /// silence (however late the loop that calls this runs, a fault reported afterwards can
+    /// never overlap a point). A disturbed window starts the settle wait again.
     pub fn poll(&mut self, now_ns: u64) -> Option<Outcome> {
         let Phase::Collecting { start, end } = self.phase else {
             return None;
         };
-        let egm_past = self.egm.last().is_some_and(|e| e.mono_ns >= end);
+        let egm_until = self.egm.last().map_or(start, |e| e.mono_ns);
+        let egm_past = egm_until >= end;
         let indicator_past = self.indicator_until >= end;
         let overdue = now_ns >= end + self.opts.max_stream_gap_ns;
         if !(overdue || egm_past && indicator_past) {
             return None;
         }
-        let outcome = self.evaluate(start, end);
+        let outcome = match (egm_past, indicator_past) {
+            (true, true) => self.evaluate(start, end),
+            (false, _) => silent("egm", now_ns, egm_until),
+            (true, false) => silent("indicator", now_ns, self.indicator_until.max(start)),
+        };
         match outcome {
             Outcome::Point(_) => self.phase = Phase::Idle,
             Outcome::Disturbed(_) => {
@@ -452,6 +461,14 @@ impl Measurer {
 }
 
 /// The longest stretch without a sample in `start..=end`, counting both ends, ns.
+/// A window given up on `stream`, silent since `since` at `now` (both ns).
+fn silent(stream: &'static str, now: u64, since: u64) -> Outcome {
+    Outcome::Disturbed(Disturbance::StreamGap {
+        stream,
+        gap_ms: now.saturating_sub(since) as f64 / 1e6,
+    })
+}
+
 fn largest_gap(times: &[u64], start: u64, end: u64) -> u64 {
     let mut t: Vec<u64> = Vec::with_capacity(times.len() + 2);
     t.push(start);

@@ -270,3 +270,56 @@ fn a_still_robot_away_from_the_commanded_target_is_refused() {
     let out = f.run(300, 500, |_| 12.5, |_| Some(500.0), |_| false);
     assert!(matches!(&out[0], Outcome::Point(_)), "{out:?}");
 }
+
+/// The rule the fault-injection test checks, whatever the load: no point's window overlaps
+/// an indicator poll that failed, even one whose failure is told after the loop was due to
+/// decide the window (a slow loop, a long poll timeout). A fresh clone on a loaded machine
+/// once stored such a point: the window was decided "overdue" before the failure was told.
+#[test]
+fn a_poll_that_went_out_inside_the_window_and_failed_late_never_lets_it_be_a_point() {
+    let mut f = Feed::new();
+    f.m.begin(100 * MS);
+    // Still robot, good readings: the window starts once settled.
+    let out = f.run(100, 140, |_| 3.0, |_| Some(500.0), |_| false);
+    assert!(out.is_empty(), "{out:?}");
+    let Phase::Collecting { start, end } = f.m.phase else {
+        panic!("not collecting")
+    };
+    // EGM keeps coming past the end; readings stop 2 ms before it, and the poll sent then
+    // is still out when the loop is due (a stream gap after the end).
+    let mut t = start / MS + 1;
+    while t * MS <= end + 20 * MS {
+        if t.is_multiple_of(4) {
+            f.seq += 1;
+            f.m.push_egm(EgmSample {
+                mono_ns: t * MS,
+                seq: f.seq,
+                gap_before: false,
+                joints_deg: vec![3.0; 6],
+                robot_time_s: None,
+            });
+        }
+        if t.is_multiple_of(3) && t * MS < end - 2 * MS {
+            f.m.push_length(LengthSample {
+                mono_ns: t * MS,
+                value: 500.0,
+            });
+        }
+        t += 1;
+    }
+    let due = end + opts().max_stream_gap_ns;
+    let decided = f.m.poll(due);
+    assert!(
+        matches!(
+            decided,
+            Some(Outcome::Disturbed(Disturbance::StreamGap {
+                stream: "indicator",
+                ..
+            }))
+        ),
+        "{decided:?}"
+    );
+    // Its failure, told now, falls on a window that was never a point.
+    f.m.push_fault(end - 2 * MS, end + 30 * MS, "timeout".into());
+    assert!(f.m.busy(), "measured again");
+}

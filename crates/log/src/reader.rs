@@ -106,6 +106,46 @@ pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
     Ok(out)
 }
 
+/// The `/run` message of the log read from `source`, reading only as far as it: a prefix of
+/// 64 KiB, four times longer each time it is not whole yet, up to the whole file. A daemon
+/// restart looks for its plan among every log of its directory; the message is at the head
+/// of each, so the look costs about the plans' size, not the logs'. `None`: no whole `/run`
+/// message (not a log, or cut off before it).
+pub fn read_run(mut source: impl std::io::Read) -> std::io::Result<Option<RunMsg>> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    let mut want: usize = 64 * 1024;
+    loop {
+        let more = (want - bytes.len()) as u64;
+        (&mut source).take(more).read_to_end(&mut bytes)?;
+        if let Some(run) = first_run(&bytes) {
+            return Ok(Some(run));
+        }
+        if bytes.len() < want {
+            return Ok(None);
+        }
+        want = want.saturating_mul(4);
+    }
+}
+
+/// The first `/run` message in the sound part of `bytes`, if whole there.
+fn first_run(bytes: &[u8]) -> Option<RunMsg> {
+    let checked = crate::validate::check(bytes);
+    let sound = &bytes[..checked.sound.max(8.min(bytes.len()))];
+    let stream = mcap::MessageStream::new_with_options(
+        sound,
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
+    .ok()?;
+    for m in stream {
+        let m = m.ok()?;
+        if Topic::from_name(&m.channel.topic) == Some(Topic::Run) {
+            return parse(&m.data, &m.channel.topic).ok();
+        }
+    }
+    None
+}
+
 /// Re-derives the points of a log from its raw streams with the window logic the daemon
 /// ran (its settings are in the log's `/run` message): (pose index, measurement).
 pub fn rederive(log: &LogContents) -> Vec<(usize, Measured)> {

@@ -318,6 +318,35 @@ fn a_written_log_reads_back_message_for_message() {
     assert_eq!(log.counts["/sync/point"], 3);
 }
 
+/// Review item 28: a restart read and parsed every log of its directory whole to find its
+/// plan (15 ms per MB, so a few GB of old logs would pass systemd's start timeout). The plan
+/// is now read from each log's head only.
+#[test]
+fn the_plan_of_a_log_is_read_from_its_head_alone() {
+    struct Counting<R>(R, u64);
+    impl<R: std::io::Read> std::io::Read for Counting<R> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let n = self.0.read(buf)?;
+            self.1 += n as u64;
+            Ok(n)
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("big.mcap");
+    write_log(&path, 6000);
+    let size = std::fs::metadata(&path).unwrap().len();
+    assert!(size > 1 << 20, "{size} bytes");
+    let mut source = Counting(std::fs::File::open(&path).unwrap(), 0);
+    let run = cablecal_log::reader::read_run(&mut source).unwrap();
+    assert_eq!(run, Some(run_msg()));
+    assert!(source.1 <= 64 * 1024, "read {} of {size} bytes", source.1);
+    // Not a log, or a log cut before its /run message is whole: none, and no error.
+    let bytes = std::fs::read(&path).unwrap();
+    for cut in [&b"not a log"[..], &bytes[..40], &[][..]] {
+        assert_eq!(cablecal_log::reader::read_run(cut).unwrap(), None);
+    }
+}
+
 #[test]
 fn a_log_cut_inside_a_chunk_keeps_what_precedes_the_cut() {
     let dir = tempfile::tempdir().unwrap();

@@ -39,15 +39,84 @@ pub struct Target {
     pub sigma_deg: Option<f64>,
 }
 
+/// Distinct labels in order of first appearance, each found by its index and its index by
+/// it in constant time (an input of 100k rows with a group each stays linear). Reads as a
+/// slice of the labels.
+#[derive(Debug, Clone, Default)]
+pub struct Labels {
+    names: Vec<String>,
+    index: std::collections::HashMap<String, usize>,
+}
+
+impl Labels {
+    /// Index of `label`, adding it at the end if new.
+    pub fn index_of(&mut self, label: &str) -> usize {
+        if let Some(&i) = self.index.get(label) {
+            return i;
+        }
+        self.names.push(label.to_string());
+        self.index.insert(label.to_string(), self.names.len() - 1);
+        self.names.len() - 1
+    }
+
+    /// Index of `label`, if present.
+    pub fn find(&self, label: &str) -> Option<usize> {
+        self.index.get(label).copied()
+    }
+
+    /// Removes every label.
+    pub fn clear(&mut self) {
+        self.names.clear();
+        self.index.clear();
+    }
+}
+
+impl std::ops::Deref for Labels {
+    type Target = [String];
+    fn deref(&self) -> &[String] {
+        &self.names
+    }
+}
+
+impl PartialEq for Labels {
+    fn eq(&self, other: &Labels) -> bool {
+        self.names == other.names
+    }
+}
+
+impl PartialEq<Vec<String>> for Labels {
+    fn eq(&self, other: &Vec<String>) -> bool {
+        &self.names == other
+    }
+}
+
+impl<S: Into<String>> FromIterator<S> for Labels {
+    /// Labels in order, each at its place; a repeated one is found at its first place.
+    fn from_iter<I: IntoIterator<Item = S>>(iter: I) -> Labels {
+        Labels::from(iter.into_iter().map(Into::into).collect::<Vec<String>>())
+    }
+}
+
+impl From<Vec<String>> for Labels {
+    /// The labels at their places; a repeated one is found at its first place.
+    fn from(names: Vec<String>) -> Labels {
+        let mut index = std::collections::HashMap::with_capacity(names.len());
+        for (i, n) in names.iter().enumerate() {
+            index.entry(n.clone()).or_insert(i);
+        }
+        Labels { names, index }
+    }
+}
+
 /// Points from one or more inputs, with the sessions they belong to.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Dataset {
     pub points: Vec<Point>,
     /// Label of each session (its id in the input), indexed by `Point::session`.
-    pub sessions: Vec<String>,
+    pub sessions: Labels,
     /// Label of each pose group, indexed by `Point::group`. Labels are unique over all
     /// inputs (an input's own group ids are prefixed with the input's name).
-    pub groups: Vec<String>,
+    pub groups: Labels,
     /// The recording (input file) of each session, indexed like `sessions`: a session
     /// belongs to the first input it appears in. Empty, or shorter than `sessions`: the
     /// sessions not listed belong to recording 0.
@@ -57,20 +126,12 @@ pub struct Dataset {
 impl Dataset {
     /// Index of session `label`, adding it if new.
     pub fn session_index(&mut self, label: &str) -> usize {
-        if let Some(i) = self.sessions.iter().position(|s| s == label) {
-            return i;
-        }
-        self.sessions.push(label.to_string());
-        self.sessions.len() - 1
+        self.sessions.index_of(label)
     }
 
     /// Index of group `label`, adding it if new.
     pub fn group_index(&mut self, label: &str) -> usize {
-        if let Some(i) = self.groups.iter().position(|s| s == label) {
-            return i;
-        }
-        self.groups.push(label.to_string());
-        self.groups.len() - 1
+        self.groups.index_of(label)
     }
 
     /// The recording of session `s` (see `recordings`).
@@ -181,5 +242,29 @@ impl Dataset {
             }
             self.points[k].group = self.group_index(&format!("{prefix}:run{run}"));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_keep_their_order_and_are_found_by_name() {
+        let mut labels = Labels::default();
+        for k in 0..50_000 {
+            assert_eq!(labels.index_of(&format!("g{k}")), k);
+        }
+        assert_eq!(labels.index_of("g17"), 17);
+        assert_eq!(labels.find("g49999"), Some(49_999));
+        assert_eq!(labels.find("nope"), None);
+        assert_eq!(labels.len(), 50_000);
+        assert_eq!(labels[3], "g3");
+        // Built from a list, every label keeps its place; a repeated one is found first.
+        let listed = Labels::from(vec!["a".to_string(), "b".into(), "a".into()]);
+        assert_eq!(listed.len(), 3);
+        assert_eq!(listed.find("a"), Some(0));
+        labels.clear();
+        assert!(labels.is_empty() && labels.find("g1").is_none());
     }
 }

@@ -138,6 +138,12 @@ pub const IRB120_NOMINAL: &str = include_str!("../../../config/robots/irb120.tom
 /// The paper's Table IV calibration of the IRB 120 (the simulator's "true" robot).
 pub const IRB120_TABLE4: &str = include_str!("../../../config/robots/irb120_table4.toml");
 
+/// A DH length that differs by more than this between two robot files means two robot
+/// models, not one calibrated, mm (calibrations move lengths by a few millimetres).
+pub const ANOTHER_ROBOT_MM: f64 = 25.0;
+/// A DH angle that differs by more than this means two robot models, degrees.
+pub const ANOTHER_ROBOT_DEG: f64 = 5.0;
+
 impl RobotFile {
     /// Parses TOML text; `origin` names the source in error messages.
     pub fn parse(text: &str, origin: &str) -> Result<Self, RobotFileError> {
@@ -157,6 +163,34 @@ impl RobotFile {
             source,
         })?;
         Self::parse(&text, &origin)
+    }
+
+    /// Where the geometry of `other` differs from this one's beyond what a calibration
+    /// moves ([`ANOTHER_ROBOT_MM`], [`ANOTHER_ROBOT_DEG`]): e.g. `a2 +344.0 mm`, one entry
+    /// per DH value, or the joint counts. Empty: the same robot model, calibrated or not.
+    pub fn geometry_differences(&self, other: &RobotFile) -> Vec<String> {
+        if self.joints.len() != other.joints.len() {
+            return vec![format!(
+                "{} joints instead of {}",
+                other.joints.len(),
+                self.joints.len()
+            )];
+        }
+        let mut out = Vec::new();
+        for (k, (a, b)) in self.joints.iter().zip(&other.joints).enumerate() {
+            let n = k + 1;
+            for (what, x, y, unit, tol) in [
+                ("alpha", a.alpha_deg, b.alpha_deg, "deg", ANOTHER_ROBOT_DEG),
+                ("a", a.a_mm, b.a_mm, "mm", ANOTHER_ROBOT_MM),
+                ("d", a.d_mm, b.d_mm, "mm", ANOTHER_ROBOT_MM),
+                ("theta", a.theta_deg, b.theta_deg, "deg", ANOTHER_ROBOT_DEG),
+            ] {
+                if (y - x).abs() > tol {
+                    out.push(format!("{what}{n} {:+.1} {unit}", y - x));
+                }
+            }
+        }
+        out
     }
 
     /// The name of every joint: its `name`, or `joint_N` (1-based).
@@ -401,6 +435,24 @@ impl RobotFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn another_robot_model_is_told_from_a_calibrated_one() {
+        let nominal = RobotFile::parse(IRB120_NOMINAL, "irb120.toml").unwrap();
+        // The paper's calibrated table is the same robot.
+        let t4 = RobotFile::parse(IRB120_TABLE4, "irb120_table4.toml").unwrap();
+        assert!(nominal.geometry_differences(&t4).is_empty());
+        let ur10 = include_str!("../../../config/robots/ur10.toml");
+        let ur10 = RobotFile::parse(ur10, "ur10.toml").unwrap();
+        let d = nominal.geometry_differences(&ur10);
+        assert!(d.iter().any(|x| x.starts_with("a2 -882")), "{d:?}");
+        let mut five = nominal.clone();
+        five.joints.pop();
+        assert_eq!(
+            nominal.geometry_differences(&five),
+            ["5 joints instead of 6"]
+        );
+    }
 
     #[test]
     fn shipped_files_parse() {

@@ -54,6 +54,9 @@ pub(crate) struct CompensateArgs {
     /// degrees for nothing it has seen).
     #[arg(long)]
     keep_orientation: bool,
+    /// Replace output files that exist (default: refuse them, before any work).
+    #[arg(long)]
+    force: bool,
 }
 
 fn load_robot(path: Option<&PathBuf>) -> Result<RobotFile> {
@@ -159,7 +162,7 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     let mut inputs: Vec<&std::path::Path> = args.targets.iter().map(|p| p.as_path()).collect();
     inputs.push(&args.robot);
     inputs.extend(args.nominal.as_deref());
-    super::outputs::refuse_inputs_as_outputs(&outs, &inputs)?;
+    super::outputs::check_outputs(&outs, &inputs, None, args.force)?;
     let calibrated = load_robot(Some(&args.robot))?;
     let nominal = match (&args.nominal, calibrated.controller_robot()) {
         (None, Some(believed)) => believed,

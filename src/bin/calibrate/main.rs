@@ -230,6 +230,10 @@ struct Args {
     /// Write SVG plots into this directory.
     #[arg(long, help_heading = "Output")]
     report: Option<PathBuf>,
+    /// Replace output files that exist, and a --report directory's plots (default: refuse
+    /// them, before any work).
+    #[arg(long, help_heading = "Output")]
+    force: bool,
     /// Instead of inputs, simulate N points of the built-in cell (true robot: Table IV; with
     /// --robot FILE, that robot with every DH length and angle moved by a seeded error of
     /// 0.5 mm / 0.05 deg).
@@ -580,7 +584,40 @@ fn read_inputs(
     for n in std::mem::take(&mut loaded.notes) {
         warn_once(&n);
     }
+    for (path, toml) in &loaded.recorded_robots {
+        if let Some(w) = recorded_robot_mismatch(args, robot, path, toml) {
+            warn_once(&w);
+        }
+    }
     Ok(loaded)
+}
+
+/// A warning if the robot the log at `path` was recorded with (its robot file `toml`) is
+/// another model than the one calibrated: its joint readings are that robot's, so a fit
+/// with another's geometry is meaningless however small its residuals.
+fn recorded_robot_mismatch(
+    args: &Args,
+    robot: &RobotFile,
+    path: &str,
+    toml: &str,
+) -> Option<String> {
+    let recorded = RobotFile::parse(toml, path).ok()?;
+    let differences = recorded.geometry_differences(robot);
+    if differences.is_empty() {
+        return None;
+    }
+    let given = args
+        .robot
+        .as_ref()
+        .map_or("the built-in IRB 120".to_string(), |p| {
+            format!("--robot {}", p.display())
+        });
+    Some(format!(
+        "{path} was recorded with the robot \"{}\", and {given} (\"{}\") is another model: {}; calibrate with the robot file the log was recorded with",
+        recorded.name,
+        robot.name,
+        differences.join(", ")
+    ))
 }
 
 /// The separate recording of `--validate`, if given.
@@ -801,8 +838,9 @@ impl Progress for StepBar {
     }
 }
 
-/// Checks, before any work, that no output file is one of the run's input files.
-fn refuse_overwriting_inputs(args: &Args) -> Result<()> {
+/// Checks, before any work, that no output file is one of the run's input files, and that
+/// each can be written ([`outputs::check_outputs`]).
+fn check_outputs(args: &Args) -> Result<()> {
     let outs = output_files(args);
     let mut inputs: Vec<&std::path::Path> = args
         .inputs
@@ -812,7 +850,7 @@ fn refuse_overwriting_inputs(args: &Args) -> Result<()> {
         .collect();
     inputs.extend(args.robot.as_deref());
     inputs.extend(args.mapping.as_deref());
-    outputs::refuse_inputs_as_outputs(&outs, &inputs)
+    outputs::check_outputs(&outs, &inputs, args.report.as_deref(), args.force)
 }
 
 /// The most random splits one run may make: each is a whole calibration, and a thousand
@@ -821,7 +859,7 @@ const MAX_REPEATS: usize = 1000;
 
 fn run(args: &Args) -> Result<()> {
     let piped = stdout_output(args)?;
-    refuse_overwriting_inputs(args)?;
+    check_outputs(args)?;
     let mapping = mapping_of(args)?;
     let settings = settings(args, mapping.as_ref())?;
     let mut robot = match &args.robot {

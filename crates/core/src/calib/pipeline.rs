@@ -600,7 +600,7 @@ pub fn calibrate_with_progress(
         anchor_xyz,
         xyz_check,
         validation_points: validation.map_or(0, |v| v.points.len()),
-        sessions: all.sessions.clone(),
+        sessions: all.sessions.to_vec(),
     })
 }
 

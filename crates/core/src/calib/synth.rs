@@ -158,7 +158,7 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
     let mut data = Dataset {
         points: Vec::with_capacity(spec.points),
         sessions: (0..sessions).map(|s| s.to_string()).collect(),
-        groups: Vec::new(),
+        groups: Default::default(),
         recordings: Vec::new(),
     };
     let mut true_q = Vec::with_capacity(spec.points);

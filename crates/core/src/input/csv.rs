@@ -47,7 +47,22 @@ struct Header {
 /// The 1-based line of `text` a record at `pos` starts on (see
 /// [`cablecal_export::joints_csv::line_of`]).
 pub(super) fn line_of(text: &str, pos: &csv::Position) -> usize {
-    usize::try_from(cablecal_export::joints_csv::line_of(text, pos)).unwrap_or(usize::MAX)
+    Lines::new(text).at(pos)
+}
+
+/// [`line_of`] for every record of one text, in one pass (see
+/// [`cablecal_export::joints_csv::LineCounter`]).
+pub(super) struct Lines<'a>(cablecal_export::joints_csv::LineCounter<'a>);
+
+impl<'a> Lines<'a> {
+    pub(super) fn new(text: &'a str) -> Lines<'a> {
+        Lines(cablecal_export::joints_csv::LineCounter::new(text))
+    }
+
+    /// The 1-based line of the record at `pos`.
+    pub(super) fn at(&mut self, pos: &csv::Position) -> usize {
+        usize::try_from(self.0.line_of(pos)).unwrap_or(usize::MAX)
+    }
 }
 
 /// Where a problem is: the file, and within it a line and a column.
@@ -296,13 +311,14 @@ pub fn parse_csv_with(
     let header = Header::parse(&header, header_line, limits_deg.len(), &at)?;
     let mut data = Dataset::default();
     let mut lines_of_points = Vec::new();
+    let mut lines = Lines::new(text);
     while let Some(rec) = record(records.next())? {
         if blank(&rec) {
             continue;
         }
         let row = Row {
             cells: rec.iter().map(str::trim).collect(),
-            line: rec.position().map_or(0, |p| line_of(text, p)),
+            line: rec.position().map_or(0, |p| lines.at(p)),
             header: &header,
             at: &at,
             decimal_comma,

@@ -41,6 +41,12 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
         .map(|r| r.pose_groups.clone())
         .unwrap_or_default();
     let plan = log.run.as_ref().map_or(0, |r| plan_id(&r.poses_deg));
+    let recorded_robots = log
+        .run
+        .as_ref()
+        .filter(|r| !r.robot_toml.trim().is_empty())
+        .map(|r| vec![(path.to_string(), r.robot_toml.clone())])
+        .unwrap_or_default();
     let measured: Vec<(String, Option<usize>, Measured)> = if rederived {
         rederive(&log)
             .into_iter()
@@ -67,6 +73,7 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
         data,
         notes,
         tool_mm: tool,
+        recorded_robots,
     })
 }
 

@@ -48,6 +48,8 @@ pub struct Loaded {
     pub notes: Vec<String>,
     /// The cable attachment point guess recorded in the first MCAP log that has one, mm.
     pub tool_mm: Option<[f64; 3]>,
+    /// The robot file (TOML) each MCAP log says its run planned with: `(path, text)`.
+    pub recorded_robots: Vec<(String, String)>,
 }
 
 /// As [`load_inputs`]; MCAP logs give their stored points, or with `rederive` points
@@ -125,6 +127,58 @@ pub fn load_inputs_in(
     load_inputs_as(paths, limits_deg, &how)
 }
 
+/// The input at `path`, the `k`-th of its call (which names the session of a CSV file
+/// without a session column), read by its kind: CSV (or a tracker export), ROS 2 bag or log.
+fn load_one(
+    path: &str,
+    k: usize,
+    limits_deg: &[(f64, f64)],
+    how: &HowToRead<'_>,
+) -> Result<Loaded, InputError> {
+    let ext = Path::new(path)
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let just = |data| Loaded {
+        data,
+        notes: Vec::new(),
+        tool_mm: None,
+        recorded_robots: Vec::new(),
+    };
+    match ext.as_str() {
+        "csv" => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+            let label = format!("{}{}", how.label_prefix, k + 1);
+            Ok(just(match how.mapping {
+                Some(m) => tracker_csv::parse_tracker_csv(&text, path, m, limits_deg, &label)?,
+                None => parse_csv_with(&text, path, limits_deg, &label, how.format)?,
+            }))
+        }
+        "mcap" | "active" if is_bag(path) => {
+            let bytes = std::fs::read(path)
+                .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+            ros2_bag::load(path, &bytes, how.topics, limits_deg)
+        }
+        "mcap" | "active" => {
+            let log = mcap_log::load(path, how.rederive)?;
+            let joints = limits_deg.len();
+            if let Some(p) = log.data.points.iter().find(|p| p.q.len() != joints) {
+                return Err(InputError::file(
+                    path,
+                    format!("points have {} joints, the robot {joints}", p.q.len()),
+                ));
+            }
+            Ok(log)
+        }
+        _ => Err(InputError::file(
+            path,
+            "unknown input format (expected .csv or .mcap)",
+        )),
+    }
+}
+
 /// How [`load_inputs_as`] reads its inputs.
 #[derive(Debug, Clone, Copy)]
 pub struct HowToRead<'a> {
@@ -147,67 +201,21 @@ pub fn load_inputs_as(
     limits_deg: &[(f64, f64)],
     how: &HowToRead<'_>,
 ) -> Result<Loaded, InputError> {
-    let HowToRead {
-        rederive,
-        format,
-        topics,
-        mapping,
-        label_prefix,
-    } = *how;
-    let joints = limits_deg.len();
     let mut all = Dataset::default();
     let mut notes = Vec::new();
     let mut tool_mm = None;
+    let mut recorded_robots = Vec::new();
     let mut read: Vec<ReadFile<'_>> = Vec::new();
     for (k, path) in paths.iter().enumerate() {
         if let Some(note) = read_before(&mut read, path) {
             notes.push(note);
             continue;
         }
-        let ext = Path::new(path)
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
-        let data = match ext.as_str() {
-            "csv" => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-                let label = format!("{label_prefix}{}", k + 1);
-                match mapping {
-                    Some(m) => tracker_csv::parse_tracker_csv(&text, path, m, limits_deg, &label)?,
-                    None => parse_csv_with(&text, path, limits_deg, &label, format)?,
-                }
-            }
-            "mcap" | "active" if is_bag(path) => {
-                let bytes = std::fs::read(path)
-                    .map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
-                let mut bag = ros2_bag::load(path, &bytes, topics, limits_deg)?;
-                notes.append(&mut bag.notes);
-                tool_mm = tool_mm.or(bag.tool_mm);
-                bag.data
-            }
-            "mcap" | "active" => {
-                let mut log = mcap_log::load(path, rederive)?;
-                notes.append(&mut log.notes);
-                tool_mm = tool_mm.or(log.tool_mm);
-                let data = log.data;
-                if let Some(p) = data.points.iter().find(|p| p.q.len() != joints) {
-                    return Err(InputError::file(
-                        path,
-                        format!("points have {} joints, the robot {joints}", p.q.len()),
-                    ));
-                }
-                data
-            }
-            _ => {
-                return Err(InputError::file(
-                    path,
-                    "unknown input format (expected .csv or .mcap)",
-                ));
-            }
-        };
-        all.extend(data);
+        let mut one = load_one(path, k, limits_deg, how)?;
+        notes.append(&mut one.notes);
+        tool_mm = tool_mm.or(one.tool_mm);
+        recorded_robots.append(&mut one.recorded_robots);
+        all.extend(one.data);
     }
     let repeated = all.drop_repeated_points();
     if repeated > 0 {
@@ -219,5 +227,6 @@ pub fn load_inputs_as(
         data: all,
         notes,
         tool_mm,
+        recorded_robots,
     })
 }

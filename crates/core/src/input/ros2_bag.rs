@@ -219,5 +219,6 @@ pub fn load(
         data,
         notes,
         tool_mm: streams.run.as_ref().and_then(|r| r.tool_mm),
+        recorded_robots: Vec::new(),
     })
 }

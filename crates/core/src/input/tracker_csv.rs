@@ -325,14 +325,13 @@ pub fn parse_tracker_csv(
         return Err(InputError::file(origin, msg));
     }
     let mut data = Dataset::default();
+    let mut lines = super::csv::Lines::new(text);
     for record in reader.records() {
         let record = record.map_err(|e| InputError {
             line: e.position().map(|p| super::csv::line_of(text, p)),
             ..InputError::file(origin, format!("unreadable row: {e}"))
         })?;
-        let line = record
-            .position()
-            .map_or(0, |p| super::csv::line_of(text, p));
+        let line = record.position().map_or(0, |p| lines.at(p));
         if record.iter().all(str::is_empty) {
             continue;
         }

@@ -238,10 +238,15 @@ fn unfinished_log_of(dir: &Path, poses: &[Vec<f64>]) -> Option<PathBuf> {
         .filter_map(|p| Some((std::fs::metadata(&p).ok()?.modified().ok()?, p)))
         .collect();
     logs.sort();
+    // Only the head of each log is read to find the plan (review item 28); the match alone
+    // is read whole.
     let newest = logs.into_iter().rev().find_map(|(_, p)| {
+        let run = cablecal_log::reader::read_run(std::fs::File::open(&p).ok()?).ok()??;
+        if !same_plan(&run.poses_deg, poses) {
+            return None;
+        }
         let contents = read_log(&std::fs::read(&p).ok()?, false).ok()?;
-        let run = contents.run?;
-        same_plan(&run.poses_deg, poses).then_some((p, run, contents.points))
+        Some((p, contents.run?, contents.points))
     })?;
     let (path, run, points) = newest;
     let next = points
@@ -280,7 +285,8 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
 }
 
 /// The directory logs go to by default (`[acquire] output_dir`, `$STATE_DIRECTORY` or
-/// `./recordings`): where `acquire indicator --tare` counts its tares.
+/// `./recordings`). `acquire indicator --tare` counts its tares in the same directory, but
+/// never in the `./recordings` fallback (see [`super::tare::directory`]).
 pub fn log_dir(output_dir: Option<&str>) -> PathBuf {
     output_dir
         .map(PathBuf::from)

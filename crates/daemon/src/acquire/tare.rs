@@ -6,6 +6,32 @@
 
 use std::path::{Path, PathBuf};
 
+/// Where `acquire indicator --tare` counts a tare: `--log-dir`, else `[acquire] output_dir`,
+/// else `$STATE_DIRECTORY` (`state_directory`): the directory the service's runs resolve
+/// too. Unlike a run, a tare never falls back to `./recordings`: from a shell that is almost
+/// never the service's directory, and a count there would be silently missed by the resume.
+/// `Err` says what to give instead.
+pub fn directory(
+    flag: Option<&Path>,
+    output_dir: Option<&str>,
+    state_directory: Option<&std::ffi::OsStr>,
+) -> Result<PathBuf, String> {
+    let dir = flag
+        .map(Path::to_path_buf)
+        .or_else(|| output_dir.map(PathBuf::from))
+        .or_else(|| state_directory.map(PathBuf::from))
+        .ok_or_else(|| {
+            "cannot tell which log directory the tare concerns: give --log-dir DIR (the service's is /var/lib/acquire) or set [acquire] output_dir; nothing was sent".to_string()
+        })?;
+    if !dir.is_dir() {
+        return Err(format!(
+            "{}: no such log directory; nothing was sent (a tare is counted beside the logs it concerns)",
+            dir.display()
+        ));
+    }
+    Ok(dir)
+}
+
 /// The marker file of `dir`.
 pub fn marker(dir: &Path) -> PathBuf {
     dir.join("tares")
@@ -57,5 +83,25 @@ mod tests {
         assert_eq!(session_after("s1", Some(2), 2), "s1");
         assert_eq!(session_after("s1", None, 0), "s1");
         assert_eq!(session_after("s1", None, 1), "s1-tare1");
+    }
+
+    #[test]
+    fn a_tare_is_counted_only_where_the_service_would_look() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let ds = d.to_str().unwrap();
+        let env = Some(d.as_os_str());
+        // The flag wins, then the configuration, then the service's state directory.
+        assert_eq!(directory(Some(d), Some("/nonexistent"), None).unwrap(), d);
+        assert_eq!(directory(None, Some(ds), Some("/x".as_ref())).unwrap(), d);
+        assert_eq!(directory(None, None, env).unwrap(), d);
+        // Nothing to go by is refused, not counted in ./recordings; so is a missing one.
+        let e = directory(None, None, None).unwrap_err();
+        assert!(e.contains("--log-dir") && e.contains("output_dir"), "{e}");
+        let e = directory(Some(&d.join("gone")), None, None).unwrap_err();
+        assert!(
+            e.contains("gone") && e.contains("no such log directory"),
+            "{e}"
+        );
     }
 }

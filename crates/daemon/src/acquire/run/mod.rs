@@ -334,7 +334,14 @@ async fn drive(
             _ = tick.tick() => on_tick(run, &mut report, obs)?,
         }
         let before = run.pose;
-        if let Some(o) = run.measurer.poll(Stamp::now().mono_ns) {
+        // Everything the devices told before `now` is handed over before the window is
+        // judged at `now`: a loop running late (a loaded machine) would otherwise judge a
+        // window overdue while its streams' reports wait in the queue, and measure it again.
+        let now = Stamp::now().mono_ns;
+        while let Ok(ev) = rx.try_recv() {
+            run.on_event(ev)?;
+        }
+        if let Some(o) = run.measurer.poll(now) {
             run.on_outcome(o, obs)?;
         }
         if let Some(since) = stopping {
