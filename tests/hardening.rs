@@ -692,3 +692,45 @@ fn a_log_calibrated_with_another_robot_model_is_named() {
         assert!(!stderr(&out).contains("another model"), "{}", stderr(&out));
     }
 }
+
+/// Review item 4: a `--validate` CSV without a session column got the first training
+/// file's label, so a recording with a new cable zero (the sensor re-attached) was judged
+/// with the trained zero: 0.41 mm reported instead of 0.19. Its zero is now refitted, so a
+/// validation with every length moved by 50 mm reads as the unmoved one.
+#[test]
+fn a_validation_recording_with_a_new_cable_zero_gets_it_refitted() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(d1()).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().trim_end().to_string();
+    let rows: Vec<&str> = lines.filter(|l| !l.trim().is_empty()).collect();
+    let write = |name: &str, rows: &[&str], add: f64| {
+        let mut out = format!("{header}\n");
+        for r in rows {
+            let mut cells: Vec<String> = r.trim_end().split(',').map(str::to_string).collect();
+            let l: f64 = cells.last().unwrap().parse().unwrap();
+            *cells.last_mut().unwrap() = format!("{:.4}", l + add);
+            out.push_str(&cells.join(","));
+            out.push('\n');
+        }
+        let path = dir.path().join(name);
+        std::fs::write(&path, out).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let a = write("A.csv", &rows[..80], 0.0);
+    let b = write("B.csv", &rows[80..], 0.0);
+    let b50 = write("B50.csv", &rows[80..], 50.0);
+    let after = |v: &str| {
+        let out = calibrate(&[&a, "--validate", v, "--json"]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        doc["results"][0]["validation"]["after"]["rmse"]
+            .as_f64()
+            .unwrap()
+    };
+    let (same, moved) = (after(&b), after(&b50));
+    assert!(
+        (moved - same).abs() < 0.01,
+        "{same} mm, moved zero {moved} mm"
+    );
+}

@@ -396,7 +396,7 @@ pub fn is_ros2_bag(bytes: &[u8]) -> bool {
     else {
         return false;
     };
-    stream.take(16).flatten().any(|m| {
+    stream.take(16).map_while(Result::ok).any(|m| {
         m.channel
             .schema
             .as_ref()

@@ -95,7 +95,10 @@ fn first_of<'a>(log: &'a [u8], topic: Topic) -> Option<mcap::Message<'a>> {
     let stream =
         mcap::MessageStream::new_with_options(log, mcap::read::Options::IgnoreEndMagic.into())
             .ok()?;
-    stream.flatten().find(|m| m.channel.topic == topic.name())
+    // Up to the first bad record: the reader may yield the same error for ever after one.
+    stream
+        .map_while(Result::ok)
+        .find(|m| m.channel.topic == topic.name())
 }
 
 /// A log's `/run` record and its log time.
@@ -121,11 +124,31 @@ pub fn bag_run(bag: &[u8]) -> Option<RunMsg> {
     let reader =
         mcap::read::LinearReader::new_with_options(bag, mcap::read::Options::IgnoreEndMagic.into())
             .ok()?;
-    reader.flatten().find_map(|r| match r {
+    // Up to the first bad record: after one, the linear reader can yield errors for ever
+    // (found by fuzzing: a damaged bag never returned).
+    reader.map_while(Result::ok).find_map(|r| match r {
         mcap::records::Record::Metadata(m) if m.name == RUN_METADATA => m
             .metadata
             .get(RUN_KEY)
             .and_then(|j| serde_json::from_str(j).ok()),
         _ => None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// A damaged bag that fuzzing found: the linear reader yielded the same error for ever
+    /// after its first bad record, and the search for the run's record never returned. It
+    /// must end (bounded here by a generous wait; it takes microseconds).
+    #[test]
+    fn a_damaged_bag_is_read_up_to_the_damage_and_the_search_ends() {
+        let bag: &'static [u8] =
+            include_bytes!("../../../drivers/fuzz/seeds/ros2_read/damaged-never-returned.mcap");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send((super::bag_run(bag).is_some(), super::run_of(bag).is_some()));
+        });
+        let found = rx.recv_timeout(std::time::Duration::from_secs(60));
+        assert_eq!(found, Ok((false, false)), "the search did not end");
+    }
 }
