@@ -5,7 +5,7 @@
 //! Nothing is lost, no half file or temporary is left, and the exit code is 2 (refused
 //! before any work) or 1 (the write failed), with the path named.
 
-use crate::common::{calibrate, d1, stderr};
+use crate::common::{Tmpfs, calibrate, d1, stderr, temporaries_in};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -118,14 +118,6 @@ fn target_name(kind: &Kind) -> &'static str {
     }
 }
 
-fn temporaries_in(dir: &Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(".cablecal-"))
-        .collect()
-}
-
 fn assert_exit(kind: &Kind, out: &Output, code: i32, names: &Path) {
     let text = stderr(out);
     assert_eq!(out.status.code(), Some(code), "{}: {text}", kind.name);
@@ -187,49 +179,23 @@ fn every_output_kind_keeps_inputs_old_files_and_link_targets_whole() {
     }
 }
 
-/// A tmpfs, unmounted on drop; `None` where mounting is not allowed (not root).
-struct Mounted(tempfile::TempDir);
-
-impl Mounted {
-    fn tmpfs(options: &str) -> Option<Mounted> {
-        let dir = tempfile::tempdir().ok()?;
-        let ok = Command::new("mount")
-            .args(["-t", "tmpfs", "-o", options, "tmpfs"])
-            .arg(dir.path())
-            .output()
-            .is_ok_and(|o| o.status.success());
-        ok.then_some(Mounted(dir))
-    }
-
-    fn path(&self) -> &Path {
-        self.0.path()
-    }
-}
-
-impl Drop for Mounted {
-    fn drop(&mut self) {
-        let _ = Command::new("umount").arg(self.0.path()).output();
-    }
-}
-
 /// Onto a full disk (an old file there, `--force`) every kind fails with exit 1 naming the
 /// path, and the old file is whole; into a read-only directory every kind is refused before
 /// any work (even as root, which may write anywhere else). Needs root to mount; skipped
 /// elsewhere.
 #[test]
 fn every_output_kind_on_a_full_or_read_only_disk_fails_naming_it_and_loses_nothing() {
-    let Some(probe) = Mounted::tmpfs("size=64k") else {
+    let Some(probe) = Tmpfs::mount("size=64k") else {
         eprintln!("cannot mount a tmpfs here: skipped");
         return;
     };
     drop(probe);
     let dir = tempfile::tempdir().unwrap();
     for kind in &kinds(dir.path()) {
-        let full = Mounted::tmpfs("size=64k").expect("mounted once already");
+        let full = Tmpfs::mount("size=64k").expect("mounted once already");
         let target = full.path().join(target_name(kind));
         std::fs::write(&target, "old").unwrap();
-        let mut filler = std::fs::File::create(full.path().join("filler")).unwrap();
-        while std::io::Write::write_all(&mut filler, &[0u8; 4096]).is_ok() {}
+        full.fill();
         let out = (kind.run)(&target, true);
         assert_exit(kind, &out, 1, &target);
         assert_eq!(
@@ -245,7 +211,7 @@ fn every_output_kind_on_a_full_or_read_only_disk_fails_naming_it_and_loses_nothi
             kind.name
         );
 
-        let read_only = Mounted::tmpfs("size=64k,ro").expect("mounted once already");
+        let read_only = Tmpfs::mount("size=64k,ro").expect("mounted once already");
         let target = read_only.path().join(target_name(kind));
         let out = (kind.run)(&target, true);
         assert_exit(kind, &out, 2, &target);

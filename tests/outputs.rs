@@ -2,16 +2,8 @@
 //! another name or a link too, is refused before any work and the input is left as it
 //! was; a write that fails leaves neither half a file nor a temporary one.
 
-use crate::common::{calibrate, d1, robot_file, stderr};
+use crate::common::{Tmpfs, calibrate, d1, robot_file, stderr, temporaries_in};
 use std::path::Path;
-
-fn temporaries_in(dir: &Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(".cablecal-"))
-        .collect()
-}
 
 #[test]
 fn an_output_onto_an_input_is_refused_and_the_input_kept() {
@@ -131,47 +123,15 @@ fn a_failed_write_leaves_no_half_file_and_no_temporary() {
     assert_eq!(temporaries_in(dir.path()), Vec::<String>::new());
 }
 
-/// A tmpfs of a few pages, unmounted on drop; `None` where mounting is not allowed.
-struct TinyDisk(tempfile::TempDir);
-
-impl TinyDisk {
-    fn mount(bytes: usize) -> Option<TinyDisk> {
-        let dir = tempfile::tempdir().ok()?;
-        let ok = std::process::Command::new("mount")
-            .args(["-t", "tmpfs", "-o", &format!("size={bytes}"), "tmpfs"])
-            .arg(dir.path())
-            .output()
-            .is_ok_and(|o| o.status.success());
-        ok.then_some(TinyDisk(dir))
-    }
-}
-
-impl TinyDisk {
-    /// Fills every page that is left with a file named `filler`.
-    fn fill(&self) {
-        let mut filler = std::fs::File::create(self.0.path().join("filler")).unwrap();
-        let page = vec![0u8; 4096];
-        while std::io::Write::write_all(&mut filler, &page).is_ok() {}
-    }
-}
-
-impl Drop for TinyDisk {
-    fn drop(&mut self) {
-        let _ = std::process::Command::new("umount")
-            .arg(self.0.path())
-            .output();
-    }
-}
-
 /// On a full disk the old output survives whole (review item 11: a failed write used to
 /// truncate it first). Runs where the test may mount a tmpfs (root); skipped elsewhere.
 #[test]
 fn a_full_disk_keeps_the_old_output_whole() {
-    let Some(disk) = TinyDisk::mount(32 * 1024) else {
+    let Some(disk) = Tmpfs::mount("size=32k") else {
         eprintln!("cannot mount a tmpfs here: skipped");
         return;
     };
-    let points = disk.0.path().join("points.csv");
+    let points = disk.path().join("points.csv");
     std::fs::write(&points, "old\n").unwrap();
     disk.fill();
     let d1 = d1();
@@ -188,7 +148,7 @@ fn a_full_disk_keeps_the_old_output_whole() {
         "old\n",
         "the old file was cut"
     );
-    assert_eq!(temporaries_in(disk.0.path()), Vec::<String>::new());
+    assert_eq!(temporaries_in(disk.path()), Vec::<String>::new());
 }
 
 /// `--report DIR` replaces a symbolic link planted in DIR instead of writing through it
@@ -236,17 +196,17 @@ fn a_failed_bag_export_leaves_nothing_and_the_rerun_works() {
     let run =
         crate::acquire_run::acquire(&["--sim", "--points", "3", "--output", log.to_str().unwrap()]);
     assert!(run.status.success(), "{}", stderr(&run));
-    let Some(disk) = TinyDisk::mount(32 * 1024) else {
+    let Some(disk) = Tmpfs::mount("size=32k") else {
         eprintln!("cannot mount a tmpfs here: skipped");
         return;
     };
     disk.fill();
-    let bag = disk.0.path().join("run.bag.mcap");
+    let bag = disk.path().join("run.bag.mcap");
     let out =
         crate::acquire_run::acquire(&["export-ros2", log.to_str().unwrap(), bag.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("run.bag.mcap"), "{}", stderr(&out));
-    let left: Vec<_> = std::fs::read_dir(disk.0.path())
+    let left: Vec<_> = std::fs::read_dir(disk.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .filter(|n| n != "filler")

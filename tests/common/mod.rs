@@ -203,3 +203,48 @@ pub(crate) fn exposure_score(text: &str) -> Option<f64> {
         .and_then(|r| r.split_whitespace().next())
         .and_then(|v| v.parse().ok())
 }
+
+/// The temporary files `calibrate` and `acquire` stage their outputs in, left in `dir`
+/// (there must be none after any run, failed or not).
+pub(crate) fn temporaries_in(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".cablecal-"))
+        .collect()
+}
+
+/// A small tmpfs mounted with `options` (`size=32k`, `ro`), unmounted on drop; `None`
+/// where mounting is not allowed (not root): the tests of full and read-only disks skip.
+pub(crate) struct Tmpfs(tempfile::TempDir);
+
+impl Tmpfs {
+    pub(crate) fn mount(options: &str) -> Option<Tmpfs> {
+        let dir = tempfile::tempdir().ok()?;
+        let ok = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", options, "tmpfs"])
+            .arg(dir.path())
+            .output()
+            .is_ok_and(|o| o.status.success());
+        ok.then_some(Tmpfs(dir))
+    }
+
+    pub(crate) fn path(&self) -> &Path {
+        self.0.path()
+    }
+
+    /// Fills every page that is left with a file named `filler`.
+    pub(crate) fn fill(&self) {
+        let mut filler = std::fs::File::create(self.path().join("filler")).unwrap();
+        let page = vec![0u8; 4096];
+        while std::io::Write::write_all(&mut filler, &page).is_ok() {}
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount")
+            .arg(self.0.path())
+            .output();
+    }
+}
