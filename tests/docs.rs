@@ -121,8 +121,9 @@ fn repo_paths(words: &[String]) -> Vec<&String> {
 }
 
 /// Programs whose commands are only checked for the repository paths they name.
-const OTHER_PROGRAMS: [&str; 8] = [
+const OTHER_PROGRAMS: [&str; 9] = [
     "cargo",
+    "drivers/fuzz/run-readers",
     "python3",
     "target/pyenv/bin/python",
     "dpkg",
@@ -170,9 +171,13 @@ fn every_documented_command_is_current() {
         let mut cmd = Command::new(bin);
         cmd.args(&args);
         if runs_in_full(&args, full) && !cell {
-            // A documented run's output is refused if it exists: each run starts afresh.
-            if let Some(i) = args.iter().position(|a| a == "--output") {
-                let _ = std::fs::remove_file(scratch.path().join(&args[i + 1]));
+            // A documented run's outputs are refused if they exist (without --force): each
+            // run starts afresh, as on a reader's first go.
+            for o in outputs_of(&args) {
+                let _ = std::fs::remove_file(scratch.path().join(o));
+            }
+            if let Some(i) = args.iter().position(|a| a == "--report") {
+                let _ = std::fs::remove_dir_all(scratch.path().join(&args[i + 1]));
             }
             cmd.current_dir(scratch.path());
             ran += 1;
@@ -221,8 +226,17 @@ fn runs_in_full(args: &[String], full: bool) -> bool {
 
 /// The files a command writes (`--output`, `--export`, `--output-urdf`, ...).
 fn outputs_of(args: &[String]) -> Vec<String> {
+    const FILES: [&str; 7] = [
+        "--output",
+        "--export",
+        "--export-points",
+        "--nominal-urdf",
+        "--write-data",
+        "--rapid",
+        "--csv",
+    ];
     args.windows(2)
-        .filter(|w| w[0] == "--output" || w[0] == "--export" || w[0].starts_with("--output-"))
+        .filter(|w| FILES.contains(&w[0].as_str()) || w[0].starts_with("--output-"))
         .map(|w| w[1].clone())
         .collect()
 }
