@@ -13,12 +13,17 @@ use std::path::Path;
 /// The name every temporary output starts with (never left behind; the tests look for it).
 const TEMP_PREFIX: &str = ".cablecal-";
 
-/// A synced temporary file holding `bytes`, in the directory `path` will be in.
-fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
-    let dir = match path.parent() {
+/// The directory `path` is or will be in (`.` for a bare file name).
+fn directory_of(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
-    };
+    }
+}
+
+/// A synced temporary file holding `bytes`, in the directory `path` will be in.
+fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
+    let dir = directory_of(path);
     // The mode a plain write would give: the old file's, else 0666 less the umask
     // (tempfile's own default, 0600, would hide a robot file from the service user).
     let mode = std::fs::metadata(path)
@@ -40,9 +45,27 @@ fn identity(path: &Path) -> Option<(u64, u64)> {
     std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
 }
 
+/// Checks every output before the work starts: none is one of `inputs` ([`check_not_input`];
+/// every output is checked for that first, as it is the graver mistake), and each can be
+/// written ([`check_output`]; an existing one only with `force`). `outputs` are (flag,
+/// path) pairs; `Err` is the message for the user (bad usage, exit 2).
+pub(crate) fn check_outputs(
+    outputs: &[(&str, &Path)],
+    inputs: &[&Path],
+    force: bool,
+) -> Result<(), String> {
+    for (flag, out) in outputs {
+        check_not_input(flag, out, inputs)?;
+    }
+    for (flag, out) in outputs {
+        check_output(flag, out, force)?;
+    }
+    Ok(())
+}
+
 /// Refuses `out`, given to `flag`, if it is one of `inputs`, by file identity: another
 /// name or a link to an input is caught too. `-` (standard output) is never a file.
-pub(crate) fn check_not_input(flag: &str, out: &Path, inputs: &[&Path]) -> Result<(), String> {
+fn check_not_input(flag: &str, out: &Path, inputs: &[&Path]) -> Result<(), String> {
     if out == Path::new("-") {
         return Ok(());
     }
@@ -63,7 +86,7 @@ pub(crate) fn check_not_input(flag: &str, out: &Path, inputs: &[&Path]) -> Resul
 /// only if it does not exist (or `force`), is not a directory, and its directory exists and
 /// is writable. `Err` is the message for the user (bad usage, exit 2), naming the flag and
 /// the path.
-pub(crate) fn check_output(flag: &str, path: &Path, force: bool) -> Result<(), String> {
+fn check_output(flag: &str, path: &Path, force: bool) -> Result<(), String> {
     if path == Path::new("-") {
         return Ok(());
     }
@@ -106,10 +129,7 @@ pub(crate) fn check_output_dir(flag: &str, dir: &Path, force: bool) -> Result<()
 
 /// The directory `path` will be in exists and is writable.
 fn check_directory_of(at: &str, path: &Path) -> Result<(), String> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
+    let dir = directory_of(path);
     if !dir.is_dir() {
         return Err(format!("{at}: no such directory {}", dir.display()));
     }

@@ -190,9 +190,7 @@ fn load_indicator(path: &Path) -> Result<drawstring::IndicatorConfig, AcquireErr
 
 /// `acquire export-ros2`: the log's streams as a ROS 2 bag.
 fn export_ros2(log: &Path, out: &Path, force: bool) -> Result<(), AcquireError> {
-    files::check_not_input("the bag", out, &[log])
-        .and_then(|()| files::check_output("the bag", out, force))
-        .map_err(AcquireError::bad)?;
+    files::check_outputs(&[("the bag", out)], &[log], force).map_err(AcquireError::bad)?;
     let bytes = std::fs::read(log)
         .map_err(|e| AcquireError::bad(format!("{}: cannot read: {e}", log.display())))?;
     // The joints as the run's robot file names them (joint_1, ... by default).
@@ -523,8 +521,7 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             force,
         }) => {
             let inputs: Vec<&Path> = poses.iter().chain(&config).map(PathBuf::as_path).collect();
-            files::check_not_input("--export", &export, &inputs)
-                .and_then(|()| files::check_output("--export", &export, force))
+            files::check_outputs(&[("--export", &export)], &inputs, force)
                 .map_err(AcquireError::bad)?;
             let args = RunArgs {
                 config,

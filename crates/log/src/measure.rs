@@ -460,7 +460,6 @@ impl Measurer {
     }
 }
 
-/// The longest stretch without a sample in `start..=end`, counting both ends, ns.
 /// A window given up on `stream`, silent since `since` at `now` (both ns).
 fn silent(stream: &'static str, now: u64, since: u64) -> Outcome {
     Outcome::Disturbed(Disturbance::StreamGap {
@@ -469,6 +468,7 @@ fn silent(stream: &'static str, now: u64, since: u64) -> Outcome {
     })
 }
 
+/// The longest stretch without a sample in `start..=end`, counting both ends, ns.
 fn largest_gap(times: &[u64], start: u64, end: u64) -> u64 {
     let mut t: Vec<u64> = Vec::with_capacity(times.len() + 2);
     t.push(start);

@@ -60,7 +60,7 @@ fn parse<T: serde::de::DeserializeOwned>(data: &[u8], topic: &str) -> Result<T, 
 /// Reads a log from its bytes; `raw` keeps the raw streams for re-deriving.
 pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
     let checked = crate::validate::check(bytes);
-    let sound = &bytes[..checked.sound.max(8.min(bytes.len()))];
+    let sound = checked.sound_of(bytes);
     let stream = mcap::MessageStream::new_with_options(
         sound,
         Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
@@ -118,7 +118,8 @@ pub fn read_run(mut source: impl std::io::Read) -> std::io::Result<Option<RunMsg
     loop {
         let more = (want - bytes.len()) as u64;
         (&mut source).take(more).read_to_end(&mut bytes)?;
-        if let Some(run) = first_run(&bytes) {
+        let sound = crate::validate::sound_part(&bytes);
+        if let Some((run, _)) = run_of(sound) {
             return Ok(Some(run));
         }
         if bytes.len() < want {
@@ -128,22 +129,22 @@ pub fn read_run(mut source: impl std::io::Read) -> std::io::Result<Option<RunMsg
     }
 }
 
-/// The first `/run` message in the sound part of `bytes`, if whole there.
-fn first_run(bytes: &[u8]) -> Option<RunMsg> {
-    let checked = crate::validate::check(bytes);
-    let sound = &bytes[..checked.sound.max(8.min(bytes.len()))];
-    let stream = mcap::MessageStream::new_with_options(
-        sound,
-        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
-    )
-    .ok()?;
-    for m in stream {
-        let m = m.ok()?;
-        if Topic::from_name(&m.channel.topic) == Some(Topic::Run) {
-            return parse(&m.data, &m.channel.topic).ok();
-        }
-    }
-    None
+/// The first message of `topic` in a log's sound bytes.
+pub fn first_of<'a>(log: &'a [u8], topic: Topic) -> Option<mcap::Message<'a>> {
+    let stream =
+        mcap::MessageStream::new_with_options(log, mcap::read::Options::IgnoreEndMagic.into())
+            .ok()?;
+    // Up to the first bad record: the reader may yield the same error for ever after one.
+    stream
+        .map_while(Result::ok)
+        .find(|m| m.channel.topic == topic.name())
+}
+
+/// A log's `/run` record and its log time.
+pub fn run_of(log: &[u8]) -> Option<(RunMsg, u64)> {
+    let m = first_of(log, Topic::Run)?;
+    let run = serde_json::from_slice::<RunMsg>(&m.data).ok()?;
+    Some((run, m.log_time))
 }
 
 /// Re-derives the points of a log from its raw streams with the window logic the daemon

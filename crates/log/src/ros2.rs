@@ -11,7 +11,7 @@ use crate::cdr::CdrWriter;
 use crate::records::{EgmMsg, LengthMsg, RunMsg, Topic};
 use crate::ros2_static::{
     DESCRIPTION_TOPIC, RUN_KEY, RUN_METADATA, STRING, STRING_DEFINITION, StaticFrame, TF_MESSAGE,
-    TF_STATIC_TOPIC, bag_run, encode_string, encode_tf_message, guessed_frames, run_of,
+    TF_STATIC_TOPIC, bag_run, encode_string, encode_tf_message, guessed_frames,
     tf_message_definition, urdf_of,
 };
 use std::collections::BTreeMap;
@@ -338,7 +338,7 @@ fn bag_message(
 /// with the time it was received, every indicator reading as a Float64 (metres) stamped
 /// with its sample time. `joint_names` names the joints (the URDF's `joint_1`, ...).
 pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCounts), Ros2Error> {
-    let sound = sound_part(log);
+    let sound = crate::validate::sound_part(log);
     let mut counts = ExportCounts::default();
     if sound.len() < log.len() {
         counts.cut_off = Some(format!(
@@ -350,7 +350,7 @@ pub fn export(log: &[u8], joint_names: &[String]) -> Result<(Vec<u8>, ExportCoun
     let stream =
         mcap::MessageStream::new_with_options(sound, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;
-    let run = run_of(sound);
+    let run = crate::reader::run_of(sound);
     let urdf = urdf_of(sound);
     let mut bag = BagWriter::new(run.as_ref(), urdf.as_deref())?;
     for m in stream {
@@ -382,15 +382,9 @@ pub struct BagStreams {
     pub run: Option<RunMsg>,
 }
 
-/// The part of a file that is sound MCAP (see `validate`): a damaged length field must not
-/// make the parser allocate what it claims.
-fn sound_part(bytes: &[u8]) -> &[u8] {
-    &bytes[..crate::validate::check(bytes).sound.max(8.min(bytes.len()))]
-}
-
 /// Whether `bytes` is an MCAP file with ROS 2 (`ros2msg`) schemas.
 pub fn is_ros2_bag(bytes: &[u8]) -> bool {
-    let bytes = sound_part(bytes);
+    let bytes = crate::validate::sound_part(bytes);
     let Ok(stream) =
         mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
     else {
@@ -476,7 +470,7 @@ pub fn read_bag(
     length_topic: &str,
     joint_names: &[String],
 ) -> Result<BagStreams, Ros2Error> {
-    let bytes = sound_part(whole);
+    let bytes = crate::validate::sound_part(whole);
     let stream =
         mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
             .map_err(|e| Ros2Error(format!("not an MCAP file: {e}")))?;

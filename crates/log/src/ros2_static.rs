@@ -90,27 +90,9 @@ pub fn encode_tf_message(stamp_ns: u64, frames: &[StaticFrame]) -> Vec<u8> {
     w.0
 }
 
-/// The first message of `topic` in a log's sound bytes.
-fn first_of<'a>(log: &'a [u8], topic: Topic) -> Option<mcap::Message<'a>> {
-    let stream =
-        mcap::MessageStream::new_with_options(log, mcap::read::Options::IgnoreEndMagic.into())
-            .ok()?;
-    // Up to the first bad record: the reader may yield the same error for ever after one.
-    stream
-        .map_while(Result::ok)
-        .find(|m| m.channel.topic == topic.name())
-}
-
-/// A log's `/run` record and its log time.
-pub fn run_of(log: &[u8]) -> Option<(RunMsg, u64)> {
-    let m = first_of(log, Topic::Run)?;
-    let run = serde_json::from_slice::<RunMsg>(&m.data).ok()?;
-    Some((run, m.log_time))
-}
-
 /// The URDF text of a log's `/robot_description` (a `foxglove.RobotDescription`).
 pub fn urdf_of(log: &[u8]) -> Option<String> {
-    let m = first_of(log, Topic::RobotDescription)?;
+    let m = crate::reader::first_of(log, Topic::RobotDescription)?;
     let v: serde_json::Value = serde_json::from_slice(&m.data).ok()?;
     let data = v.get("data")?.as_str()?;
     let bytes = base64::engine::general_purpose::STANDARD
@@ -146,7 +128,10 @@ mod tests {
             include_bytes!("../../../drivers/fuzz/seeds/ros2_read/damaged-never-returned.mcap");
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            let _ = tx.send((super::bag_run(bag).is_some(), super::run_of(bag).is_some()));
+            let _ = tx.send((
+                super::bag_run(bag).is_some(),
+                crate::reader::run_of(bag).is_some(),
+            ));
         });
         let found = rx.recv_timeout(std::time::Duration::from_secs(60));
         assert_eq!(found, Ok((false, false)), "the search did not end");

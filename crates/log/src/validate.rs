@@ -26,6 +26,20 @@ pub struct Checked {
     pub problem: Option<(usize, String)>,
 }
 
+impl Checked {
+    /// The sound part of `bytes` (the file this checked), for an MCAP reader: at least the
+    /// magic, so that a reader names a file with nothing sound in it as such.
+    pub fn sound_of<'a>(&self, bytes: &'a [u8]) -> &'a [u8] {
+        &bytes[..self.sound.max(8.min(bytes.len()))]
+    }
+}
+
+/// The sound part of `bytes` ([`check`], then [`Checked::sound_of`]): what a reader may be
+/// handed, so that a damaged length field never makes it allocate what it claims.
+pub fn sound_part(bytes: &[u8]) -> &[u8] {
+    check(bytes).sound_of(bytes)
+}
+
 /// The fields records are made of.
 #[derive(Debug, Clone, Copy)]
 enum Field {

@@ -6,28 +6,16 @@ use super::bad;
 use anyhow::{Context, Result};
 use std::path::Path;
 
-/// Refuses (exit 2) an output that is one of `inputs`: `outputs` and `inputs` are
-/// (flag, path) pairs; `-` (standard output) is never a file.
-pub(crate) fn refuse_inputs_as_outputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> Result<()> {
-    for (flag, out) in outputs {
-        crate::files::check_not_input(flag, out, inputs).map_err(bad)?;
-    }
-    Ok(())
-}
-
-/// Checks every output before the work starts: none is one of `inputs`
-/// ([`refuse_inputs_as_outputs`]), and each can be written ([`crate::files::check_output`];
-/// an existing one only with `force`). `report` is the `--report` directory, if given.
+/// Checks every output before the work starts ([`crate::files::check_outputs`]: none is
+/// an input, each can be written, an existing one only with `force`), and the `--report`
+/// directory, if given. Refused: exit 2.
 pub(crate) fn check_outputs(
     outputs: &[(&str, &Path)],
     inputs: &[&Path],
     report: Option<&Path>,
     force: bool,
 ) -> Result<()> {
-    refuse_inputs_as_outputs(outputs, inputs)?;
-    for (flag, out) in outputs {
-        crate::files::check_output(flag, out, force).map_err(bad)?;
-    }
+    crate::files::check_outputs(outputs, inputs, force).map_err(bad)?;
     if let Some(dir) = report {
         crate::files::check_output_dir("--report", dir, force).map_err(bad)?;
     }

@@ -287,10 +287,9 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
 /// The directory logs go to by default (`[acquire] output_dir`, `$STATE_DIRECTORY` or
 /// `./recordings`). `acquire indicator --tare` counts its tares in the same directory, but
 /// never in the `./recordings` fallback (see [`super::tare::directory`]).
-pub fn log_dir(output_dir: Option<&str>) -> PathBuf {
-    output_dir
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("STATE_DIRECTORY").map(PathBuf::from))
+fn log_dir(output_dir: Option<&str>) -> PathBuf {
+    let state = std::env::var_os("STATE_DIRECTORY");
+    super::tare::configured_dir(output_dir, state.as_deref())
         .unwrap_or_else(|| PathBuf::from("recordings"))
 }
 

@@ -6,6 +6,18 @@
 
 use std::path::{Path, PathBuf};
 
+/// The log directory as configured: `[acquire] output_dir`, else `$STATE_DIRECTORY` (what
+/// the unit gives the service), `state_directory` here. `None`: neither is set; a run then
+/// logs to `./recordings`, and a tare is refused ([`directory`]).
+pub fn configured_dir(
+    output_dir: Option<&str>,
+    state_directory: Option<&std::ffi::OsStr>,
+) -> Option<PathBuf> {
+    output_dir
+        .map(PathBuf::from)
+        .or_else(|| state_directory.map(PathBuf::from))
+}
+
 /// Where `acquire indicator --tare` counts a tare: `--log-dir`, else `[acquire] output_dir`,
 /// else `$STATE_DIRECTORY` (`state_directory`): the directory the service's runs resolve
 /// too. Unlike a run, a tare never falls back to `./recordings`: from a shell that is almost
@@ -18,8 +30,7 @@ pub fn directory(
 ) -> Result<PathBuf, String> {
     let dir = flag
         .map(Path::to_path_buf)
-        .or_else(|| output_dir.map(PathBuf::from))
-        .or_else(|| state_directory.map(PathBuf::from))
+        .or_else(|| configured_dir(output_dir, state_directory))
         .ok_or_else(|| {
             "cannot tell which log directory the tare concerns: give --log-dir DIR (the service's is /var/lib/acquire) or set [acquire] output_dir; nothing was sent".to_string()
         })?;
