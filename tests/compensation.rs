@@ -6,6 +6,8 @@ use crate::common::{calibrate, robot_file, stderr};
 use cablecal_core::calib::pipeline::{Settings, calibrate as run_calibration};
 use cablecal_core::calib::synth::{SynthSpec, synthesize};
 use cablecal_core::compensate::Compensator;
+use cablecal_core::compensate::document::CompensationReport;
+use cablecal_core::report::Report;
 use cablecal_export::rapid::parse_joint_targets;
 use cablecal_model::kinematics::{flange_pose, links_of};
 use cablecal_model::rng::Rng;
@@ -315,8 +317,8 @@ fn documented_workflow(seed: u64) {
     assert!(run.status.success(), "{}", stderr(&run));
     let out = calibrate(&[&path("cell.mcap"), "--json", "--output", &path("cal.toml")]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let test_rmse = doc["results"][0]["after"]["test"]["rmse"].as_f64().unwrap();
+    let doc: Report = serde_json::from_slice(&out.stdout).unwrap();
+    let test_rmse = doc.results[0].after.test.expect("a test set").rmse;
     let calibrated = RobotFile::load(std::path::Path::new(&path("cal.toml"))).unwrap();
     let nominal = calibrated
         .controller_robot()
@@ -375,11 +377,17 @@ fn documented_workflow(seed: u64) {
         &path("targets.csv"),
         "--tool",
         &tool,
+        "--json",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
+    let named: CompensationReport = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(named.setting.tool_source, "--tool");
+    assert_eq!(named.setting.nominal_source, "recorded");
+    assert_eq!(named.summary.targets, 100);
+    assert_eq!(named.summary.unmet, 0, "every target is met");
     let (default, named) = (
         median_correction(&fixed),
-        median_correction(&String::from_utf8_lossy(&out.stdout)),
+        named.summary.correction_median_mm,
     );
     eprintln!(
         "default workflow, seed {seed}: worst miss {worst:.4} mm, test RMSE {test_rmse:.4} mm; median correction {default:.3} mm, with --tool {named:.3} mm"

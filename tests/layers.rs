@@ -101,7 +101,14 @@ fn the_modules_of_every_crate_form_a_layered_graph() {
                 ("validate", &[]),
             ],
         ),
-        ("core", &[("report", &["calib"]), ("input", &[])]),
+        (
+            "core",
+            &[
+                ("report", &["calib", "schema"]),
+                ("input", &[]),
+                ("schema", &[]),
+            ],
+        ),
         ("daemon", &[("sim", &["cell", "error"]), ("cell", &[])]),
     ];
     for (krate, rules) in expected {

@@ -467,7 +467,8 @@ fn a_tracker_export_and_plots_have_one_entry_per_point_with_its_position_and_ori
         "--json",
     ]);
     let svg = std::fs::read_to_string(dir.path().join("residuals.svg")).unwrap();
-    assert!(svg.contains("Absolute 3-D position error per test point"));
+    assert!(svg.contains("Absolute 3-D position error per point (held-out points"));
+    assert!(dir.path().join("positions.svg").exists());
     let mut r = csv::Reader::from_path(&file).unwrap();
     let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
     let col = |name: &str| h.iter().position(|c| c == name).expect(name);

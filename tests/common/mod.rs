@@ -37,12 +37,75 @@ pub(crate) fn python() -> PathBuf {
     PathBuf::from("python3")
 }
 
-/// Runs the `calibrate` binary with `args`.
+/// Runs the `calibrate` binary with `args`. Every JSON document it prints on success is
+/// checked against the shipped JSON Schema of its kind, so that every document the
+/// suite produces is validated.
 pub(crate) fn calibrate(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_calibrate"))
+    let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
         .args(args)
         .output()
-        .expect("calibrate runs")
+        .expect("calibrate runs");
+    if out.status.success() && args.contains(&"--json") {
+        let kind = if args.first() == Some(&"compensate") {
+            Schema::Compensation
+        } else {
+            Schema::Report
+        };
+        assert_valid(kind, &out.stdout, args);
+    }
+    out
+}
+
+/// The JSON documents of `calibrate`, each with its schema shipped in `docs/schema`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Schema {
+    Report,
+    Compensation,
+}
+
+impl Schema {
+    /// The shipped schema's path.
+    pub(crate) fn path(self) -> PathBuf {
+        let name = match self {
+            Schema::Report => "calibrate-report.schema.json",
+            Schema::Compensation => "compensation.schema.json",
+        };
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("docs/schema")
+            .join(name)
+    }
+
+    fn validator(self) -> &'static jsonschema::Validator {
+        static REPORT: std::sync::OnceLock<jsonschema::Validator> = std::sync::OnceLock::new();
+        static COMPENSATION: std::sync::OnceLock<jsonschema::Validator> =
+            std::sync::OnceLock::new();
+        let cell = match self {
+            Schema::Report => &REPORT,
+            Schema::Compensation => &COMPENSATION,
+        };
+        cell.get_or_init(|| {
+            let text = std::fs::read_to_string(self.path()).expect("the shipped schema");
+            let schema: serde_json::Value = serde_json::from_str(&text).expect("schema is JSON");
+            jsonschema::draft202012::new(&schema).expect("a valid draft 2020-12 schema")
+        })
+    }
+}
+
+/// Panics with every violation when `stdout` is not one document that `kind` accepts.
+pub(crate) fn assert_valid(kind: Schema, stdout: &[u8], args: &[&str]) {
+    let doc: serde_json::Value = serde_json::from_slice(stdout)
+        .unwrap_or_else(|e| panic!("calibrate {args:?}: standard output is not JSON: {e}"));
+    let errors: Vec<String> = kind
+        .validator()
+        .iter_errors(&doc)
+        .map(|e| format!("{} at {}", e, e.instance_path()))
+        .collect();
+    assert!(
+        errors.is_empty(),
+        "calibrate {args:?}: the document breaks {}:\n{}",
+        kind.path().display(),
+        errors.join("\n")
+    );
 }
 
 /// Standard error of a finished command as text.

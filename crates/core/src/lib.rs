@@ -6,10 +6,11 @@
 //! - [`calib`]: the cable-length model, its analytic Jacobian and identifiability, the twelve
 //!   identification methods (EKF, UKF, PF, BAS, QIBAS, EKF-QIBAS, LM, GA, DE, PSO, SA, RBF),
 //!   grouped validation, model selection, uncertainty and the pipeline that runs them.
-//! - [`report`]: terminal tables, the JSON object of the command-line contract, the
+//! - [`report`]: terminal tables, the typed JSON document of the command-line contract, the
 //!   calibrated robot file, SVG plots and the per-point CSV.
 //! - [`compensate`]: corrected joint targets for a calibrated robot, read from and written
 //!   to CSV and RAPID.
+//! - [`schema`]: the JSON Schemas of the `--json` documents, derived from their types.
 //!
 //! The data model (points, robot file, kinematics) is `cablecal-model`.
 
@@ -17,3 +18,4 @@ pub mod calib;
 pub mod compensate;
 pub mod input;
 pub mod report;
+pub mod schema;

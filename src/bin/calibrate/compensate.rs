@@ -2,6 +2,9 @@
 
 use super::{bad, write_text};
 use anyhow::Result;
+use cablecal_core::compensate::document::{
+    CompensationReport, CompensationSummary, Setting, compensation_report,
+};
 use cablecal_core::compensate::targets::{self, Target, Unmet, is_met};
 use cablecal_core::compensate::{Compensated, Compensator, ORIENTATION_WEIGHT_MM};
 use cablecal_export::rapid::{RapidName, decode_text};
@@ -37,9 +40,13 @@ pub(crate) struct CompensateArgs {
         allow_negative_numbers = true
     )]
     tool: Option<Vec<f64>>,
-    /// Write the corrections as CSV here (default: standard output).
+    /// Write the corrections as CSV here (default: standard output, or none with --json).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Print the corrections and their summary as one JSON document on standard output
+    /// (schema: docs/schema/compensation.schema.json) instead of the CSV.
+    #[arg(long)]
+    json: bool,
     /// Write the corrected targets as a RAPID module here, under their names (a name RAPID
     /// cannot take is made into one, the CSV's `rapid_name` column says which).
     #[arg(long, value_name = "FILE.mod")]
@@ -108,22 +115,14 @@ fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
 }
 
 /// The summary and warnings on standard error.
-fn tell(targets: &[Target], results: &[Compensated]) {
-    let mut corrections: Vec<f64> = results.iter().map(|r| r.correction_mm).collect();
-    corrections.sort_by(f64::total_cmp);
-    let median = corrections
-        .get(corrections.len() / 2)
-        .copied()
-        .unwrap_or(0.0);
-    let worst = results.iter().map(|r| r.residual_mm).fold(0.0, f64::max);
-    let turned = results
-        .iter()
-        .map(|r| r.orientation_residual_deg)
-        .fold(0.0, f64::max);
+fn tell(targets: &[Target], results: &[Compensated], summary: &CompensationSummary) {
     tell!(
-        "calibrate compensate: {} targets; position correction median {median:.3} mm, largest {:.3} mm; largest miss left {worst:.2e} mm; flange orientation off the nominal by up to {turned:.3} deg",
-        results.len(),
-        corrections.last().copied().unwrap_or(0.0)
+        "calibrate compensate: {} targets; position correction median {:.3} mm, largest {:.3} mm; largest miss left {:.2e} mm; flange orientation off the nominal by up to {:.3} deg",
+        summary.targets,
+        summary.correction_median_mm,
+        summary.correction_max_mm,
+        summary.residual_max_mm.unwrap_or(f64::NAN),
+        summary.orientation_max_deg,
     );
     for (t, r) in targets.iter().zip(results) {
         if !r.outside_limits.is_empty() {
@@ -164,9 +163,10 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     inputs.extend(args.nominal.as_deref());
     super::outputs::check_outputs(&outs, &inputs, None, args.force)?;
     let calibrated = load_robot(Some(&args.robot))?;
-    let nominal = match (&args.nominal, calibrated.controller_robot()) {
-        (None, Some(believed)) => believed,
-        (given, _) => load_robot(given.as_ref())?,
+    let (nominal, nominal_source) = match (&args.nominal, calibrated.controller_robot()) {
+        (None, Some(believed)) => (believed, "recorded"),
+        (None, None) => (load_robot(None)?, "built-in"),
+        (Some(given), _) => (load_robot(Some(given))?, "--nominal"),
     };
     let point = match &args.tool {
         Some(t) if t.len() != 3 || t.iter().any(|v| !v.is_finite()) => {
@@ -198,38 +198,77 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
         0.0
     };
     let comp = Compensator::of_calibration(&nominal, &calibrated, Some(point), weight);
-    let results: Vec<Compensated> = targets
-        .iter()
-        .map(|t| {
-            comp.compensate(
-                &t.joints_deg
-                    .iter()
-                    .map(|v| v.to_radians())
-                    .collect::<Vec<_>>(),
-            )
-        })
-        .collect();
-    tell(&targets, &results);
+    let results = compensate_all(&comp, &targets);
     let names = targets::rapid_names(&targets);
-    let renamed = targets
-        .iter()
-        .zip(&names)
-        .filter(|(t, id)| t.name != id.as_str())
-        .count();
-    if renamed > 0 && args.rapid.is_some() {
-        tell!(
-            "calibrate compensate: warning: {renamed} target name(s) are not RAPID names (a letter, then letters, digits and _, at most 32, unique without regard to case) and are written as the CSV's rapid_name column says"
-        );
-    }
-    let csv = targets::corrections_csv(&targets, &results, &names);
-    match &args.csv {
-        Some(path) => write_text(path, &csv)?,
-        None => say_raw!("{csv}"),
-    }
+    let setting = Setting {
+        calibrated: calibrated.name.clone(),
+        nominal: nominal.name.clone(),
+        nominal_source: nominal_source.to_string(),
+        tool_mm: point,
+        tool_source: if args.tool.is_some() {
+            "--tool"
+        } else {
+            "cable point"
+        }
+        .to_string(),
+        keep_orientation: args.keep_orientation,
+    };
+    let report = compensation_report(setting, &targets, &results, &names);
+    tell(&targets, &results, &report.summary);
+    warn_renamed(&targets, &names, args.rapid.is_some());
+    write_corrections(args, &report, &targets, &results, &names)?;
     if let Some(path) = &args.rapid {
         let robots = (&calibrated, &nominal);
         let module = (targets.as_slice(), results.as_slice(), names.as_slice());
         write_rapid(path, robots, module, args.skip_unmet)?;
+    }
+    Ok(())
+}
+
+/// Every target's correction.
+fn compensate_all(comp: &Compensator, targets: &[Target]) -> Vec<Compensated> {
+    let radians = |t: &Target| {
+        t.joints_deg
+            .iter()
+            .map(|v| v.to_radians())
+            .collect::<Vec<_>>()
+    };
+    targets
+        .iter()
+        .map(|t| comp.compensate(&radians(t)))
+        .collect()
+}
+
+/// Says how many target names the RAPID module cannot take as they are.
+fn warn_renamed(targets: &[Target], names: &[RapidName], rapid: bool) {
+    let renamed = targets
+        .iter()
+        .zip(names)
+        .filter(|(t, id)| t.name != id.as_str())
+        .count();
+    if renamed > 0 && rapid {
+        tell!(
+            "calibrate compensate: warning: {renamed} target name(s) are not RAPID names (a letter, then letters, digits and _, at most 32, unique without regard to case) and are written as the CSV's rapid_name column says"
+        );
+    }
+}
+
+/// The CSV (to `--csv`, else standard output unless `--json`) and the JSON document.
+fn write_corrections(
+    args: &CompensateArgs,
+    report: &CompensationReport,
+    targets: &[Target],
+    results: &[Compensated],
+    names: &[RapidName],
+) -> Result<()> {
+    let csv = targets::corrections_csv(targets, results, names);
+    match &args.csv {
+        Some(path) => write_text(path, &csv)?,
+        None if args.json => {}
+        None => say_raw!("{csv}"),
+    }
+    if args.json {
+        say!("{}", serde_json::to_string_pretty(report)?);
     }
     Ok(())
 }

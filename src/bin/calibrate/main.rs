@@ -731,9 +731,9 @@ fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
 }
 
 /// `--report DIR`: the SVG plots, each written as every output is.
-fn write_report(cal: &Calibration, dir: &std::path::Path) -> Result<()> {
+fn write_report(cal: &Calibration, data: &Dataset, dir: &std::path::Path) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    for (name, svg) in report::render_report(cal)? {
+    for (name, svg) in report::render_report(cal, data)? {
         write_text(&dir.join(name), &svg)?;
     }
     Ok(())
@@ -883,7 +883,7 @@ fn run(args: &Args) -> Result<()> {
         warn_once(&w);
     }
     if args.json {
-        let doc = report::to_json(&cal, &inputs, &settings.split.name());
+        let doc = report::report(&cal, &inputs, &settings.split.name());
         say!("{}", serde_json::to_string_pretty(&doc)?);
     } else if piped.is_none() {
         print_tables(&cal, &summary);
@@ -897,7 +897,7 @@ fn run(args: &Args) -> Result<()> {
         write_text(path, &text)?;
     }
     if let Some(dir) = &args.report {
-        write_report(&cal, dir)?;
+        write_report(&cal, &data, dir)?;
     }
     let written = WRITTEN.lock().unwrap_or_else(|e| e.into_inner());
     let warned = WARNED.lock().map_or(0, |w| w.len());

@@ -18,6 +18,7 @@
 //! of the calibrated model is inferred from its DH values, never measured, which is why
 //! matching it is not the default.
 
+pub mod document;
 pub mod targets;
 
 use cablecal_model::joint_error::JointErrors;

@@ -1,9 +1,14 @@
-//! The JSON object of the command-line contract:
-//! `{"input", "points", "results": [{"method", "seconds", "iterations", "before": {"train",
-//! "test"}, "after": {...}, "parameters": {...}}]}`, metrics in mm, plus identifiability and
-//! (with several folds) a `"repeats"` list per result.
+//! The `calibrate --json` document (`document::Report`) built from a calibration: the
+//! figures are the pipeline's; this module only picks and names them.
 
-use super::summary::summarise;
+use super::deviation::deviations;
+use super::document::{
+    BeforeAfter, CandidateDoc, Correlation, DhRow, FORMAT_VERSION, Identifiability, ImplausibleDoc,
+    Input, MethodResult, MetricsDoc, NominalScore, Parameters, Pinned, Pooled, PredictionDoc,
+    PriorDoc, RbfDoc, Repeat, Report, ScoredCandidate, SelectionDoc, SelectionFolds, Setup,
+    SplitDoc, ThreeWay, TrainTest, Unidentifiable, ValidationDoc, XyzCheckDoc,
+};
+use super::summary::{MethodSummary, Summary, summarise};
 use crate::calib::metrics::Metrics;
 use crate::calib::model_selection::{Candidate, Selection};
 use crate::calib::params::{Layout, Measurement, ModelKind};
@@ -12,176 +17,223 @@ use crate::calib::plausible::{Implausible, implausible};
 use crate::calib::uncertainty::Uncertainty;
 use crate::calib::validation::Validation;
 use crate::calib::xyz_check::XyzCheck;
-use serde_json::{Map, Value, json};
+use std::collections::BTreeMap;
 
-fn metrics(m: Option<Metrics>) -> Value {
-    match m {
-        Some(m) => json!({"rmse": m.rmse, "std_paper": m.std_paper, "std": m.std, "max": m.max}),
-        None => Value::Null,
+fn metrics(m: Metrics) -> MetricsDoc {
+    MetricsDoc {
+        rmse: m.rmse,
+        std_paper: m.std_paper,
+        std: m.std,
+        max: m.max,
     }
 }
 
-fn split(m: &SplitMetrics) -> Value {
-    json!({"train": metrics(Some(m.train)), "test": metrics(m.test)})
+fn train_test(train: Metrics, test: Option<Metrics>) -> TrainTest {
+    TrainTest {
+        train: metrics(train),
+        test: test.map(metrics),
+    }
+}
+
+fn split(m: &SplitMetrics) -> TrainTest {
+    train_test(m.train, m.test)
+}
+
+fn xyz(v: nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
 }
 
 /// Calibrated parameters of a full vector: the DH table, the cell, and the deviation of
 /// every free parameter from its nominal value.
-pub(super) fn parameters(
+fn parameters(
     layout: &Layout,
     nominal: &[f64],
     x: &[f64],
     free: &[usize],
     sessions: &[String],
-) -> Value {
-    let dh: Vec<Value> = (0..layout.links)
+) -> Parameters {
+    let dh = (0..layout.links)
         .map(|i| {
             let v = |k| x[layout.link_param(i, k)];
-            json!({
-                "joint": i + 1,
-                "alpha_deg": v(0).to_degrees(),
-                "a_mm": v(1),
-                "d_mm": v(2),
-                "theta_deg": v(3).to_degrees(),
-                "beta_deg": v(4).to_degrees(),
-            })
+            DhRow {
+                joint: i + 1,
+                alpha_deg: v(0).to_degrees(),
+                a_mm: v(1),
+                d_mm: v(2),
+                theta_deg: v(3).to_degrees(),
+                beta_deg: v(4).to_degrees(),
+            }
         })
         .collect();
-    let a = layout.anchor(x);
-    let t = layout.tool(x);
-    let mut offsets = Map::new();
-    for (s, label) in sessions.iter().enumerate() {
-        offsets.insert(label.clone(), json!(x[layout.offset_index(s)]));
-    }
-    let mut deviation = Map::new();
-    for &j in free {
-        let d = layout.display_value(j, x) - layout.display_value(j, nominal);
-        deviation.insert(
-            format!("{}_{}", layout.params[j].name, layout.unit(j)),
-            json!(d),
-        );
-    }
-    let free: Vec<String> = free
+    let deviation_from_nominal = deviations(layout, nominal, x, free)
         .iter()
-        .map(|&j| layout.params[j].name.clone())
+        .map(|d| (d.key(), d.value))
         .collect();
+    let mut out = Parameters {
+        dh,
+        p0_mm: None,
+        tool_mm: None,
+        offsets_mm: None,
+        anchors_mm: None,
+        target_mm: None,
+        target_rotation: None,
+        setups: None,
+        free: free
+            .iter()
+            .map(|&j| layout.params[j].name.clone())
+            .collect(),
+        deviation_from_nominal,
+        sigma: None,
+        correlations: None,
+        rbf: None,
+    };
     if layout.measurement.is_tracker() {
-        return json!({
-            "dh": dh,
-            "target_mm": [t.x, t.y, t.z],
-            "target_rotation": (layout.measurement == Measurement::Pose)
-                .then(|| rows_of(&layout.target_rotation(x))),
-            "setups": tracker_setups(layout, x, sessions),
-            "free": free,
-            "deviation_from_nominal": deviation,
-        });
+        out.target_mm = Some(xyz(layout.tool(x)));
+        out.target_rotation =
+            (layout.measurement == Measurement::Pose).then(|| rows_of(&layout.target_rotation(x)));
+        out.setups = Some(tracker_setups(layout, x, sessions));
+        return out;
     }
-    let mut out = json!({
-        "dh": dh,
-        "p0_mm": [a.x, a.y, a.z],
-        "tool_mm": [t.x, t.y, t.z],
-        "offsets_mm": offsets,
-        "free": free,
-        "deviation_from_nominal": deviation,
-    });
+    out.p0_mm = Some(xyz(layout.anchor(x)));
+    out.tool_mm = Some(xyz(layout.tool(x)));
+    out.offsets_mm = Some(
+        sessions
+            .iter()
+            .enumerate()
+            .map(|(s, label)| (label.clone(), x[layout.offset_index(s)]))
+            .collect(),
+    );
     if layout.anchors() > 1 {
         // One anchor per recording: each session's, keyed by its label (p0_mm is the
         // first recording's).
-        let anchors: Map<String, Value> = sessions
-            .iter()
-            .enumerate()
-            .map(|(s, label)| {
-                let a = layout.anchor_at(x, layout.anchor_of(s));
-                (label.clone(), json!([a.x, a.y, a.z]))
-            })
-            .collect();
-        out["anchors_mm"] = Value::Object(anchors);
+        out.anchors_mm = Some(
+            sessions
+                .iter()
+                .enumerate()
+                .map(|(s, label)| (label.clone(), xyz(layout.anchor_at(x, layout.anchor_of(s)))))
+                .collect(),
+        );
     }
     out
 }
 
 /// Every tracker setup's base-to-tracker transform: a base point `p` is at `R p + t` in
 /// that tracker's frame.
-fn tracker_setups(layout: &Layout, x: &[f64], sessions: &[String]) -> Value {
-    let mut out = Map::new();
-    for (s, label) in sessions.iter().enumerate() {
-        let (r, t) = layout.setup_transform(x, s);
-        out.insert(
-            label.clone(),
-            json!({"rotation": rows_of(&r), "translation_mm": [t.x, t.y, t.z]}),
-        );
-    }
-    Value::Object(out)
+fn tracker_setups(layout: &Layout, x: &[f64], sessions: &[String]) -> BTreeMap<String, Setup> {
+    sessions
+        .iter()
+        .enumerate()
+        .map(|(s, label)| {
+            let (r, t) = layout.setup_transform(x, s);
+            let setup = Setup {
+                rotation: rows_of(&r),
+                translation_mm: xyz(t),
+            };
+            (label.clone(), setup)
+        })
+        .collect()
 }
 
 /// A rotation as three rows.
-fn rows_of(r: &nalgebra::Matrix3<f64>) -> Value {
-    json!(
-        (0..3)
-            .map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]])
-            .collect::<Vec<_>>()
-    )
+fn rows_of(r: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]])
 }
 
 /// What the check of the inputs' x, y, z found (see `calib::xyz_check`).
-fn xyz_check(c: &XyzCheck) -> Value {
-    json!({
-        "points": c.points,
-        "verdict": c.verdict.name(),
-        "rms_mm": c.rms_mm,
-        "expected_mm": c.expected_mm,
-        "rounding_mm": c.rounding_mm,
-        "joint_step_deg": c.joint_step_deg,
-        "xyz_step_mm": c.xyz_step_mm,
-    })
+fn xyz_check(c: &XyzCheck) -> XyzCheckDoc {
+    XyzCheckDoc {
+        points: c.points,
+        verdict: c.verdict.name().to_string(),
+        rms_mm: c.rms_mm,
+        expected_mm: c.expected_mm,
+        rounding_mm: c.rounding_mm,
+        joint_step_deg: c.joint_step_deg.clone(),
+        xyz_step_mm: c.xyz_step_mm,
+    }
 }
 
-/// The whole JSON document for `calibrate --json`.
-pub fn to_json(cal: &Calibration, input: &[String], split_name: &str) -> Value {
+/// The whole document for `calibrate --json`.
+pub fn report(cal: &Calibration, input: &[String], split_name: &str) -> Report {
     let summary = summarise(cal);
     let first = &cal.folds[0];
-    let results: Vec<Value> = (0..summary.methods.len())
-        .map(|k| method_result(cal, &summary, k))
-        .collect();
-    json!({
-        "input": if input.len() == 1 { json!(input[0]) } else { json!(input) },
-        "points": cal.points,
-        "model": first.candidate.terms.name(cal.layout.model),
-        "measurement": cal.layout.measurement.name(),
-        "position_model": if cal.anchor_xyz { "xyz-anchored" } else { "kinematic" },
-        "xyz_check": cal.xyz_check.as_ref().map(xyz_check),
-        "split": {"kind": split_name, "folds": cal.folds.len(), "seeds": cal.folds.iter().map(|f| f.seed).collect::<Vec<_>>()},
-        "identifiability": identifiability(cal),
-        "selection": selection(first.selection.as_ref(), &first.candidate, cal.layout.model),
-        "results": results,
-        "warnings": super::warnings(cal),
-    })
+    Report {
+        format_version: FORMAT_VERSION.to_string(),
+        input: match input {
+            [one] => Input::One(one.clone()),
+            many => Input::Many(many.to_vec()),
+        },
+        points: cal.points,
+        model: first.candidate.terms.name(cal.layout.model),
+        measurement: cal.layout.measurement.name().to_string(),
+        position_model: if cal.anchor_xyz {
+            "xyz-anchored"
+        } else {
+            "kinematic"
+        }
+        .to_string(),
+        xyz_check: cal.xyz_check.as_ref().map(xyz_check),
+        split: SplitDoc {
+            kind: split_name.to_string(),
+            folds: cal.folds.len(),
+            seeds: cal.folds.iter().map(|f| f.seed).collect(),
+        },
+        identifiability: identifiability(cal),
+        selection: selection(first.selection.as_ref(), &first.candidate, cal.layout.model),
+        results: (0..summary.methods.len())
+            .map(|k| method_result(cal, &summary, k))
+            .collect(),
+        warnings: super::warnings(cal),
+    }
 }
 
 /// A tracker's position metrics (mm; the same figures as `before`, `after` and `pooled`).
-fn tracker_position(summary: &super::Summary, m: &super::summary::MethodSummary) -> Value {
-    json!({
-        "before": {"train": metrics(Some(summary.before.train)), "test": metrics(summary.before.test), "pooled": metrics(summary.before.pooled_test)},
-        "after": {"train": metrics(Some(m.train)), "test": metrics(m.test), "pooled": metrics(m.pooled_test)},
-    })
+fn tracker_position(summary: &Summary, m: &MethodSummary) -> BeforeAfter<ThreeWay> {
+    let three = |s: &MethodSummary| ThreeWay {
+        train: Some(metrics(s.train)),
+        test: s.test.map(metrics),
+        pooled: s.pooled_test.map(metrics),
+    };
+    BeforeAfter {
+        before: three(&summary.before),
+        after: three(m),
+    }
 }
 
 /// A pose calibration's orientation metrics (degrees), before and after method `k`.
-fn tracker_orientation(cal: &Calibration, summary: &super::Summary, k: usize) -> Value {
-    let m = &summary.methods[k];
-    let train = |s: &SplitMetrics| s.orientation.map(|o| o.0);
+fn tracker_orientation(cal: &Calibration, summary: &Summary, k: usize) -> BeforeAfter<ThreeWay> {
+    let train = |s: &SplitMetrics| s.orientation.map(|o| metrics(o.0));
     let first = &cal.folds[0];
-    json!({
-        "before": {"train": metrics(train(&first.before)), "test": metrics(summary.before.orientation_test), "pooled": metrics(summary.before.orientation_pooled)},
-        "after": {"train": metrics(train(&first.runs[k].after)), "test": metrics(m.orientation_test), "pooled": metrics(m.orientation_pooled)},
-    })
+    let m = &summary.methods[k];
+    BeforeAfter {
+        before: ThreeWay {
+            train: train(&first.before),
+            test: summary.before.orientation_test.map(metrics),
+            pooled: summary.before.orientation_pooled.map(metrics),
+        },
+        after: ThreeWay {
+            train: train(&first.runs[k].after),
+            test: m.orientation_test.map(metrics),
+            pooled: m.orientation_pooled.map(metrics),
+        },
+    }
+}
+
+fn implausible_docs(far: &[Implausible]) -> Vec<ImplausibleDoc> {
+    far.iter()
+        .map(|i| ImplausibleDoc {
+            parameter: i.parameter.clone(),
+            deviation: i.deviation,
+            unit: i.unit.to_string(),
+        })
+        .collect()
 }
 
 /// One entry of `results`: method `k` summarised over the folds, with the first fold's
 /// parameters, uncertainty and validation.
-fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value {
+fn method_result(cal: &Calibration, summary: &Summary, k: usize) -> MethodResult {
     let m = &summary.methods[k];
-    let run0 = &cal.folds[0].runs[k];
+    let first = &cal.folds[0];
+    let run0 = &first.runs[k];
     let folds = cal.folds.len();
     let far = implausible(
         &cal.layout,
@@ -190,236 +242,238 @@ fn method_result(cal: &Calibration, summary: &super::Summary, k: usize) -> Value
         &run0.free,
         &cal.structural.pinned,
     );
-    let mut obj = Map::new();
-    obj.insert("method".into(), json!(run0.method.name()));
-    obj.insert("label".into(), json!(run0.method.label()));
-    obj.insert("seconds".into(), json!(m.seconds));
-    obj.insert("iterations".into(), json!(m.iterations.round() as u64));
-    obj.insert(
-        "iterations_to_converge".into(),
-        json!(m.iterations_to_converge.round() as u64),
-    );
-    obj.insert(
-        "before".into(),
-        json!({"train": metrics(Some(summary.before.train)), "test": metrics(summary.before.test)}),
-    );
-    obj.insert(
-        "after".into(),
-        json!({"train": metrics(Some(m.train)), "test": metrics(m.test)}),
-    );
-    if cal.layout.measurement.is_tracker() {
-        obj.insert("position".into(), tracker_position(summary, m));
-    }
-    if cal.layout.measurement == Measurement::Pose {
-        obj.insert("orientation".into(), tracker_orientation(cal, summary, k));
-    }
-    obj.insert("test_rmse_spread".into(), json!(m.rmse_spread));
-    obj.insert(
-        "pooled".into(),
-        json!({
-            "before": metrics(summary.before.pooled_test),
-            "after": metrics(m.pooled_test),
-            "folds": folds,
-            "folds_worse_than_before": m.folds_worse_than_before,
-        }),
-    );
-    obj.insert(
-        "implausible".into(),
-        json!(
-            far.iter()
-                .map(
-                    |i| json!({"parameter": i.parameter, "deviation": i.deviation, "unit": i.unit})
-                )
-                .collect::<Vec<_>>()
-        ),
-    );
-    let first = &cal.folds[0];
+    let tracker = cal.layout.measurement.is_tracker();
+    let pose = cal.layout.measurement == Measurement::Pose;
     let unseen = first
         .selection
         .as_ref()
         .map(|s| (s, s.unseen_rmse(first.nominal)));
-    obj.insert("prediction".into(), prediction(run0, unseen));
-    if let Some(v) = &run0.validation {
-        obj.insert("validation".into(), validation(cal, v));
+    MethodResult {
+        method: run0.method.name().to_string(),
+        label: run0.method.label().to_string(),
+        seconds: m.seconds,
+        iterations: m.iterations.round() as u64,
+        iterations_to_converge: m.iterations_to_converge.round() as u64,
+        before: train_test(summary.before.train, summary.before.test),
+        after: train_test(m.train, m.test),
+        position: tracker.then(|| tracker_position(summary, m)),
+        orientation: pose.then(|| tracker_orientation(cal, summary, k)),
+        test_rmse_spread: m.rmse_spread,
+        pooled: Pooled {
+            before: summary.before.pooled_test.map(metrics),
+            after: m.pooled_test.map(metrics),
+            folds,
+            folds_worse_than_before: m.folds_worse_than_before,
+        },
+        implausible: implausible_docs(&far),
+        prediction: prediction(run0, unseen),
+        validation: run0.validation.as_ref().map(|v| validation(cal, v)),
+        parameters: run_parameters(cal, run0),
+        repeats: (folds > 1).then(|| repeats(cal, k)),
     }
-    obj.insert("parameters".into(), run_parameters(cal, run0));
-    if folds > 1 {
-        obj.insert("repeats".into(), repeats(cal, k));
-    }
-    Value::Object(obj)
 }
 
 /// `validation`: a method on the separate recording, and what was refitted there.
-fn validation(cal: &Calibration, v: &Validation) -> Value {
-    let mut val = json!({
-        "points": v.points,
-        "before": metrics(Some(v.before.metrics)),
-        "after": metrics(Some(v.after.metrics)),
-        "anchor_mm": v.after.anchor_mm,
-        "refitted": v.after.refitted,
-    });
-    if cal.layout.measurement == Measurement::Pose {
-        val["orientation"] = json!({
-            "before": metrics(v.before.orientation),
-            "after": metrics(v.after.orientation),
-        });
+fn validation(cal: &Calibration, v: &Validation) -> ValidationDoc {
+    ValidationDoc {
+        points: v.points,
+        before: metrics(v.before.metrics),
+        after: metrics(v.after.metrics),
+        anchor_mm: v.after.anchor_mm,
+        refitted: v.after.refitted.clone(),
+        orientation: (cal.layout.measurement == Measurement::Pose).then(|| BeforeAfter {
+            before: v.before.orientation.map(metrics),
+            after: v.after.orientation.map(metrics),
+        }),
     }
-    val
 }
 
 /// `parameters` of one run: the calibrated values, their sigmas and correlations, and the
 /// size of an RBF correction.
-fn run_parameters(cal: &Calibration, run: &MethodRun) -> Value {
+fn run_parameters(cal: &Calibration, run: &MethodRun) -> Parameters {
     let mut params = parameters(&cal.layout, &cal.nominal, &run.x, &run.free, &cal.sessions);
     if let Some(u) = &run.uncertainty {
-        params["sigma"] = sigma(&cal.layout, u);
-        params["correlations"] = correlations(&cal.layout, u);
+        params.sigma = Some(sigma(&cal.layout, u));
+        params.correlations = Some(correlations(&cal.layout, u));
     }
-    if let Some(net) = &run.correction {
-        params["rbf"] = json!({"centres": net.centres.len(), "width_rad": net.width});
-    }
+    params.rbf = run.correction.as_ref().map(|net| RbfDoc {
+        centres: net.centres.len(),
+        width_rad: net.width,
+    });
     params
 }
 
 /// `repeats`: method `k` in every fold.
-fn repeats(cal: &Calibration, k: usize) -> Value {
+fn repeats(cal: &Calibration, k: usize) -> Vec<Repeat> {
     cal.folds
         .iter()
         .map(|f| {
             let r = &f.runs[k];
-            json!({
-                "seed": f.seed,
-                "implausible": implausible(&cal.layout, &cal.nominal, &r.x, &r.free, &cal.structural.pinned)
-                    .iter().map(Implausible::describe).collect::<Vec<_>>(),
-                "model": selection(f.selection.as_ref(), &f.candidate, cal.layout.model)["chosen"],
-                "verdict": f.selection.as_ref().map(|s| s.verdict.name()),
-                "unseen_position_rmse_mm": f.selection.as_ref().map(|s| s.unseen_rmse(f.nominal)),
-                "seconds": r.seconds,
-                "iterations": r.iterations,
-                "iterations_to_converge": r.iterations_to_converge,
-                "before": split(&f.before),
-                "after": split(&r.after),
-            })
+            let far = implausible(
+                &cal.layout,
+                &cal.nominal,
+                &r.x,
+                &r.free,
+                &cal.structural.pinned,
+            );
+            Repeat {
+                seed: f.seed,
+                implausible: far.iter().map(Implausible::describe).collect(),
+                model: candidate(&f.candidate, cal.layout.model),
+                verdict: f.selection.as_ref().map(|s| s.verdict.name().to_string()),
+                unseen_position_rmse_mm: f.selection.as_ref().map(|s| s.unseen_rmse(f.nominal)),
+                seconds: r.seconds,
+                iterations: r.iterations,
+                iterations_to_converge: r.iterations_to_converge,
+                before: split(&f.before),
+                after: split(&r.after),
+            }
         })
         .collect()
 }
 
 /// `identifiability`: the structural analysis and the first fold's data conditioning.
-fn identifiability(cal: &Calibration) -> Value {
+fn identifiability(cal: &Calibration) -> Identifiability {
     let structural = &cal.structural;
     let first = &cal.folds[0];
-    let unident: Vec<Value> = structural
-        .unidentifiable
-        .iter()
-        .map(|c| {
-            let terms: Map<String, Value> =
-                c.terms.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
-            json!({"relative_singular_value": c.relative_singular_value, "terms": terms})
-        })
-        .collect();
-    json!({
-        "candidates": structural.parameters,
-        "structural_rank": structural.rank,
-        "structural_condition_number": finite(structural.condition_number),
-        "free": first.free.iter().map(|&j| cal.layout.params[j].name.clone()).collect::<Vec<_>>(),
-        "data_condition_number": finite(first.data.condition_number),
-        "unidentifiable": unident,
-        "pinned": structural.pinned.iter().map(|p| json!({
-            "parameter": p.parameter,
-            "equivalent_to": p.equivalent_to.iter().map(|(n, c)| (n.clone(), json!(c))).collect::<Map<String, Value>>(),
-            "residual": p.residual,
-        })).collect::<Vec<_>>(),
-    })
+    let named = |pairs: &[(String, f64)]| pairs.iter().cloned().collect::<BTreeMap<_, _>>();
+    Identifiability {
+        candidates: structural.parameters.clone(),
+        structural_rank: structural.rank,
+        structural_condition_number: finite(structural.condition_number),
+        free: first
+            .free
+            .iter()
+            .map(|&j| cal.layout.params[j].name.clone())
+            .collect(),
+        data_condition_number: finite(first.data.condition_number),
+        unidentifiable: structural
+            .unidentifiable
+            .iter()
+            .map(|c| Unidentifiable {
+                relative_singular_value: c.relative_singular_value,
+                terms: named(&c.terms),
+            })
+            .collect(),
+        pinned: structural
+            .pinned
+            .iter()
+            .map(|p| Pinned {
+                parameter: p.parameter.clone(),
+                equivalent_to: named(&p.equivalent_to),
+                residual: p.residual,
+            })
+            .collect(),
+    }
 }
 
 /// `parameters.sigma`: the standard deviation of every free parameter, keyed and scaled
 /// like `deviation_from_nominal`.
-fn sigma(layout: &Layout, u: &Uncertainty) -> Value {
-    let mut out = Map::new();
-    for (&j, &s) in u.free.iter().zip(&u.sigma) {
-        out.insert(
-            format!("{}_{}", layout.params[j].name, layout.unit(j)),
-            json!(s * layout.display_scale(j)),
-        );
-    }
-    Value::Object(out)
+fn sigma(layout: &Layout, u: &Uncertainty) -> BTreeMap<String, f64> {
+    u.free
+        .iter()
+        .zip(&u.sigma)
+        .map(|(&j, &s)| {
+            let key = format!("{}_{}", layout.params[j].name, layout.unit(j));
+            (key, s * layout.display_scale(j))
+        })
+        .collect()
 }
 
 /// Pairs of free parameters correlated beyond |r| = 0.9.
-fn correlations(layout: &Layout, u: &Uncertainty) -> Value {
-    json!(u
-        .correlations
+fn correlations(layout: &Layout, u: &Uncertainty) -> Vec<Correlation> {
+    let name = |i: usize| layout.params[u.free[i]].name.clone();
+    u.correlations
         .iter()
-        .map(|&(a, b, r)| json!({"a": layout.params[u.free[a]].name, "b": layout.params[u.free[b]].name, "r": r}))
-        .collect::<Vec<_>>())
+        .map(|&(a, b, r)| Correlation {
+            a: name(a),
+            b: name(b),
+            r,
+        })
+        .collect()
 }
 
 /// `"prediction"`: what the parameter uncertainty predicts at new poses, and what the
-/// selection's held-out folds measured on unseen regions (or recordings).
-fn prediction(run: &MethodRun, unseen: Option<(&Selection, f64)>) -> Value {
-    let mut out = match (&run.prediction, &run.uncertainty) {
-        (Some(p), Some(u)) => json!({
-            "position_sigma_mm": p.position_sigma_mm,
-            "position_sigma_per_axis_mm": p.position_sigma_axis_mm,
-            "test_length_sigma_mm": run.test_length_sigma_mm,
-            "residual_sigma_mm": u.noise_mm,
-            "degrees_of_freedom": u.dof,
-        }),
-        _ => json!({}),
-    };
-    if let Some((sel, rmse)) = unseen {
-        out["unseen_position_rmse_mm"] = json!(rmse);
-        out["unseen_folds"] = json!(sel.kind.name());
+/// selection's held-out folds measured on unseen regions (or recordings); `None` when
+/// there is neither.
+fn prediction(run: &MethodRun, unseen: Option<(&Selection, f64)>) -> Option<PredictionDoc> {
+    let covariance = run.prediction.zip(run.uncertainty.as_ref());
+    if covariance.is_none() && unseen.is_none() {
+        return None;
     }
-    if out.as_object().is_some_and(Map::is_empty) {
-        return Value::Null;
-    }
-    out
+    Some(PredictionDoc {
+        position_sigma_mm: covariance.map(|(p, _)| p.position_sigma_mm),
+        position_sigma_per_axis_mm: covariance.map(|(p, _)| p.position_sigma_axis_mm),
+        test_length_sigma_mm: covariance.and(run.test_length_sigma_mm),
+        residual_sigma_mm: covariance.map(|(_, u)| u.noise_mm),
+        degrees_of_freedom: covariance.map(|(_, u)| u.dof),
+        unseen_position_rmse_mm: unseen.map(|(_, rmse)| rmse),
+        unseen_folds: unseen.map(|(sel, _)| sel.kind.name().to_string()),
+    })
 }
 
-fn candidate(c: &Candidate, base: ModelKind) -> Value {
-    json!({
-        "model": c.terms.name(base),
-        "prior": c.prior.map(|p| json!({"sigma_mm": p.sigma_mm, "sigma_deg": p.sigma_deg})),
-    })
+fn candidate(c: &Candidate, base: ModelKind) -> CandidateDoc {
+    CandidateDoc {
+        model: c.terms.name(base),
+        prior: c.prior.map(|p| PriorDoc {
+            sigma_mm: p.sigma_mm,
+            sigma_deg: p.sigma_deg,
+        }),
+    }
 }
 
 /// `"selection"`: how the model was chosen (criterion, every candidate's inner score,
-/// the chosen one), or null when nothing was left to choose.
-pub(super) fn selection(sel: Option<&Selection>, chosen: &Candidate, base: ModelKind) -> Value {
+/// the chosen one); the model as given when nothing was left to choose.
+fn selection(sel: Option<&Selection>, chosen: &Candidate, base: ModelKind) -> SelectionDoc {
     let Some(sel) = sel else {
-        return json!({"criterion": "none (the model was given)", "candidates": [], "chosen": candidate(chosen, base)});
+        return SelectionDoc {
+            criterion: "none (the model was given)".to_string(),
+            folds: None,
+            nominal: None,
+            candidates: Vec::new(),
+            chosen: candidate(chosen, base),
+            verdict: None,
+            reason: None,
+        };
     };
-    let candidates: Vec<Value> = sel
+    let candidates = sel
         .scored
         .iter()
         .map(|s| {
-            let mut v = candidate(&s.candidate, base);
-            v["rmse"] = json!(s.rmse());
-            v["standard_error"] = json!(s.standard_error());
-            v["implausible"] = json!(s.implausible);
-            v["fold_rmse"] = json!(s.folds.fold_rmse());
-            let parts: Map<String, Value> = s
-                .part_spread
-                .iter()
-                .map(|(name, spread)| (name.clone(), finite(*spread)))
-                .collect();
-            v["part_spread"] = Value::Object(parts);
-            v["stable"] = json!(s.is_stable());
-            v
+            let c = candidate(&s.candidate, base);
+            ScoredCandidate {
+                model: c.model,
+                prior: c.prior,
+                rmse: s.rmse(),
+                standard_error: s.standard_error(),
+                implausible: s.implausible,
+                fold_rmse: s.folds.fold_rmse(),
+                part_spread: s
+                    .part_spread
+                    .iter()
+                    .map(|(name, spread)| (name.clone(), finite(*spread)))
+                    .collect(),
+                stable: s.is_stable(),
+            }
         })
         .collect();
-    json!({
-        "criterion": sel.criterion,
-        "folds": {"kind": sel.kind.name(), "held_out_points": sel.fold_sizes()},
-        "nominal": {"rmse": sel.nominal.pooled_rmse(), "fold_rmse": sel.nominal.fold_rmse()},
-        "candidates": candidates,
-        "chosen": candidate(chosen, base),
-        "verdict": sel.verdict.name(),
-        "reason": sel.verdict.reason(),
-    })
+    SelectionDoc {
+        criterion: sel.criterion.clone(),
+        folds: Some(SelectionFolds {
+            kind: sel.kind.name().to_string(),
+            held_out_points: sel.fold_sizes(),
+        }),
+        nominal: Some(NominalScore {
+            rmse: sel.nominal.pooled_rmse(),
+            fold_rmse: sel.nominal.fold_rmse(),
+        }),
+        candidates,
+        chosen: candidate(chosen, base),
+        verdict: Some(sel.verdict.name().to_string()),
+        reason: Some(sel.verdict.reason().to_string()),
+    }
 }
 
-fn finite(v: f64) -> Value {
-    if v.is_finite() { json!(v) } else { Value::Null }
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
 }

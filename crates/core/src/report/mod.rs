@@ -3,6 +3,8 @@
 //! per-point CSV.
 
 mod closing;
+mod deviation;
+pub mod document;
 mod json;
 mod plots;
 mod points;
@@ -11,7 +13,8 @@ mod table;
 mod warnings;
 
 pub use closing::{closing_line, fold_lines};
-pub use json::to_json;
+pub use document::{FORMAT_VERSION, Report, report_schema};
+pub use json::report;
 pub use plots::render_report;
 pub use points::points_csv;
 pub use summary::{MethodSummary, Summary, summarise};

@@ -1,0 +1,170 @@
+//! SVG plots of a calibration, written by `calibrate --report DIR`:
+//!
+//! - how good: `residuals.svg` (each point's error before and after, a panel per method,
+//!   log axis) and `histogram.svg` (a panel per series, each on its own scale), RMSE and
+//!   MAX in every legend;
+//! - where the remaining error sits: `joints.svg` (against each joint), `groups.svg` (per
+//!   pose group) and, for a tracker, `positions.svg` (the 3-D error at each measured
+//!   position);
+//! - which parameters moved: `parameters.svg` (deviations from nominal with ±σ);
+//! - how the solvers converged: `convergence.svg` (the paper's Figure 4).
+//!
+//! All but the convergence pool the held-out points of every fold (the training points
+//! when nothing was held out); the "where" plots show the first method, the result's.
+
+mod convergence;
+mod errors;
+mod parameters;
+mod places;
+mod style;
+
+use crate::calib::metrics::point_errors;
+use crate::calib::pipeline::Calibration;
+use cablecal_model::point::Dataset;
+use std::path::PathBuf;
+
+/// A plot that could not be drawn: the file it is for, and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {message}", path.display())]
+pub struct PlotError {
+    pub path: PathBuf,
+    pub message: String,
+}
+
+/// One error per point of one series: the signed cable-length residual, or a tracker's
+/// 3-D position distance.
+struct Series {
+    name: String,
+    errors: Vec<f64>,
+}
+
+/// The held-out points of every fold (or the training points when none were held out):
+/// the nominal robot's errors there, then every method's.
+struct HeldOut {
+    /// What the points are, for titles.
+    set: String,
+    /// Indices into the dataset, one per error of every series.
+    points: Vec<usize>,
+    /// `before`, then the methods in their order.
+    series: Vec<Series>,
+}
+
+impl HeldOut {
+    /// The nominal robot's series.
+    fn before(&self) -> &Series {
+        &self.series[0]
+    }
+
+    /// The first method's series (the result's).
+    fn first(&self) -> &Series {
+        &self.series[1]
+    }
+}
+
+/// The pooled points of [`HeldOut`].
+fn held_out(cal: &Calibration) -> HeldOut {
+    let m = cal.layout.measurement;
+    let test = cal.folds.iter().any(|f| !f.test.is_empty());
+    let names = std::iter::once("before").chain(cal.folds[0].runs.iter().map(|r| r.method.name()));
+    let mut out = HeldOut {
+        set: match (test, cal.folds.len()) {
+            (false, _) => "training points".into(),
+            (true, 1) => "held-out points".into(),
+            (true, n) => format!("held-out points of {n} folds"),
+        },
+        points: Vec::new(),
+        series: names
+            .map(|name| Series {
+                name: name.into(),
+                errors: Vec::new(),
+            })
+            .collect(),
+    };
+    for f in &cal.folds {
+        let (points, before) = match test {
+            true => (&f.test, &f.before_test_residuals),
+            false => (&f.train, &f.before_train_residuals),
+        };
+        out.points.extend(points);
+        out.series[0].errors.extend(point_errors(m, before));
+        for (s, run) in out.series[1..].iter_mut().zip(&f.runs) {
+            let rows = if test {
+                &run.test_residuals
+            } else {
+                &run.train_residuals
+            };
+            s.errors.extend(point_errors(m, rows));
+        }
+    }
+    out
+}
+
+/// Every plot of `cal` over the points of `data` (its inputs): each file's name and SVG
+/// text (the caller writes them).
+pub fn render_report(
+    cal: &Calibration,
+    data: &Dataset,
+) -> Result<Vec<(&'static str, String)>, PlotError> {
+    let m = cal.layout.measurement;
+    let held = held_out(cal);
+    // A solver's history is the RMS of the rows it fits: for a tracker, weighted rows
+    // (position, and for a pose orientation in millimetre equivalents), not the 3-D error.
+    let (what, axis, history) = if m.is_tracker() {
+        (
+            "3-D position error",
+            "position error (mm)",
+            "train RMS of the weighted rows (mm)",
+        )
+    } else {
+        (
+            "cable-length error",
+            "model − measured (mm)",
+            "train RMSE (mm)",
+        )
+    };
+    let curves: Vec<(String, Vec<f64>)> = cal.folds[0]
+        .runs
+        .iter()
+        .map(|r| (r.method.name().to_string(), r.history.clone()))
+        .collect();
+    let run0 = &cal.folds[0].runs[0];
+    let moved = crate::report::deviation::run_deviations(&cal.layout, &cal.nominal, run0);
+    type Draw<'a> = Box<dyn Fn(&mut String) -> style::PlotResult + 'a>;
+    let mut plots: Vec<(&'static str, Draw)> = vec![
+        (
+            "residuals.svg",
+            Box::new(|s| errors::per_point(s, &held, what)),
+        ),
+        (
+            "histogram.svg",
+            Box::new(|s| errors::histogram(s, &held, axis)),
+        ),
+        ("joints.svg", Box::new(|s| places::joints(s, &held, data))),
+        ("groups.svg", Box::new(|s| places::groups(s, &held, data))),
+        (
+            "parameters.svg",
+            Box::new(|s| parameters::parameters(s, &held.first().name, &moved)),
+        ),
+        (
+            "convergence.svg",
+            Box::new(|s| convergence::convergence(s, &curves, history)),
+        ),
+    ];
+    if m.is_tracker() {
+        plots.push((
+            "positions.svg",
+            Box::new(|s| places::positions(s, &held, data)),
+        ));
+    }
+    plots
+        .into_iter()
+        .map(|(name, draw)| {
+            let mut svg = String::new();
+            draw(&mut svg).map_err(|e| PlotError {
+                path: PathBuf::from(name),
+                message: e.to_string(),
+            })?;
+            Ok((name, svg))
+        })
+        .collect()
+}
