@@ -289,3 +289,83 @@ fn urdfs_of_any_robot_name_load_in_yourdfpy_with_visuals_limits_base_and_tool0()
         assert!((shoulder[3].as_f64().unwrap() - 120f64.to_radians()).abs() < 1e-12);
     }
 }
+
+/// `fixtures/urdf/irb120-support-like.urdf`: an IRB 120 as a support package draws it
+/// (link frames turned from the DH frames, meshes, a world link, an adapter link), made by
+/// the generator of `crates/export/src/urdf_template.rs`'s tests.
+#[test]
+fn a_support_package_urdf_takes_the_calibration_and_yourdfpy_reads_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let template = crate::common::fixture("urdf/irb120-support-like.urdf");
+    let (cal_toml, out_urdf) = (dir.path().join("cal.toml"), dir.path().join("cal.urdf"));
+    let out = crate::common::calibrate(&[
+        "--synthetic",
+        "300",
+        "-q",
+        "--output",
+        cal_toml.to_str().unwrap(),
+        "--output-urdf",
+        out_urdf.to_str().unwrap(),
+        "--urdf-template",
+        template.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let calibrated = RobotFile::load(&cal_toml).unwrap();
+    let links = links_of(&calibrated);
+    let mut rng = Rng::new(23);
+    let vectors: Vec<Vec<f64>> = (0..50)
+        .map(|_| {
+            let limits = calibrated.joints.iter();
+            limits
+                .map(|j| rng.range(j.min_deg, j.max_deg).to_radians())
+                .collect()
+        })
+        .collect();
+    let joints = dir.path().join("joints.json");
+    std::fs::write(&joints, serde_json::to_string(&vectors).unwrap()).unwrap();
+    let read = Command::new(crate::common::python())
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/urdf_check.py"))
+        .args([out_urdf.as_os_str(), joints.as_os_str(), "tool0".as_ref()])
+        .output()
+        .expect("python3 runs");
+    assert!(read.status.success(), "{}", stderr(&read));
+    let doc: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let mut worst = 0.0f64;
+    for (q, theirs) in vectors.iter().zip(doc["positions"].as_array().unwrap()) {
+        let p = &theirs["tool0"];
+        let v = Vector3::new(
+            p[0].as_f64().unwrap(),
+            p[1].as_f64().unwrap(),
+            p[2].as_f64().unwrap(),
+        );
+        worst = worst.max((v - flange_pose(&links, q).origin / 1000.0).norm());
+    }
+    eprintln!("support-package template: tool0 {worst:e} m from the calibrated flange");
+    assert!(worst < 1e-9, "{worst} m apart");
+    assert!(
+        doc["visual_links"].as_array().unwrap().len() >= 7,
+        "the meshes are kept"
+    );
+    // The same template for another robot is refused, naming it.
+    let ur10 = crate::common::robot_file("ur10.toml");
+    let other = dir.path().join("ur10.urdf");
+    let out = crate::common::calibrate(&[
+        "--synthetic",
+        "100",
+        "--robot",
+        &ur10,
+        "--output-urdf",
+        other.to_str().unwrap(),
+        "--urdf-template",
+        template.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(
+            "irb120-support-like.urdf: joint joint_2 of the template does not move as joint 2"
+        ),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!other.exists());
+}

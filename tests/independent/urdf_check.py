@@ -1,9 +1,10 @@
 """Forward kinematics of a URDF by an independent reader (yourdfpy, PyPI).
 
-Usage: urdf_check.py ROBOT.urdf JOINTS.json
+Usage: urdf_check.py ROBOT.urdf JOINTS.json [FRAME,FRAME,...]
 JOINTS.json holds a list of joint vectors (radians, joint_1..joint_N). Prints one JSON
 object: for every vector, the positions (metres, base_link frame) of the frames
-`flange`, `tool0` and `cable_point`, and of `cable_anchor` when the URDF has it; the robot's
+`flange`, `tool0` and `cable_point` (or those given), and of `cable_anchor` when the URDF
+has it; the robot's
 name, its links, the links that carry a visual, and every actuated joint's limits.
 """
 
@@ -18,7 +19,7 @@ def main() -> None:
     with open(sys.argv[2], encoding="utf-8") as f:
         vectors = json.load(f)
     names = robot.actuated_joint_names
-    frames = ["flange", "tool0", "cable_point"]
+    frames = sys.argv[3].split(",") if len(sys.argv) > 3 else ["flange", "tool0", "cable_point"]
     if "cable_anchor" in robot.link_map:
         frames.append("cable_anchor")
     out = []

@@ -4,7 +4,8 @@
 //! - [`rapid`]: `jointtarget` declarations of ABB RAPID modules, read and written, and a
 //!   module that visits a list of targets with `MoveAbsJ`; [`rapid_name`]: the identifiers
 //!   and comments such a module may hold, made from any input;
-//! - [`urdf`]: the robot file as a URDF (one revolute joint per DH row, metres and radians).
+//! - [`urdf`]: the robot file as a URDF (one revolute joint per DH row, metres and radians);
+//!   [`urdf_template`]: a calibration written into the user's own URDF.
 //!
 //! Everything here is text in, text out: no files, no clocks.
 
@@ -12,3 +13,4 @@ pub mod joints_csv;
 pub mod rapid;
 pub mod rapid_name;
 pub mod urdf;
+pub mod urdf_template;

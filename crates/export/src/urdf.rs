@@ -22,11 +22,11 @@ use nalgebra::{Matrix4, Rotation3, Vector3};
 use std::fmt::Write as _;
 
 /// Millimetres per metre.
-const MM: f64 = 1000.0;
+pub(crate) const MM: f64 = 1000.0;
 
 /// A homogeneous transform's URDF `<origin>`: xyz in metres and roll-pitch-yaw (URDF's
 /// fixed-axis X, Y, Z convention, `R = Rz(yaw) Ry(pitch) Rx(roll)`).
-fn origin(t: &Matrix4<f64>) -> String {
+pub(crate) fn origin(t: &Matrix4<f64>) -> String {
     let r = Rotation3::from_matrix_unchecked(t.fixed_view::<3, 3>(0, 0).into_owned());
     let (roll, pitch, yaw) = r.euler_angles();
     // Adding +0.0 turns a negative zero into zero (no "-0" in the file).
@@ -42,7 +42,7 @@ fn origin(t: &Matrix4<f64>) -> String {
     )
 }
 
-fn rot(axis: Vector3<f64>, angle: f64) -> Matrix4<f64> {
+pub(crate) fn rot(axis: Vector3<f64>, angle: f64) -> Matrix4<f64> {
     Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle).to_homogeneous()
 }
 
@@ -111,7 +111,7 @@ fn xml_attr(s: &str) -> String {
 /// Any text as the body of an XML comment: one line, characters XML does not allow made
 /// spaces, every run of `-` one `-` (a comment may not hold `--`), and a space after a
 /// last `-` (nor end in one).
-fn xml_comment(s: &str) -> String {
+pub(crate) fn xml_comment(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in xml_chars(s).chars() {
         let c = if matches!(c, '\n' | '\r' | '\t') {

@@ -17,7 +17,7 @@ use cablecal_core::input::{
     BagTopics, CsvFormat, Dataset, HowToRead, Loaded, fingerprint, load_inputs_as,
 };
 use cablecal_core::report;
-use cablecal_export::urdf;
+use cablecal_export::{urdf, urdf_template};
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use clap::Parser;
 use std::path::PathBuf;
@@ -219,6 +219,16 @@ struct Args {
     /// DH row, metres and radians, the cable point and anchor as fixed frames.
     #[arg(long, value_name = "FILE", help_heading = "Output")]
     output_urdf: Option<PathBuf>,
+    /// Write --output-urdf into this URDF of the same robot instead (a support package's,
+    /// with meshes): the arm's joint origins are replaced by the calibrated ones, the rest
+    /// is kept; refused when the file does not move as the nominal robot does.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "output_urdf",
+        help_heading = "Output"
+    )]
+    urdf_template: Option<PathBuf>,
     /// Write the nominal robot (--robot, or the built-in IRB 120) as URDF.
     #[arg(long, value_name = "FILE", help_heading = "Output")]
     nominal_urdf: Option<PathBuf>,
@@ -793,15 +803,29 @@ fn stdout_output(args: &Args) -> Result<Option<&'static str>> {
 fn write_urdfs(args: &Args, cal: &Calibration, robot: &RobotFile) -> Result<()> {
     if let Some(path) = &args.output_urdf {
         let calibrated = calibrated_robot(cal, robot)?;
-        write_text(
-            path,
-            &urdf::urdf(&calibrated, &urdf::robot_name(&calibrated.name)),
-        )?;
+        let text = match &args.urdf_template {
+            Some(template) => into_template(template, robot, &calibrated)?,
+            None => urdf::urdf(&calibrated, &urdf::robot_name(&calibrated.name)),
+        };
+        write_text(path, &text)?;
     }
     if let Some(path) = &args.nominal_urdf {
         write_text(path, &urdf::urdf(robot, &urdf::robot_name(&robot.name)))?;
     }
     Ok(())
+}
+
+/// The calibration written into the `--urdf-template` file.
+fn into_template(
+    template: &std::path::Path,
+    nominal: &RobotFile,
+    calibrated: &RobotFile,
+) -> Result<String> {
+    let name = template.display();
+    let text =
+        std::fs::read_to_string(template).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    urdf_template::calibrated_template(&text, nominal, calibrated)
+        .map_err(|e| bad(format!("{name}: {e}")))
 }
 
 /// A bar on standard error for runs of several steps (methods times folds), on a
@@ -850,6 +874,7 @@ fn check_outputs(args: &Args) -> Result<()> {
         .collect();
     inputs.extend(args.robot.as_deref());
     inputs.extend(args.mapping.as_deref());
+    inputs.extend(args.urdf_template.as_deref());
     outputs::check_outputs(&outs, &inputs, args.report.as_deref(), args.force)
 }
 
