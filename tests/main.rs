@@ -20,6 +20,7 @@ mod paper_data;
 mod plots;
 mod pose_stepping;
 mod recovery;
+mod report_scene;
 mod rws2;
 mod schema;
 mod tracker;

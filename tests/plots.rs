@@ -5,7 +5,7 @@
 //! that compare before and after. The PNGs are kept in `target/plot-check/` to be looked
 //! at.
 
-use crate::common::{calibrate, d1, robot_file, stderr};
+use crate::common::{calibrate, d1, stderr};
 use std::path::{Path, PathBuf};
 
 /// Renders the SVG `text` to a pixmap with the system's fonts (text is left out where
@@ -52,6 +52,7 @@ fn check_report(case: &str, args: &[&str], expected: &[&str]) -> PathBuf {
         .collect();
     written.sort();
     let mut want: Vec<String> = expected.iter().map(|s| s.to_string()).collect();
+    want.push("scene.mcap".into());
     want.sort();
     assert_eq!(written, want, "{case}");
     let keep = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -110,17 +111,8 @@ fn a_synthetic_cell_report_renders_an_after_far_below_before() {
 
 #[test]
 fn a_pose_tracker_report_renders_with_its_positions() {
-    let ur10 = robot_file("ur10.toml");
-    let mapping =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/mappings/ipa-ur10-tracker.toml");
-    let data = crate::common::fixture("ipa-ur10-tracker/measurements_joint_configurations.csv");
-    let args = [
-        data.to_str().unwrap(),
-        "--robot",
-        &ur10,
-        "--mapping",
-        mapping.to_str().unwrap(),
-    ];
+    let owned = crate::common::ur10_series_b();
+    let args: Vec<&str> = owned.iter().map(String::as_str).collect();
     let mut expected = CABLE.to_vec();
     expected.push("positions.svg");
     check_report("ur10-pose", &args, &expected);

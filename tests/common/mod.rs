@@ -19,6 +19,22 @@ pub(crate) fn robot_file(name: &str) -> String {
         .into_owned()
 }
 
+/// The arguments that calibrate UR10 Series B, the pose tracker, with the shipped robot
+/// file and mapping.
+pub(crate) fn ur10_series_b() -> Vec<String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = fixture("ipa-ur10-tracker/measurements_joint_configurations.csv");
+    let mapping = root.join("config/mappings/ipa-ur10-tracker.toml");
+    let text = |p: PathBuf| p.to_string_lossy().into_owned();
+    vec![
+        text(data),
+        "--robot".into(),
+        robot_file("ur10.toml"),
+        "--mapping".into(),
+        text(mapping),
+    ]
+}
+
 /// The 120-point RobotCali sheet (D1).
 pub(crate) fn d1() -> PathBuf {
     fixture("robotcali/RobotCali_Sheet1_120pts.csv")

@@ -7,8 +7,11 @@
 //! - [`urdf`]: the robot file as a URDF (one revolute joint per DH row, metres and radians);
 //!   [`urdf_template`]: a calibration written into the user's own URDF.
 //!
+//! - [`frames`]: that chain as named transforms at given joints (for `/tf` and scenes).
+//!
 //! Everything here is text in, text out: no files, no clocks.
 
+pub mod frames;
 pub mod joints_csv;
 pub mod rapid;
 pub mod rapid_name;

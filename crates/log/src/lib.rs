@@ -24,5 +24,6 @@ pub mod recorder;
 pub mod records;
 pub mod ros2;
 pub mod ros2_static;
+pub mod scene_file;
 pub mod validate;
 pub mod writer;

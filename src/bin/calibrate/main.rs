@@ -732,7 +732,12 @@ fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
         say_raw!("{text}");
         return Ok(());
     }
-    outputs::write_atomically(path, text)?;
+    write_bytes(path, text.as_bytes())
+}
+
+/// Writes `bytes` to the file `path` atomically and remembers it for the closing summary.
+fn write_bytes(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    outputs::write_atomically(path, bytes)?;
     WRITTEN
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -740,13 +745,19 @@ fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
     Ok(())
 }
 
-/// `--report DIR`: the SVG plots, each written as every output is.
-fn write_report(cal: &Calibration, data: &Dataset, dir: &std::path::Path) -> Result<()> {
+/// `--report DIR`: the SVG plots and the Foxglove scene, each written as every output is.
+fn write_report(
+    cal: &Calibration,
+    data: &Dataset,
+    robot: &RobotFile,
+    dir: &std::path::Path,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     for (name, svg) in report::render_report(cal, data)? {
         write_text(&dir.join(name), &svg)?;
     }
-    Ok(())
+    let scene = report::render_scene(cal, data, robot)?;
+    write_bytes(&dir.join("scene.mcap"), &scene)
 }
 
 /// The files this run wrote, for the closing summary.
@@ -922,7 +933,7 @@ fn run(args: &Args) -> Result<()> {
         write_text(path, &text)?;
     }
     if let Some(dir) = &args.report {
-        write_report(&cal, &data, dir)?;
+        write_report(&cal, &data, &robot, dir)?;
     }
     let written = WRITTEN.lock().unwrap_or_else(|e| e.into_inner());
     let warned = WARNED.lock().map_or(0, |w| w.len());

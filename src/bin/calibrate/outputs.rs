@@ -23,7 +23,7 @@ pub(crate) fn check_outputs(
 }
 
 /// Writes `text` to `path` whole or not at all (see [`crate::files`]).
-pub(crate) fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    crate::files::write_atomically(path, text.as_bytes())
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    crate::files::write_atomically(path, bytes)
         .with_context(|| format!("{}: cannot write", path.display()))
 }

@@ -5,9 +5,11 @@
 mod closing;
 mod deviation;
 pub mod document;
+mod held_out;
 mod json;
 mod plots;
 mod points;
+mod scene;
 mod summary;
 mod table;
 mod warnings;
@@ -17,6 +19,7 @@ pub use document::{FORMAT_VERSION, Report, report_schema};
 pub use json::report;
 pub use plots::render_report;
 pub use points::points_csv;
+pub use scene::render_scene;
 pub use summary::{MethodSummary, Summary, summarise};
 pub use table::{
     dh_table, headline_text, identifiability_text, metrics_table, orientation_table, pooled_text,

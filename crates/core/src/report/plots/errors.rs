@@ -2,10 +2,10 @@
 //! by both), and the distribution of the errors (one panel per series, each binned for
 //! its own range).
 
-use super::HeldOut;
 use super::style::{
     BEFORE, PlotResult, colour, draw_legend, grid, labelled, line_swatch, log_range, on_log,
 };
+use crate::report::held_out::HeldOut;
 use plotters::prelude::*;
 
 /// `residuals.svg`: per point, the nominal robot's error in grey and each method's in

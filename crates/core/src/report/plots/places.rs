@@ -1,11 +1,11 @@
 //! Where the remaining error sits: against each joint, per pose group, and for a tracker
 //! at each measured position.
 
-use super::HeldOut;
 use super::style::{
     BEFORE, PlotResult, colour, draw_legend, grid, labelled, line_swatch, log_range, on_log,
     rms_max, sig,
 };
+use crate::report::held_out::HeldOut;
 use cablecal_model::point::Dataset;
 use plotters::prelude::*;
 

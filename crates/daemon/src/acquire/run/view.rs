@@ -7,7 +7,8 @@
 //! frame names are the URDF's (`cablecal_export::urdf`), so Foxglove's URDF layer moves
 //! the robot from `/tf`.
 
-use cablecal_export::urdf::{chain_origins, turned, urdf};
+use cablecal_export::frames::chain_edges;
+use cablecal_export::urdf::urdf;
 use cablecal_log::foxglove::{
     Color, FrameTransform, FrameTransforms, JointState, JointStates, LinePrimitive, Pose,
     Quaternion, RobotDescription, SceneEntity, SceneUpdate, SpherePrimitive, Time, Vector3,
@@ -143,15 +144,11 @@ impl View {
                 rotation,
             }
         };
-        let (origins, flange) = chain_origins(&self.links);
-        let mut transforms = Vec::with_capacity(origins.len() + 3);
-        let mut parent = BASE.to_string();
-        for (i, (o, q)) in origins.iter().zip(q_deg).enumerate() {
-            let child = format!("link_{}", i + 1);
-            transforms.push(edge(&parent, &child, &turned(o, q.to_radians())));
-            parent = child;
-        }
-        transforms.push(edge(&parent, "flange", &flange));
+        let q: Vec<f64> = q_deg.iter().map(|v| v.to_radians()).collect();
+        let mut transforms: Vec<FrameTransform> = chain_edges(&self.links, &q, BASE, "")
+            .iter()
+            .map(|e| edge(&e.parent, &e.child, &e.transform))
+            .collect();
         let [tx, ty, tz] = self.tool_mm;
         transforms.push(edge(
             "flange",
