@@ -141,7 +141,7 @@ fn summary(results: &[Compensated]) -> CompensationSummary {
 
 /// The middle value of sorted `v` (the upper one of an even count, as the terminal
 /// summary has always said), 0 for none.
-pub fn median_of_sorted(v: &[f64]) -> f64 {
+fn median_of_sorted(v: &[f64]) -> f64 {
     v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 

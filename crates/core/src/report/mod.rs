@@ -5,6 +5,7 @@
 mod closing;
 mod deviation;
 pub mod document;
+mod heat;
 mod held_out;
 mod json;
 mod plots;

@@ -15,7 +15,7 @@ use cablecal_log::foxglove::{
     Quaternion, SCENE_UPDATE_SCHEMA, SceneEntity, SceneUpdate, SpherePrimitive, Time, Vector3,
 };
 use cablecal_log::scene_file::{SceneFile, SceneFileError};
-use cablecal_model::kinematics::{flange_pose, links_of};
+use cablecal_model::kinematics::links_of;
 use cablecal_model::point::Dataset;
 use cablecal_model::robot::RobotFile;
 use schemars::JsonSchema;
@@ -116,29 +116,34 @@ fn transform(timestamp: Time, e: &Edge) -> FrameTransform {
     }
 }
 
-/// Blue (no error) to red (`max`).
+/// Blue (no error) to red (`max`), the plots' scale.
 fn heat(e: f64, max: f64) -> Color {
-    let t = if max > 0.0 {
-        (e.abs() / max).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    Color {
-        r: 0.15 + 0.7 * t,
-        g: 0.35 - 0.2 * t,
-        b: 0.85 - 0.7 * t,
-        a: 1.0,
+    let [r, g, b] = super::heat::heat(e, max).map(|c| f64::from(c) / 255.0);
+    Color { r, g, b, a: 1.0 }
+}
+
+/// Both arms' frame trees at one point's joints: nominal, then calibrated.
+struct Poses {
+    nominal: Vec<Edge>,
+    calibrated: Vec<Edge>,
+}
+
+impl Poses {
+    fn at(arms: &Arms, q: &[f64]) -> Poses {
+        Poses {
+            nominal: chain_edges(&arms.nominal, q, BASE, "nominal/"),
+            calibrated: chain_edges(&arms.calibrated, q, BASE, "calibrated/"),
+        }
     }
 }
 
-/// `/tf` at joints `q`: both arms, each with its measured point under its flange.
-fn frames(arms: &Arms, timestamp: Time, q: &[f64]) -> FrameTransforms {
+/// `/tf`: both arms, each with its measured point under its flange.
+fn frames(arms: &Arms, timestamp: Time, poses: &Poses) -> FrameTransforms {
     let mut transforms = Vec::new();
-    for (links, prefix) in [
-        (&arms.nominal, "nominal/"),
-        (&arms.calibrated, "calibrated/"),
+    for (edges, prefix) in [
+        (&poses.nominal, "nominal/"),
+        (&poses.calibrated, "calibrated/"),
     ] {
-        let edges = chain_edges(links, q, BASE, prefix);
         transforms.extend(edges.iter().map(|e| transform(timestamp, e)));
         let tool = Edge {
             parent: format!("{prefix}flange"),
@@ -150,9 +155,13 @@ fn frames(arms: &Arms, timestamp: Time, q: &[f64]) -> FrameTransforms {
     FrameTransforms { transforms }
 }
 
-/// The calibrated measured point at joints `q`, mm.
-fn tool_point(arms: &Arms, q: &[f64]) -> [f64; 3] {
-    let p = flange_pose(&arms.calibrated, q).transform(&nalgebra::Vector3::from(arms.tool_mm));
+/// The calibrated measured point, mm: the end of its frame tree, then the tool.
+fn tool_point(arms: &Arms, poses: &Poses) -> [f64; 3] {
+    let flange = poses
+        .calibrated
+        .iter()
+        .fold(nalgebra::Matrix4::identity(), |t, e| t * e.transform);
+    let p = flange.transform_point(&nalgebra::Point3::from(arms.tool_mm));
     [p.x, p.y, p.z]
 }
 
@@ -160,21 +169,21 @@ fn tool_point(arms: &Arms, q: &[f64]) -> [f64; 3] {
 fn entities(
     arms: &Arms,
     timestamp: Time,
-    q: &[f64],
+    poses: &Poses,
     (k, i, error, max): (usize, usize, f64, f64),
 ) -> SceneUpdate {
     let mut out = Vec::new();
-    for (links, id, color) in [
-        (&arms.nominal, "nominal_arm", NOMINAL),
-        (&arms.calibrated, "calibrated_arm", CALIBRATED),
+    for (edges, id, color) in [
+        (&poses.nominal, "nominal_arm", NOMINAL),
+        (&poses.calibrated, "calibrated_arm", CALIBRATED),
     ] {
         let mut through = vec![[0.0; 3]];
-        through.extend(joint_positions(&chain_edges(links, q, BASE, "")));
+        through.extend(joint_positions(edges));
         let mut e = SceneEntity::new(timestamp, BASE, id);
         e.lines.push(line(through, color, 6.0));
         out.push(e);
     }
-    let at = tool_point(arms, q);
+    let at = tool_point(arms, poses);
     if let Some(anchor) = arms.anchor_mm {
         let mut e = SceneEntity::new(timestamp, BASE, "cable");
         e.lines.push(line(vec![anchor, at], CABLE, 2.0));
@@ -223,15 +232,15 @@ pub fn render_scene(
     for (k, &i) in held.points.iter().enumerate() {
         let t_ns = START_NS + STEP_NS * k as u64;
         let timestamp = Time::from_ns(t_ns);
-        let q = &data.points[i].q;
+        let poses = Poses::at(&arms, &data.points[i].q);
         let error = after.errors[k];
         file.write(
             "/tf",
             ("foxglove.FrameTransforms", FRAME_TRANSFORMS_SCHEMA),
             t_ns,
-            &frames(&arms, timestamp, q),
+            &frames(&arms, timestamp, &poses),
         )?;
-        let scene = entities(&arms, timestamp, q, (k, i, error, max));
+        let scene = entities(&arms, timestamp, &poses, (k, i, error, max));
         file.write(
             "/scene",
             ("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA),

@@ -149,15 +149,10 @@ pub(super) fn groups(svg: &mut String, held: &HeldOut, data: &Dataset) -> PlotRe
     Ok(())
 }
 
-/// Blue (small) through red (`max`) for an error `e`.
+/// Blue (small) through red (`max`) for an error `e` (`report::heat`).
 fn heat(e: f64, max: f64) -> RGBColor {
-    let t = if max > 0.0 {
-        (e / max).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
-    RGBColor(mix(40.0, 220.0), mix(90.0, 40.0), mix(220.0, 40.0))
+    let [r, g, b] = crate::report::heat::heat(e, max);
+    RGBColor(r, g, b)
 }
 
 /// `positions.svg` (trackers): every measured position in three projections of the
