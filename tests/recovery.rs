@@ -98,6 +98,33 @@ fn lm_recovers_the_true_robot_from_exact_lengths() {
         (d23 - (true_links[1].d + true_links[2].d)).abs() < 1e-3,
         "d2 + d3 = {d23}"
     );
+    the_true_error_sees_only_what_a_cable_cannot(&cal, &nominal, &truth, &spec);
+}
+
+/// The true position error of an exact calibration is nil over the whole joint space,
+/// once the turn and lift a cable cannot see are taken out: nothing else is left unseen.
+/// And it is what `calibrate --json` reports as `truth`.
+fn the_true_error_sees_only_what_a_cable_cannot(
+    cal: &Calibration,
+    nominal: &RobotFile,
+    truth: &RobotFile,
+    spec: &SynthSpec,
+) {
+    use cablecal_core::calib::truth::Truth;
+    let t = Truth {
+        robot: truth.clone(),
+        anchor_mm: spec.anchor,
+        tool_mm: spec.tool,
+    };
+    let fit = &cal.folds[0].runs[0];
+    let calibrated = cal.layout.robot_file(&fit.x, nominal, "calibrated");
+    let e = t.calibrated_error(&calibrated, nominal, cal.layout.anchor(&fit.x));
+    assert!(e.max_mm < 1e-4, "{e:?}");
+    let before = t.nominal_error(nominal);
+    assert!(before.rmse_mm > 1.0, "{before:?}");
+    let doc = cablecal_core::report::truth_of(cal, 0, nominal, &t).unwrap();
+    assert_eq!(doc.position_max_mm, e.max_mm);
+    assert_eq!(doc.nominal_position_rmse_mm, before.rmse_mm);
 }
 
 #[test]

@@ -322,6 +322,17 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         },
         files.join(", ")
     );
+    let c = &summary.cell_time;
+    let share = |part: f64| 100.0 * part / c.total_s.max(1e-9);
+    tell!(
+        "acquire: robot time {} on the {} clock: moving {:.0}%, settling {:.0}%, measuring {:.0}%, re-measuring {:.0}%",
+        cablecal_daemon::acquire::observe::minutes(c.total_s),
+        c.clock,
+        share(c.moving_s),
+        share(c.settling_s),
+        share(c.measuring_s),
+        share(c.remeasuring_s)
+    );
     if summary.poses_failed > 0 {
         return Err(AcquireError::PosesFailed(summary.poses_failed));
     }

@@ -111,6 +111,56 @@ fn a_simulated_run_is_read_by_calibrate_and_by_an_independent_mcap_reader() {
     let (rmse, doc) = test_rmse(&[file.to_str().unwrap(), "--rederive"]);
     assert!(rmse < 0.015, "re-derived test RMSE {rmse} mm");
     assert!(doc["points"].as_u64().unwrap() >= 114, "{}", doc["points"]);
+    the_robot_time_is_the_simulated_cells(&file, &stderr(&out));
+    the_hidden_truth_measures_the_calibration(&file);
+}
+
+/// The run's robot time, on the simulated controller's clock (80 times the host's in
+/// `config/sim.toml`): in the summary, on `/progress` and in the last `/diagnostics`, its
+/// parts adding up to the host span from the first command to the last point times 80.
+fn the_robot_time_is_the_simulated_cells(file: &std::path::Path, stderr: &str) {
+    assert!(
+        stderr.contains("robot time") && stderr.contains("on the controller clock"),
+        "{stderr}"
+    );
+    let contents = log(file, true);
+    let cell = contents.diagnostics.unwrap().cell_time.expect("cell time");
+    let parts = cell.moving_s + cell.settling_s + cell.measuring_s + cell.remeasuring_s;
+    assert!((parts - cell.total_s).abs() < 1e-6, "{cell:?}");
+    assert!(cell.moving_s > 0.0 && cell.settling_s > 0.0 && cell.measuring_s > 0.0);
+    let first_command = contents
+        .raw
+        .iter()
+        .find_map(|e| match e {
+            cablecal_log::reader::RawEvent::Step(s) => Some(s.t_mono_ns),
+            _ => None,
+        })
+        .unwrap();
+    let last_end = contents.points.last().unwrap().measured.end_mono_ns;
+    let host_s = (last_end - first_command) as f64 / 1e9;
+    let ratio = cell.total_s / (80.0 * host_s);
+    assert!(
+        (ratio - 1.0).abs() < 0.05,
+        "{cell:?} against {host_s} s of host time"
+    );
+    assert_eq!(cell.clock, "controller");
+    // Every window measured is 40 ms of the host's, 3.2 s of the cell's.
+    let windows = 3.2 * contents.points.len() as f64;
+    assert!((cell.measuring_s / windows - 1.0).abs() < 0.05, "{cell:?}");
+}
+
+/// `calibrate` reports the true position error of a simulated log's calibration (never
+/// fitting it) and of the nominal robot.
+fn the_hidden_truth_measures_the_calibration(file: &std::path::Path) {
+    let (_, doc) = test_rmse(&[file.to_str().unwrap()]);
+    let truth = &doc["results"][0]["truth"];
+    let (after, before) = (
+        truth["position_rmse_mm"].as_f64().unwrap(),
+        truth["nominal_position_rmse_mm"].as_f64().unwrap(),
+    );
+    assert_eq!(truth["poses"], 1000, "{truth}");
+    assert!(after < 0.02 && before > 100.0 * after, "{truth}");
+    assert!(truth["position_max_mm"].as_f64().unwrap() >= after);
 }
 
 /// 250 random single-byte mutations of a simulated log: `calibrate` reads what is sound

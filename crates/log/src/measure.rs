@@ -185,6 +185,8 @@ pub struct Measurer {
     indicator_until: u64,
     /// The commanded target, degrees.
     target: Option<Vec<f64>>,
+    /// Start and end (host monotonic, ns) of the last window finished, stored or not.
+    last_window: Option<(u64, u64)>,
 }
 
 /// Mean and (population) standard deviation.
@@ -210,6 +212,7 @@ impl Measurer {
             faults: Vec::new(),
             indicator_until: 0,
             target: None,
+            last_window: None,
         }
     }
 
@@ -221,6 +224,13 @@ impl Measurer {
 
     pub fn options(&self) -> &WindowOptions {
         &self.opts
+    }
+
+    /// Start and end (host monotonic, ns) of the last window [`Measurer::poll`] finished,
+    /// whether it became a point or was disturbed: what the robot time spent on it is
+    /// counted from.
+    pub fn last_window(&self) -> Option<(u64, u64)> {
+        self.last_window
     }
 
     /// True while a pose is being measured.
@@ -344,6 +354,7 @@ impl Measurer {
             (false, _) => silent("egm", now_ns, egm_until),
             (true, false) => silent("indicator", now_ns, self.indicator_until.max(start)),
         };
+        self.last_window = Some((start, end));
         match outcome {
             Outcome::Point(_) => self.phase = Phase::Idle,
             Outcome::Disturbed(_) => {

@@ -106,6 +106,28 @@ pub fn read_log(bytes: &[u8], raw: bool) -> Result<LogContents, ReadError> {
     Ok(out)
 }
 
+/// The hidden truth a simulated run's log carries ([`crate::records::SIM_TRUTH_METADATA`]),
+/// if it carries one that parses. The metadata follow the head's chunk of schemas and
+/// channels; chunks are passed over without being decompressed, and the look ends at the
+/// first message outside a chunk.
+pub fn sim_truth(bytes: &[u8]) -> Option<crate::records::SimTruth> {
+    use crate::records::{SIM_TRUTH_KEY, SIM_TRUTH_METADATA};
+    let sound = crate::validate::sound_part(bytes);
+    let reader =
+        mcap::read::LinearReader::new_with_options(sound, Options::IgnoreEndMagic.into()).ok()?;
+    use mcap::records::Record;
+    let mut head = reader
+        .map_while(Result::ok)
+        .take_while(|r| !matches!(r, Record::Message { .. } | Record::DataEnd(_)));
+    head.find_map(|r| match r {
+        Record::Metadata(m) if m.name == SIM_TRUTH_METADATA => m
+            .metadata
+            .get(SIM_TRUTH_KEY)
+            .and_then(|j| serde_json::from_str(j).ok()),
+        _ => None,
+    })
+}
+
 /// The `/run` message of the log read from `source`, reading only as far as it: a prefix of
 /// 64 KiB, four times longer each time it is not whole yet, up to the whole file. A daemon
 /// restart looks for its plan among every log of its directory; the message is at the head

@@ -303,6 +303,48 @@ pub struct ProgressMsg {
     pub rate_per_s: f64,
     /// Estimated seconds to the end of the plan.
     pub eta_s: Option<f64>,
+    /// Robot time the run has cost so far, s (see [`CellTimeMsg`]).
+    pub cell_time_s: f64,
+}
+
+/// The MCAP metadata record of a simulated run that holds its hidden truth (key
+/// [`SIM_TRUTH_KEY`], a [`SimTruth`] as JSON): what `calibrate` measures a calibration
+/// against, never what it fits.
+pub const SIM_TRUTH_METADATA: &str = "sim_truth";
+
+/// The key of [`SIM_TRUTH_METADATA`]'s JSON.
+pub const SIM_TRUTH_KEY: &str = "json";
+
+/// What a simulated cell really is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimTruth {
+    /// The true arm as a robot file (TOML), with its joint errors.
+    pub robot_toml: String,
+    /// The true cable anchor, base frame, mm.
+    pub anchor_mm: [f64; 3],
+    /// The true cable attachment point, flange frame, mm.
+    pub tool_mm: [f64; 3],
+}
+
+/// The robot time a run cost, on the controller's clock (EGM's `tm`): from the first
+/// command to the last point stored, split into what the robot was doing. The parts add up
+/// to the total.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CellTimeMsg {
+    /// From the first command to the end of the last point's window, s.
+    pub total_s: f64,
+    /// From the previous point (or the first command) to RAPID's `done`: commanding, the
+    /// motion and the controller's own standstill wait, s.
+    pub moving_s: f64,
+    /// From `done` to the opening of the first window: the daemon's standstill check, s.
+    pub settling_s: f64,
+    /// The windows that became points, s.
+    pub measuring_s: f64,
+    /// Windows that were disturbed and the settling again after them, and poses given up, s.
+    pub remeasuring_s: f64,
+    /// `controller` (EGM's `tm`), or `host` where the controller's clock did not advance.
+    pub clock: String,
 }
 
 /// `/diagnostics`: fault and sequence counters since the start of the run, written at
@@ -321,6 +363,9 @@ pub struct DiagnosticsMsg {
     pub remeasured: u64,
     /// Poses given up.
     pub poses_failed: usize,
+    /// The robot time the run has cost so far (absent in logs written before it was kept).
+    #[serde(default)]
+    pub cell_time: Option<CellTimeMsg>,
 }
 
 /// EGM stream counters.

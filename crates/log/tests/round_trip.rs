@@ -117,6 +117,14 @@ fn diagnostics() -> DiagnosticsMsg {
         points: 1,
         remeasured: 2,
         poses_failed: 3,
+        cell_time: Some(cablecal_log::records::CellTimeMsg {
+            total_s: 10.0,
+            moving_s: 6.0,
+            settling_s: 1.0,
+            measuring_s: 2.0,
+            remeasuring_s: 1.0,
+            clock: "controller".into(),
+        }),
         ..DiagnosticsMsg::default()
     }
 }
@@ -136,6 +144,7 @@ fn progress() -> ProgressMsg {
         total: 2,
         rate_per_s: 0.5,
         eta_s: Some(2.0),
+        cell_time_s: 4.5,
     }
 }
 

@@ -22,6 +22,11 @@ pub struct StreamOptions {
     /// Probability that a datagram is not sent (its sequence number is still used).
     pub loss: f64,
     pub seed: u64,
+    /// How many controller milliseconds pass per real millisecond in the header's `tm`
+    /// (the controller's cycle clock): a simulated robot that moves faster than real time
+    /// keeps its clock at its own pace, so the robot time a run costs reads as a real
+    /// cell's. The feedback's wall-clock time (`robot_time_s`) stays real.
+    pub clock_scale: f64,
 }
 
 impl Default for StreamOptions {
@@ -31,6 +36,7 @@ impl Default for StreamOptions {
             jitter: Duration::ZERO,
             loss: 0.0,
             seed: 1,
+            clock_scale: 1.0,
         }
     }
 }
@@ -108,7 +114,7 @@ impl EgmStream {
                         .unwrap_or(0.0);
                     let sample = RobotSample {
                         seqno: seq,
-                        tm_ms: t.as_millis() as u32,
+                        tm_ms: (t.as_secs_f64() * 1e3 * opts.clock_scale) as u64 as u32,
                         joints_deg: measured,
                         planned_deg: planned,
                         robot_time_s: Some(wall),

@@ -25,6 +25,7 @@ async fn a_250_hz_stream_loses_only_what_the_sequence_numbers_explain() {
         jitter: Duration::from_micros(500),
         loss: 0.05,
         seed: 7,
+        ..StreamOptions::default()
     };
     let stream = EgmStream::start(rx.local_addr().unwrap(), opts, joints()).unwrap();
     let mut got = 0u64;

@@ -12,6 +12,7 @@ use cablecal_core::calib::pipeline::{
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize, to_csv};
+use cablecal_core::calib::truth::Truth;
 use cablecal_core::input::tracker_csv::Mapping;
 use cablecal_core::input::{
     BagTopics, CsvFormat, Dataset, HowToRead, Loaded, fingerprint, load_inputs_as,
@@ -515,11 +516,15 @@ fn limits_of(robot: &RobotFile) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn load(
-    args: &Args,
-    robot: &mut RobotFile,
-    mapping: Option<&Mapping>,
-) -> Result<(Dataset, Vec<String>)> {
+/// What the calibration reads: its points, the names of its inputs and, for a simulated
+/// cell or `--synthetic`, the hidden truth its result is measured against (never fitted).
+struct Inputs {
+    data: Dataset,
+    names: Vec<String>,
+    truth: Option<Truth>,
+}
+
+fn load(args: &Args, robot: &mut RobotFile, mapping: Option<&Mapping>) -> Result<Inputs> {
     if let Some(n) = args.synthetic {
         if !args.inputs.is_empty() {
             return Err(bad("give either inputs or --synthetic, not both"));
@@ -554,7 +559,15 @@ fn load(
         if let Some(path) = &args.write_data {
             write_text(path, &to_csv(&data))?;
         }
-        return Ok((data, vec![format!("synthetic:{n}")]));
+        return Ok(Inputs {
+            data,
+            names: vec![format!("synthetic:{n}")],
+            truth: (!measurement.is_tracker()).then_some(Truth {
+                robot: truth,
+                anchor_mm: spec.anchor,
+                tool_mm: spec.tool,
+            }),
+        });
     }
     let loaded = read_inputs(args, &args.inputs, robot, mapping, "file")?;
     // A log carries the cell's guess of the cable attachment point; a robot file without
@@ -564,7 +577,16 @@ fn load(
     {
         robot.cable.tool_mm = tool;
     }
-    Ok((loaded.data, args.inputs.clone()))
+    let truth = loaded.sim_truth.and_then(|t| {
+        Truth::of_record(&t)
+            .inspect_err(|e| warn_once(&format!("the simulated truth is not used: {e}")))
+            .ok()
+    });
+    Ok(Inputs {
+        data: loaded.data,
+        names: args.inputs.clone(),
+        truth,
+    })
 }
 
 /// Reads `paths` as the flags say (CSV format, re-derivation), telling the notes (a cut-off
@@ -903,7 +925,11 @@ fn run(args: &Args) -> Result<()> {
         None => RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")
             .map_err(|e| bad(e.to_string()))?,
     };
-    let (data, inputs) = load(args, &mut robot, mapping.as_ref())?;
+    let Inputs {
+        data,
+        names: inputs,
+        truth,
+    } = load(args, &mut robot, mapping.as_ref())?;
     let validation = load_validation(args, &robot, mapping.as_ref())?;
     let bar = StepBar::new();
     let cal = calibrate_with_progress(&robot, &data, validation.as_ref(), &settings, &bar)
@@ -919,10 +945,16 @@ fn run(args: &Args) -> Result<()> {
         warn_once(&w);
     }
     if args.json {
-        let doc = report::report(&cal, &inputs, &settings.split.name());
+        let mut doc = report::report(&cal, &inputs, &settings.split.name());
+        if let Some(t) = &truth {
+            doc = report::with_truth(doc, &cal, &robot, t);
+        }
         say!("{}", serde_json::to_string_pretty(&doc)?);
     } else if piped.is_none() {
         print_tables(&cal, &summary);
+        if let Some(t) = &truth {
+            say_raw!("{}", report::truth_text(&cal, &robot, t));
+        }
     }
     if let Some(path) = &args.output {
         write_robot_file(path, &cal, &robot, &inputs)?;

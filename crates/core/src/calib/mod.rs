@@ -22,6 +22,7 @@ pub mod solve;
 pub mod split;
 pub mod synth;
 pub mod tracker_start;
+pub mod truth;
 pub mod uncertainty;
 pub mod validation;
 pub mod xyz_check;

@@ -3,7 +3,7 @@
 
 use super::{Dataset, InputError, Loaded, Point};
 use cablecal_log::measure::Measured;
-use cablecal_log::reader::{read_log, rederive};
+use cablecal_log::reader::{read_log, rederive, sim_truth};
 
 /// An identifier of a plan: a hash (FNV-1a) of its poses' bits.
 pub(super) fn plan_id(poses: &[Vec<f64>]) -> u64 {
@@ -22,6 +22,7 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
     let bytes =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
     let log = read_log(&bytes, rederived).map_err(|e| InputError::file(path, e.to_string()))?;
+    let truth = sim_truth(&bytes);
     let mut notes = Vec::new();
     if let Some(why) = &log.cut_off {
         notes.push(format!(
@@ -74,6 +75,7 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
         notes,
         tool_mm: tool,
         recorded_robots,
+        sim_truth: truth,
     })
 }
 

@@ -9,6 +9,7 @@ pub mod tracker_csv;
 pub use csv::{CsvFormat, STUCK_SENSOR_MM, parse_csv, parse_csv_with};
 pub use ros2_bag::BagTopics;
 
+pub use cablecal_log::records::SimTruth;
 use std::path::Path;
 
 pub use cablecal_model::point::{Dataset, Point, WRIST_RUN_TOLERANCE_DEG};
@@ -50,6 +51,9 @@ pub struct Loaded {
     pub tool_mm: Option<[f64; 3]>,
     /// The robot file (TOML) each MCAP log says its run planned with: `(path, text)`.
     pub recorded_robots: Vec<(String, String)>,
+    /// The hidden truth of a simulated cell, when every input is a log of one and the
+    /// same simulated cell (never used in the fit; see `calib::truth`).
+    pub sim_truth: Option<SimTruth>,
 }
 
 /// As [`load_inputs`]; MCAP logs give their stored points, or with `rederive` points
@@ -145,6 +149,7 @@ fn load_one(
         notes: Vec::new(),
         tool_mm: None,
         recorded_robots: Vec::new(),
+        sim_truth: None,
     };
     match ext.as_str() {
         "csv" => {
@@ -205,6 +210,7 @@ pub fn load_inputs_as(
     let mut notes = Vec::new();
     let mut tool_mm = None;
     let mut recorded_robots = Vec::new();
+    let mut truths = Vec::new();
     let mut read: Vec<ReadFile<'_>> = Vec::new();
     for (k, path) in paths.iter().enumerate() {
         if let Some(note) = read_before(&mut read, path) {
@@ -215,6 +221,7 @@ pub fn load_inputs_as(
         notes.append(&mut one.notes);
         tool_mm = tool_mm.or(one.tool_mm);
         recorded_robots.append(&mut one.recorded_robots);
+        truths.push(one.sim_truth);
         all.extend(one.data);
     }
     let repeated = all.drop_repeated_points();
@@ -228,5 +235,15 @@ pub fn load_inputs_as(
         notes,
         tool_mm,
         recorded_robots,
+        sim_truth: one_truth(truths),
     })
+}
+
+/// The truth all inputs share, if every one has the same.
+fn one_truth(truths: Vec<Option<SimTruth>>) -> Option<SimTruth> {
+    let first = truths.first()?.clone()?;
+    truths
+        .iter()
+        .all(|t| t.as_ref() == Some(&first))
+        .then_some(first)
 }

@@ -220,5 +220,6 @@ pub fn load(
         notes,
         tool_mm: streams.run.as_ref().and_then(|r| r.tool_mm),
         recorded_robots: Vec::new(),
+        sim_truth: None,
     })
 }

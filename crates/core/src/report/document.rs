@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// The version of the document these types write.
-pub const FORMAT_VERSION: &str = "1.0";
+pub const FORMAT_VERSION: &str = "1.1";
 
 /// The whole `calibrate --json` document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -244,6 +244,25 @@ pub struct MethodResult {
     /// The method in every fold (with several folds).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub repeats: Option<Vec<Repeat>>,
+    /// The true position error, for a simulated cell or `--synthetic` only (since 1.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<TruthDoc>,
+}
+
+/// The true position error of the cable point over random poses within the joint limits,
+/// where the truth is known (a simulated log, `--synthetic`); the fit never sees it. The
+/// calibrated arm is placed by the turn about the base axis and the lift along it that
+/// its anchor shows, which one cable cannot see (the first fold's fit).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TruthDoc {
+    /// Random poses the figures are taken over.
+    pub poses: usize,
+    pub position_rmse_mm: f64,
+    pub position_max_mm: f64,
+    /// The nominal robot with the cable point it was given.
+    pub nominal_position_rmse_mm: f64,
+    pub nominal_position_max_mm: f64,
 }
 
 /// Held-out metrics pooled over every fold.

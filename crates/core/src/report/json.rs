@@ -6,7 +6,7 @@ use super::document::{
     BeforeAfter, CandidateDoc, Correlation, DhRow, FORMAT_VERSION, Identifiability, ImplausibleDoc,
     Input, MethodResult, MetricsDoc, NominalScore, Parameters, Pinned, Pooled, PredictionDoc,
     PriorDoc, RbfDoc, Repeat, Report, ScoredCandidate, SelectionDoc, SelectionFolds, Setup,
-    SplitDoc, ThreeWay, TrainTest, Unidentifiable, ValidationDoc, XyzCheckDoc,
+    SplitDoc, ThreeWay, TrainTest, TruthDoc, Unidentifiable, ValidationDoc, XyzCheckDoc,
 };
 use super::summary::{MethodSummary, Summary, summarise};
 use crate::calib::metrics::Metrics;
@@ -14,9 +14,11 @@ use crate::calib::model_selection::{Candidate, Selection};
 use crate::calib::params::{Layout, Measurement, ModelKind};
 use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
 use crate::calib::plausible::{Implausible, implausible};
+use crate::calib::truth::Truth;
 use crate::calib::uncertainty::Uncertainty;
 use crate::calib::validation::Validation;
 use crate::calib::xyz_check::XyzCheck;
+use cablecal_model::robot::RobotFile;
 use std::collections::BTreeMap;
 
 fn metrics(m: Metrics) -> MetricsDoc {
@@ -186,6 +188,33 @@ pub fn report(cal: &Calibration, input: &[String], split_name: &str) -> Report {
     }
 }
 
+/// `doc` with each kinematic cable result's true position error against `truth` (see
+/// [`TruthDoc`]); `robot` is the nominal robot file the calibration started from.
+pub fn with_truth(mut doc: Report, cal: &Calibration, robot: &RobotFile, truth: &Truth) -> Report {
+    for (k, result) in doc.results.iter_mut().enumerate() {
+        result.truth = truth_of(cal, k, robot, truth);
+    }
+    doc
+}
+
+/// The true position error of method `k`'s first fit, if it is a kinematic cable model.
+pub fn truth_of(cal: &Calibration, k: usize, robot: &RobotFile, truth: &Truth) -> Option<TruthDoc> {
+    let run = &cal.folds[0].runs.get(k)?;
+    if cal.layout.measurement.is_tracker() || !run.method.is_kinematic() {
+        return None;
+    }
+    let calibrated = cal.layout.robot_file(&run.x, robot, "calibrated");
+    let after = truth.calibrated_error(&calibrated, robot, cal.layout.anchor(&run.x));
+    let before = truth.nominal_error(robot);
+    Some(TruthDoc {
+        poses: crate::calib::truth::POSES,
+        position_rmse_mm: after.rmse_mm,
+        position_max_mm: after.max_mm,
+        nominal_position_rmse_mm: before.rmse_mm,
+        nominal_position_max_mm: before.max_mm,
+    })
+}
+
 /// A tracker's position metrics (mm; the same figures as `before`, `after` and `pooled`).
 fn tracker_position(summary: &Summary, m: &MethodSummary) -> BeforeAfter<ThreeWay> {
     let three = |s: &MethodSummary| ThreeWay {
@@ -270,6 +299,7 @@ fn method_result(cal: &Calibration, summary: &Summary, k: usize) -> MethodResult
         validation: run0.validation.as_ref().map(|v| validation(cal, v)),
         parameters: run_parameters(cal, run0),
         repeats: (folds > 1).then(|| repeats(cal, k)),
+        truth: None,
     }
 }
 

@@ -1,6 +1,7 @@
 //! Terminal tables in the shape of the paper's Tables II (accuracy), III (convergence) and
 //! IV (calibrated DH), plus a short identifiability report.
 
+use super::document::TruthDoc;
 use super::summary::Summary;
 use crate::calib::identify::Analysis;
 use crate::calib::inner_split::FoldKind;
@@ -8,7 +9,9 @@ use crate::calib::metrics::Metrics;
 use crate::calib::params::Measurement;
 use crate::calib::params::{Layout, ModelKind};
 use crate::calib::pipeline::{Calibration, FoldResult, MethodRun};
+use crate::calib::truth::Truth;
 use crate::calib::xyz_check::XyzVerdict;
+use cablecal_model::robot::RobotFile;
 use std::fmt::Write;
 
 /// A table row: its label and how it reads a metric.
@@ -440,6 +443,39 @@ pub fn headline_text(fold: &FoldResult, measurement: Measurement) -> String {
         run.method.name(),
         sel.unseen_rmse(fold.nominal)
     )
+}
+
+/// The true position error of each kinematic method, where the truth is known (a
+/// simulated cell, `--synthetic`); empty otherwise.
+pub fn truth_text(cal: &Calibration, robot: &RobotFile, truth: &Truth) -> String {
+    let rows: Vec<(String, TruthDoc)> = (0..cal.folds[0].runs.len())
+        .filter_map(|k| {
+            let doc = super::json::truth_of(cal, k, robot, truth)?;
+            Some((cal.folds[0].runs[k].method.name().to_string(), doc))
+        })
+        .collect();
+    let Some((_, first)) = rows.first() else {
+        return String::new();
+    };
+    let mut out = format!(
+        "True position error of the cable point (the simulation's truth, never fitted; {} random poses within the joint limits, mm)\n",
+        first.poses
+    );
+    let _ = writeln!(out, "{:<12}{:>10}{:>10}", "", "RMS", "MAX");
+    let _ = writeln!(
+        out,
+        "{:<12}{:>10.4}{:>10.4}",
+        "nominal", first.nominal_position_rmse_mm, first.nominal_position_max_mm
+    );
+    for (name, doc) in &rows {
+        let _ = writeln!(
+            out,
+            "{name:<12}{:>10.4}{:>10.4}",
+            doc.position_rmse_mm, doc.position_max_mm
+        );
+    }
+    out.push('\n');
+    out
 }
 
 /// Pooled test metrics over every fold, for splits with several folds.

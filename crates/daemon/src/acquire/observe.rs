@@ -44,16 +44,32 @@ impl Console {
     fn draw(bar: &ProgressBar, p: &ProgressMsg) {
         bar.set_length(p.total as u64);
         bar.set_position(p.done.min(p.total) as u64);
-        let eta = p.eta_s.map_or("--".to_string(), |s| {
-            format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
-        });
-        bar.set_message(format!("{:.1} pt/s  ETA {eta}", p.rate_per_s));
+        let eta = p.eta_s.map_or("--".to_string(), minutes);
+        bar.set_message(format!(
+            "{:.1} pt/s  robot time {}  ETA {eta}",
+            p.rate_per_s,
+            minutes(p.cell_time_s)
+        ));
     }
 
     fn line(&self, v: serde_json::Value) {
         let mut out = std::io::stdout().lock();
         let _ = writeln!(out, "{v}");
         let _ = out.flush();
+    }
+}
+
+/// Seconds as `12m05s` (hours as `3h12m`).
+pub fn minutes(s: f64) -> String {
+    let s = s.max(0.0);
+    if s >= 3600.0 {
+        format!(
+            "{}h{:02}m",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64
+        )
+    } else {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
     }
 }
 
@@ -100,6 +116,7 @@ impl RunObserver for Console {
                 "total": p.total,
                 "rate_per_s": p.rate_per_s,
                 "eta_s": p.eta_s,
+                "cell_time_s": p.cell_time_s,
             }));
         }
         self.notify(&[NotifyState::Status(&status(p))]);

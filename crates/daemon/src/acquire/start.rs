@@ -16,12 +16,14 @@ use crate::error::AcquireError;
 use crate::live::LiveView;
 use crate::sim::cell::SimCell;
 use crate::sim::options::SimTable;
+use crate::sim::truth::TrueRobot;
 use abb_egm::EgmReceiver;
 use abb_rws::client::{RwsClient, RwsOptions};
 use cablecal_export::urdf;
 use cablecal_log::measure::WindowOptions;
 use cablecal_log::reader::read_log;
 use cablecal_log::recorder::{FileHead, HeadAttachment, RecorderOptions, directory_of};
+use cablecal_log::records::{SIM_TRUTH_KEY, SIM_TRUTH_METADATA, SimTruth};
 use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 use drawstring::{Indicator, IndicatorConfig};
 use serde::Serialize;
@@ -564,8 +566,28 @@ fn metadata(
     if args.sim {
         let sim_toml = toml::to_string(&cfg.sim).unwrap_or_default();
         out.push(record("simulation", SimulationMeta { sim_toml }));
+        out.extend(sim_truth(&cfg.sim));
     }
     out
+}
+
+/// The simulated cell's hidden truth as a metadata record, for `calibrate` to measure its
+/// result against ([`SimTruth`]); `None` if the true robot cannot be loaded (the cell
+/// itself then refuses to start).
+fn sim_truth(sim: &SimTable) -> Option<(String, BTreeMap<String, String>)> {
+    let loaded = TrueRobot::load(&sim.true_robot, sim.true_anchor_mm, sim.true_tool_mm).ok()?;
+    let truth = SimTruth {
+        robot_toml: sim
+            .with_joint_errors(loaded.robot)
+            .to_toml("the simulated cell's true arm"),
+        anchor_mm: sim.true_anchor_mm,
+        tool_mm: sim.true_tool_mm,
+    };
+    let json = serde_json::to_string(&truth).ok()?;
+    Some((
+        SIM_TRUTH_METADATA.to_string(),
+        BTreeMap::from([(SIM_TRUTH_KEY.to_string(), json)]),
+    ))
 }
 
 /// How the log files are written, from `[acquire]`.

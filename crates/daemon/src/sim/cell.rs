@@ -43,6 +43,7 @@ fn robot_options(sim: &SimTable) -> SimRobotOptions {
             jitter: Duration::from_secs_f64(sim.egm_jitter_ms / 1e3),
             loss: sim.egm_loss,
             seed: sim.seed,
+            clock_scale: sim.time_scale,
         },
         time_scale: sim.time_scale,
         limits: JointLimits {

@@ -3,13 +3,14 @@
 //! way. The loop owns all decisions; the devices are event sources (`streams`). It stops
 //! when the plan is done or, after `shutdown` resolves, once the current pose is finished.
 
+use super::cell_time::CellTimer;
 use super::clock::ClockSync;
 use super::streams::{Counters, Event, spawn_egm, spawn_indicator, spawn_stepper};
 use abb_egm::EgmReceiver;
 use abb_rws::client::RwsClient;
 use cablecal_log::measure::{Measurer, WindowOptions};
 use cablecal_log::recorder::{FileHead, RecordError, RecorderOptions, split_path};
-use cablecal_log::records::{PointMsg, ProgressMsg, Topic};
+use cablecal_log::records::{CellTimeMsg, PointMsg, ProgressMsg, Topic};
 use cablecal_log::writer::LogWriter;
 use drawstring::{Indicator, Stamp};
 use std::future::Future;
@@ -67,6 +68,8 @@ pub struct RunSummary {
     pub files: Vec<PathBuf>,
     /// Stopped by the shutdown signal before the plan was done.
     pub interrupted: bool,
+    /// The robot time the run cost.
+    pub cell_time: CellTimeMsg,
 }
 
 impl RunSummary {
@@ -78,6 +81,7 @@ impl RunSummary {
             remeasured: 0,
             files: Vec::new(),
             interrupted: true,
+            cell_time: CellTimeMsg::default(),
         }
     }
 }
@@ -134,6 +138,7 @@ fn new_run<'a>(
         events_seen: (0, 0),
         readings: 0,
         view: setup.view.clone(),
+        cell: CellTimer::default(),
     }
 }
 
@@ -210,6 +215,7 @@ pub async fn run(
         remeasured: run.remeasured,
         files,
         interrupted,
+        cell_time: run.cell.spent(),
     };
     // Dropping the run closes the command channel: the stepper logs out and ends.
     drop(run);

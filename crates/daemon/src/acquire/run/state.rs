@@ -3,6 +3,7 @@
 
 use super::view::View;
 use super::{RunObserver, RunSetup};
+use crate::acquire::cell_time::CellTimer;
 use crate::acquire::clock::ClockSync;
 use crate::acquire::streams::{Counters, Event, StepEvent};
 use abb_egm::{Received, SeqEvent};
@@ -39,6 +40,8 @@ pub(super) struct Run<'a> {
     pub(super) events_seen: (u64, u64),
     pub(super) readings: u64,
     pub(super) view: View,
+    /// The robot time the run has cost.
+    pub(super) cell: CellTimer,
 }
 
 /// The `/run` message at the head of file `file_index`, whose first pose is `first_pose`.
@@ -88,6 +91,7 @@ impl Run<'_> {
             total: self.total(),
             rate_per_s: rate,
             eta_s: (rate > 0.0).then(|| left as f64 / rate),
+            cell_time_s: self.cell.spent().total_s,
         }
     }
 
@@ -143,6 +147,7 @@ impl Run<'_> {
             Some(why.into()),
         )?;
         self.poses_failed += 1;
+        self.cell.given_up(Stamp::now().mono_ns);
         self.measurer.cancel();
         self.next_pose();
         Ok(())
@@ -222,6 +227,7 @@ impl Run<'_> {
         self.rec
             .write(Topic::Egm, r.received.wall_ns, publish, &msg)?;
         self.foxglove_pose(r.received.wall_ns, publish, &msg.joints_deg)?;
+        self.cell.egm(r.received.mono_ns, s.tm_ms);
         if let Some(t) = s.robot_time_s {
             self.clock.push(r.received.wall_ns as f64 / 1e9, t);
         }
@@ -239,10 +245,14 @@ impl Run<'_> {
         match step {
             StepEvent::Commanded { pose, command, at } => {
                 self.step_msg(pose, command, Logged::Commanded, at, None)?;
+                if pose == self.pose {
+                    self.cell.commanded(at.mono_ns);
+                }
             }
             StepEvent::Done { pose, command, at } => {
                 self.step_msg(pose, command, Logged::Done, at, None)?;
                 if pose == self.pose {
+                    self.cell.done(at.mono_ns);
                     self.measurer.set_target(&self.setup.poses[pose]);
                     self.measurer.begin(at.mono_ns);
                 }
@@ -274,8 +284,13 @@ impl Run<'_> {
         obs: &mut dyn RunObserver,
     ) -> Result<(), RecordError> {
         let now = Stamp::now();
+        if let Some((start, _)) = self.measurer.last_window() {
+            self.cell.window(start);
+        }
         match o {
             Outcome::Point(measured) => {
+                self.cell
+                    .point(measured.start_mono_ns, measured.end_mono_ns);
                 let msg = PointMsg {
                     index: self.points,
                     pose_index: self.pose,
@@ -374,6 +389,7 @@ impl Run<'_> {
             points: self.points,
             remeasured: self.remeasured,
             poses_failed: self.poses_failed,
+            cell_time: Some(self.cell.spent()),
         };
         self.log(Topic::Diagnostics, Stamp::now(), &msg)?;
         if let Some(c) = self.clock.estimate() {
