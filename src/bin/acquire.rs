@@ -59,6 +59,15 @@ struct Cli {
     /// 100000.
     #[arg(short = 'n', long, help_heading = "Run")]
     points: Option<usize>,
+    /// Stop once the online calibration predicts a position sigma of at most MM over the
+    /// workspace (and enough points identify its parameters); --points is then the most
+    /// the run measures. Overrides [plan] until_sigma_mm.
+    #[arg(long, value_name = "MM", value_parser = positive, help_heading = "Run")]
+    until_sigma: Option<f64>,
+    /// Stop once the run has cost this much robot time, minutes. Overrides [plan]
+    /// max_cell_minutes.
+    #[arg(long, value_name = "MINUTES", value_parser = positive, help_heading = "Run")]
+    max_cell_minutes: Option<f64>,
     /// Run the whole simulated cell (robot controller and indicator) on loopback.
     #[arg(long, help_heading = "Run")]
     sim: bool,
@@ -291,6 +300,14 @@ impl Shutdown {
     }
 }
 
+/// A number above zero (a NaN, an infinity, zero or less is refused, naming the value).
+fn positive(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("{text:?} is not a number above zero")),
+    }
+}
+
 /// `acquire [--sim] --points N | --resume FILE`: the measurement run.
 async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
     let args = RunArgs {
@@ -303,6 +320,8 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         resume_unfinished: cli.resume_unfinished,
         progress: !cli.no_progress && !cli.verbosity.quiet,
         live: cli.live,
+        until_sigma_mm: cli.until_sigma,
+        max_cell_minutes: cli.max_cell_minutes,
     };
     let summary = acquire(args, shutdown.wait()).await?;
     let files: Vec<String> = summary
@@ -322,6 +341,7 @@ async fn measure(cli: Cli, shutdown: Shutdown) -> Result<(), AcquireError> {
         },
         files.join(", ")
     );
+    tell!("acquire: stopped: {}", summary.stop_reason);
     let c = &summary.cell_time;
     let share = |part: f64| 100.0 * part / c.total_s.max(1e-9);
     tell!(

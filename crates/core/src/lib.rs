@@ -8,6 +8,8 @@
 //!   grouped validation, model selection, uncertainty and the pipeline that runs them.
 //! - [`report`]: terminal tables, the typed JSON document of the command-line contract, the
 //!   calibrated robot file, SVG plots and the per-point CSV.
+//! - [`design`]: which poses to measure: an I-optimal order of candidate poses for the
+//!   predicted position error over the workspace, every prefix a good design.
 //! - [`compensate`]: corrected joint targets for a calibrated robot, read from and written
 //!   to CSV and RAPID.
 //! - [`schema`]: the JSON Schemas of the `--json` documents, derived from their types.
@@ -16,6 +18,7 @@
 
 pub mod calib;
 pub mod compensate;
+pub mod design;
 pub mod input;
 pub mod report;
 pub mod schema;

@@ -305,6 +305,12 @@ pub struct ProgressMsg {
     pub eta_s: Option<f64>,
     /// Robot time the run has cost so far, s (see [`CellTimeMsg`]).
     pub cell_time_s: f64,
+    /// The online calibration's predicted position sigma over the workspace, mm.
+    pub predicted_sigma_mm: Option<f64>,
+    /// The sigma the run stops at (`--until-sigma`), mm.
+    pub sigma_target_mm: Option<f64>,
+    /// The robot time still needed to reach it at the pace so far, s.
+    pub time_to_target_s: Option<f64>,
 }
 
 /// The MCAP metadata record of a simulated run that holds its hidden truth (key
@@ -366,6 +372,13 @@ pub struct DiagnosticsMsg {
     /// The robot time the run has cost so far (absent in logs written before it was kept).
     #[serde(default)]
     pub cell_time: Option<CellTimeMsg>,
+    /// Why the run stopped before its plan was done (a sigma target or a robot-time bound
+    /// met), once it did.
+    #[serde(default)]
+    pub stop_reason: Option<String>,
+    /// The online calibration's latest predicted position sigma, mm.
+    #[serde(default)]
+    pub predicted_sigma_mm: Option<f64>,
 }
 
 /// EGM stream counters.

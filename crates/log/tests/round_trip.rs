@@ -145,6 +145,9 @@ fn progress() -> ProgressMsg {
         rate_per_s: 0.5,
         eta_s: Some(2.0),
         cell_time_s: 4.5,
+        predicted_sigma_mm: Some(0.003),
+        sigma_target_mm: Some(0.002),
+        time_to_target_s: Some(100.0),
     }
 }
 

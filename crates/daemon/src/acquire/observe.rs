@@ -46,9 +46,10 @@ impl Console {
         bar.set_position(p.done.min(p.total) as u64);
         let eta = p.eta_s.map_or("--".to_string(), minutes);
         bar.set_message(format!(
-            "{:.1} pt/s  robot time {}  ETA {eta}",
+            "{:.1} pt/s  robot time {}{}  ETA {eta}",
             p.rate_per_s,
-            minutes(p.cell_time_s)
+            minutes(p.cell_time_s),
+            sigma_text(p)
         ));
     }
 
@@ -56,6 +57,18 @@ impl Console {
         let mut out = std::io::stdout().lock();
         let _ = writeln!(out, "{v}");
         let _ = out.flush();
+    }
+}
+
+/// The online calibration's sigma, with the target and the robot time to it when one is
+/// set: `  sigma 0.0031 mm (target 0.0012, 24m10s more)`.
+fn sigma_text(p: &ProgressMsg) -> String {
+    let Some(s) = p.predicted_sigma_mm else {
+        return String::new();
+    };
+    match (p.sigma_target_mm, p.time_to_target_s) {
+        (Some(t), Some(left)) => format!("  sigma {s:.4} mm (target {t}, {} more)", minutes(left)),
+        _ => format!("  sigma {s:.4} mm"),
     }
 }
 
@@ -75,8 +88,12 @@ pub fn minutes(s: f64) -> String {
 
 fn status(p: &ProgressMsg) -> String {
     format!(
-        "{}/{} points, {:.1} points/s",
-        p.done, p.total, p.rate_per_s
+        "{}/{} points, {:.1} points/s, robot time {}{}",
+        p.done,
+        p.total,
+        p.rate_per_s,
+        minutes(p.cell_time_s),
+        sigma_text(p)
     )
 }
 
@@ -117,6 +134,8 @@ impl RunObserver for Console {
                 "rate_per_s": p.rate_per_s,
                 "eta_s": p.eta_s,
                 "cell_time_s": p.cell_time_s,
+                "predicted_sigma_mm": p.predicted_sigma_mm,
+                "time_to_target_s": p.time_to_target_s,
             }));
         }
         self.notify(&[NotifyState::Status(&status(p))]);

@@ -3,6 +3,8 @@
 //! that consecutive moves are short.
 
 use super::settings::PlanTable;
+use crate::cell::motion::JointLimits;
+use cablecal_core::design::{DesignSpec, i_optimal};
 use cablecal_export::joints_csv::{JointCsvError, JointRow, joint_rows};
 use cablecal_model::kinematics::flange_pose;
 use cablecal_model::kinematics::links_of;
@@ -132,38 +134,135 @@ impl From<String> for PlanError {
     }
 }
 
-/// `n` poses (degrees), spread by farthest-point selection among random candidates that
-/// fit, then ordered into a short tour.
+/// A generated plan: its poses in run order and, for an `i-optimal` design, the position
+/// sigma each prefix predicts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Joint angles, degrees, in run order.
+    pub poses: Vec<Vec<f64>>,
+    /// After the first k + 1 poses: the predicted RMS over random poses within the joint
+    /// limits of the cable point's 3-D standard deviation, mm (`[plan] noise_mm` per
+    /// point); empty for a `spread` plan.
+    pub sigma_mm: Vec<f64>,
+}
+
+/// Random poses within the sampled ranges that fit the box and the cable range.
+fn feasible(
+    robot: &RobotFile,
+    t: &PlanTable,
+    tool: &Vector3<f64>,
+    anchor: &Vector3<f64>,
+    want: usize,
+) -> Result<Vec<Vec<f64>>, PlanError> {
+    let links = links_of(robot);
+    let r = ranges(robot, t);
+    let mut rng = Rng::new(t.seed);
+    let mut candidates = Vec::with_capacity(want);
+    let mut tries = 0usize;
+    while candidates.len() < want && tries < want * 50 {
+        tries += 1;
+        let q: Vec<f64> = r.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
+        if fits(&links, &q, t, tool, anchor) {
+            candidates.push(q);
+        }
+    }
+    Ok(candidates)
+}
+
+/// `n` poses (degrees) as `[plan] design` says, ordered for little robot time with the
+/// plan's joint limits: an `i-optimal` plan in blocks that each keep the design's order
+/// (every block boundary a good design), a `spread` plan as one tour.
 pub fn generate(
     robot: &RobotFile,
     t: &PlanTable,
     tool: [f64; 3],
     anchor: [f64; 3],
     n: usize,
-) -> Result<Vec<Vec<f64>>, PlanError> {
-    let links = links_of(robot);
-    let (tool, anchor) = (Vector3::from(tool), Vector3::from(anchor));
-    let r = ranges(robot, t);
-    let mut rng = Rng::new(t.seed);
-    let want = n * OVERSAMPLE;
-    let mut candidates = Vec::with_capacity(want);
-    let mut tries = 0usize;
-    while candidates.len() < want && tries < want * 50 {
-        tries += 1;
-        let q: Vec<f64> = r.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect();
-        if fits(&links, &q, t, &tool, &anchor) {
-            candidates.push(q);
-        }
-    }
+) -> Result<Plan, PlanError> {
+    let (tool_v, anchor_v) = (Vector3::from(tool), Vector3::from(anchor));
+    let want = match t.design.as_str() {
+        "spread" => n * OVERSAMPLE,
+        _ => t.candidates.max(10 * n),
+    };
+    let candidates = feasible(robot, t, &tool_v, &anchor_v, want)?;
     if candidates.len() < n {
         return Err(format!(
-            "[plan]: only {} of {tries} random poses put the cable point inside workspace_min_mm..workspace_max_mm and cable_range_mm; widen them",
+            "[plan]: only {} random poses put the cable point inside workspace_min_mm..workspace_max_mm and cable_range_mm; widen them",
             candidates.len()
         ).into());
     }
-    let scale: Vec<f64> = r.iter().map(|(lo, hi)| 1.0 / (hi - lo).max(1e-9)).collect();
-    let chosen = farthest_points(&candidates, &scale, n);
-    Ok(tour(chosen, &vec![0.0; r.len()]))
+    let limits = joint_limits(robot, t);
+    let home = vec![0.0; robot.joints.len()];
+    if t.design == "spread" {
+        let r = ranges(robot, t);
+        let scale: Vec<f64> = r.iter().map(|(lo, hi)| 1.0 / (hi - lo).max(1e-9)).collect();
+        let chosen = farthest_points(&candidates, &scale, n);
+        let order = super::tour::order(&home, &chosen, &limits);
+        return Ok(Plan {
+            poses: order.into_iter().map(|k| chosen[k].clone()).collect(),
+            sigma_mm: Vec::new(),
+        });
+    }
+    let mut cable = robot.clone();
+    cable.cable.tool_mm = tool;
+    let spec = DesignSpec {
+        robot: &cable,
+        anchor_mm: anchor,
+        noise_mm: t.noise_mm,
+        compliance: t.compliance,
+        seed: t.seed,
+    };
+    let rad: Vec<Vec<f64>> = candidates
+        .iter()
+        .map(|q| q.iter().map(|v| v.to_radians()).collect())
+        .collect();
+    let design = i_optimal(&spec, &rad, n).map_err(|e| PlanError(format!("[plan] design: {e}")))?;
+    let chosen: Vec<Vec<f64>> = design
+        .order
+        .iter()
+        .map(|&k| candidates[k].clone())
+        .collect();
+    Ok(Plan {
+        poses: in_blocks(&home, chosen, &limits),
+        sigma_mm: design.sigma_mm,
+    })
+}
+
+/// The first block of an `i-optimal` plan (enough to identify a six-axis arm's model);
+/// every later block adds a quarter of the poses before it.
+const FIRST_BLOCK: usize = 40;
+
+/// `poses` (in design order) as blocks of growing size, each ordered as a short tour from
+/// where the last one ended: any prefix that ends a block is a prefix of the design.
+fn in_blocks(home: &[f64], poses: Vec<Vec<f64>>, limits: &[JointLimits]) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = Vec::with_capacity(poses.len());
+    let mut start = 0;
+    while start < poses.len() {
+        let size = FIRST_BLOCK.max(start / 4);
+        let block = &poses[start..(start + size).min(poses.len())];
+        let from = out.last().map_or(home.to_vec(), Clone::clone);
+        out.extend(
+            super::tour::order(&from, block, limits)
+                .into_iter()
+                .map(|k| block[k].clone()),
+        );
+        start += block.len();
+    }
+    out
+}
+
+/// The moves' per-joint limits: `[plan] joint_speed_deg_s` (else the robot file's
+/// `max_speed_deg_s`, else 100 deg/s) and `joint_accel_deg_s2`.
+pub fn joint_limits(robot: &RobotFile, t: &PlanTable) -> Vec<JointLimits> {
+    let pick = |v: &[f64], k: usize| v.get(k).or(v.last()).copied();
+    (0..robot.joints.len())
+        .map(|k| JointLimits {
+            speed: pick(&t.joint_speed_deg_s, k)
+                .or(robot.joints[k].max_speed_deg_s)
+                .unwrap_or(100.0),
+            accel: pick(&t.joint_accel_deg_s2, k).unwrap_or(500.0),
+        })
+        .collect()
 }
 
 /// Greedy farthest-point selection in range-normalised joint space.
@@ -194,29 +293,6 @@ fn farthest_points(c: &[Vec<f64>], scale: &[f64], n: usize) -> Vec<Vec<f64>> {
         next = best.0;
     }
     picked
-}
-
-/// Nearest-neighbour tour from `start`; the distance is the largest joint move, which is
-/// what sets a synchronised move's duration.
-fn tour(mut poses: Vec<Vec<f64>>, start: &[f64]) -> Vec<Vec<f64>> {
-    let step = |a: &[f64], b: &[f64]| -> f64 {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    };
-    let mut out = Vec::with_capacity(poses.len());
-    let mut at = start.to_vec();
-    while !poses.is_empty() {
-        let (i, _) = poses
-            .iter()
-            .enumerate()
-            .map(|(i, q)| (i, step(&at, q)))
-            .fold((0, f64::MAX), |b, c| if c.1 < b.1 { c } else { b });
-        at = poses.swap_remove(i);
-        out.push(at.clone());
-    }
-    out
 }
 
 /// Poses from CSV text: one pose per line, the robot's joint angles in degrees; a header
@@ -321,7 +397,7 @@ mod tests {
         let e = check_all(&robot(), &[good.clone(), low], &t, tool, anchor, "p.csv").unwrap_err();
         assert!(e.to_string().starts_with("p.csv: pose 2:"), "{e}");
         // A generated plan passes its own check.
-        let plan = generate(&robot(), &t, tool, anchor, 50).unwrap();
+        let plan = generate(&robot(), &t, tool, anchor, 50).unwrap().poses;
         check_all(&robot(), &plan, &t, tool, anchor, "generated").unwrap();
     }
 
@@ -329,7 +405,7 @@ mod tests {
     fn generated_poses_fit_limits_box_and_range_and_are_spread() {
         let t = PlanTable::default();
         let (tool, anchor) = ([0.0, 0.0, 30.0], [400.0, -400.0, 0.0]);
-        let p = generate(&robot(), &t, tool, anchor, 300).unwrap();
+        let p = generate(&robot(), &t, tool, anchor, 300).unwrap().poses;
         assert_eq!(p.len(), 300);
         let links = links_of(&robot());
         for q in &p {
@@ -355,12 +431,15 @@ mod tests {
             );
         }
         // Deterministic for a seed, different for another.
-        assert_eq!(p, generate(&robot(), &t, tool, anchor, 300).unwrap());
+        assert_eq!(p, generate(&robot(), &t, tool, anchor, 300).unwrap().poses);
         let other = PlanTable {
             seed: 2,
             ..t.clone()
         };
-        assert_ne!(p, generate(&robot(), &other, tool, anchor, 300).unwrap());
+        assert_ne!(
+            p,
+            generate(&robot(), &other, tool, anchor, 300).unwrap().poses
+        );
     }
 
     #[test]

@@ -18,6 +18,10 @@ pub struct PlanPreview {
     pub origin: String,
     /// The robot file's name.
     pub robot: String,
+    /// The robot time the plan is predicted to take from the zero pose, s.
+    pub predicted_s: f64,
+    /// The position sigma an `i-optimal` plan predicts once measured, mm.
+    pub sigma_mm: Option<f64>,
 }
 
 impl PlanPreview {
@@ -30,6 +34,18 @@ impl PlanPreview {
             self.origin
         )
     }
+
+    /// What the plan is predicted to cost and give: its robot time and, for an
+    /// `i-optimal` plan, the position sigma.
+    pub fn prediction(&self) -> String {
+        let minutes = self.predicted_s / 60.0;
+        match self.sigma_mm {
+            Some(s) => format!(
+                "predicted robot time {minutes:.1} min; predicted position sigma {s:.4} mm (RMS over random poses within the joint limits)"
+            ),
+            None => format!("predicted robot time {minutes:.1} min"),
+        }
+    }
 }
 
 /// The plan as CSV: comment lines, a `q1,...,qN` header, one pose per line, each angle
@@ -37,8 +53,9 @@ impl PlanPreview {
 pub fn to_csv(plan: &PlanPreview) -> String {
     let joints = plan.poses.first().map_or(0, Vec::len);
     let mut out = format!(
-        "# {}.\n# Read back unchanged by `acquire --poses FILE --points {}`.\n",
+        "# {}.\n# {}.\n# Read back unchanged by `acquire --poses FILE --points {}`.\n",
         comment_text(&plan.describe()),
+        comment_text(&plan.prediction()),
         plan.poses.len()
     );
     let header: Vec<String> = (1..=joints).map(|j| format!("q{j}")).collect();
@@ -70,6 +87,7 @@ pub fn to_rapid(plan: &PlanPreview) -> Result<String, AcquireError> {
     let groups = plan.groups.iter().max().map_or(0, |g| g + 1);
     let header = [
         plan.describe(),
+        format!("{}.", plan.prediction()),
         format!("{groups} pose groups; VisitPlan moves through every target with MoveAbsJ."),
     ];
     let id = RapidName::sanitised;
@@ -110,6 +128,8 @@ mod tests {
             groups: vec![0, 1, 1],
             origin: "sim.toml".into(),
             robot: "IRB 120".into(),
+            predicted_s: 754.0,
+            sigma_mm: Some(0.0031),
         }
     }
 
@@ -136,6 +156,11 @@ mod tests {
         }
         assert_eq!(text.matches("MoveAbsJ cal_").count(), 3);
         assert!(text.contains("PROC VisitPlan()") && text.contains("2 pose groups"));
+        assert!(
+            text.contains("predicted robot time 12.6 min; predicted position sigma 0.0031 mm"),
+            "{text}"
+        );
+        assert!(to_csv(&plan()).contains("# predicted robot time 12.6 min"));
     }
 
     #[test]

@@ -107,7 +107,33 @@ pub struct PlanTable {
     /// Box the cable point must stay in (robot base frame, mm).
     pub workspace_min_mm: [f64; 3],
     pub workspace_max_mm: [f64; 3],
+    /// How poses are chosen: `i-optimal` (for the least predicted position error over the
+    /// workspace, every prefix a good design) or `spread` (farthest apart in joint space).
+    pub design: String,
+    /// Feasible random poses an `i-optimal` plan chooses from (at least ten per point).
+    pub candidates: usize,
+    /// Plan for the gravity compliance the calibration's model selection may add.
+    pub compliance: bool,
+    /// The expected standard deviation of one point's cable length after the fit, mm: it
+    /// scales the plan's predicted position sigma.
+    pub noise_mm: f64,
+    /// Joint speeds of the moves, deg/s (one entry: every joint; empty: the robot file's
+    /// `max_speed_deg_s`, else 100).
+    pub joint_speed_deg_s: Vec<f64>,
+    /// Joint accelerations of the moves, deg/s² (one entry: every joint).
+    pub joint_accel_deg_s2: Vec<f64>,
+    /// Robot time per pose besides the move and the `[acquire]` settle and measurement
+    /// windows: the controller's standstill wait and the command's round trips, s.
+    pub pose_overhead_s: f64,
+    /// Stop once the online calibration predicts this position sigma, mm (`--points` or
+    /// `points` is then the most a run measures); none: measure every pose.
+    pub until_sigma_mm: Option<f64>,
+    /// Stop once a run has cost this much robot time, minutes; none: no bound.
+    pub max_cell_minutes: Option<f64>,
 }
+
+/// `[plan] design` names.
+pub const DESIGNS: [&str; 2] = ["i-optimal", "spread"];
 
 impl Default for PlanTable {
     fn default() -> Self {
@@ -119,6 +145,15 @@ impl Default for PlanTable {
             cable_range_mm: [50.0, 1200.0],
             workspace_min_mm: [-700.0, -700.0, 50.0],
             workspace_max_mm: [700.0, 700.0, 900.0],
+            design: "i-optimal".into(),
+            candidates: 20_000,
+            compliance: true,
+            noise_mm: 0.005,
+            joint_speed_deg_s: Vec::new(),
+            joint_accel_deg_s2: vec![500.0],
+            pose_overhead_s: 0.5,
+            until_sigma_mm: None,
+            max_cell_minutes: None,
         }
     }
 }
@@ -222,6 +257,41 @@ impl AcquireTable {
 }
 
 impl PlanTable {
+    /// The design keys: a known design, enough candidates, sane noise, speeds and times.
+    fn validate_design(&self) -> Result<(), KeyError> {
+        if !DESIGNS.contains(&self.design.as_str()) {
+            return Err(format!(
+                "[plan] design: {:?} (one of {})",
+                self.design,
+                DESIGNS.join(", ")
+            )
+            .into());
+        }
+        within("[plan] candidates", self.candidates as f64, 100.0, 1e6)?;
+        within("[plan] noise_mm", self.noise_mm, 1e-6, 10.0)?;
+        within("[plan] pose_overhead_s", self.pose_overhead_s, 0.0, 600.0)?;
+        for v in &self.joint_speed_deg_s {
+            within("[plan] joint_speed_deg_s", *v, 0.1, 10_000.0)?;
+        }
+        if self.joint_accel_deg_s2.is_empty() {
+            return Err(
+                "[plan] joint_accel_deg_s2: empty (give one value, or one per joint)"
+                    .to_string()
+                    .into(),
+            );
+        }
+        for v in &self.joint_accel_deg_s2 {
+            within("[plan] joint_accel_deg_s2", *v, 0.1, 100_000.0)?;
+        }
+        if let Some(v) = self.until_sigma_mm {
+            within("[plan] until_sigma_mm", v, 1e-6, 100.0)?;
+        }
+        if let Some(v) = self.max_cell_minutes {
+            within("[plan] max_cell_minutes", v, 0.01, 1e6)?;
+        }
+        Ok(())
+    }
+
     pub fn validate(&self) -> Result<(), KeyError> {
         if !(self.range_fraction > 0.0 && self.range_fraction <= 1.0) {
             return Err(format!(
@@ -236,6 +306,7 @@ impl PlanTable {
         {
             return Err(format!("[plan] points: {n} (1 to {MAX_PLAN_POINTS})").into());
         }
+        self.validate_design()?;
         let [lo, hi] = self.cable_range_mm;
         if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi) {
             return Err(format!("[plan] cable_range_mm: [{lo}, {hi}] is not a range").into());

@@ -10,8 +10,10 @@ use super::config::{AcquireFile, DEFAULT_PATH, RobotConfig, SIM};
 use super::observe::Console;
 use super::plan;
 use super::run::view::View;
-use super::run::{Devices, RunError, RunSetup, RunSummary, run};
+use super::run::{Devices, RunError, RunSetup, RunSummary, StopRules, run};
 use super::settings::{AcquireTable, PlanTable};
+use super::tour::Timing;
+use crate::cell::motion::JointLimits;
 use crate::error::AcquireError;
 use crate::live::LiveView;
 use crate::sim::cell::SimCell;
@@ -47,6 +49,10 @@ pub struct RunArgs {
     pub progress: bool,
     /// Serve the live view (Foxglove WebSocket) here while the run goes on.
     pub live: Option<std::net::SocketAddr>,
+    /// Stop at this predicted position sigma, mm (overrides `[plan] until_sigma_mm`).
+    pub until_sigma_mm: Option<f64>,
+    /// Stop after this much robot time, minutes (overrides `[plan] max_cell_minutes`).
+    pub max_cell_minutes: Option<f64>,
 }
 
 /// Most points one run may plan.
@@ -66,6 +72,8 @@ struct Planned {
     poses: Vec<Vec<f64>>,
     first_pose: usize,
     resumed_from: Option<String>,
+    /// The position sigma each prefix of a generated `i-optimal` plan predicts, mm.
+    sigma_mm: Vec<f64>,
 }
 
 /// A UTC time as 20261215T061515 (for file names and session ids).
@@ -176,6 +184,7 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
             "--points {n}: at most {MAX_POINTS} (a plan of days at a point a second)"
         )));
     }
+    let mut sigma_mm = Vec::new();
     let poses = match &args.poses {
         Some(p) => {
             let name = p.display().to_string();
@@ -198,7 +207,10 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
             if n == 0 {
                 return Err(bad("--points must be at least 1"));
             }
-            plan::generate(&cfg.robot, plan_table, acq.tool_mm, acq.anchor_mm, n).map_err(bad)?
+            let plan = plan::generate(&cfg.robot, plan_table, acq.tool_mm, acq.anchor_mm, n)
+                .map_err(bad)?;
+            sigma_mm = plan.sigma_mm;
+            plan.poses
         }
     };
     let dir = directory_of(&output_path(args, acq.output_dir.as_deref()));
@@ -215,7 +227,30 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
         poses,
         first_pose: 0,
         resumed_from: None,
+        sigma_mm,
     })
+}
+
+/// What the plan's robot time is predicted from: the moves at the plan's joint limits (the
+/// simulated controller's own with `--sim`), and per pose the settle and measurement
+/// windows (run `time_scale` times faster by the simulator, so as long again in its
+/// robot time) and `[plan] pose_overhead_s`.
+fn timing(args: &RunArgs, cfg: &Loaded) -> Timing {
+    let mut limits = plan::joint_limits(&cfg.robot, &cfg.plan);
+    let mut scale = 1.0;
+    if args.sim {
+        let sim = JointLimits {
+            speed: cfg.sim.joint_speed_deg_s,
+            accel: cfg.sim.joint_accel_deg_s2,
+        };
+        limits = vec![sim; limits.len()];
+        scale = cfg.sim.time_scale;
+    }
+    let windows_s = (cfg.acq.settle_window_ms + cfg.acq.window_ms) / 1e3 * scale;
+    Timing {
+        limits,
+        per_pose_s: windows_s + cfg.plan.pose_overhead_s,
+    }
 }
 
 /// Whether two plans are the same poses (to far below any joint's resolution).
@@ -283,6 +318,7 @@ fn resumed_plan(log: &Path) -> Result<Planned, AcquireError> {
         poses: run.poses_deg,
         first_pose,
         resumed_from: Some(name),
+        sigma_mm: Vec::new(),
     })
 }
 
@@ -660,7 +696,43 @@ fn run_setup(args: &RunArgs, cfg: Loaded, planned: Planned, output: PathBuf) -> 
         groups,
         view: View::new(&cfg.robot, acq.tool_mm, acq.anchor_mm, acq.foxglove_hz),
         live: None,
+        stop: StopRules::default(),
     }
+}
+
+/// The run's stop rules: `--until-sigma` (else `[plan] until_sigma_mm`), refused if the
+/// plan's own prediction says its poses cannot reach it, `--max-cell-minutes` (else
+/// `[plan] max_cell_minutes`), and the online calibration that follows the sigma.
+fn stop_rules(args: &RunArgs, cfg: &Loaded, planned: &Planned) -> Result<StopRules, AcquireError> {
+    let until = args.until_sigma_mm.or(cfg.plan.until_sigma_mm);
+    if let Some(target) = until {
+        if !(target.is_finite() && target > 0.0) {
+            return Err(bad(format!(
+                "--until-sigma {target}: not a sigma above zero"
+            )));
+        }
+        if let Some(best) = planned.sigma_mm.last()
+            && target < *best
+        {
+            return Err(bad(format!(
+                "--until-sigma {target} mm: the plan's {} poses predict {best:.4} mm at best ([plan] noise_mm {} mm); plan more points or aim higher",
+                planned.poses.len(),
+                cfg.plan.noise_mm
+            )));
+        }
+    }
+    let max_cell_s = args
+        .max_cell_minutes
+        .or(cfg.plan.max_cell_minutes)
+        .map(|m| m * 60.0);
+    let mut robot = cfg.robot.clone();
+    robot.cable.tool_mm = cfg.acq.tool_mm;
+    robot.cable.anchor_mm = Some(cfg.acq.anchor_mm);
+    Ok(StopRules {
+        until_sigma_mm: until,
+        max_cell_s,
+        online: Some((robot, cfg.plan.compliance)),
+    })
 }
 
 /// The plan's pose groups: those its log recorded, or clusters of nearby wrist orientations
@@ -684,11 +756,15 @@ pub fn plan_of(args: &RunArgs) -> Result<super::plan_export::PlanPreview, Acquir
     let cfg = load_configuration(args)?;
     let planned = plan_run(args, &cfg)?;
     let groups = plan_groups(&cfg.robot, &planned);
+    let home = vec![0.0; cfg.robot.joints.len()];
+    let predicted_s = timing(args, &cfg).tour_s(&home, &planned.poses);
     Ok(super::plan_export::PlanPreview {
         poses: planned.poses,
         groups,
         origin: cfg.origin,
         robot: cfg.robot.name,
+        predicted_s,
+        sigma_mm: planned.sigma_mm.last().copied(),
     })
 }
 
@@ -722,6 +798,7 @@ pub async fn acquire(
         false => None,
     };
     let planned = plan_run(&args, &cfg)?;
+    let stop = stop_rules(&args, &cfg, &planned)?;
     let output = output_path(&args, cfg.acq.output_dir.as_deref());
     refuse_existing_output(&output)?;
     check_writable(&output)?;
@@ -733,6 +810,7 @@ pub async fn acquire(
     let opened = open_devices(&args, &cfg).await?;
     let mut setup = run_setup(&args, cfg, planned, output);
     setup.live = live.as_ref().map(LiveView::feed);
+    setup.stop = stop;
     if setup.first_pose >= setup.poses.len() {
         if let Some(c) = opened.cell {
             c.stop();

@@ -35,30 +35,43 @@ fn trapezoid(d: f64, v: f64, a: f64) -> (f64, f64) {
     }
 }
 
+/// Limits of joint `k`: its own, else the last given (one entry for every joint).
+fn limit_of(limits: &[JointLimits], k: usize) -> JointLimits {
+    limits
+        .get(k)
+        .or(limits.last())
+        .copied()
+        .unwrap_or(JointLimits {
+            speed: 1.0,
+            accel: 1.0,
+        })
+}
+
+/// Duration and acceleration time of the synchronised move: the slowest joint's.
+fn slowest(from: &[f64], to: &[f64], limits: &[JointLimits]) -> (f64, f64) {
+    let mut total = 0.0;
+    let mut t_acc = 0.0;
+    for k in 0..from.len().min(to.len()) {
+        let l = limit_of(limits, k);
+        let (t, ta) = trapezoid((to[k] - from[k]).abs(), l.speed, l.accel);
+        if t > total {
+            total = t;
+            t_acc = ta;
+        }
+    }
+    (total, t_acc)
+}
+
+/// How long the move from `from` to `to` takes, s (as [`Move::plan`] would make it).
+pub fn duration(from: &[f64], to: &[f64], limits: &[JointLimits]) -> f64 {
+    slowest(from, to, limits).0
+}
+
 impl Move {
     /// Plans the move; joints without limits (fewer entries in `limits`) use the last one.
+    /// The slowest joint sets the duration; its acceleration phase sets everyone's.
     pub fn plan(from: &[f64], to: &[f64], limits: &[JointLimits]) -> Move {
-        let lim = |k: usize| {
-            limits
-                .get(k)
-                .or(limits.last())
-                .copied()
-                .unwrap_or(JointLimits {
-                    speed: 1.0,
-                    accel: 1.0,
-                })
-        };
-        // The slowest joint sets the duration; its acceleration phase sets everyone's.
-        let mut total = 0.0;
-        let mut t_acc = 0.0;
-        for k in 0..from.len().min(to.len()) {
-            let l = lim(k);
-            let (t, ta) = trapezoid((to[k] - from[k]).abs(), l.speed, l.accel);
-            if t > total {
-                total = t;
-                t_acc = ta;
-            }
-        }
+        let (total, t_acc) = slowest(from, to, limits);
         Move {
             from: from.to_vec(),
             to: to.to_vec(),

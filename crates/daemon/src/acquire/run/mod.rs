@@ -5,6 +5,7 @@
 
 use super::cell_time::CellTimer;
 use super::clock::ClockSync;
+use super::online::Estimator;
 use super::streams::{Counters, Event, spawn_egm, spawn_indicator, spawn_stepper};
 use abb_egm::EgmReceiver;
 use abb_rws::client::RwsClient;
@@ -48,6 +49,20 @@ pub struct RunSetup {
     pub view: view::View,
     /// The live view (`--live`) every logged message is copied to.
     pub live: Option<crate::live::LiveFeed>,
+    /// When the run stops before its last pose.
+    pub stop: StopRules,
+}
+
+/// When a run stops before its plan is done, besides a shutdown.
+#[derive(Debug, Clone, Default)]
+pub struct StopRules {
+    /// At this predicted position sigma of the online calibration, mm.
+    pub until_sigma_mm: Option<f64>,
+    /// After this much robot time, s.
+    pub max_cell_s: Option<f64>,
+    /// The online calibration's robot (nominal, with the cable point and anchor guesses)
+    /// and whether it models compliance; `None`: no online calibration.
+    pub online: Option<(cablecal_model::robot::RobotFile, bool)>,
 }
 
 /// The connected devices, with names for error messages.
@@ -70,6 +85,11 @@ pub struct RunSummary {
     pub interrupted: bool,
     /// The robot time the run cost.
     pub cell_time: CellTimeMsg,
+    /// Why it stopped: the plan was done, the sigma target or the robot-time bound was
+    /// reached, or a stop was requested.
+    pub stop_reason: String,
+    /// The online calibration's last predicted position sigma, mm.
+    pub predicted_sigma_mm: Option<f64>,
 }
 
 impl RunSummary {
@@ -82,6 +102,8 @@ impl RunSummary {
             files: Vec::new(),
             interrupted: true,
             cell_time: CellTimeMsg::default(),
+            stop_reason: "stop requested before the devices answered".into(),
+            predicted_sigma_mm: None,
         }
     }
 }
@@ -139,6 +161,15 @@ fn new_run<'a>(
         readings: 0,
         view: setup.view.clone(),
         cell: CellTimer::default(),
+        online: setup.stop.online.clone().and_then(|(robot, compliance)| {
+            Estimator::start(robot, compliance)
+                .inspect_err(|e| tracing::warn!(error = %e, "no online calibration"))
+                .ok()
+        }),
+        measured: Vec::new(),
+        last_refit: 0,
+        estimate: None,
+        stopped: None,
     }
 }
 
@@ -216,6 +247,8 @@ pub async fn run(
         files,
         interrupted,
         cell_time: run.cell.spent(),
+        stop_reason: run.stop_reason(interrupted),
+        predicted_sigma_mm: run.estimate.map(|e| e.sigma_mm),
     };
     // Dropping the run closes the command channel: the stepper logs out and ends.
     drop(run);
@@ -292,6 +325,7 @@ fn on_tick(
     if report.last.elapsed() >= Duration::from_secs(1) {
         report.last = Instant::now();
         run.diagnostics()?;
+        run.poll_estimate();
         let p = run.progress();
         run.log(Topic::Progress, Stamp::now(), &p)?;
         obs.progress(&p);
@@ -326,7 +360,7 @@ async fn drive(
         seen: run.events_seen,
     };
     let mut stopping: Option<Instant> = None;
-    while run.pose < run.setup.poses.len() {
+    while run.pose < run.setup.poses.len() && run.stopped.is_none() {
         tokio::select! {
             _ = &mut *shutdown, if stopping.is_none() => {
                 tracing::info!("stop requested; finishing the current pose");

@@ -5,6 +5,7 @@ use super::view::View;
 use super::{RunObserver, RunSetup};
 use crate::acquire::cell_time::CellTimer;
 use crate::acquire::clock::ClockSync;
+use crate::acquire::online::{Estimate, Estimator, reached, refit_due, time_to_target};
 use crate::acquire::streams::{Counters, Event, StepEvent};
 use abb_egm::{Received, SeqEvent};
 use cablecal_log::foxglove::{Log as FoxgloveLog, LogLevel};
@@ -42,6 +43,14 @@ pub(super) struct Run<'a> {
     pub(super) view: View,
     /// The robot time the run has cost.
     pub(super) cell: CellTimer,
+    /// The online calibration's thread, its points (joints in degrees, length), the point
+    /// count of its last refit and its latest answer.
+    pub(super) online: Option<Estimator>,
+    pub(super) measured: Vec<(Vec<f64>, f64)>,
+    pub(super) last_refit: usize,
+    pub(super) estimate: Option<Estimate>,
+    /// Why the run stops before its plan is done (a stop rule was met).
+    pub(super) stopped: Option<String>,
 }
 
 /// The `/run` message at the head of file `file_index`, whose first pose is `first_pose`.
@@ -92,6 +101,12 @@ impl Run<'_> {
             rate_per_s: rate,
             eta_s: (rate > 0.0).then(|| left as f64 / rate),
             cell_time_s: self.cell.spent().total_s,
+            predicted_sigma_mm: self.estimate.map(|e| e.sigma_mm),
+            sigma_target_mm: self.setup.stop.until_sigma_mm,
+            time_to_target_s: self
+                .estimate
+                .zip(self.setup.stop.until_sigma_mm)
+                .map(|(e, t)| time_to_target(&e, t, self.cell.spent().total_s)),
         }
     }
 
@@ -123,13 +138,71 @@ impl Run<'_> {
         self.log(Topic::Step, at, &msg)
     }
 
-    /// The current pose is finished (stored or given up): on to the next.
+    /// The current pose is finished (stored or given up): on to the next, unless a stop
+    /// rule is met.
     pub(super) fn next_pose(&mut self) {
         self.pose += 1;
         self.attempt = 0;
         self.pose_started = Instant::now();
-        if self.pose < self.setup.poses.len() {
+        self.check_stop_rules();
+        if self.pose < self.setup.poses.len() && self.stopped.is_none() {
             self.command();
+        }
+    }
+
+    /// A stored point for the online calibration; a refit is handed over when due.
+    fn learn(&mut self, joints_deg: &[f64], length: f64) {
+        let Some(online) = &mut self.online else {
+            return;
+        };
+        self.measured.push((joints_deg.to_vec(), length));
+        if refit_due(self.measured.len(), self.last_refit) && online.submit(self.measured.clone()) {
+            self.last_refit = self.measured.len();
+        }
+    }
+
+    /// Takes the online calibration's latest answer, if one came.
+    pub(super) fn poll_estimate(&mut self) {
+        if let Some(e) = self.online.as_mut().and_then(Estimator::poll) {
+            tracing::debug!(
+                points = e.points,
+                sigma_mm = e.sigma_mm,
+                "online calibration"
+            );
+            self.estimate = Some(e);
+        }
+    }
+
+    /// Sets why the run stops if the sigma target or the robot-time bound is met.
+    fn check_stop_rules(&mut self) {
+        self.poll_estimate();
+        let rules = &self.setup.stop;
+        let spent = self.cell.spent().total_s;
+        if let (Some(target), Some(e)) = (rules.until_sigma_mm, self.estimate)
+            && reached(&e, target)
+        {
+            self.stopped = Some(format!(
+                "the predicted position sigma {:.4} mm reached the target {target} mm after {} points",
+                e.sigma_mm, e.points
+            ));
+        } else if let Some(max) = rules.max_cell_s
+            && spent >= max
+        {
+            self.stopped = Some(format!(
+                "the robot time {:.1} min reached the bound of {:.1} min",
+                spent / 60.0,
+                max / 60.0
+            ));
+        }
+    }
+
+    /// Why the run ended (`interrupted`: by a stop request).
+    pub(super) fn stop_reason(&self, interrupted: bool) -> String {
+        match (&self.stopped, interrupted) {
+            (Some(why), _) => why.clone(),
+            (None, true) => "a stop was requested".into(),
+            (None, false) if self.pose >= self.setup.poses.len() => "the plan is done".into(),
+            (None, false) => "the run ended early".into(),
         }
     }
 
@@ -301,6 +374,7 @@ impl Run<'_> {
                 };
                 self.log(Topic::Point, now, &msg)?;
                 self.points += 1;
+                self.learn(&msg.measured.joints_deg, msg.measured.length);
                 obs.point(&msg, now.wall_ns, &self.progress());
                 self.next_pose();
             }
@@ -390,6 +464,8 @@ impl Run<'_> {
             remeasured: self.remeasured,
             poses_failed: self.poses_failed,
             cell_time: Some(self.cell.spent()),
+            stop_reason: self.stopped.clone(),
+            predicted_sigma_mm: self.estimate.map(|e| e.sigma_mm),
         };
         self.log(Topic::Diagnostics, Stamp::now(), &msg)?;
         if let Some(c) = self.clock.estimate() {
