@@ -118,7 +118,7 @@ fn the_true_error_sees_only_what_a_cable_cannot(
     };
     let fit = &cal.folds[0].runs[0];
     let calibrated = cal.layout.robot_file(&fit.x, nominal, "calibrated");
-    let e = t.calibrated_error(&calibrated, nominal, cal.layout.anchor(&fit.x));
+    let e = t.calibrated_error(&calibrated, nominal);
     assert!(e.max_mm < 1e-4, "{e:?}");
     let before = t.nominal_error(nominal);
     assert!(before.rmse_mm > 1.0, "{before:?}");

@@ -276,6 +276,10 @@ pub struct PointMsg {
     /// The plan's pose group of this pose (see `RunMsg::pose_groups`); absent in older logs.
     #[serde(default)]
     pub group: Option<usize>,
+    /// The robot time the run had cost when this point was stored (see [`CellTimeMsg`]),
+    /// s; absent in older logs.
+    #[serde(default)]
+    pub cell_time_s: Option<f64>,
     /// The averaged window: joints, cable length, their spreads and time span.
     #[serde(flatten)]
     pub measured: Measured,

@@ -96,6 +96,7 @@ fn point(index: usize) -> PointMsg {
         session: "s1".into(),
         attempt: 1,
         group: Some(index % 3),
+        cell_time_s: Some(index as f64 * 5.0),
         measured: Measured {
             joints_deg: vec![0.0, 10.0, -5.0, 0.0, 30.0, 0.0],
             joints_std_deg: vec![0.001; 6],

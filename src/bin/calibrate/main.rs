@@ -266,6 +266,10 @@ struct Args {
     /// the daemon's settle and window logic, instead of reading the stored points.
     #[arg(long, help_heading = "Input")]
     rederive: bool,
+    /// Calibrate from the first N points of the inputs only, in recording order: what a
+    /// shorter run of the same plan would have given (1 or more).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..), help_heading = "Input")]
+    first_points: Option<u64>,
     /// With ROS 2 bags (MCAP, CDR): the sensor_msgs/msg/JointState topic.
     #[arg(long, default_value = "/joint_states", help_heading = "Input")]
     joint_topic: String,
@@ -577,13 +581,18 @@ fn load(args: &Args, robot: &mut RobotFile, mapping: Option<&Mapping>) -> Result
     {
         robot.cable.tool_mm = tool;
     }
+    let mut data = loaded.data;
+    if let Some(n) = args.first_points {
+        data.points
+            .truncate(usize::try_from(n).unwrap_or(usize::MAX));
+    }
     let truth = loaded.sim_truth.and_then(|t| {
         Truth::of_record(&t)
             .inspect_err(|e| warn_once(&format!("the simulated truth is not used: {e}")))
             .ok()
     });
     Ok(Inputs {
-        data: loaded.data,
+        data,
         names: args.inputs.clone(),
         truth,
     })

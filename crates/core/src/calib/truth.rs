@@ -5,8 +5,11 @@
 //!
 //! One cable length cannot see a turn of the whole cell about the first joint's axis or a
 //! shift along it (the anchor absorbs both), so the calibrated arm is first placed in the
-//! true base frame by the turn and the lift that take its anchor onto the true one. The
-//! nominal robot needs no placement: its frame is the base frame by definition.
+//! true base frame by the turn and the lift that fit it best to the truth over the test
+//! poses (least squares: the lift is the mean height difference, the turn a plane
+//! Procrustes rotation). Nothing else is aligned, so the figure holds every error the
+//! cable could have seen. The nominal robot needs no placement: its frame is the base
+//! frame by definition.
 
 use cablecal_log::records::SimTruth;
 use cablecal_model::joint_error::JointErrors;
@@ -81,6 +84,20 @@ fn poses(robot: &RobotFile) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The turn about the base z axis and the lift along it that take the points `model` closest
+/// to `truth` (least squares), as a map of a model point.
+fn best_placement(model: &[Vector3<f64>], truth: &[Vector3<f64>]) -> (Rotation3<f64>, f64) {
+    let n = model.len().max(1) as f64;
+    let lift = model.iter().zip(truth).map(|(p, t)| t.z - p.z).sum::<f64>() / n;
+    let (cross, dot) = model.iter().zip(truth).fold((0.0, 0.0), |(c, d), (p, t)| {
+        (c + p.x * t.y - p.y * t.x, d + p.x * t.x + p.y * t.y)
+    });
+    (
+        Rotation3::from_axis_angle(&Vector3::z_axis(), cross.atan2(dot)),
+        lift,
+    )
+}
+
 impl Truth {
     /// The truth a simulated log carries; the error names what does not parse.
     pub fn of_record(record: &SimTruth) -> Result<Truth, String> {
@@ -93,49 +110,52 @@ impl Truth {
         })
     }
 
-    /// The error of `model` (its own cable point) against the truth, after `place` takes
-    /// the model's base frame into the true one.
-    fn error_of(
+    /// The cable points of `model` (its own cable point) and of the truth at the test poses.
+    fn points(
         &self,
         model: &RobotFile,
         nominal: &RobotFile,
-        place: &dyn Fn(Vector3<f64>) -> Vector3<f64>,
-    ) -> TrueError {
+    ) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
         let truth = Arm::of(&self.robot, self.tool_mm);
         let arm = Arm::of(model, model.cable.tool_mm);
-        let true_links = links_of(&self.robot);
-        let nominal_links = links_of(nominal);
+        let (true_links, nominal_links) = (links_of(&self.robot), links_of(nominal));
+        poses(&self.robot)
+            .iter()
+            .map(|q| (arm.point(&nominal_links, q), truth.point(&true_links, q)))
+            .unzip()
+    }
+
+    /// The error of `model`'s points placed by `place` against the truth's.
+    fn error_of(
+        model: &[Vector3<f64>],
+        truth: &[Vector3<f64>],
+        place: &dyn Fn(Vector3<f64>) -> Vector3<f64>,
+    ) -> TrueError {
         let (mut sq, mut max) = (0.0, 0.0f64);
-        let qs = poses(&self.robot);
-        for q in &qs {
-            let miss = (place(arm.point(&nominal_links, q)) - truth.point(&true_links, q)).norm();
+        for (p, t) in model.iter().zip(truth) {
+            let miss = (place(*p) - t).norm();
             sq += miss * miss;
             max = max.max(miss);
         }
         TrueError {
-            rmse_mm: (sq / qs.len() as f64).sqrt(),
+            rmse_mm: (sq / model.len().max(1) as f64).sqrt(),
             max_mm: max,
         }
     }
 
-    /// The calibrated robot's error: `calibrated` (its cable point in `cable.tool_mm`) with
-    /// its anchor estimate `anchor`, placed by the turn and lift the anchor shows.
-    pub fn calibrated_error(
-        &self,
-        calibrated: &RobotFile,
-        nominal: &RobotFile,
-        anchor: Vector3<f64>,
-    ) -> TrueError {
-        let truth = Vector3::from(self.anchor_mm);
-        let turn = truth.y.atan2(truth.x) - anchor.y.atan2(anchor.x);
-        let rotation = Rotation3::from_axis_angle(&Vector3::z_axis(), turn);
-        let lift = truth.z - anchor.z;
-        self.error_of(calibrated, nominal, &|p| rotation * p + Vector3::z() * lift)
+    /// The calibrated robot's error: `calibrated` (its cable point in `cable.tool_mm`,
+    /// joint errors from `nominal`'s lever arms as the calibration model takes them),
+    /// placed by the turn and lift that fit it best.
+    pub fn calibrated_error(&self, calibrated: &RobotFile, nominal: &RobotFile) -> TrueError {
+        let (model, truth) = self.points(calibrated, nominal);
+        let (turn, lift) = best_placement(&model, &truth);
+        Self::error_of(&model, &truth, &|p| turn * p + Vector3::z() * lift)
     }
 
     /// The nominal robot's error, with the cable point it was given.
     pub fn nominal_error(&self, nominal: &RobotFile) -> TrueError {
-        self.error_of(nominal, nominal, &|p| p)
+        let (model, truth) = self.points(nominal, nominal);
+        Self::error_of(&model, &truth, &|p| p)
     }
 }
 
@@ -157,17 +177,17 @@ mod tests {
         let t = truth();
         let mut same = t.robot.clone();
         same.cable.tool_mm = t.tool_mm;
-        let e = t.calibrated_error(&same, &same, Vector3::from(t.anchor_mm));
+        let e = t.calibrated_error(&same, &same);
         assert!(e.max_mm < 1e-9, "{e:?}");
-        // The same arm turned by 10 degrees about the base axis and lifted 5 mm, with its
-        // anchor turned and lifted alike, is the same calibration.
-        let turn = 10f64.to_radians();
+        // The same arm turned by 10 degrees about the base axis and lifted 5 mm is the same
+        // calibration; moved along x it is not.
         same.joints[0].theta_deg -= 10.0;
         same.joints[0].d_mm += 5.0;
-        let a = Rotation3::from_axis_angle(&Vector3::z_axis(), -turn) * Vector3::from(t.anchor_mm)
-            + Vector3::z() * 5.0;
-        let e = t.calibrated_error(&same, &same, a);
+        let e = t.calibrated_error(&same, &same);
         assert!(e.max_mm < 1e-9, "{e:?}");
+        same.joints[0].a_mm += 0.5;
+        let e = t.calibrated_error(&same, &same);
+        assert!(e.rmse_mm > 0.1, "{e:?}");
     }
 
     #[test]

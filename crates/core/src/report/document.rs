@@ -251,8 +251,8 @@ pub struct MethodResult {
 
 /// The true position error of the cable point over random poses within the joint limits,
 /// where the truth is known (a simulated log, `--synthetic`); the fit never sees it. The
-/// calibrated arm is placed by the turn about the base axis and the lift along it that
-/// its anchor shows, which one cable cannot see (the first fold's fit).
+/// calibrated arm is placed by the turn about the base axis and the lift along it that fit
+/// it best to the truth, which one cable cannot see (the first fold's fit).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TruthDoc {

@@ -204,7 +204,7 @@ pub fn truth_of(cal: &Calibration, k: usize, robot: &RobotFile, truth: &Truth) -
         return None;
     }
     let calibrated = cal.layout.robot_file(&run.x, robot, "calibrated");
-    let after = truth.calibrated_error(&calibrated, robot, cal.layout.anchor(&run.x));
+    let after = truth.calibrated_error(&calibrated, robot);
     let before = truth.nominal_error(robot);
     Some(TruthDoc {
         poses: crate::calib::truth::POSES,

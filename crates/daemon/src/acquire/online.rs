@@ -150,10 +150,16 @@ pub fn refit_due(done: usize, last_refit: usize) -> bool {
     done >= last_refit + (done / 10).max(10)
 }
 
-/// Whether a run whose latest estimate is `e` has reached `target_mm`: enough points for
-/// three per identified parameter, and the sigma at or below the target.
+/// Points per identified parameter before a sigma is believed: with fewer, the linearised
+/// covariance of a design that favours the workspace's extremes was optimistic on the
+/// simulated cells (true error up to 1.5 times the sigma at 3 per parameter, 1.4 at 5).
+pub const POINTS_PER_PARAMETER: usize = 5;
+
+/// Whether a run whose latest estimate is `e` has reached `target_mm`: enough points
+/// ([`POINTS_PER_PARAMETER`] per identified parameter), and the sigma at or below the
+/// target.
 pub fn reached(e: &Estimate, target_mm: f64) -> bool {
-    e.points >= 3 * e.free && e.sigma_mm <= target_mm
+    e.points >= POINTS_PER_PARAMETER * e.free && e.sigma_mm <= target_mm
 }
 
 /// The robot time still needed to reach `target_mm` from `e`, s, at the run's pace so far

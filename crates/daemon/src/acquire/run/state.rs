@@ -370,6 +370,7 @@ impl Run<'_> {
                     session: self.setup.session.clone(),
                     attempt: self.attempt,
                     group: self.setup.groups.get(self.pose).copied(),
+                    cell_time_s: Some(self.cell.spent().total_s),
                     measured,
                 };
                 self.log(Topic::Point, now, &msg)?;
