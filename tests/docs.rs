@@ -121,8 +121,9 @@ fn repo_paths(words: &[String]) -> Vec<&String> {
 }
 
 /// Programs whose commands are only checked for the repository paths they name.
-const OTHER_PROGRAMS: [&str; 9] = [
+const OTHER_PROGRAMS: [&str; 10] = [
     "cargo",
+    "benches/robot_time/run.sh",
     "drivers/fuzz/run-readers",
     "python3",
     "target/pyenv/bin/python",

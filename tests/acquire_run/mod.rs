@@ -2,7 +2,8 @@
 //! `calibrate` and by the official MCAP Python library (`log`), SIGKILL and `--resume`,
 //! SIGTERM and systemd's notifications (`stop`), injected faults and split files
 //! (`faults`), bad configuration, missing devices and the systemd unit (`config`), and the
-//! exported pose plan (`plan`) and the ROS 2 bag export (`ros2`).
+//! exported pose plan (`plan`), the ROS 2 bag export (`ros2`) and the stop rules
+//! (`until`).
 
 mod config;
 mod faults;
@@ -11,6 +12,7 @@ mod log;
 mod plan;
 mod ros2;
 mod stop;
+mod until;
 
 use crate::common::calibrate;
 use cablecal_daemon::acquire::config::SIM;

@@ -68,6 +68,25 @@ fn an_exported_plan_is_the_runs_plan_and_measures_exactly_those_poses() {
         let out = acquire(args);
         assert!(out.status.success(), "{}", stderr(&out));
     }
+    // The plan's predicted robot time is the simulated cell's (the bench measures it
+    // within a few percent over 2000 poses; 24 poses on a loaded machine are looser).
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let predicted: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("# predicted robot time "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .expect("the export shows the predicted robot time");
+    let spent = log(&generated, false)
+        .diagnostics
+        .unwrap()
+        .cell_time
+        .unwrap()
+        .total_s;
+    assert!(
+        (spent / 60.0 / predicted - 1.0).abs() < 0.35,
+        "predicted {predicted} min, the run took {spent} s"
+    );
     for file in [&generated, &from_csv] {
         let contents = log(file, false);
         let run = contents.run.expect("a /run record");
