@@ -76,7 +76,7 @@ for cell in "${cells[@]}"; do
       read -r err sigma <<<"$(truth "$log" "$n")"
       printf '| %s | %d | %.1f | %.5f | %.5f |\n' "$design" "$n" "$(cell_time "$log" "$n")" "$err" "$sigma"
     done
-    "$acq" plan --sim -c "$cfg" --points "$points" --export "$out/$cell-$design.csv" --force -q
+    "$acq" plan --sim -c "$cfg" --points "$points" --export "$out/$cell-$design.csv" --force -q >/dev/null
     predicted=$(sed -n 's/^# predicted robot time \([0-9.]*\) min.*/\1/p' "$out/$cell-$design.csv")
     measured=$(cell_time "$log" "$points")
     echo "$cell $design: predicted robot time $predicted min, measured $measured min" >>"$out/$cell-tour.txt"

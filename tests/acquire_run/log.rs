@@ -124,7 +124,9 @@ fn the_robot_time_is_the_simulated_cells(file: &std::path::Path, stderr: &str) {
         "{stderr}"
     );
     let contents = log(file, true);
-    let cell = contents.diagnostics.unwrap().cell_time.expect("cell time");
+    let diagnostics = contents.diagnostics.clone().unwrap();
+    assert_eq!(diagnostics.stop_reason.as_deref(), Some("the plan is done"));
+    let cell = diagnostics.cell_time.expect("cell time");
     let parts = cell.moving_s + cell.settling_s + cell.measuring_s + cell.remeasuring_s;
     assert!((parts - cell.total_s).abs() < 1e-6, "{cell:?}");
     assert!(cell.moving_s > 0.0 && cell.settling_s > 0.0 && cell.measuring_s > 0.0);

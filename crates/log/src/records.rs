@@ -376,8 +376,8 @@ pub struct DiagnosticsMsg {
     /// The robot time the run has cost so far (absent in logs written before it was kept).
     #[serde(default)]
     pub cell_time: Option<CellTimeMsg>,
-    /// Why the run stopped before its plan was done (a sigma target or a robot-time bound
-    /// met), once it did.
+    /// Why the run stopped (the plan done, a sigma target or a robot-time bound met, a stop
+    /// requested): in the run's last message, or once a stop rule is met.
     #[serde(default)]
     pub stop_reason: Option<String>,
     /// The online calibration's latest predicted position sigma, mm.

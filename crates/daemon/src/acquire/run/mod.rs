@@ -235,6 +235,8 @@ pub async fn run(
             return Err(e);
         }
     };
+    // The last /diagnostics says why the run ended, whatever ended it.
+    run.stopped = Some(run.stop_reason(interrupted));
     run.diagnostics()?;
     let files = run.rec.finish()?;
     for f in &files {
