@@ -1,6 +1,6 @@
 //! The pose plan: generated (seeded, within the joint limits, the sensor's cable range and
-//! the workspace box, spread over the joint space) or read from a CSV file, and ordered so
-//! that consecutive moves are short.
+//! the workspace box; chosen for the least predicted position error over the workspace, or
+//! spread over the joint space) or read from a CSV file, and ordered into short tours.
 
 use super::settings::PlanTable;
 use crate::cell::motion::JointLimits;
@@ -153,7 +153,7 @@ fn feasible(
     tool: &Vector3<f64>,
     anchor: &Vector3<f64>,
     want: usize,
-) -> Result<Vec<Vec<f64>>, PlanError> {
+) -> Vec<Vec<f64>> {
     let links = links_of(robot);
     let r = ranges(robot, t);
     let mut rng = Rng::new(t.seed);
@@ -166,7 +166,7 @@ fn feasible(
             candidates.push(q);
         }
     }
-    Ok(candidates)
+    candidates
 }
 
 /// `n` poses (degrees) as `[plan] design` says, ordered for little robot time with the
@@ -184,7 +184,7 @@ pub fn generate(
         "spread" => n * OVERSAMPLE,
         _ => t.candidates.max(10 * n),
     };
-    let candidates = feasible(robot, t, &tool_v, &anchor_v, want)?;
+    let candidates = feasible(robot, t, &tool_v, &anchor_v, want);
     if candidates.len() < n {
         return Err(format!(
             "[plan]: only {} random poses put the cable point inside workspace_min_mm..workspace_max_mm and cable_range_mm; widen them",

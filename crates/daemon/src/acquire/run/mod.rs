@@ -235,14 +235,27 @@ pub async fn run(
             return Err(e);
         }
     };
-    // The last /diagnostics says why the run ended, whatever ended it.
+    let summary = finish(&mut run, interrupted, obs)?;
+    // Dropping the run closes the command channel: the stepper logs out and ends.
+    drop(run);
+    let _ = tokio::time::timeout(Duration::from_secs(2), stepper).await;
+    Ok(summary)
+}
+
+/// The end of a run: the last `/diagnostics` (saying why the run ended, whatever ended it),
+/// the files finished, and the summary.
+fn finish(
+    run: &mut Run<'_>,
+    interrupted: bool,
+    obs: &mut dyn RunObserver,
+) -> Result<RunSummary, RunError> {
     run.stopped = Some(run.stop_reason(interrupted));
     run.diagnostics()?;
     let files = run.rec.finish()?;
     for f in &files {
         obs.file_finished(f);
     }
-    let summary = RunSummary {
+    Ok(RunSummary {
         points: run.points,
         poses_failed: run.poses_failed,
         remeasured: run.remeasured,
@@ -251,11 +264,7 @@ pub async fn run(
         cell_time: run.cell.spent(),
         stop_reason: run.stop_reason(interrupted),
         predicted_sigma_mm: run.estimate.map(|e| e.sigma_mm),
-    };
-    // Dropping the run closes the command channel: the stepper logs out and ends.
-    drop(run);
-    let _ = tokio::time::timeout(Duration::from_secs(2), stepper).await;
-    Ok(summary)
+    })
 }
 
 /// Startup: both streams must speak before the log is created and the first pose is
