@@ -113,7 +113,6 @@ fn the_true_error_sees_only_what_a_cable_cannot(
     use cablecal_core::calib::truth::Truth;
     let t = Truth {
         robot: truth.clone(),
-        anchor_mm: spec.anchor,
         tool_mm: spec.tool,
     };
     let fit = &cal.folds[0].runs[0];

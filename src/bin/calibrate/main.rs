@@ -568,7 +568,6 @@ fn load(args: &Args, robot: &mut RobotFile, mapping: Option<&Mapping>) -> Result
             names: vec![format!("synthetic:{n}")],
             truth: (!measurement.is_tracker()).then_some(Truth {
                 robot: truth,
-                anchor_mm: spec.anchor,
                 tool_mm: spec.tool,
             }),
         });

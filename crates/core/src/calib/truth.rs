@@ -24,13 +24,12 @@ pub const POSES: usize = 1000;
 /// Seed of those poses: the same poses for every calibration of the same robot.
 const SEED: u64 = 0x7275_7468;
 
-/// The hidden truth of a simulated cell.
+/// The hidden truth of a simulated cell: the arm and its cable point (the true anchor is not
+/// needed, since the placement it would give is fitted).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Truth {
     /// The arm as it really is, with its joint errors (compliance, harmonics).
     pub robot: RobotFile,
-    /// The true cable anchor, base frame, mm.
-    pub anchor_mm: [f64; 3],
     /// The true cable attachment point, flange frame, mm.
     pub tool_mm: [f64; 3],
 }
@@ -105,7 +104,6 @@ impl Truth {
             .map_err(|e| e.to_string())?;
         Ok(Truth {
             robot,
-            anchor_mm: record.anchor_mm,
             tool_mm: record.tool_mm,
         })
     }
@@ -167,7 +165,6 @@ mod tests {
     fn truth() -> Truth {
         Truth {
             robot: RobotFile::parse(IRB120_TABLE4, "t").unwrap(),
-            anchor_mm: [420.0, -380.0, 12.0],
             tool_mm: [1.5, -2.0, 35.0],
         }
     }

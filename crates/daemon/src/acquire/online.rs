@@ -163,14 +163,14 @@ pub fn reached(e: &Estimate, target_mm: f64) -> bool {
 }
 
 /// The robot time still needed to reach `target_mm` from `e`, s, at the run's pace so far
-/// (`cell_time_s` for `e.points` points), if the sigma keeps falling as one over the root
-/// of the points.
-pub fn time_to_target(e: &Estimate, target_mm: f64, cell_time_s: f64) -> f64 {
-    if e.sigma_mm <= target_mm || e.points == 0 {
+/// (`cell_time_s` for the `done` points stored, which may be more than the estimate's), if
+/// the sigma keeps falling as one over the root of the points.
+pub fn time_to_target(e: &Estimate, target_mm: f64, done: usize, cell_time_s: f64) -> f64 {
+    if e.sigma_mm <= target_mm || e.points == 0 || done == 0 {
         return 0.0;
     }
     let needed = e.points as f64 * (e.sigma_mm / target_mm).powi(2);
-    (needed - e.points as f64) * cell_time_s / e.points as f64
+    (needed - done as f64).max(0.0) * cell_time_s / done as f64
 }
 
 #[cfg(test)]
@@ -205,8 +205,11 @@ mod tests {
         let many = estimate(&robot, &pts, false).unwrap();
         assert!(many.sigma_mm < 0.7 * few.sigma_mm, "{few:?} {many:?}");
         assert!(reached(&many, many.sigma_mm) && !reached(&many, 0.5 * many.sigma_mm));
-        let left = time_to_target(&many, 0.5 * many.sigma_mm, 400.0);
+        let left = time_to_target(&many, 0.5 * many.sigma_mm, 400, 400.0);
         assert!((left - 1200.0).abs() < 1e-6, "{left}");
+        // Points stored since the estimate count as done, at the run's own pace.
+        let left = time_to_target(&many, 0.5 * many.sigma_mm, 500, 1000.0);
+        assert!((left - 2200.0).abs() < 1e-6, "{left}");
         let mut e = Estimator::start(robot, false).unwrap();
         assert!(e.submit(pts.clone()));
         assert!(!e.submit(pts), "one refit at a time");

@@ -5,7 +5,7 @@ use super::view::View;
 use super::{RunObserver, RunSetup};
 use crate::acquire::cell_time::CellTimer;
 use crate::acquire::clock::ClockSync;
-use crate::acquire::online::{Estimate, Estimator, reached, refit_due, time_to_target};
+use crate::acquire::online::{Estimate, Estimator, Measured, reached, refit_due, time_to_target};
 use crate::acquire::streams::{Counters, Event, StepEvent};
 use abb_egm::{Received, SeqEvent};
 use cablecal_log::foxglove::{Log as FoxgloveLog, LogLevel};
@@ -46,7 +46,7 @@ pub(super) struct Run<'a> {
     /// The online calibration's thread, its points (joints in degrees, length), the point
     /// count of its last refit and its latest answer.
     pub(super) online: Option<Estimator>,
-    pub(super) measured: Vec<(Vec<f64>, f64)>,
+    pub(super) measured: Measured,
     pub(super) last_refit: usize,
     pub(super) estimate: Option<Estimate>,
     /// Why the run stops before its plan is done (a stop rule was met).
@@ -95,18 +95,19 @@ impl Run<'_> {
         let secs = self.started.elapsed().as_secs_f64();
         let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
         let left = self.total().saturating_sub(done);
+        let cell_time_s = self.cell.spent().total_s;
         ProgressMsg {
             done: self.points,
             total: self.total(),
             rate_per_s: rate,
             eta_s: (rate > 0.0).then(|| left as f64 / rate),
-            cell_time_s: self.cell.spent().total_s,
+            cell_time_s,
             predicted_sigma_mm: self.estimate.map(|e| e.sigma_mm),
             sigma_target_mm: self.setup.stop.until_sigma_mm,
             time_to_target_s: self
                 .estimate
                 .zip(self.setup.stop.until_sigma_mm)
-                .map(|(e, t)| time_to_target(&e, t, self.cell.spent().total_s)),
+                .map(|(e, t)| time_to_target(&e, t, self.points, cell_time_s)),
         }
     }
 
