@@ -10,6 +10,7 @@ mod acquire_run;
 mod calibrate_cli;
 mod cli_conventions;
 mod generalisation;
+mod golden;
 mod hardening;
 mod independent;
 mod layers;
