@@ -1,7 +1,7 @@
 //! Speed of whole calibrations (identifiability, the model selection, the "before" fit and
 //! the method), release build, every core the machine has (the folds run in parallel):
-//! `cargo bench --bench calibration`. The `process` group times the whole `calibrate`
-//! command as a user runs it (start, reading the file, the calibration, the tables).
+//! `cargo bench --bench calibration`. The whole `calibrate` command as a user runs it is
+//! timed by its own package: `cargo bench -p calibrate --bench process`.
 
 use cablecal_core::calib::method::Method;
 use cablecal_core::calib::pipeline::{Settings, calibrate};
@@ -11,7 +11,6 @@ use cablecal_core::input::parse_csv;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use std::process::Command;
 
 const D1: &str = include_str!("../fixtures/robotcali/RobotCali_Sheet1_120pts.csv");
 
@@ -76,69 +75,6 @@ fn bench(c: &mut Criterion) {
         });
     }
     read.finish();
-
-    let mut process = c.benchmark_group("process");
-    process.sample_size(20);
-    let d1_path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/fixtures/robotcali/RobotCali_Sheet1_120pts.csv"
-    );
-    let ur10 = concat!(env!("CARGO_MANIFEST_DIR"), "/config/robots/ur10.toml");
-    let mapping = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/config/mappings/ipa-ur10-tracker.toml"
-    );
-    let tracker = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/fixtures/ipa-ur10-tracker/measurements_joint_configurations.csv"
-    );
-    // A full pose calibration of the 1495 poses: default selection, 80/20 split.
-    process.bench_function("calibrate_ur10_pose_default", |b| {
-        b.iter(|| {
-            let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
-                .args(["--robot", ur10, "--mapping", mapping, tracker])
-                .output()
-                .expect("runs calibrate");
-            assert!(out.status.success());
-            black_box(out)
-        })
-    });
-    // The default point calibration of each UR10 series (Series A: 11,910 grid poses).
-    let series_a = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/fixtures/ipa-ur10-tracker/series-a-grid/measurements_grid.csv"
-    );
-    for (name, file) in [("series_b", tracker), ("series_a", series_a)] {
-        process.bench_function(format!("calibrate_ur10_{name}_point_default"), |b| {
-            b.iter(|| {
-                let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
-                    .args([
-                        "--robot",
-                        ur10,
-                        "--mapping",
-                        mapping,
-                        "--measurement",
-                        "point",
-                    ])
-                    .arg(file)
-                    .output()
-                    .expect("runs calibrate");
-                assert!(out.status.success());
-                black_box(out)
-            })
-        });
-    }
-    process.bench_function("calibrate_d1_default", |b| {
-        b.iter(|| {
-            let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
-                .arg(d1_path)
-                .output()
-                .expect("runs calibrate");
-            assert!(out.status.success());
-            black_box(out)
-        })
-    });
-    process.finish();
 }
 
 /// D1's rows repeated to `rows`, each with a pose group of its own; each copy's joints

@@ -1,7 +1,7 @@
 //! What the command lines of both binaries share: how much they say (`-q`, `-v`,
 //! `RUST_LOG`), when they colour it (a terminal, and no `NO_COLOR`), and the files a package
 //! installs beside them (shell completions and man pages, made from the same clap
-//! definitions as `--help`, so they cannot drift from it). Included by each binary.
+//! definitions as `--help`, so they cannot drift from it).
 
 use std::ffi::OsString;
 use std::io::Write as _;
@@ -9,24 +9,24 @@ use std::path::{Path, PathBuf};
 
 /// `-q` and `-v`, accepted before or after a subcommand.
 #[derive(Debug, Clone, Copy, Default, clap::Args)]
-pub(crate) struct Verbosity {
+pub struct Verbosity {
     /// Only errors and results: no progress, notes or warnings on standard error.
     #[arg(short, long, global = true, conflicts_with = "verbose")]
-    pub(crate) quiet: bool,
+    pub quiet: bool,
     /// More detail: one line per fold (calibrate), debug logs, -vv trace logs; without -q
     /// or -v, RUST_LOG sets the log filter.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
-    pub(crate) verbose: u8,
+    pub verbose: u8,
 }
 
 impl Verbosity {
     /// Whether `-q` or `-v` was given (they win over `RUST_LOG`).
-    pub(crate) fn given(self) -> bool {
+    pub fn given(self) -> bool {
         self.quiet || self.verbose > 0
     }
 
     /// The log filter of `-q` and `-v`; without either, info (or `RUST_LOG`).
-    pub(crate) fn default_filter(self) -> &'static str {
+    pub fn default_filter(self) -> &'static str {
         match (self.quiet, self.verbose) {
             (true, _) => "error",
             (false, 0) => "info",
@@ -38,12 +38,12 @@ impl Verbosity {
 
 /// Whether to colour a stream: only a terminal, and never when `NO_COLOR` is set to
 /// anything but the empty string (the no-color.org convention).
-pub(crate) fn colour(is_terminal: bool, no_color: Option<OsString>) -> bool {
+pub fn colour(is_terminal: bool, no_color: Option<OsString>) -> bool {
     is_terminal && no_color.is_none_or(|v| v.is_empty())
 }
 
 /// Whether standard error gets colour, by [`colour`].
-pub(crate) fn stderr_colour() -> bool {
+pub fn stderr_colour() -> bool {
     colour(
         std::io::IsTerminal::is_terminal(&std::io::stderr()),
         std::env::var_os("NO_COLOR"),
@@ -53,7 +53,7 @@ pub(crate) fn stderr_colour() -> bool {
 /// Logs go to journald when systemd connected standard error to the journal, else to
 /// standard error; `-q` (errors) or `-v` (debug, trace) set the filter, else `RUST_LOG`,
 /// else info.
-pub(crate) fn init_logging(verbosity: Verbosity) {
+pub fn init_logging(verbosity: Verbosity) {
     use tracing_subscriber::prelude::*;
     let from_flags = || tracing_subscriber::EnvFilter::new(verbosity.default_filter());
     let filter = match verbosity.given() {
@@ -82,7 +82,7 @@ pub(crate) fn init_logging(verbosity: Verbosity) {
 
 /// Parses the command line, with clap's own colour (help, errors) as [`stderr_colour`]
 /// decides.
-pub(crate) fn parse<T: clap::Parser>() -> T {
+pub fn parse<T: clap::Parser>() -> T {
     let colour = match stderr_colour() {
         true => clap::ColorChoice::Auto,
         false => clap::ColorChoice::Never,
@@ -93,7 +93,7 @@ pub(crate) fn parse<T: clap::Parser>() -> T {
 
 /// The subcommands that write the files a package installs.
 #[derive(Debug, clap::Subcommand)]
-pub(crate) enum Generate {
+pub enum Generate {
     /// Print the shell completion script for SHELL (bash, zsh, fish, elvish, powershell).
     Completions {
         #[arg(value_enum)]
@@ -107,7 +107,7 @@ pub(crate) enum Generate {
 }
 
 /// Carries out `what` for the command `cmd` (the binary's full clap definition).
-pub(crate) fn generate(mut cmd: clap::Command, what: &Generate) -> std::io::Result<()> {
+pub fn generate(mut cmd: clap::Command, what: &Generate) -> std::io::Result<()> {
     match what {
         Generate::Completions { shell } => {
             let name = cmd.get_name().to_string();
@@ -121,7 +121,7 @@ pub(crate) fn generate(mut cmd: clap::Command, what: &Generate) -> std::io::Resu
 
 /// Writes `NAME.1` for `cmd` and `NAME-SUB.1` for each visible subcommand into `dir`;
 /// returns the files written.
-pub(crate) fn write_man_pages(cmd: clap::Command, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+pub fn write_man_pages(cmd: clap::Command, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let mut cmd = cmd;
     cmd.build();

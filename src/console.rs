@@ -2,7 +2,7 @@
 //! full device is never a panic. Standard error is best effort; standard output carries
 //! results (`--json`, the compensation CSV), so its first failure other than a closed pipe
 //! is kept, and [`stdout_status`] at the end of a run makes it exit 1 with the error named.
-//! Included by each binary (`#[macro_use]`).
+//! The macros are exported at the crate root.
 
 use std::io::Write as _;
 
@@ -11,7 +11,7 @@ static STDOUT_FAILED: std::sync::OnceLock<String> = std::sync::OnceLock::new();
 
 /// Keeps `r`, a write to standard output, if it failed for another reason than a closed
 /// pipe (whose reader wanted no more).
-pub(crate) fn record_stdout(r: std::io::Result<()>) {
+pub fn record_stdout(r: std::io::Result<()>) {
     if let Err(e) = r
         && e.kind() != std::io::ErrorKind::BrokenPipe
     {
@@ -21,7 +21,7 @@ pub(crate) fn record_stdout(r: std::io::Result<()>) {
 
 /// Flushes standard output; the first write that failed (a full disk, an I/O error), if
 /// any, as the error to end the run with.
-pub(crate) fn stdout_status() -> Result<(), String> {
+pub fn stdout_status() -> Result<(), String> {
     record_stdout(std::io::stdout().flush());
     match STDOUT_FAILED.get() {
         Some(e) => Err(format!("cannot write standard output: {e}")),
@@ -33,26 +33,28 @@ pub(crate) fn stdout_status() -> Result<(), String> {
 static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Turns notes, warnings and progress on standard error off (`-q`).
-pub(crate) fn set_quiet(quiet: bool) {
+pub fn set_quiet(quiet: bool) {
     QUIET.store(quiet, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// Whether `-q` was given.
-pub(crate) fn quiet() -> bool {
+pub fn quiet() -> bool {
     QUIET.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// A note or warning on standard error, as [`note!`] writes it, unless `-q` was given.
+#[macro_export]
 macro_rules! tell {
     ($($arg:tt)*) => {{
         if !$crate::console::quiet() {
-            note!($($arg)*);
+            $crate::note!($($arg)*);
         }
     }};
 }
 
 /// Writes to standard error, ignoring a broken stream: a closed journal or `2>/dev/full`
 /// must not turn a finished run into a crash (and systemd into re-running it).
+#[macro_export]
 macro_rules! note {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
@@ -62,6 +64,7 @@ macro_rules! note {
 
 /// Writes a line to standard output, ignoring a closed pipe (other failures: see
 /// [`stdout_status`]).
+#[macro_export]
 macro_rules! say {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
@@ -70,6 +73,7 @@ macro_rules! say {
 }
 
 /// Writes to standard output without a newline, as [`say!`] does.
+#[macro_export]
 macro_rules! say_raw {
     ($($arg:tt)*) => {{
         use std::io::Write as _;

@@ -3,8 +3,7 @@
 //! directory must exist and be writable. The write itself goes through a temporary file in
 //! the target's directory (created exclusively, under a random name), synced and then moved
 //! into place whole. A failed write (a full disk) leaves the old file or none, never half
-//! of one, and a symbolic link at the target is replaced, not written through. Included by
-//! each binary.
+//! of one, and a symbolic link at the target is replaced, not written through.
 
 use std::io::Write as _;
 use std::os::unix::fs::PermissionsExt as _;
@@ -49,7 +48,7 @@ fn identity(path: &Path) -> Option<(u64, u64)> {
 /// every output is checked for that first, as it is the graver mistake), and each can be
 /// written ([`check_output`]; an existing one only with `force`). `outputs` are (flag,
 /// path) pairs; `Err` is the message for the user (bad usage, exit 2).
-pub(crate) fn check_outputs(
+pub fn check_outputs(
     outputs: &[(&str, &Path)],
     inputs: &[&Path],
     force: bool,
@@ -107,11 +106,7 @@ fn check_output(flag: &str, path: &Path, force: bool) -> Result<(), String> {
 /// Whether the directory `dir`, given to `flag` for files of a run's own (`--report`), can
 /// take them: it exists and is writable, or can be created in a writable directory; one
 /// that holds files already is refused unless `force`.
-#[allow(
-    dead_code,
-    reason = "calibrate's --report uses it; acquire, which includes this file too, does not"
-)]
-pub(crate) fn check_output_dir(flag: &str, dir: &Path, force: bool) -> Result<(), String> {
+pub fn check_output_dir(flag: &str, dir: &Path, force: bool) -> Result<(), String> {
     let at = format!("{flag} {}", dir.display());
     match std::fs::read_dir(dir) {
         Ok(mut entries) => {
@@ -142,7 +137,7 @@ fn writable(at: &str, dir: &Path) -> Result<(), String> {
 }
 
 /// Writes `bytes` to `path`, replacing what is there.
-pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     staged(path, bytes)?
         .persist(path)
         .map(drop)
@@ -151,11 +146,7 @@ pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()>
 
 /// Writes `bytes` to `path`, which must not exist (`AlreadyExists` otherwise, also when it
 /// appears meanwhile).
-#[allow(
-    dead_code,
-    reason = "acquire's export-ros2 uses it; calibrate, which includes this file too, does not"
-)]
-pub(crate) fn write_new(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+pub fn write_new(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if path.symlink_metadata().is_ok() {
         return Err(std::io::ErrorKind::AlreadyExists.into());
     }

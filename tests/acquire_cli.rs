@@ -6,7 +6,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn acquire(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_acquire"))
+    Command::new(crate::common::bin("acquire"))
         .args(args)
         .output()
         .expect("acquire runs")
@@ -70,7 +70,7 @@ fn a_tare_is_counted_beside_the_logs_it_concerns_or_not_sent() {
     let logs = dir.path().join("logs");
     std::fs::create_dir(&logs).unwrap();
     let tare = |extra: &[&str], state: Option<&std::path::Path>| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_acquire"));
+        let mut c = Command::new(crate::common::bin("acquire"));
         c.current_dir(dir.path()).env_remove("STATE_DIRECTORY");
         if let Some(s) = state {
             c.env("STATE_DIRECTORY", s);
@@ -166,7 +166,7 @@ fn robot_command_reads_the_simulated_egm_stream() {
         format!("[robot]\negm_bind = \"127.0.0.1:{port}\"\ncontroller = \"127.0.0.1\"\n"),
     )
     .unwrap();
-    let sim = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let sim = Command::new(crate::common::bin("acquire"))
         .args(["sim-robot", "--egm-target", &format!("127.0.0.1:{port}")])
         .stdout(Stdio::null())
         .stderr(Stdio::null())

@@ -5,14 +5,16 @@
 use crate::common::{calibrate, d1, fixture, robot_file, stderr};
 use std::process::Command;
 
-const BINARIES: [&str; 2] = [
-    env!("CARGO_BIN_EXE_acquire"),
-    env!("CARGO_BIN_EXE_calibrate"),
-];
+fn binaries() -> [&'static str; 2] {
+    [
+        crate::common::bin("acquire"),
+        crate::common::bin("calibrate"),
+    ]
+}
 
 #[test]
 fn help_fits_80_columns() {
-    for bin in BINARIES {
+    for bin in binaries() {
         for flag in ["-h", "--help", "compensate --help", "plan --help"] {
             let args: Vec<&str> = flag.split(' ').collect();
             let out = Command::new(bin)
@@ -35,8 +37,12 @@ fn help_fits_80_columns() {
             );
         }
     }
-    let short = Command::new(BINARIES[1]).arg("-h").output().unwrap().stdout;
-    let long = Command::new(BINARIES[1])
+    let short = Command::new(binaries()[1])
+        .arg("-h")
+        .output()
+        .unwrap()
+        .stdout;
+    let long = Command::new(binaries()[1])
         .arg("--help")
         .output()
         .unwrap()
@@ -47,7 +53,7 @@ fn help_fits_80_columns() {
 #[test]
 fn completions_and_man_pages_are_generated() {
     let dir = tempfile::tempdir().unwrap();
-    for bin in BINARIES {
+    for bin in binaries() {
         let name = std::path::Path::new(bin)
             .file_name()
             .unwrap()
@@ -105,7 +111,7 @@ fn completions_and_man_pages_are_generated() {
 /// not with `NO_COLOR=1`.
 #[test]
 fn no_color_is_honoured_on_a_terminal() {
-    for bin in BINARIES {
+    for bin in binaries() {
         let run = |no_color: bool| {
             let mut cmd = Command::new("script");
             cmd.args(["-qec", &format!("{bin} --no-such-flag"), "/dev/null"]);

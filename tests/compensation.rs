@@ -301,7 +301,7 @@ fn documented_workflow(seed: u64) {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
     let config = sim_config_with_seed(dir.path(), seed);
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let run = std::process::Command::new(crate::common::bin("acquire"))
         .args([
             "--sim",
             "--config",

@@ -84,8 +84,8 @@ fn all_commands() -> Vec<DocCommand> {
 /// as `cargo run --release --bin NAME -- ARGS`.
 fn our_binary(words: &[String]) -> Option<(&'static str, Vec<String>)> {
     let bin = |name: &str| match name {
-        "acquire" => Some(env!("CARGO_BIN_EXE_acquire")),
-        "calibrate" => Some(env!("CARGO_BIN_EXE_calibrate")),
+        "acquire" => Some(crate::common::bin("acquire")),
+        "calibrate" => Some(crate::common::bin("calibrate")),
         _ => None,
     };
     if words.first().map(String::as_str) == Some("cargo")

@@ -54,7 +54,14 @@ fn cases() -> Vec<Case> {
         ),
         case(
             "synthetic-pose",
-            &["--synthetic", "300", "--measurement", "pose", "--robot", ur10],
+            &[
+                "--synthetic",
+                "300",
+                "--measurement",
+                "pose",
+                "--robot",
+                ur10,
+            ],
             None,
         ),
         case("sim-log-50", &[LOG], None),
@@ -104,7 +111,7 @@ fn compare(name: &str, text: &str) -> Option<String> {
 
 /// The golden text of one case: its arguments, then its document.
 fn run(case: &Case) -> String {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_calibrate"));
+    let mut command = Command::new(crate::common::bin("calibrate"));
     command
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(&case.args)

@@ -75,7 +75,7 @@ fn a_wrong_rws_password_is_bad_configuration_found_before_ready() {
     let cfg = dir.path().join("acquire.toml");
     std::fs::write(&cfg, cell_config(&port, egm_port, &rws_url)).unwrap();
     let out_file = dir.path().join("run.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
         .args(["--output", out_file.to_str().unwrap()])
         .env("ACQUIRE_HARDENING_PW", "not-the-password")
@@ -95,7 +95,7 @@ fn a_wrong_rws_password_is_bad_configuration_found_before_ready() {
     assert!(!out_file.exists() && !dir.path().join("run.mcap.active").exists());
     // An unreachable controller is a missing device.
     std::fs::write(&cfg, cell_config(&port, egm_port, "http://127.0.0.1:9")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
         .args(["--output", out_file.to_str().unwrap()])
         .env("ACQUIRE_HARDENING_PW", "robotics")
@@ -114,7 +114,7 @@ fn sigterm_while_waiting_for_the_devices_ends_cleanly_without_a_log() {
     let cfg = dir.path().join("acquire.toml");
     std::fs::write(&cfg, cell_config(&port, egm_port, &rws_url)).unwrap();
     let out_file = dir.path().join("run.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let child = Command::new(crate::common::bin("acquire"))
         .args(["--config", cfg.to_str().unwrap(), "--points", "3"])
         .args(["--output", out_file.to_str().unwrap()])
         .env("ACQUIRE_HARDENING_PW", "robotics")
@@ -147,7 +147,7 @@ fn a_broken_standard_error_does_not_fail_a_finished_run() {
         .write(true)
         .open("/dev/full")
         .unwrap();
-    let status = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let status = Command::new(crate::common::bin("acquire"))
         .args([
             "--sim",
             "--points",
@@ -165,7 +165,7 @@ fn a_broken_standard_error_does_not_fail_a_finished_run() {
         .write(true)
         .open("/dev/full")
         .unwrap();
-    let status = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+    let status = Command::new(crate::common::bin("calibrate"))
         .arg(d1())
         .stdout(Stdio::null())
         .stderr(full)
@@ -209,7 +209,7 @@ fn the_global_config_flag_and_variable_reach_every_subcommand() {
             stderr(&out)
         );
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(["indicator", "--count", "1"])
         .env("ACQUIRE_CONFIG", path)
         .output()
@@ -594,7 +594,7 @@ fn a_full_standard_output_is_a_failure_and_a_closed_pipe_is_not() {
             .unwrap()
     };
     let d1 = d1();
-    let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+    let out = Command::new(crate::common::bin("calibrate"))
         .args([d1.to_str().unwrap(), "--json"])
         .stdout(full())
         .output()
@@ -605,13 +605,13 @@ fn a_full_standard_output_is_a_failure_and_a_closed_pipe_is_not() {
         "{}",
         stderr(&out)
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .arg("--print-default-config")
         .stdout(full())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+    let mut child = Command::new(crate::common::bin("calibrate"))
         .args([d1.to_str().unwrap(), "--json"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -630,7 +630,7 @@ fn a_second_run_in_a_busy_log_directory_is_refused() {
     let cfg = sim_logging_into(dir.path());
     let cfg = cfg.to_str().unwrap();
     let args = ["--sim", "--config", cfg, "--points", "400", "--no-progress"];
-    let mut first = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let mut first = Command::new(crate::common::bin("acquire"))
         .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())

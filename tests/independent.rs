@@ -41,7 +41,7 @@ fn the_egm_receiver_reads_an_independent_robot_side_sender() {
         format!("[robot]\negm_bind = \"127.0.0.1:{port}\"\ncontroller = \"127.0.0.1\"\n"),
     )
     .unwrap();
-    let reader = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let reader = Command::new(crate::common::bin("acquire"))
         .args([
             "robot",
             "--config",

@@ -1,6 +1,7 @@
 //! The layering the folder names promise, checked: within each crate the top-level modules
-//! import each other without a cycle and only downwards; and the calibration core depends,
-//! through any chain of crates, on no async runtime, HTTP or TLS crate.
+//! import each other without a cycle and only downwards; and the calibration core and the
+//! `calibrate` binary's package depend, through any chain of crates, on no async runtime,
+//! HTTP or TLS crate.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -178,6 +179,47 @@ fn the_calibration_core_builds_without_a_runtime_network_or_tls() {
     }
     // The daemon does depend on them: the check sees through the chain.
     assert!(closure(&lock, "cablecal-daemon").contains("tokio"));
+}
+
+/// The packages `cargo tree -p package` lists (normal and build dependencies, as a user's
+/// build of that package compiles them).
+fn cargo_tree(package: &str) -> BTreeSet<String> {
+    let out = std::process::Command::new(env!("CARGO"))
+        .current_dir(root())
+        .args([
+            "tree",
+            "-p",
+            package,
+            "-e",
+            "normal,build",
+            "--prefix",
+            "none",
+        ])
+        .args(["--locked", "--offline"])
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo tree -p {package}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.split(' ').next())
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn building_calibrate_builds_no_runtime_network_or_tls() {
+    let calibrate = cargo_tree("calibrate");
+    assert!(calibrate.contains("cablecal-core"), "{calibrate:?}");
+    for banned in ["tokio", "reqwest", "rustls", "hyper", "tokio-serial"] {
+        assert!(!calibrate.contains(banned), "calibrate builds {banned}");
+    }
+    // The daemon's package does build them: the check reads the real tree.
+    let acquire = cargo_tree("acquire");
+    assert!(acquire.contains("tokio") && acquire.contains("reqwest"));
 }
 
 /// Functions (outside test modules and test files) longer than `limit` lines, as

@@ -35,7 +35,7 @@ fn calibrate_kind(name: &'static str, input: &Path, flag: &'static str) -> Kind 
     Kind {
         name,
         input: Some(input.to_path_buf()),
-        run: Box::new(move |t, f| run(env!("CARGO_BIN_EXE_calibrate"), &[&input_s, flag], t, f)),
+        run: Box::new(move |t, f| run(crate::common::bin("calibrate"), &[&input_s, flag], t, f)),
     }
 }
 
@@ -50,7 +50,7 @@ fn inputs(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
     let targets = dir.join("targets.csv");
     std::fs::write(&targets, "name,q1,q2,q3,q4,q5,q6\np1,10,20,10,0,30,0\n").unwrap();
     let log = dir.join("run.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(["--sim", "--points", "3", "--no-progress", "-q", "--output"])
         .arg(&log)
         .output()
@@ -72,7 +72,7 @@ fn kinds(dir: &Path) -> Vec<Kind> {
         input: None,
         run: Box::new(|t, f| {
             let args = ["--synthetic", "60", "--split", "none", "--write-data"];
-            run(env!("CARGO_BIN_EXE_calibrate"), &args, t, f)
+            run(crate::common::bin("calibrate"), &args, t, f)
         }),
     });
     for flag in ["--csv", "--rapid"] {
@@ -86,7 +86,7 @@ fn kinds(dir: &Path) -> Vec<Kind> {
             input: Some(targets.clone()),
             run: Box::new(move |t, f| {
                 let args = ["compensate", "--robot", &r, tg.to_str().unwrap(), flag];
-                run(env!("CARGO_BIN_EXE_calibrate"), &args, t, f)
+                run(crate::common::bin("calibrate"), &args, t, f)
             }),
         });
     }
@@ -95,14 +95,14 @@ fn kinds(dir: &Path) -> Vec<Kind> {
         input: None,
         run: Box::new(|t, f| {
             let args = ["plan", "--sim", "-n", "5", "--export"];
-            run(env!("CARGO_BIN_EXE_acquire"), &args, t, f)
+            run(crate::common::bin("acquire"), &args, t, f)
         }),
     });
     let l = log.to_str().unwrap().to_string();
     kinds.push(Kind {
         name: "acquire export-ros2",
         input: Some(log.clone()),
-        run: Box::new(move |t, f| run(env!("CARGO_BIN_EXE_acquire"), &["export-ros2", &l], t, f)),
+        run: Box::new(move |t, f| run(crate::common::bin("acquire"), &["export-ros2", &l], t, f)),
     });
     kinds
 }

@@ -43,7 +43,7 @@ fn run(cmd: &mut Command) -> Output {
 
 /// Builds the package from this test run's binaries (target/debug) and returns its path.
 fn build_package() -> PathBuf {
-    let bin = PathBuf::from(env!("CARGO_BIN_EXE_calibrate"));
+    let bin = PathBuf::from(crate::common::bin("calibrate"));
     assert_eq!(
         bin.parent(),
         Some(repo().join("target/debug").as_path()),

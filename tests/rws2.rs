@@ -13,7 +13,7 @@ fn acquire_robot_reads_the_joint_target_over_https_with_the_pinned_certificate()
     let dir = tempfile::tempdir().unwrap();
     let cert = dir.path().join("controller.pem");
     let egm = free_udp_port();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let mut child = Command::new(crate::common::bin("acquire"))
         .args([
             "sim-robot",
             "--egm-target",
@@ -53,7 +53,7 @@ fn acquire_robot_reads_the_joint_target_over_https_with_the_pinned_certificate()
         ),
     )
     .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(["robot", "--config", cfg.to_str().unwrap(), "--count", "25"])
         .env("RWS2_TEST_PASSWORD", "robotics")
         .output()
@@ -74,7 +74,7 @@ fn a_simulated_cell_with_an_rws_2_controller_runs_the_plan() {
     )
     .unwrap();
     let file = dir.path().join("cell2.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args([
             "--sim",
             "--config",

@@ -43,7 +43,7 @@ fn bad_configuration_and_missing_devices_have_their_own_exit_codes() {
             "rws_user = \"Default User\"\nrws_password_env = \"ACQUIRE_TEST_PASSWORD\"",
         );
     std::fs::write(&missing, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args([
             "--config",
             missing.to_str().unwrap(),
@@ -87,7 +87,7 @@ fn the_systemd_unit_runs_the_daemon_as_a_notify_service_with_flags_it_accepts() 
         .split_whitespace()
         .map(|a| a.replace("/etc/acquire/acquire.toml", "/nonexistent/acquire.toml"))
         .collect();
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(&args)
         .output()
         .unwrap();

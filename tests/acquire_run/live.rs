@@ -40,7 +40,7 @@ fn a_foxglove_client_watches_the_run_live_and_the_log_is_what_it_saw() {
         .spawn()
         .expect("python runs");
     let log = dir.path().join("live.mcap");
-    let run = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let run = Command::new(crate::common::bin("acquire"))
         .args(["--sim", "--points", "50", "--no-progress", "--live"])
         .arg(format!("127.0.0.1:{port}"))
         .arg("--output")
@@ -77,7 +77,7 @@ fn a_foxglove_client_watches_the_run_live_and_the_log_is_what_it_saw() {
 fn a_live_address_that_cannot_be_listened_on_is_bad_input() {
     let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = busy.local_addr().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let out = Command::new(crate::common::bin("acquire"))
         .args(["--sim", "--points", "5", "--live", &addr.to_string()])
         .output()
         .unwrap();

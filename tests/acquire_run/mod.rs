@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 pub(crate) fn acquire(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_acquire"))
+    Command::new(crate::common::bin("acquire"))
         .args(args)
         .output()
         .expect("acquire runs")

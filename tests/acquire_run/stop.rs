@@ -20,7 +20,7 @@ fn wall_ns() -> u64 {
 fn sigkill_loses_at_most_the_last_second_and_resume_completes_the_plan_once() {
     let dir = tempfile::tempdir().unwrap();
     let first = dir.path().join("run.mcap");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let mut child = Command::new(crate::common::bin("acquire"))
         .args([
             "--sim",
             "--points",
@@ -144,7 +144,7 @@ fn sigterm_finishes_the_file_and_systemd_hears_ready_status_watchdog_and_stoppin
     sock.set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
     let file = dir.path().join("term.mcap");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let mut child = Command::new(crate::common::bin("acquire"))
         .args([
             "--sim",
             "--points",

@@ -3,6 +3,70 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The paths of the two binaries, built once per test run.
+struct Binaries {
+    acquire: String,
+    calibrate: String,
+}
+
+/// The path of the workspace binary `name` (`acquire` or `calibrate`). They live in their
+/// own packages, so cargo does not hand their paths to these tests; the first call builds
+/// both with the profile and target directory of this test binary (a no-op when
+/// `cargo test --workspace` built them already) and the others wait for it.
+pub(crate) fn bin(name: &str) -> &'static str {
+    static BUILT: std::sync::OnceLock<Binaries> = std::sync::OnceLock::new();
+    let built = BUILT.get_or_init(build_binaries);
+    match name {
+        "acquire" => &built.acquire,
+        "calibrate" => &built.calibrate,
+        other => panic!("no workspace binary {other}"),
+    }
+}
+
+/// `cargo build` of both binaries into the directory this test binary runs from
+/// (`target/<profile>/deps/..`).
+fn build_binaries() -> Binaries {
+    let exe = std::env::current_exe().expect("the test binary's path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("tests run from target/<profile>/deps");
+    let profile = match dir.file_name().and_then(|n| n.to_str()) {
+        // `cargo test` builds the binaries it tests with the `test` profile; building
+        // them so again finds them fresh.
+        Some("debug") | None => "test",
+        Some(other) => other,
+    };
+    let target_dir = dir
+        .parent()
+        .expect("a target directory above the profile's");
+    let out = Command::new(env!("CARGO"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "build",
+            "--quiet",
+            "-p",
+            "acquire",
+            "-p",
+            "calibrate",
+            "--bins",
+        ])
+        .args(["--profile", profile, "--target-dir"])
+        .arg(target_dir)
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo build of the binaries failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    Binaries {
+        acquire: path("acquire"),
+        calibrate: path("calibrate"),
+    }
+}
+
 /// Path of a file under `fixtures/`.
 pub(crate) fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -57,7 +121,7 @@ pub(crate) fn python() -> PathBuf {
 /// checked against the shipped JSON Schema of its kind, so that every document the
 /// suite produces is validated.
 pub(crate) fn calibrate(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_calibrate"))
+    let out = Command::new(crate::common::bin("calibrate"))
         .args(args)
         .output()
         .expect("calibrate runs");
@@ -152,7 +216,7 @@ pub(crate) fn free_udp_port() -> u16 {
 /// the process and the RWS base URL it printed.
 pub(crate) fn start_sim_robot(egm_port: u16) -> (Killed, String) {
     use std::io::{BufRead, BufReader};
-    let mut child = Command::new(env!("CARGO_BIN_EXE_acquire"))
+    let mut child = Command::new(crate::common::bin("acquire"))
         .args([
             "sim-robot",
             "--egm-target",
@@ -195,7 +259,7 @@ pub(crate) fn start_sim_indicator() -> (Killed, String) {
 
 /// [`start_sim_indicator`] with the `[indicator]` table of `config` (its tare command, say).
 pub(crate) fn start_sim_indicator_with(config: Option<&std::path::Path>) -> (Killed, String) {
-    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_acquire"));
+    let mut command = std::process::Command::new(crate::common::bin("acquire"));
     if let Some(c) = config {
         command.arg("--config").arg(c);
     }

@@ -25,12 +25,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[macro_use]
-#[path = "../../console.rs"]
-mod console;
-#[path = "../../cli.rs"]
-mod cli;
-#[path = "../../files.rs"]
-mod files;
+extern crate cablecal;
+use cablecal::{cli, console, files};
 
 mod compensate;
 mod outputs;

@@ -15,12 +15,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[macro_use]
-#[path = "../console.rs"]
-mod console;
-#[path = "../cli.rs"]
-mod cli;
-#[path = "../files.rs"]
-mod files;
+extern crate cablecal;
+use cablecal::{cli, console, files};
 
 /// Examples and exit codes, after the options in `--help`.
 const AFTER_HELP: &str = "\
