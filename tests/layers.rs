@@ -6,6 +6,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
+mod uses;
+
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
@@ -22,39 +24,11 @@ fn sources(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
     }
 }
 
-/// The top-level modules of a crate's `src` and, for each, the others it names as
-/// `crate::other`.
+/// The top-level modules of a crate's `src` and, for each, the others its code names
+/// (read from its `use` trees and paths, see [`uses`]).
 fn module_graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
-    let modules: BTreeSet<String> = std::fs::read_dir(src)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.file_stem().is_some_and(|s| s != "lib" && s != "main"))
-        .filter(|p| !p.file_stem().unwrap().to_string_lossy().ends_with("_tests"))
-        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
-        .collect();
-    let mut graph = BTreeMap::new();
-    for m in &modules {
-        let mut files = Vec::new();
-        let dir = src.join(m);
-        if dir.is_dir() {
-            sources(&dir, &mut files);
-        }
-        let file = src.join(format!("{m}.rs"));
-        if file.is_file() {
-            files.push(file);
-        }
-        let mut uses = BTreeSet::new();
-        for f in files {
-            let text = std::fs::read_to_string(&f).unwrap();
-            for other in &modules {
-                if other != m && text.contains(&format!("crate::{other}::")) {
-                    uses.insert(other.clone());
-                }
-            }
-        }
-        graph.insert(m.clone(), uses);
-    }
-    graph
+    let uses = uses::uses_of_crate(src);
+    uses::unit_graph(&uses, &uses::units(&uses, &[]))
 }
 
 /// A cycle in `graph`, if there is one.
@@ -92,12 +66,13 @@ type Rule = (&'static str, &'static [&'static str]);
 
 #[test]
 fn the_modules_of_every_crate_form_a_layered_graph() {
-    let expected: [(&str, &[Rule]); 4] = [
+    let expected: [(&str, &[Rule]); 5] = [
         ("model", &[("kinematics", &["robot"])]),
         (
             "log",
             &[
-                ("records", &["measure"]),
+                ("records", &["foxglove", "measure"]),
+                ("foxglove", &[]),
                 ("reader", &["measure", "records", "validate"]),
                 ("validate", &[]),
             ],
@@ -111,6 +86,15 @@ fn the_modules_of_every_crate_form_a_layered_graph() {
             ],
         ),
         ("daemon", &[("sim", &["cell", "error"]), ("cell", &[])]),
+        (
+            "export",
+            &[
+                ("urdf", &[]),
+                ("rapid_name", &[]),
+                ("joints_csv", &[]),
+                ("rapid", &["rapid_name"]),
+            ],
+        ),
     ];
     for (krate, rules) in expected {
         let graph = module_graph(&root().join("crates").join(krate).join("src"));
@@ -134,6 +118,120 @@ fn the_modules_of_every_crate_form_a_layered_graph() {
     ]
     .into();
     assert!(cycle(&looped).is_some());
+}
+
+/// What the solvers may use of the calibration core: plain numerics, nothing of the
+/// domain (parameters, measurement models, points).
+const SOLVERS_MAY_USE: [&str; 1] = ["calib::normal"];
+
+/// Edges of the calibration core that break its layering today, each to be removed by the
+/// step that removes it (issue 24, item 3: the solvers' adapters move beside the problem).
+/// Listed so that the check fails on any new one; an entry that no longer holds fails too.
+const KNOWN_DEBT: [(&str, &str); 2] = [
+    ("calib::solve", "calib::params"),
+    ("calib::solve", "calib::residual"),
+];
+
+/// The submodules of `calib` in the crate under `src`, and what is wrong with their graph:
+/// a cycle, or a solver that uses the domain (beyond `debt`).
+fn calib_problems(src: &Path, debt: &[(&str, &str)]) -> Vec<String> {
+    let uses = uses::uses_of_crate(src);
+    let graph = uses::unit_graph(&uses, &uses::units(&uses, &["calib"]));
+    let inside = |name: &String| name.starts_with("calib::");
+    let calib: BTreeMap<String, BTreeSet<String>> = graph
+        .into_iter()
+        .filter(|(k, _)| inside(k))
+        .map(|(k, v)| (k, v.into_iter().filter(inside).collect()))
+        .collect();
+    let mut problems = Vec::new();
+    if let Some(c) = cycle(&calib) {
+        problems.push(format!("a cycle: {}", c.join(" -> ")));
+    }
+    let solve = calib.get("calib::solve").cloned().unwrap_or_default();
+    for to in &solve {
+        let owed = debt.contains(&("calib::solve", to.as_str()));
+        if !SOLVERS_MAY_USE.contains(&to.as_str()) && !owed {
+            problems.push(format!("calib::solve uses the domain module {to}"));
+        }
+    }
+    for (from, to) in debt {
+        if !calib.get(*from).is_some_and(|t| t.contains(*to)) {
+            problems.push(format!(
+                "{from} no longer uses {to}: drop it from KNOWN_DEBT"
+            ));
+        }
+    }
+    problems
+}
+
+#[test]
+fn the_calibration_core_has_no_cycle_and_its_solvers_know_no_new_domain_type() {
+    let problems = calib_problems(&root().join("crates/core/src"), &KNOWN_DEBT);
+    assert!(problems.is_empty(), "{problems:#?}");
+}
+
+/// Writes a small crate: `files` as (path under src, text).
+fn fake_crate(files: &[(&str, &str)]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for (path, text) in files {
+        let file = dir.path().join(path);
+        std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+        std::fs::write(file, text).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn the_layers_check_finds_a_cycle_and_a_solver_that_reaches_into_the_domain() {
+    let clean = [
+        ("lib.rs", "pub mod calib;"),
+        (
+            "calib/mod.rs",
+            "pub mod params;\npub mod residual;\npub mod solve;\npub mod normal;",
+        ),
+        ("calib/normal.rs", "pub struct Normal;"),
+        ("calib/params.rs", "pub struct Layout;"),
+        (
+            "calib/residual.rs",
+            "use super::{params::{self, Layout as L}};\npub fn f(_: &L) {}",
+        ),
+        (
+            "calib/solve/mod.rs",
+            "pub mod lm;\nuse crate::calib::normal::*;\n\
+             #[cfg(test)]\nmod tests { use crate::calib::params::Layout; }",
+        ),
+        (
+            "calib/solve/lm.rs",
+            "pub fn step() { let _ = super::super::normal::Normal; }",
+        ),
+    ];
+    let ok = fake_crate(&clean);
+    assert_eq!(calib_problems(ok.path(), &[]), Vec::<String>::new());
+    // A cycle through a path in an expression (`crate::...` inside a function).
+    let mut looped = clean.to_vec();
+    looped[3] = (
+        "calib/params.rs",
+        "pub struct Layout;\nfn g() { crate::calib::residual::f(&Layout) }",
+    );
+    let problems = calib_problems(fake_crate(&looped).path(), &[]);
+    assert!(
+        problems.iter().any(|p| p.starts_with("a cycle")),
+        "{problems:?}"
+    );
+    // A solver that names a domain type, through an inline module and `super`.
+    let mut reaching = clean.to_vec();
+    reaching[6] = (
+        "calib/solve/lm.rs",
+        "mod inner { pub fn h() { let _ = super::super::super::params::Layout; } }",
+    );
+    let problems = calib_problems(fake_crate(&reaching).path(), &[]);
+    assert_eq!(
+        problems,
+        ["calib::solve uses the domain module calib::params"]
+    );
+    // A debt that was paid is reported.
+    let problems = calib_problems(ok.path(), &[("calib::solve", "calib::params")]);
+    assert_eq!(problems.len(), 1, "{problems:?}");
 }
 
 /// The dependency closure of `package` in Cargo.lock (all features of the workspace

@@ -15,6 +15,7 @@ pub mod plausible;
 pub mod prior;
 pub mod regions;
 pub mod residual;
+pub mod rotation;
 pub mod run;
 pub mod selection;
 pub mod selection_rule;

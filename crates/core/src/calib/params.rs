@@ -439,14 +439,14 @@ impl Layout {
     /// Session `s`'s base-to-tracker rotation and translation (mm) at `x` (trackers).
     pub fn setup_transform(&self, x: &[f64], s: usize) -> (Matrix3<f64>, Vector3<f64>) {
         let v = |k| x[self.setup_index(s, k)];
-        let turn = super::residual::small_turn(v(3), v(4), v(5)).0;
+        let turn = super::rotation::small_turn(v(3), v(4), v(5)).0;
         (self.setup_frames[s] * turn, Vector3::new(v(0), v(1), v(2)))
     }
 
     /// The target's rotation in the flange at `x` (`pose`).
     pub fn target_rotation(&self, x: &[f64]) -> Matrix3<f64> {
         let t = |k| x[self.turn_index(k)];
-        self.target_frame * super::residual::small_turn(t(0), t(1), t(2)).0
+        self.target_frame * super::rotation::small_turn(t(0), t(1), t(2)).0
     }
 
     /// Sets the rotations the small angles turn from (from a first guess of the data).

@@ -14,8 +14,6 @@
 
 mod tracker;
 
-pub use tracker::small_turn;
-
 use super::normal::Normal;
 use super::params::{Layout, Measurement};
 use cablecal_model::joint_error::{for_each_harmonic, gravity_lever, harmonic_error};

@@ -5,7 +5,7 @@
 //! target's position (and orientation) in the frame of a hidden tracker setup per session.
 
 use crate::calib::params::Measurement;
-use crate::calib::residual::small_turn;
+use crate::calib::rotation::small_turn;
 use cablecal_model::cluster::wrist_groups;
 use cablecal_model::joint_error::JointErrors;
 use cablecal_model::kinematics::flange_pose;

@@ -162,7 +162,7 @@ pub fn guess(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::calib::residual::small_turn;
+    use crate::calib::rotation::small_turn;
     use cablecal_model::kinematics::links_of;
     use cablecal_model::point::Target;
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};

@@ -17,28 +17,12 @@
 //! Jacobian is the model's.
 
 use super::{Evaluator, MeasurementModel};
+use crate::calib::rotation::small_turn;
 use cablecal_model::kinematics::{LINK_PARAMS, MAX_LINKS, tool_pose_with_derivatives_trig};
 use nalgebra::{Matrix3, Vector3};
 
 /// Rows of one tracker point: residuals and, when asked, each parameter's column.
 pub(super) type Rows = [f64; 6];
-
-/// `Rz(c) Ry(b) Rx(a)` and its derivatives with respect to a, b and c.
-pub fn small_turn(a: f64, b: f64, c: f64) -> (Matrix3<f64>, [Matrix3<f64>; 3]) {
-    let (rx, ry, rz) = (rot(0, a), rot(1, b), rot(2, c));
-    let (dx, dy, dz) = (d_rot(0, a), d_rot(1, b), d_rot(2, c));
-    (rz * ry * rx, [rz * ry * dx, rz * dy * rx, dz * ry * rx])
-}
-
-/// Rotation about axis `k` by `angle`.
-fn rot(k: usize, angle: f64) -> Matrix3<f64> {
-    nalgebra::Rotation3::from_axis_angle(&Vector3::ith_axis(k), angle).into_inner()
-}
-
-/// Derivative of [`rot`] with respect to its angle.
-fn d_rot(k: usize, angle: f64) -> Matrix3<f64> {
-    Vector3::ith(k, 1.0).cross_matrix() * rot(k, angle)
-}
 
 /// `vee((A - A^T) / 2)`.
 fn vee_skew(a: &Matrix3<f64>) -> Vector3<f64> {
@@ -335,21 +319,6 @@ mod tests {
         assert_eq!(r, r2);
         assert!((&blocks.gram - &whole.gram).norm() <= 1e-12 * whole.gram.norm());
         assert!((&blocks.a_t_r - &whole.a_t_r).norm() <= 1e-12 * whole.a_t_r.norm());
-    }
-
-    #[test]
-    fn small_turn_derivatives_match_finite_differences() {
-        let (a, b, c) = (0.3, -0.2, 0.7);
-        let (_, d) = small_turn(a, b, c);
-        let h = 1e-7;
-        let fd = [
-            (small_turn(a + h, b, c).0 - small_turn(a - h, b, c).0) / (2.0 * h),
-            (small_turn(a, b + h, c).0 - small_turn(a, b - h, c).0) / (2.0 * h),
-            (small_turn(a, b, c + h).0 - small_turn(a, b, c - h).0) / (2.0 * h),
-        ];
-        for k in 0..3 {
-            assert!((fd[k] - d[k]).norm() < 1e-7, "{k}");
-        }
     }
 
     #[test]
