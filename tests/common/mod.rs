@@ -10,9 +10,8 @@ struct Binaries {
 }
 
 /// The path of the workspace binary `name` (`acquire` or `calibrate`). They live in their
-/// own packages, so cargo does not hand their paths to these tests; the first call builds
-/// both with the profile and target directory of this test binary (a no-op when
-/// `cargo test --workspace` built them already) and the others wait for it.
+/// own packages, so cargo does not hand their paths to these tests. The first call makes
+/// sure both are built and current, and the others wait for it: see [`build_binaries`].
 pub(crate) fn bin(name: &str) -> &'static str {
     static BUILT: std::sync::OnceLock<Binaries> = std::sync::OnceLock::new();
     let built = BUILT.get_or_init(build_binaries);
@@ -23,8 +22,13 @@ pub(crate) fn bin(name: &str) -> &'static str {
     }
 }
 
-/// `cargo build` of both binaries into the directory this test binary runs from
-/// (`target/<profile>/deps/..`).
+/// Builds the binaries into the directory this test binary runs from
+/// (`target/<profile>/deps/..`) by `cargo test --workspace --no-run` with this run's
+/// profile: the binary packages' own tests make cargo build them, and the command selects
+/// the packages and features `cargo test --workspace` did, so after it (the README's test
+/// command) it finds everything fresh in about a second instead of rebuilding the binaries
+/// with other features. Run alone (`cargo test --test integration`), it builds what the
+/// binaries need of a change, so they are never stale.
 fn build_binaries() -> Binaries {
     let exe = std::env::current_exe().expect("the test binary's path");
     let dir = exe
@@ -32,8 +36,6 @@ fn build_binaries() -> Binaries {
         .and_then(Path::parent)
         .expect("tests run from target/<profile>/deps");
     let profile = match dir.file_name().and_then(|n| n.to_str()) {
-        // `cargo test` builds the binaries it tests with the `test` profile; building
-        // them so again finds them fresh.
         Some("debug") | None => "test",
         Some(other) => other,
     };
@@ -42,22 +44,14 @@ fn build_binaries() -> Binaries {
         .expect("a target directory above the profile's");
     let out = Command::new(env!("CARGO"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "build",
-            "--quiet",
-            "-p",
-            "acquire",
-            "-p",
-            "calibrate",
-            "--bins",
-        ])
+        .args(["test", "--workspace", "--no-run", "--quiet"])
         .args(["--profile", profile, "--target-dir"])
         .arg(target_dir)
         .output()
         .expect("cargo runs");
     assert!(
         out.status.success(),
-        "cargo build of the binaries failed: {}",
+        "cargo test --no-run of the workspace failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     let path = |name: &str| dir.join(name).to_string_lossy().into_owned();

@@ -187,11 +187,7 @@ pub(super) fn unit_graph(
         let Some(from) = unit_of(module) else {
             continue;
         };
-        for to in paths
-            .iter()
-            .filter_map(&unit_of)
-            .filter(|u| *u != from)
-        {
+        for to in paths.iter().filter_map(&unit_of).filter(|u| *u != from) {
             graph
                 .entry(from.join("::"))
                 .or_default()
