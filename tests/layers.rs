@@ -282,26 +282,15 @@ fn the_calibration_core_builds_without_a_runtime_network_or_tls() {
 /// The packages `cargo tree -p package` lists (normal and build dependencies, as a user's
 /// build of that package compiles them).
 fn cargo_tree(package: &str) -> BTreeSet<String> {
-    let out = std::process::Command::new(env!("CARGO"))
-        .current_dir(root())
-        .args([
-            "tree",
-            "-p",
-            package,
-            "-e",
-            "normal,build",
-            "--prefix",
-            "none",
-        ])
-        .args(["--locked", "--offline"])
-        .output()
-        .expect("cargo runs");
-    assert!(
-        out.status.success(),
-        "cargo tree -p {package}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
+    let edges = [
+        "-e",
+        "normal,build",
+        "--prefix",
+        "none",
+        "--locked",
+        "--offline",
+    ];
+    crate::common::cargo(&[&["tree", "-p", package][..], &edges].concat())
         .lines()
         .filter_map(|l| l.split(' ').next())
         .map(str::to_string)

@@ -42,23 +42,37 @@ fn build_binaries() -> Binaries {
     let target_dir = dir
         .parent()
         .expect("a target directory above the profile's");
-    let out = Command::new(env!("CARGO"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["test", "--workspace", "--no-run", "--quiet"])
-        .args(["--profile", profile, "--target-dir"])
-        .arg(target_dir)
-        .output()
-        .expect("cargo runs");
-    assert!(
-        out.status.success(),
-        "cargo test --no-run of the workspace failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let profile_args = ["--profile", profile, "--target-dir"];
+    cargo(
+        &[
+            &["test", "--workspace", "--no-run", "--quiet"][..],
+            &profile_args,
+            &[&target_dir.to_string_lossy()],
+        ]
+        .concat(),
     );
     let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
     Binaries {
         acquire: path("acquire"),
         calibrate: path("calibrate"),
     }
+}
+
+/// Runs cargo (the one running these tests) with `args` from the repository root and
+/// returns its standard output; a failure fails the test with cargo's message.
+pub(crate) fn cargo(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 /// Path of a file under `fixtures/`.

@@ -20,15 +20,16 @@ pub(super) fn uses_of_crate(src: &Path) -> BTreeMap<ModPath, BTreeSet<ModPath>> 
         let text = std::fs::read_to_string(file).unwrap();
         let parsed = syn::parse_file(&text)
             .unwrap_or_else(|e| panic!("{}: does not parse: {e}", file.display()));
+        let module = module_of(src, file);
+        out.entry(module.clone()).or_default();
         let mut collector = Collector {
-            module: module_of(src, file),
+            module,
             found: Vec::new(),
         };
         collector.visit_file(&parsed);
         for (module, path) in collector.found {
             out.entry(module).or_default().insert(path);
         }
-        out.entry(module_of(src, file)).or_default();
     }
     out
 }
