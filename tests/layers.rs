@@ -125,12 +125,9 @@ fn the_modules_of_every_crate_form_a_layered_graph() {
 const SOLVERS_MAY_USE: [&str; 1] = ["calib::normal"];
 
 /// Edges of the calibration core that break its layering today, each to be removed by the
-/// step that removes it (issue 24, item 3: the solvers' adapters move beside the problem).
-/// Listed so that the check fails on any new one; an entry that no longer holds fails too.
-const KNOWN_DEBT: [(&str, &str); 2] = [
-    ("calib::solve", "calib::params"),
-    ("calib::solve", "calib::residual"),
-];
+/// step that removes it. Empty since the solvers see the problem only through their own
+/// `RowModel` trait; an entry listed here that no longer holds fails the check.
+const KNOWN_DEBT: [(&str, &str); 0] = [];
 
 /// The submodules of `calib` in the crate under `src`, and what is wrong with their graph:
 /// a cycle, or a solver that uses the domain (beyond `debt`).

@@ -6,8 +6,8 @@ use super::params::Layout;
 use super::prior::{PriorSettings, lm_with_prior};
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
+use super::solve::Fit;
 use super::solve::lm::{LmOptions, levenberg_marquardt};
-use super::solve::{Fit, solver_scale};
 use cablecal_model::kinematics::Link;
 use cablecal_model::point::Point;
 
@@ -40,7 +40,7 @@ pub fn before_fit(
     opts: &LmOptions,
 ) -> Vec<f64> {
     let cols = data_identifiable(model, x_nom, setup);
-    let scale = solver_scale(model.layout, &cols);
+    let scale = model.layout.solver_scale(&cols);
     levenberg_marquardt(model, x_nom, &cols, &scale, opts, None).x
 }
 
@@ -53,7 +53,7 @@ pub fn lm_fit(
     prior: Option<PriorSettings>,
     opts: &LmOptions,
 ) -> Fit {
-    let scale = solver_scale(model.layout, cols);
+    let scale = model.layout.solver_scale(cols);
     match prior {
         None => levenberg_marquardt(model, x0, cols, &scale, opts, None),
         Some(p) => lm_with_prior(model, nominal, x0, cols, &scale, opts, p),
@@ -169,7 +169,7 @@ fn refit_only(model: &MeasurementModel<'_>, x: &[f64], cols: &[usize]) -> Vec<f6
         return x.to_vec();
     }
     let cols = data_identifiable(model, x, cols);
-    let scale = solver_scale(model.layout, &cols);
+    let scale = model.layout.solver_scale(&cols);
     levenberg_marquardt(model, x, &cols, &scale, &LmOptions::default(), None).x
 }
 

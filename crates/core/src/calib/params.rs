@@ -691,6 +691,35 @@ impl Layout {
         self.display_scale(j) * x[j]
     }
 
+    /// Solver units of each parameter `cols`: 1 mm for lengths, 1 mrad for angles, 100 ppm
+    /// for the cable gain, 1 mrad per metre of lever arm for a compliance, so the columns
+    /// of the scaled Jacobian have comparable size.
+    pub fn solver_scale(&self, cols: &[usize]) -> Vec<f64> {
+        cols.iter()
+            .map(|&j| match self.params[j].group {
+                _ if self.params[j].is_angle => 1e-3,
+                Group::Gain => 1e-4,
+                Group::Compliance => 1e-3,
+                _ => 1.0,
+            })
+            .collect()
+    }
+
+    /// Internal units per SI unit of each parameter `cols` (1000 mm per metre, 1 rad per
+    /// rad; the gain is a ratio and the compliance in rad/m already).
+    pub fn si_scale(&self, cols: &[usize]) -> Vec<f64> {
+        cols.iter()
+            .map(|&j| {
+                let info = &self.params[j];
+                if info.is_angle || matches!(info.group, Group::Gain | Group::Compliance) {
+                    1.0
+                } else {
+                    1000.0
+                }
+            })
+            .collect()
+    }
+
     /// Display units per internal unit of parameter `j`.
     pub fn display_scale(&self, j: usize) -> f64 {
         if self.params[j].is_angle {

@@ -12,10 +12,12 @@
 //! A joint error enters only through its joint's angle, so its Jacobian column is the θ
 //! column of that joint times the error's regressor (lever arm, sin q or cos q).
 
+mod row_model;
 mod tracker;
 
 use super::normal::Normal;
 use super::params::{Layout, Measurement};
+use super::solve::rows::RowModel;
 use cablecal_model::joint_error::{for_each_harmonic, gravity_lever, harmonic_error};
 use cablecal_model::kinematics::{
     JointTrig, LINK_PARAMS, Link, LinkTrig, MAX_LINKS, flange_pose, flange_pose_trig,
@@ -444,8 +446,7 @@ impl<'a> MeasurementModel<'a> {
         sum / self.len() as f64
     }
 
-    /// Residuals and the Jacobian with respect to the parameters `cols` (full-vector
-    /// indices), each column multiplied by `scale[k]`. `jac` is resized to N x cols.len().
+    /// As [`MeasurementModel::jacobian_into`], into `jac` resized to N x cols.len().
     pub fn jacobian(
         &self,
         x: &[f64],
@@ -454,14 +455,11 @@ impl<'a> MeasurementModel<'a> {
         residuals: &mut [f64],
         jac: &mut DMatrix<f64>,
     ) {
-        let n = self.len();
-        if jac.nrows() != n || jac.ncols() != cols.len() {
-            *jac = DMatrix::zeros(n, cols.len());
-        }
-        self.jacobian_into(x, cols, scale, residuals, &mut jac.as_view_mut());
+        RowModel::jacobian(self, x, cols, scale, residuals, jac)
     }
 
-    /// As [`MeasurementModel::jacobian`], into the first `N` rows of `jac` (which has
+    /// The residuals and the Jacobian over the parameters `cols` (full-vector indices),
+    /// each column times `scale[k]`, into the first `N` rows of `jac` (which has
     /// `cols.len()` columns): a solver's Jacobian can hold further rows below.
     pub fn jacobian_into(
         &self,

@@ -9,6 +9,7 @@ use super::prior::{initial_variances, lm_with_prior};
 /// filter that trusts every point infinitely.
 const MIN_R: f64 = 1e-12;
 use super::residual::MeasurementModel;
+use super::solve::Fit;
 use super::solve::anneal::anneal;
 use super::solve::bas::beetle_search;
 use super::solve::ekf::{EkfOptions, ekf};
@@ -20,7 +21,6 @@ use super::solve::rbf::{RbfOptions, rbf};
 use super::solve::space::SearchSpace;
 use super::solve::swarm::pso;
 use super::solve::ukf::ukf;
-use super::solve::{Fit, solver_scale};
 
 /// Box bounds of the free parameters (solver units, relative to `x0`): DH lengths within
 /// 10 mm and DH angles within 2 degrees of `nominal`, the tool within 50 mm of `nominal`,
@@ -33,7 +33,7 @@ pub fn bounds(
     x0: &[f64],
     cols: &[usize],
 ) -> (Vec<f64>, Vec<f64>) {
-    let scale = solver_scale(layout, cols);
+    let scale = layout.solver_scale(cols);
     let mut lo = Vec::with_capacity(cols.len());
     let mut hi = Vec::with_capacity(cols.len());
     for (&c, &s) in cols.iter().zip(&scale) {
@@ -180,7 +180,7 @@ pub fn run_method(
     settings: &MethodSettings,
     seed: u64,
 ) -> Fit {
-    let scale = solver_scale(model.layout, cols);
+    let scale = model.layout.solver_scale(cols);
     let c = Context {
         model,
         nominal,

@@ -10,7 +10,6 @@
 use super::identify::random_poses;
 use super::residual::MeasurementModel;
 use super::solve::lm::Prior;
-use super::solve::solver_scale;
 use nalgebra::DMatrix;
 
 /// Correlations stronger than this are listed.
@@ -48,7 +47,7 @@ pub fn covariance(
     if k == 0 || n == 0 {
         return None;
     }
-    let scale = solver_scale(model.layout, cols);
+    let scale = model.layout.solver_scale(cols);
     let mut r = vec![0.0; n];
     let jtj = model.normal_equations(x, cols, &scale, &mut r).gram;
     let mut info = jtj.clone();

@@ -9,7 +9,6 @@ use super::metrics::Metrics;
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
 use super::solve::lm::{LmOptions, levenberg_marquardt};
-use super::solve::solver_scale;
 
 /// One estimate on the recording.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,7 +63,7 @@ pub fn evaluate(
 ) -> ValidationFit {
     let layout = model.layout;
     let cols = data_identifiable(model, x, cols);
-    let scale = solver_scale(layout, &cols);
+    let scale = layout.solver_scale(&cols);
     let fit = levenberg_marquardt(model, x, &cols, &scale, lm, None);
     let mut residuals = model.residual_vec(&fit.x);
     model.unweighted(&mut residuals);

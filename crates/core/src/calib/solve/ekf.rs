@@ -13,7 +13,7 @@
 
 use super::Fit;
 use super::problem::{ModelSequence, Sequential};
-use crate::calib::residual::MeasurementModel;
+use super::rows::RowModel;
 use cablecal_model::rng::Rng;
 use nalgebra::{DMatrix, DVector};
 
@@ -151,10 +151,10 @@ fn vector_update(p: &mut DMatrix<f64>, z: &mut [f64], h: &DMatrix<f64>, res: &[f
 }
 
 /// Runs `filter` (a Kalman-type filter over sequential measurements: the EKF or the UKF)
-/// from `x0` over the free parameters `cols` of the cable model, in SI units.
+/// from `x0` over the free parameters `cols` of a row model, in SI units.
 pub fn filter_fit(
     filter: impl Fn(&ModelSequence<'_>, &EkfOptions) -> (Vec<f64>, Vec<f64>),
-    model: &MeasurementModel<'_>,
+    model: &dyn RowModel,
     x0: &[f64],
     cols: &[usize],
     opts: &EkfOptions,
@@ -170,15 +170,9 @@ pub fn filter_fit(
     }
 }
 
-/// Runs the EKF from `x0` over the free parameters `cols` of the cable model, every pass
+/// Runs the EKF from `x0` over the free parameters `cols` of a row model, every pass
 /// starting from the initial variances `p0` (SI units, one per column).
-pub fn ekf(
-    model: &MeasurementModel<'_>,
-    x0: &[f64],
-    cols: &[usize],
-    opts: &EkfOptions,
-    p0: &[f64],
-) -> Fit {
+pub fn ekf(model: &dyn RowModel, x0: &[f64], cols: &[usize], opts: &EkfOptions, p0: &[f64]) -> Fit {
     filter_fit(|s, o| ekf_sequential(s, o, p0), model, x0, cols, opts)
 }
 

@@ -9,9 +9,9 @@
 //! which makes the fit the maximum a posteriori estimate for a prior standard deviation of
 //! `noise / w_j` solver units per parameter.
 
+use super::rows::RowModel;
 use super::{Fit, apply};
 use crate::calib::normal::Normal;
-use crate::calib::residual::MeasurementModel;
 use nalgebra::{DMatrix, DVector};
 
 /// Settings of the LM solver.
@@ -87,9 +87,9 @@ pub trait LeastSquares {
     }
 }
 
-/// The cable model over the columns `cols` in solver units `scale`, with an optional prior.
+/// A row model over the columns `cols` in solver units `scale`, with an optional prior.
 struct Stacked<'a> {
-    model: &'a MeasurementModel<'a>,
+    model: &'a dyn RowModel,
     cols: &'a [usize],
     scale: &'a [f64],
     prior: Option<&'a Prior>,
@@ -165,7 +165,7 @@ impl LeastSquares for Stacked<'_> {
 /// Minimises the sum of squared residuals (plus the prior, if any) over the parameters
 /// `cols` in solver units `scale`. The history holds the RMS of the data rows only.
 pub fn levenberg_marquardt(
-    model: &MeasurementModel<'_>,
+    model: &dyn RowModel,
     x0: &[f64],
     cols: &[usize],
     scale: &[f64],

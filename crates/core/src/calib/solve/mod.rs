@@ -3,12 +3,15 @@
 //! after every iteration, so that convergence is comparable across methods. Every method
 //! returns a [`Fit`]; LM solves any [`lm::LeastSquares`] problem.
 //!
+//! The methods see a calibration only through [`rows::RowModel`]: residual rows over a
+//! parameter vector. What a parameter means, and the scales below, are the caller's.
+//!
 //! # Units
-//! - **Full vector** `x` (the [`Layout`]): millimetres for lengths (DH a and d, anchor,
+//! - **Full vector** `x` (the calibration's `Layout`): millimetres for lengths (DH a and d, anchor,
 //!   attachment point, session offsets), radians for angles (DH α, θ, β, joint harmonics),
 //!   a dimensionless fraction for the cable gain, radians per metre of lever arm for a
 //!   compliance. Robot files and reports show degrees, ppm and mdeg/m instead.
-//! - **Solver units** ([`solver_scale`]): a free column `c` moves by `scale[c]` per unit: 1 mm,
+//! - **Solver units** (`Layout::solver_scale`): a free column `c` moves by `scale[c]` per unit: 1 mm,
 //!   1 mrad, 100 ppm, 1 mrad/m, so that the scaled Jacobian's columns are of comparable
 //!   size. `apply(x0, cols, scale, z)` maps a step `z` in solver units back to `x`.
 //! - **Whitened coordinates** ([`space::Coordinates::Whitened`]): for the derivative-free
@@ -25,11 +28,10 @@ pub mod lm;
 pub mod particle;
 pub mod problem;
 pub mod rbf;
+pub mod rows;
 pub mod space;
 pub mod swarm;
 pub mod ukf;
-
-use super::params::Layout;
 
 /// Outcome of one identification run.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,21 +85,6 @@ seeded!(
     anneal::SaOptions,
     particle::PfOptions
 );
-
-/// Solver units of each free parameter: 1 mm for lengths, 1 mrad for angles, 100 ppm for
-/// the cable gain, 1 mrad per metre of lever arm for a compliance, so the columns of the
-/// scaled Jacobian have comparable size.
-pub fn solver_scale(layout: &Layout, cols: &[usize]) -> Vec<f64> {
-    use super::params::Group;
-    cols.iter()
-        .map(|&j| match layout.params[j].group {
-            _ if layout.params[j].is_angle => 1e-3,
-            Group::Gain => 1e-4,
-            Group::Compliance => 1e-3,
-            _ => 1.0,
-        })
-        .collect()
-}
 
 /// `x0` moved by `z` (solver units) along the free parameters `cols`.
 pub fn apply(x0: &[f64], cols: &[usize], scale: &[f64], z: &[f64]) -> Vec<f64> {

@@ -6,9 +6,8 @@
 //!   cable length) or several (a tracker's point).
 
 use super::apply;
+use super::rows::RowModel;
 use super::space::SearchSpace;
-use crate::calib::params::{Group, Layout};
-use crate::calib::residual::MeasurementModel;
 
 /// A cost to minimise over `dim()` variables; the start is the origin.
 pub trait Objective {
@@ -78,38 +77,23 @@ pub trait Sequential {
     }
 }
 
-/// The cable model as sequential measurements of the free parameters in SI units (metres,
-/// radians; the gain error as a plain ratio) with residuals in metres.
+/// A row model as sequential measurements of the free parameters in SI units (metres,
+/// radians; a ratio as it is) with residuals in metres.
 #[derive(Debug, Clone)]
 pub struct ModelSequence<'a> {
-    model: &'a MeasurementModel<'a>,
+    model: &'a dyn RowModel,
     x0: Vec<f64>,
     cols: Vec<usize>,
     si: Vec<f64>,
 }
 
-/// Internal units per SI unit of each parameter (1000 mm per metre, 1 rad per rad; the
-/// compliance is in rad/m already).
-pub fn si_scale(layout: &Layout, cols: &[usize]) -> Vec<f64> {
-    cols.iter()
-        .map(|&j| {
-            let info = &layout.params[j];
-            if info.is_angle || matches!(info.group, Group::Gain | Group::Compliance) {
-                1.0
-            } else {
-                1000.0
-            }
-        })
-        .collect()
-}
-
 impl<'a> ModelSequence<'a> {
-    pub fn new(model: &'a MeasurementModel<'a>, x0: &[f64], cols: &[usize]) -> Self {
+    pub fn new(model: &'a dyn RowModel, x0: &[f64], cols: &[usize]) -> Self {
         ModelSequence {
             model,
             x0: x0.to_vec(),
             cols: cols.to_vec(),
-            si: si_scale(model.layout, cols),
+            si: model.si_units(cols),
         }
     }
 
@@ -130,7 +114,7 @@ impl Sequential for ModelSequence<'_> {
         self.model.residual_at(&self.params(z), i) / 1000.0
     }
     fn residual_gradient(&self, z: &[f64], i: usize, grad: &mut [f64]) -> f64 {
-        let mut full = vec![0.0; self.model.layout.len()];
+        let mut full = vec![0.0; self.model.parameters()];
         let r = self.model.gradient(&self.params(z), i, &mut full);
         for ((g, &c), &s) in grad.iter_mut().zip(&self.cols).zip(&self.si) {
             *g = full[c] * s / 1000.0;
@@ -146,7 +130,7 @@ impl Sequential for ModelSequence<'_> {
     }
     fn measurement_gradient(&self, z: &[f64], g: usize, res: &mut [f64], jac: &mut [f64]) {
         let k = self.cols.len();
-        let mut full = vec![[0.0; 6]; self.model.layout.len()];
+        let mut full = vec![[0.0; 6]; self.model.parameters()];
         let rows = self.model.point_gradient(&self.params(z), g, &mut full);
         for (r, out) in res.iter_mut().enumerate() {
             *out = rows[r] / 1000.0;
@@ -165,7 +149,7 @@ impl Sequential for ModelSequence<'_> {
 #[derive(Debug, Clone)]
 pub struct SpaceSequence<'a> {
     pub space: &'a SearchSpace<'a>,
-    pub model: &'a MeasurementModel<'a>,
+    pub model: &'a dyn RowModel,
 }
 
 impl Sequential for SpaceSequence<'_> {

@@ -6,7 +6,7 @@
 //! metric as every other method. The kinematic parameters stay at their start values.
 
 use super::Fit;
-use crate::calib::residual::MeasurementModel;
+use super::rows::RowModel;
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Settings of the RBF network.
@@ -87,8 +87,9 @@ fn width_of(centres: &[Vec<f64>]) -> f64 {
 }
 
 /// Trains the network on the training model at the kinematic parameters `x0`.
-pub fn rbf(model: &MeasurementModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
-    let joints: Vec<Vec<f64>> = model.points.iter().map(|p| p.q.clone()).collect();
+pub fn rbf(model: &dyn RowModel, x0: &[f64], opts: &RbfOptions) -> Fit {
+    let points = model.len() / model.rows().max(1);
+    let joints: Vec<Vec<f64>> = (0..points).map(|i| model.point_input(i).to_vec()).collect();
     let k = if opts.centres == 0 {
         (joints.len() / 10).max(4)
     } else {
@@ -115,8 +116,8 @@ pub fn rbf(model: &MeasurementModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
         let (dirs, r) = model.directions_with(x0, &|q| net.correction(q));
         let mut a = DMatrix::zeros(n, dim);
         for i in 0..n {
-            let p = &model.points[i / model.rows()];
-            for (c, phi) in net.basis(&p.q).enumerate() {
+            let q = model.point_input(i / model.rows());
+            for (c, phi) in net.basis(q).enumerate() {
                 for d in 0..3 {
                     a[(i, 3 * c + d)] = dirs[i][d] * phi;
                 }
@@ -151,6 +152,7 @@ pub fn rbf(model: &MeasurementModel<'_>, x0: &[f64], opts: &RbfOptions) -> Fit {
 mod tests {
     use super::*;
     use crate::calib::params::{Layout, ModelKind};
+    use crate::calib::residual::MeasurementModel;
     use crate::calib::synth::{SynthSpec, synthesize};
     use cablecal_model::kinematics::links_of;
     use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};

@@ -10,7 +10,7 @@
 //! projection clips in parameter space and maps back.
 
 use super::apply;
-use crate::calib::residual::MeasurementModel;
+use super::rows::RowModel;
 use nalgebra::{DMatrix, DVector};
 
 /// Coordinates of the search.
@@ -20,10 +20,10 @@ pub enum Coordinates {
     Raw,
 }
 
-/// A bounded search space over the free parameters of a cable model.
+/// A bounded search space over the free parameters of a row model.
 #[derive(Debug, Clone)]
 pub struct SearchSpace<'a> {
-    model: &'a MeasurementModel<'a>,
+    model: &'a dyn RowModel,
     x0: Vec<f64>,
     cols: Vec<usize>,
     scale: Vec<f64>,
@@ -36,7 +36,7 @@ pub struct SearchSpace<'a> {
 impl<'a> SearchSpace<'a> {
     /// `lo`/`hi` bound each free parameter in solver units relative to `x0`.
     pub fn new(
-        model: &'a MeasurementModel<'a>,
+        model: &'a dyn RowModel,
         x0: &[f64],
         cols: &[usize],
         scale: &[f64],
@@ -72,7 +72,7 @@ impl<'a> SearchSpace<'a> {
         apply(&self.x0, &self.cols, &self.scale, z.as_slice())
     }
 
-    /// Objective (equation 5): mean squared cable residual, mm^2.
+    /// Objective (equation 5): mean squared residual row, mm^2.
     pub fn cost(&self, w: &[f64]) -> f64 {
         let c = self.model.cost(&self.params(w));
         if c.is_finite() { c } else { f64::MAX }
@@ -98,7 +98,7 @@ impl<'a> SearchSpace<'a> {
 const WEAKEST_GAIN: f64 = 0.01;
 
 fn whitening(
-    model: &MeasurementModel<'_>,
+    model: &dyn RowModel,
     x0: &[f64],
     cols: &[usize],
     scale: &[f64],

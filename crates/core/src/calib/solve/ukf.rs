@@ -6,7 +6,7 @@
 use super::Fit;
 use super::ekf::{EkfOptions, PassOrder, filter_fit};
 use super::problem::Sequential;
-use crate::calib::residual::MeasurementModel;
+use super::rows::RowModel;
 use nalgebra::{DMatrix, DVector};
 
 const ALPHA: f64 = 1e-2;
@@ -168,8 +168,8 @@ impl<P: Sequential> Update<'_, P> {
     }
 }
 
-/// Runs the UKF from `x0` over the free parameters `cols` of the cable model.
-pub fn ukf(model: &MeasurementModel<'_>, x0: &[f64], cols: &[usize], opts: &EkfOptions) -> Fit {
+/// Runs the UKF from `x0` over the free parameters `cols` of a row model.
+pub fn ukf(model: &dyn RowModel, x0: &[f64], cols: &[usize], opts: &EkfOptions) -> Fit {
     filter_fit(|s, o| ukf_sequential(s, o), model, x0, cols, opts)
 }
 
