@@ -1,48 +1,70 @@
-//! The measurement models and their analytic Jacobian: the cable length here, the
-//! tracker's point and pose in [`tracker`]. Every model is a vector of residual rows,
-//! [`Measurement::rows`] per point, in millimetres (or millimetre equivalents): the
-//! identification methods see rows and never which measurement made them.
-//!
-//! For point i in session s: `r_i = (1 + g) |T(q_i + Δq_i) * tool + a_i - P0| + c_s - L_i`,
-//! where g is the sensor's gain error (held at zero unless freed), `Δq_i` the joint errors
-//! of [`cablecal_model::joint_error`] (zero unless their parameters are freed), and `a_i` is zero
-//! except in the xyz-anchored variant, where it is the controller's flange position minus
-//! the nominal model's (so the model becomes "controller FK + correction").
+//! The measurement models and their analytic Jacobian. A model is the arm ([`arm`]: the
+//! flange at each point's joints, with their errors) seen through one measurement kind,
+//! an [`observation::Observation`]: the cable length ([`cable`]), or a tracker's point
+//! or pose ([`tracker`]). Every model is a vector of residual rows, [`Measurement::rows`]
+//! per point, in millimetres (or millimetre equivalents): the identification methods see
+//! rows (through [`RowModel`]) and never which measurement made them.
 //!
 //! A joint error enters only through its joint's angle, so its Jacobian column is the θ
 //! column of that joint times the error's regressor (lever arm, sin q or cos q).
 
+mod arm;
+mod cable;
+mod observation;
 mod row_model;
 mod tracker;
 
 use super::normal::Normal;
 use super::params::{Layout, Measurement};
 use super::solve::rows::RowModel;
-use cablecal_model::joint_error::{for_each_harmonic, gravity_lever, harmonic_error};
-use cablecal_model::kinematics::{
-    JointTrig, LINK_PARAMS, Link, LinkTrig, MAX_LINKS, flange_pose, flange_pose_trig,
-    tool_point_with_derivatives_trig,
-};
+use arm::{Arm, ArmAt};
+use cable::Cable;
+use cablecal_model::kinematics::{LINK_PARAMS, Link, MAX_LINKS, tool_point_with_derivatives_trig};
 use cablecal_model::point::Point;
 use nalgebra::{DMatrix, DMatrixViewMut, Vector3};
+use observation::{Observation, PointAt, Rows};
+use tracker::Tracker;
+
+pub use tracker::MAX_WEIGHT_OVER_MEDIAN;
+
+/// The measurement kind of a model: the one place the kinds are listed.
+#[derive(Debug, Clone)]
+enum Kind {
+    Cable(Cable),
+    Tracker(Tracker),
+}
+
+impl Kind {
+    fn of(layout: &Layout, points: &[Point]) -> Kind {
+        match layout.measurement {
+            Measurement::Cable => Kind::Cable(Cable),
+            m @ (Measurement::Point | Measurement::Pose) => {
+                Kind::Tracker(Tracker::new(layout, points, m.rows()))
+            }
+        }
+    }
+}
+
+/// Runs `$body` with `$o` bound to the model's observation, whatever its kind.
+macro_rules! with_kind {
+    ($model:expr, $o:ident => $body:expr) => {
+        match &$model.kind {
+            Kind::Cable($o) => $body,
+            Kind::Tracker($o) => $body,
+        }
+    };
+}
 
 /// Residual rows of a dataset under a parameter layout.
 #[derive(Debug, Clone)]
 pub struct MeasurementModel<'a> {
     pub layout: &'a Layout,
     pub points: &'a [Point],
-    /// Per-point additive position correction (xyz-anchored variant), or empty.
-    anchoring: Vec<Vector3<f64>>,
-    /// Cosine and sine of every joint angle, `joints` per point.
-    trig: Vec<JointTrig>,
-    joints: usize,
-    /// Gravity lever arm (m) of every compliant joint, `layout.compliance().len()` per point.
-    levers: Vec<f64>,
-    /// Row weights of every point (position, orientation; tracker measurements only).
-    weights: Vec<[f64; 2]>,
+    arm: Arm<'a>,
+    kind: Kind,
 }
 
-/// Points above which a tracker's normal equations are summed from two halves: a block of
+/// Points above which normal equations by blocks are summed from two halves: a block of
 /// at most this many points keeps its part of the Jacobian (a few hundred rows) in cache.
 const NORMAL_BLOCK_POINTS: usize = 64;
 
@@ -57,112 +79,16 @@ struct ColumnsOf<'a> {
     scale: &'a [f64],
 }
 
-/// Compliance per compliant joint, then per joint the (sine, cosine) amplitudes of each
-/// harmonic order.
-type JointErrorParams = (Vec<f64>, Vec<Vec<[f64; 2]>>);
-
-/// Link trigonometry, anchor, tool and gain of one parameter vector.
-struct Evaluator {
-    links: [LinkTrig; MAX_LINKS],
-    n_links: usize,
-    /// The anchor of every recording.
-    anchors: Vec<Vector3<f64>>,
-    tool: Vector3<f64>,
-    gain: f64,
-    /// The joint errors' parameters, when any is non-zero.
-    joint_errors: Option<JointErrorParams>,
-    /// Every tracker setup's rotation, translation and target turn (empty for a cable).
-    setups: Vec<tracker::Frames>,
-}
-
-fn joint_trig_of(points: &[Point]) -> (Vec<JointTrig>, usize) {
-    let joints = points.first().map_or(0, |p| p.q.len());
-    let trig = points
-        .iter()
-        .flat_map(|p| p.q.iter().map(|v| (v.cos(), v.sin())))
-        .collect();
-    (trig, joints)
-}
-
-fn levers_of(layout: &Layout, points: &[Point]) -> Vec<f64> {
-    let nominal = layout.nominal_links();
-    points
-        .iter()
-        .flat_map(|p| {
-            layout
-                .compliance()
-                .iter()
-                .map(|&(j, _)| gravity_lever(nominal, &p.q, j))
-        })
-        .collect()
-}
-
-/// The row weights of every point of a tracker measurement (see [`tracker`]).
-fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
-    if !layout.measurement.is_tracker() {
-        return Vec::new();
-    }
-    let (mm, deg) = (layout.sigma.mm, layout.sigma.deg);
-    let floor_mm = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_mm));
-    let floor_deg = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_deg));
-    points
-        .iter()
-        .map(|p| {
-            let t = p.target.as_ref();
-            // The floor bounds what a row claims of itself, not the default `--sigma`.
-            let own_mm = t.and_then(|t| t.sigma_mm).map_or(mm, |s| s.max(floor_mm));
-            let own_deg = t
-                .and_then(|t| t.sigma_deg)
-                .map_or(deg, |s| s.max(floor_deg));
-            [mm / own_mm, mm / own_deg.to_radians()]
-        })
-        .collect()
-}
-
-/// How much more than the median row one row may weigh: a row that claims a far smaller
-/// deviation than the others (an export glitch, 1e-9 mm) would otherwise decide the fit
-/// alone and make the solver crawl.
-pub const MAX_WEIGHT_OVER_MEDIAN: f64 = 100.0;
-
-/// The least standard deviation a row is weighed by: the median of the rows' own over
-/// [`MAX_WEIGHT_OVER_MEDIAN`] (none when no row has its own).
-fn weight_floor(sigmas: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = sigmas.collect();
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2] / MAX_WEIGHT_OVER_MEDIAN
+/// The arm's and the observation's quantities at one parameter vector.
+struct Eval<'x, A> {
+    e: ArmAt,
+    at: A,
+    x: &'x [f64],
 }
 
 impl<'a> MeasurementModel<'a> {
     pub fn new(layout: &'a Layout, points: &'a [Point]) -> Self {
-        let (trig, joints) = joint_trig_of(points);
-        MeasurementModel {
-            layout,
-            points,
-            anchoring: Vec::new(),
-            trig,
-            joints,
-            levers: levers_of(layout, points),
-            weights: weights_of(layout, points),
-        }
-    }
-
-    /// Residual rows per point.
-    pub fn rows(&self) -> usize {
-        self.layout.measurement.rows()
-    }
-
-    /// The measurement of this model.
-    pub fn measurement(&self) -> Measurement {
-        self.layout.measurement
-    }
-
-    /// The row weights (position, orientation) of point `i` of a tracker measurement: a
-    /// row divided by its weight is in mm (position) or radians (orientation).
-    pub fn weights(&self, i: usize) -> [f64; 2] {
-        self.weights.get(i).copied().unwrap_or([1.0, 1.0])
+        Self::with_anchoring(layout, points, Vec::new())
     }
 
     /// The xyz-anchored variant: positions are the recorded x, y, z plus the change of the
@@ -170,38 +96,42 @@ impl<'a> MeasurementModel<'a> {
     /// current parameters. Points without x, y, z are refused by the caller before this
     /// is built.
     pub fn anchored(layout: &'a Layout, points: &'a [Point], controller: &[Link]) -> Self {
-        let anchoring = points
-            .iter()
-            .map(|p| {
-                let xyz = p.xyz.unwrap_or([0.0; 3]);
-                Vector3::new(xyz[0], xyz[1], xyz[2]) - flange_pose(controller, &p.q).origin
-            })
-            .collect();
-        let (trig, joints) = joint_trig_of(points);
+        Self::with_anchoring(layout, points, Arm::anchoring(points, controller))
+    }
+
+    fn with_anchoring(
+        layout: &'a Layout,
+        points: &'a [Point],
+        anchoring: Vec<Vector3<f64>>,
+    ) -> Self {
         MeasurementModel {
             layout,
             points,
-            anchoring,
-            trig,
-            joints,
-            levers: levers_of(layout, points),
-            weights: weights_of(layout, points),
+            arm: Arm::new(layout, points, anchoring),
+            kind: Kind::of(layout, points),
         }
     }
 
-    /// Divides every tracker row by its weight, so positions are in mm and orientations
-    /// in radians (the form [`crate::calib::metrics::Metrics::of_rows`] reads); a cable's
-    /// rows are left as they are.
+    /// Residual rows per point.
+    pub fn rows(&self) -> usize {
+        with_kind!(self, o => o.rows())
+    }
+
+    /// The measurement of this model.
+    pub fn measurement(&self) -> Measurement {
+        self.layout.measurement
+    }
+
+    /// Divides every row by its weight, so positions are in mm and orientations in
+    /// radians (the form [`crate::calib::metrics::Metrics::of_rows`] reads); rows without
+    /// weights (a cable's) are left as they are.
     pub fn unweighted(&self, rows: &mut [f64]) {
-        if !self.layout.measurement.is_tracker() {
-            return;
-        }
-        for (i, chunk) in rows.chunks_mut(self.rows()).enumerate() {
-            let [wp, wo] = self.weights(i);
-            for (k, v) in chunk.iter_mut().enumerate() {
-                *v /= if k < 3 { wp } else { wo };
+        let m = self.rows();
+        with_kind!(self, o => {
+            for (i, chunk) in rows.chunks_mut(m).enumerate() {
+                o.unweight(i, chunk);
             }
-        }
+        })
     }
 
     /// Number of residual rows.
@@ -213,130 +143,33 @@ impl<'a> MeasurementModel<'a> {
         self.points.is_empty()
     }
 
-    fn correction(&self, i: usize) -> Vector3<f64> {
-        self.anchoring
-            .get(i)
-            .copied()
-            .unwrap_or_else(Vector3::zeros)
-    }
-
-    fn point_trig(&self, i: usize) -> &[JointTrig] {
-        &self.trig[i * self.joints..(i + 1) * self.joints]
-    }
-
-    fn point_levers(&self, i: usize) -> &[f64] {
-        let n = self.layout.compliance().len();
-        &self.levers[i * n..(i + 1) * n]
-    }
-
-    /// Trigonometry of the link angles of point `i`: the recorded joints plus the joint
-    /// errors of `errors`, if any.
-    fn link_angle_trig(
-        &self,
-        errors: &Option<JointErrorParams>,
-        i: usize,
-    ) -> [JointTrig; MAX_LINKS] {
-        let mut out = [(1.0, 0.0); MAX_LINKS];
-        let recorded = self.point_trig(i);
-        let n = recorded.len().min(MAX_LINKS);
-        out[..n].copy_from_slice(&recorded[..n]);
-        let Some((compliance, harmonic)) = errors else {
-            return out;
-        };
-        let mut dq = [0.0; MAX_LINKS];
-        for ((&(j, _), c), lever) in self
-            .layout
-            .compliance()
-            .iter()
-            .zip(compliance)
-            .zip(self.point_levers(i))
-        {
-            dq[j] += c * lever;
-        }
-        for (k, (h, &(cq, sq))) in harmonic.iter().zip(recorded).enumerate().take(n) {
-            dq[k] += harmonic_error(h, (sq, cq));
-        }
-        for k in 0..n {
-            let (s, c) = (self.points[i].q[k] + dq[k]).sin_cos();
-            out[k] = (c, s);
-        }
-        out
-    }
-
-    fn link_trig(&self, x: &[f64]) -> ([LinkTrig; MAX_LINKS], usize) {
-        let layout = self.layout;
-        let n = layout.links.min(MAX_LINKS);
-        let mut out = [LinkTrig::default(); MAX_LINKS];
-        for (l, t) in out.iter_mut().enumerate().take(n) {
-            let v = |k| x[layout.link_param(l, k)];
-            *t = LinkTrig::of(&Link {
-                alpha: v(0),
-                a: v(1),
-                d: v(2),
-                theta: v(3),
-                beta: v(4),
-            });
-        }
-        (out, n)
-    }
-
-    /// The per-parameter-vector quantities every residual needs.
-    fn evaluator(&self, x: &[f64]) -> Evaluator {
-        let (links, n_links) = self.link_trig(x);
-        Evaluator {
-            links,
-            n_links,
-            anchors: (0..self.layout.anchors())
-                .map(|r| self.layout.anchor_at(x, r))
-                .collect(),
-            tool: self.layout.tool(x),
-            gain: 1.0 + x[self.layout.gain_index()],
-            joint_errors: self.joint_error_params(x),
-            setups: self.setup_frames(x),
+    fn eval<'x, O: Observation>(&self, o: &O, x: &'x [f64]) -> Eval<'x, O::At> {
+        Eval {
+            e: self.arm.at(x),
+            at: o.at(&self.arm, x),
+            x,
         }
     }
 
-    fn joint_error_params(&self, x: &[f64]) -> Option<JointErrorParams> {
-        let layout = self.layout;
-        if !layout.has_joint_errors(x) {
-            return None;
+    fn point<'m, A>(&'m self, v: &'m Eval<'m, A>, i: usize) -> PointAt<'m, 'a, A> {
+        PointAt {
+            arm: &self.arm,
+            e: &v.e,
+            at: &v.at,
+            x: v.x,
+            i,
         }
-        let e = layout.joint_errors(x);
-        Some((e.compliance.iter().map(|c| c.1).collect(), e.harmonic))
-    }
-
-    /// Cable vector (attachment minus anchor) of point `i`, with an extra position offset.
-    fn cable(&self, e: &Evaluator, i: usize, extra: Vector3<f64>) -> Vector3<f64> {
-        let trig = self.link_angle_trig(&e.joint_errors, i);
-        flange_pose_trig(&e.links[..e.n_links], &trig[..e.n_links]).transform(&e.tool)
-            + self.correction(i)
-            + extra
-            - e.anchors[self.layout.anchor_of(self.points[i].session)]
-    }
-
-    /// Residual of point `i` given its cable vector.
-    fn residual_of_cable(&self, x: &[f64], e: &Evaluator, i: usize, cable: &Vector3<f64>) -> f64 {
-        let p = &self.points[i];
-        e.gain * cable.norm() + x[self.layout.offset_index(p.session)] - p.length
-    }
-
-    /// The residual rows of point `i`.
-    fn point_rows(&self, x: &[f64], e: &Evaluator, i: usize) -> tracker::Rows {
-        if self.layout.measurement.is_tracker() {
-            return self.tracker_rows(e, i);
-        }
-        let mut out = [0.0; 6];
-        out[0] = self.residual_of_cable(x, e, i, &self.cable(e, i, Vector3::zeros()));
-        out
     }
 
     /// Residual rows (model minus measurement, mm) into `out`.
     pub fn residuals(&self, x: &[f64], out: &mut [f64]) {
-        let e = self.evaluator(x);
-        let m = self.rows();
-        for (i, chunk) in out.chunks_mut(m).enumerate().take(self.points.len()) {
-            chunk.copy_from_slice(&self.point_rows(x, &e, i)[..m]);
-        }
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            for (i, chunk) in out.chunks_mut(m).enumerate().take(self.points.len()) {
+                chunk.copy_from_slice(&o.point_rows(&self.point(&v, i))[..m]);
+            }
+        })
     }
 
     /// Residual row `i` (mm).
@@ -349,31 +182,36 @@ impl<'a> MeasurementModel<'a> {
     /// Residual rows `idx` (mm) into `out`. A point's rows next to each other in `idx` are
     /// computed together.
     pub fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
-        let e = self.evaluator(x);
-        let m = self.rows();
-        let mut last: Option<(usize, tracker::Rows)> = None;
-        for (&i, r) in idx.iter().zip(out.iter_mut()) {
-            let rows = match last {
-                Some((point, rows)) if point == i / m => rows,
-                _ => self.point_rows(x, &e, i / m),
-            };
-            *r = rows[i % m];
-            last = Some((i / m, rows));
-        }
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            let mut last: Option<(usize, Rows)> = None;
+            for (&i, r) in idx.iter().zip(out.iter_mut()) {
+                let rows = match last {
+                    Some((point, rows)) if point == i / m => rows,
+                    _ => o.point_rows(&self.point(&v, i / m)),
+                };
+                *r = rows[i % m];
+                last = Some((i / m, rows));
+            }
+        })
     }
 
     /// The residual rows of point `i` (the first [`MeasurementModel::rows`] entries) and
     /// their gradients: `grad[j][r]` is row `r`'s derivative with respect to parameter `j`.
     pub fn point_gradient(&self, x: &[f64], i: usize, grad: &mut [[f64; 6]]) -> [f64; 6] {
-        if self.layout.measurement.is_tracker() {
-            return self.tracker_gradient(&self.evaluator(x), i, grad);
+        with_kind!(self, o => o.point_gradient(&self.point(&self.eval(o, x), i), grad))
+    }
+
+    /// Residual row `i` and its gradient with respect to every parameter.
+    pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+        let m = self.rows();
+        let mut all = vec![[0.0; 6]; self.layout.len()];
+        let rows = self.point_gradient(x, i / m, &mut all);
+        for (g, a) in grad.iter_mut().zip(&all) {
+            *g = a[i % m];
         }
-        let mut row = vec![0.0; self.layout.len()];
-        let r = self.gradient(x, i, &mut row);
-        for (g, v) in grad.iter_mut().zip(row) {
-            *g = [v, 0.0, 0.0, 0.0, 0.0, 0.0];
-        }
-        [r, 0.0, 0.0, 0.0, 0.0, 0.0]
+        rows[i % m]
     }
 
     /// Residuals (mm) when a position correction `extra(q)` is added to every flange point
@@ -397,22 +235,17 @@ impl<'a> MeasurementModel<'a> {
         x: &[f64],
         extra: &dyn Fn(&[f64]) -> Vector3<f64>,
     ) -> (Vec<Vector3<f64>>, Vec<f64>) {
-        if self.layout.measurement.is_tracker() {
-            return self.tracker_directions_with(x, extra);
-        }
-        let e = self.evaluator(x);
         let mut dirs = Vec::with_capacity(self.len());
         let mut res = Vec::with_capacity(self.len());
-        for (i, p) in self.points.iter().enumerate() {
-            let cable = self.cable(&e, i, extra(&p.q));
-            let dist = cable.norm();
-            dirs.push(if dist > 0.0 {
-                cable * (e.gain / dist)
-            } else {
-                Vector3::zeros()
-            });
-            res.push(self.residual_of_cable(x, &e, i, &cable));
-        }
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            for (i, p) in self.points.iter().enumerate() {
+                let (rows, d) = o.point_directions(&self.point(&v, i), extra(&p.q));
+                dirs.extend_from_slice(&d[..m]);
+                res.extend_from_slice(&rows[..m]);
+            }
+        });
         (dirs, res)
     }
 
@@ -428,11 +261,13 @@ impl<'a> MeasurementModel<'a> {
         if self.points.is_empty() {
             return 0.0;
         }
-        let e = self.evaluator(x);
-        let m = self.rows();
-        let sum: f64 = (0..self.points.len())
-            .map(|i| square_sum(&self.point_rows(x, &e, i)[..m]))
-            .sum();
+        let sum: f64 = with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            (0..self.points.len())
+                .map(|i| square_sum(&o.point_rows(&self.point(&v, i))[..m]))
+                .sum()
+        });
         sum / self.len() as f64
     }
 
@@ -470,25 +305,19 @@ impl<'a> MeasurementModel<'a> {
         jac: &mut DMatrixViewMut<'_, f64>,
     ) {
         let n = self.len();
-        if self.layout.measurement.is_tracker() {
-            return self.tracker_jacobian(x, cols, scale, residuals, jac);
-        }
-        let mut row = vec![0.0; self.layout.len()];
-        let (links, n_links) = self.link_trig(x);
-        let errors = self.joint_error_params(x);
-        for i in 0..n {
-            residuals[i] = self.gradient_with(&links[..n_links], &errors, x, i, &mut row);
-            for (k, &c) in cols.iter().enumerate() {
-                jac[(i, k)] = row[c] * scale[k];
-            }
-        }
+        let block = ColumnsOf { cols, scale };
+        let mut rows = jac.rows_mut(0, n);
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            self.fill(o, &v, 0, &block, &mut residuals[..n], &mut rows)
+        })
     }
 
     /// The residuals at `x` (into `residuals`) and the normal equations of the Jacobian
     /// over `cols` in solver units `scale`, as [`MeasurementModel::jacobian_into`] gives it.
-    /// A tracker's are summed over blocks of points, in parallel and in a fixed order (so
-    /// the figures do not depend on the number of threads), and its Jacobian is never held
-    /// whole: each block's part stays in the processor's cache.
+    /// A kind with several rows per point sums them over blocks of points, in parallel
+    /// and in a fixed order (so the figures do not depend on the number of threads), and
+    /// never holds its Jacobian whole: each block's part stays in the processor's cache.
     pub fn normal_equations(
         &self,
         x: &[f64],
@@ -497,77 +326,62 @@ impl<'a> MeasurementModel<'a> {
         residuals: &mut [f64],
     ) -> Normal {
         let n = self.len();
-        if !self.layout.measurement.is_tracker() {
-            let mut jac = DMatrix::zeros(n, cols.len());
-            self.jacobian_into(x, cols, scale, residuals, &mut jac.as_view_mut());
-            return Normal::of(&jac, &residuals[..n]);
-        }
         let block = ColumnsOf { cols, scale };
-        self.tracker_normal(&self.evaluator(x), 0, &block, &mut residuals[..n])
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            if o.normals_by_blocks() {
+                return self.normal_by_blocks(o, &v, 0, &block, &mut residuals[..n]);
+            }
+            let mut jac = DMatrix::zeros(n, cols.len());
+            self.fill(o, &v, 0, &block, &mut residuals[..n], &mut jac.as_view_mut());
+            Normal::of(&jac, &residuals[..n])
+        })
     }
 
-    /// The normal equations of the tracker rows of the points from `first` on that
-    /// `residuals` has room for: halves of more than [`NORMAL_BLOCK_POINTS`] points in
-    /// parallel, then their sum.
-    fn tracker_normal(
+    /// The normal equations of the rows of the points from `first` on that `residuals`
+    /// has room for: halves of more than [`NORMAL_BLOCK_POINTS`] points in parallel, then
+    /// their sum.
+    fn normal_by_blocks<O: Observation>(
         &self,
-        e: &Evaluator,
+        o: &O,
+        v: &Eval<'_, O::At>,
         first: usize,
         block: &ColumnsOf<'_>,
         residuals: &mut [f64],
     ) -> Normal {
-        let m = self.rows();
+        let m = o.rows();
         let count = residuals.len() / m;
         if count > NORMAL_BLOCK_POINTS {
             let half = count / 2;
             let (r1, r2) = residuals.split_at_mut(half * m);
             let (a, b) = rayon::join(
-                || self.tracker_normal(e, first, block, r1),
-                || self.tracker_normal(e, first + half, block, r2),
+                || self.normal_by_blocks(o, v, first, block, r1),
+                || self.normal_by_blocks(o, v, first + half, block, r2),
             );
             return a + &b;
         }
         let (rows, k) = (residuals.len(), block.cols.len());
         let mut jac = DMatrix::zeros(rows, k + 1);
-        self.tracker_fill(e, first, block, residuals, &mut jac.columns_mut(0, k));
+        self.fill(o, v, first, block, residuals, &mut jac.columns_mut(0, k));
         jac.column_mut(k).copy_from_slice(residuals);
         Normal::of_augmented(&jac)
     }
 
-    fn tracker_jacobian(
+    /// The rows of the points from `first` on that `jac` (and `residuals`) has room for,
+    /// one after the other, and their Jacobian columns.
+    fn fill<O: Observation>(
         &self,
-        x: &[f64],
-        cols: &[usize],
-        scale: &[f64],
-        residuals: &mut [f64],
-        jac: &mut DMatrixViewMut<'_, f64>,
-    ) {
-        let n = self.len();
-        let block = ColumnsOf { cols, scale };
-        let mut rows = jac.rows_mut(0, n);
-        self.tracker_fill(
-            &self.evaluator(x),
-            0,
-            &block,
-            &mut residuals[..n],
-            &mut rows,
-        );
-    }
-
-    /// The tracker rows of the points from `first` on that `jac` (and `residuals`) has room
-    /// for, one after the other.
-    fn tracker_fill(
-        &self,
-        e: &Evaluator,
+        o: &O,
+        v: &Eval<'_, O::At>,
         first: usize,
         block: &ColumnsOf<'_>,
         residuals: &mut [f64],
         jac: &mut DMatrixViewMut<'_, f64>,
     ) {
-        let m = self.rows();
+        let m = o.rows();
         let mut grad = vec![[0.0; 6]; self.layout.len()];
         for i in 0..residuals.len() / m {
-            let rows = self.tracker_gradient(e, first + i, &mut grad);
+            let rows = o.point_gradient(&self.point(v, first + i), &mut grad);
             residuals[m * i..m * (i + 1)].copy_from_slice(&rows[..m]);
             for (k, (&c, &s)) in block.cols.iter().zip(block.scale).enumerate() {
                 for r in 0..m {
@@ -577,68 +391,9 @@ impl<'a> MeasurementModel<'a> {
         }
     }
 
-    /// Residual row `i` and its gradient with respect to every parameter.
-    pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
-        if self.layout.measurement.is_tracker() {
-            let m = self.rows();
-            let mut all = vec![[0.0; 6]; self.layout.len()];
-            let rows = self.point_gradient(x, i / m, &mut all);
-            for (g, a) in grad.iter_mut().zip(&all) {
-                *g = a[i % m];
-            }
-            return rows[i % m];
-        }
-        let (links, n_links) = self.link_trig(x);
-        self.gradient_with(&links[..n_links], &self.joint_error_params(x), x, i, grad)
-    }
-
-    fn gradient_with(
-        &self,
-        links: &[LinkTrig],
-        errors: &Option<JointErrorParams>,
-        x: &[f64],
-        i: usize,
-        grad: &mut [f64],
-    ) -> f64 {
-        let layout = self.layout;
-        let n_links = links.len();
-        let p = &self.points[i];
-        let tool = layout.tool(x);
-        let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
-        let trig = self.link_angle_trig(errors, i);
-        let (pos, pose) =
-            tool_point_with_derivatives_trig(links, &trig[..n_links], &tool, &mut d_point);
-        let a0 = layout.session_anchor_index(p.session);
-        let diff = pos + self.correction(i) - Vector3::new(x[a0], x[a0 + 1], x[a0 + 2]);
-        let dist = diff.norm();
-        let gain = 1.0 + x[layout.gain_index()];
-        let u = if dist > 0.0 {
-            diff * (gain / dist)
-        } else {
-            Vector3::zeros()
-        };
-        grad.iter_mut().for_each(|g| *g = 0.0);
-        for l in 0..n_links {
-            for k in 0..LINK_PARAMS {
-                grad[layout.link_param(l, k)] = u.dot(&d_point[LINK_PARAMS * l + k]);
-            }
-        }
-        let t0 = layout.tool_index();
-        let ut = pose.rotation.transpose() * u;
-        for k in 0..3 {
-            grad[a0 + k] = -u[k];
-            grad[t0 + k] = ut[k];
-        }
-        let oi = layout.offset_index(p.session);
-        grad[oi] = 1.0;
-        grad[layout.gain_index()] = dist;
-        self.joint_error_gradient(i, grad);
-        gain * dist + x[oi] - p.length
-    }
-
-    /// The cable attachment point of point `i` (base frame, mm) and its derivative with
-    /// respect to the parameters `cols`, each column times `scale[k]` (3 x cols.len()).
-    /// The anchor, the offsets and the gain do not move the point: their columns are zero.
+    /// The tool point of point `i` (base frame, mm) and its derivative with respect to
+    /// the parameters `cols`, each column times `scale[k]` (3 x cols.len()). Only the arm
+    /// and the tool move the point: every other column is zero.
     pub fn position_jacobian(
         &self,
         x: &[f64],
@@ -647,19 +402,15 @@ impl<'a> MeasurementModel<'a> {
         scale: &[f64],
     ) -> (Vector3<f64>, DMatrix<f64>) {
         let layout = self.layout;
-        let (links, n_links) = self.link_trig(x);
-        let trig = self.link_angle_trig(&self.joint_error_params(x), i);
+        let e = self.arm.at(x);
+        let trig = self.arm.link_angle_trig(&e, i);
         let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
-        let (pos, pose) = tool_point_with_derivatives_trig(
-            &links[..n_links],
-            &trig[..n_links],
-            &layout.tool(x),
-            &mut d_point,
-        );
+        let (pos, pose) =
+            tool_point_with_derivatives_trig(e.links(), &trig[..e.n_links], &e.tool, &mut d_point);
         let mut out = DMatrix::zeros(3, cols.len());
         for axis in 0..3 {
             let mut grad = vec![0.0; layout.len()];
-            for l in 0..n_links {
+            for l in 0..e.n_links {
                 for k in 0..LINK_PARAMS {
                     grad[layout.link_param(l, k)] = d_point[LINK_PARAMS * l + k][axis];
                 }
@@ -667,45 +418,12 @@ impl<'a> MeasurementModel<'a> {
             for k in 0..3 {
                 grad[layout.tool_index() + k] = pose.rotation[(axis, k)];
             }
-            self.joint_error_gradient(i, &mut grad);
+            self.arm.joint_error_gradient(i, &mut grad);
             for (c, (&j, &s)) in cols.iter().zip(scale).enumerate() {
                 out[(axis, c)] = grad[j] * s;
             }
         }
-        (pos + self.correction(i), out)
-    }
-
-    /// The joint-error columns from the θ columns already in `grad` (one entry, or one
-    /// array of rows, per parameter).
-    fn joint_error_gradient<T: Scaled>(&self, i: usize, grad: &mut [T]) {
-        let layout = self.layout;
-        for (&(j, c), lever) in layout.compliance().iter().zip(self.point_levers(i)) {
-            grad[c] = grad[layout.link_param(j, 3)].times(*lever);
-        }
-        for (k, &(cq, sq)) in self.point_trig(i).iter().enumerate().take(layout.links) {
-            let d_theta = grad[layout.link_param(k, 3)];
-            for_each_harmonic(layout.harmonic_order(), (sq, cq), |h, s, c| {
-                grad[layout.harmonic_index(k, 2 * h)] = d_theta.times(s);
-                grad[layout.harmonic_index(k, 2 * h + 1)] = d_theta.times(c);
-            });
-        }
-    }
-}
-
-/// A gradient entry that can be scaled: one row's value, or the rows of a point.
-trait Scaled: Copy {
-    fn times(self, k: f64) -> Self;
-}
-
-impl Scaled for f64 {
-    fn times(self, k: f64) -> Self {
-        self * k
-    }
-}
-
-impl Scaled for tracker::Rows {
-    fn times(self, k: f64) -> Self {
-        self.map(|v| v * k)
+        (pos + self.arm.correction(i), out)
     }
 }
 
@@ -715,12 +433,6 @@ mod tests {
     use crate::calib::params::ModelKind;
     use cablecal_model::kinematics::links_of;
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
-
-    #[test]
-    fn no_row_weighs_more_than_a_hundred_median_rows() {
-        assert_eq!(weight_floor([0.05, 0.05, 1e-9, 0.04].into_iter()), 0.0005);
-        assert_eq!(weight_floor(std::iter::empty()), 0.0);
-    }
 
     fn points() -> Vec<Point> {
         (0..12)

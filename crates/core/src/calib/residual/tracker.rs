@@ -16,13 +16,13 @@
 //! taken as measured exactly where the model puts it: its residuals are zero and its
 //! Jacobian is the model's.
 
-use super::{Evaluator, MeasurementModel};
+use super::arm::Arm;
+use super::observation::{Dirs, Observation, PointAt, Rows};
+use crate::calib::params::Layout;
 use crate::calib::rotation::small_turn;
 use cablecal_model::kinematics::{LINK_PARAMS, MAX_LINKS, tool_pose_with_derivatives_trig};
+use cablecal_model::point::Point;
 use nalgebra::{Matrix3, Vector3};
-
-/// Rows of one tracker point: residuals and, when asked, each parameter's column.
-pub(super) type Rows = [f64; 6];
 
 /// `vee((A - A^T) / 2)`.
 fn vee_skew(a: &Matrix3<f64>) -> Vector3<f64> {
@@ -31,6 +31,49 @@ fn vee_skew(a: &Matrix3<f64>) -> Vector3<f64> {
         a[(0, 2)] - a[(2, 0)],
         a[(1, 0)] - a[(0, 1)],
     )
+}
+
+/// A tracker's point (3 rows) or pose (6 rows) measurement, with every point's row weights.
+#[derive(Debug, Clone)]
+pub(super) struct Tracker {
+    rows: usize,
+    /// Row weights of every point (position, orientation).
+    weights: Vec<[f64; 2]>,
+}
+
+/// How much more than the median row one row may weigh: a row that claims a far smaller
+/// deviation than the others (an export glitch, 1e-9 mm) would otherwise decide the fit
+/// alone and make the solver crawl.
+pub const MAX_WEIGHT_OVER_MEDIAN: f64 = 100.0;
+
+/// The least standard deviation a row is weighed by: the median of the rows' own over
+/// [`MAX_WEIGHT_OVER_MEDIAN`] (none when no row has its own).
+fn weight_floor(sigmas: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = sigmas.collect();
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2] / MAX_WEIGHT_OVER_MEDIAN
+}
+
+/// The row weights of every point.
+fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
+    let (mm, deg) = (layout.sigma.mm, layout.sigma.deg);
+    let floor_mm = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_mm));
+    let floor_deg = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_deg));
+    points
+        .iter()
+        .map(|p| {
+            let t = p.target.as_ref();
+            // The floor bounds what a row claims of itself, not the default `--sigma`.
+            let own_mm = t.and_then(|t| t.sigma_mm).map_or(mm, |s| s.max(floor_mm));
+            let own_deg = t
+                .and_then(|t| t.sigma_deg)
+                .map_or(deg, |s| s.max(floor_deg));
+            [mm / own_mm, mm / own_deg.to_radians()]
+        })
+        .collect()
 }
 
 /// What a tracker row needs of one setup at one parameter vector.
@@ -44,60 +87,51 @@ pub(super) struct Frames {
     drt: [Matrix3<f64>; 3],
 }
 
-impl MeasurementModel<'_> {
-    /// The frames of every session (none for a cable), once per parameter vector.
-    pub(super) fn setup_frames(&self, x: &[f64]) -> Vec<Frames> {
-        if !self.layout.measurement.is_tracker() {
-            return Vec::new();
+type At<'m, 'a> = PointAt<'m, 'a, Vec<Frames>>;
+
+fn frames(l: &Layout, x: &[f64], session: usize) -> Frames {
+    let v = |k| x[l.setup_index(session, k)];
+    let (e, de) = small_turn(v(3), v(4), v(5));
+    let s0 = l.setup_frame(session);
+    let t = |k| x[l.turn_index(k)];
+    let (et, det) = small_turn(t(0), t(1), t(2));
+    let t0 = l.target_frame();
+    Frames {
+        m: s0 * e,
+        dm: de.map(|d| s0 * d),
+        u: Vector3::new(v(0), v(1), v(2)),
+        rt: t0 * et,
+        drt: det.map(|d| t0 * d),
+    }
+}
+
+impl Tracker {
+    /// The tracker measurement of `layout` (3 or 6 rows) over `points`.
+    pub(super) fn new(layout: &Layout, points: &[Point], rows: usize) -> Self {
+        Tracker {
+            rows,
+            weights: weights_of(layout, points),
         }
-        (0..self.layout.sessions)
-            .map(|s| self.frames(x, s))
-            .collect()
     }
 
-    fn frames(&self, x: &[f64], session: usize) -> Frames {
-        let l = self.layout;
-        let v = |k| x[l.setup_index(session, k)];
-        let (e, de) = small_turn(v(3), v(4), v(5));
-        let s0 = l.setup_frame(session);
-        let t = |k| x[l.turn_index(k)];
-        let (et, det) = small_turn(t(0), t(1), t(2));
-        let t0 = l.target_frame();
-        Frames {
-            m: s0 * e,
-            dm: de.map(|d| s0 * d),
-            u: Vector3::new(v(0), v(1), v(2)),
-            rt: t0 * et,
-            drt: det.map(|d| t0 * d),
-        }
-    }
-
-    /// Residual rows of tracker point `i` (as many as the measurement has).
-    pub(super) fn tracker_rows(&self, e: &Evaluator, i: usize) -> Rows {
-        let (pos, rot) = self.tracker_prediction_with(e, i);
-        self.rows_of(i, &pos, &rot)
-    }
-
-    /// The modelled target position and orientation of point `i` in its tracker's frame.
-    fn tracker_prediction_with(&self, e: &Evaluator, i: usize) -> (Vector3<f64>, Matrix3<f64>) {
-        let trig = self.link_angle_trig(&e.joint_errors, i);
-        let pose =
-            cablecal_model::kinematics::flange_pose_trig(&e.links[..e.n_links], &trig[..e.n_links]);
-        let f = &e.setups[self.points[i].session];
+    /// The modelled target position and orientation of the point in its tracker's frame.
+    fn prediction(&self, p: &At<'_, '_>) -> (Vector3<f64>, Matrix3<f64>) {
+        let pose = p.arm.flange(p.e, p.i);
+        let f = &p.at[p.arm.points[p.i].session];
         (
-            f.m * pose.transform(&e.tool) + f.u,
+            f.m * pose.transform(&p.e.tool) + f.u,
             f.m * pose.rotation * f.rt,
         )
     }
 
     /// The measured target of point `i`, or the model's own prediction when there is none.
     fn measured(
-        &self,
+        arm: &Arm<'_>,
         i: usize,
         pos: &Vector3<f64>,
         rot: &Matrix3<f64>,
     ) -> (Vector3<f64>, Matrix3<f64>) {
-        match &self.points[i].target {
+        match &arm.points[i].target {
             Some(t) => (
                 Vector3::from(t.position),
                 t.rotation
@@ -107,51 +141,23 @@ impl MeasurementModel<'_> {
         }
     }
 
-    fn rows_of(&self, i: usize, pos: &Vector3<f64>, rot: &Matrix3<f64>) -> Rows {
-        let (y, yr) = self.measured(i, pos, rot);
+    fn rows_of(&self, arm: &Arm<'_>, i: usize, pos: &Vector3<f64>, rot: &Matrix3<f64>) -> Rows {
+        let (y, yr) = Self::measured(arm, i, pos, rot);
         let [wp, wo] = self.weights[i];
         let dp = (pos - y) * wp;
         let mut out = [0.0; 6];
         out[..3].copy_from_slice(dp.as_slice());
-        if self.rows() == 6 {
+        if self.rows == 6 {
             let o = vee_skew(&(yr.transpose() * rot)) * wo;
             out[3..].copy_from_slice(o.as_slice());
         }
         out
     }
 
-    /// As [`MeasurementModel::directions_with`] for a tracker: `extra(q)` moves the target
-    /// in the base frame.
-    pub(super) fn tracker_directions_with(
-        &self,
-        x: &[f64],
-        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
-    ) -> (Vec<Vector3<f64>>, Vec<f64>) {
-        let e = self.evaluator(x);
-        let m = self.rows();
-        let mut dirs = Vec::with_capacity(self.len());
-        let mut res = Vec::with_capacity(self.len());
-        for (i, p) in self.points.iter().enumerate() {
-            let (pos, rot) = self.tracker_prediction_with(&e, i);
-            let f = &e.setups[p.session];
-            let rows = self.rows_of(i, &(pos + f.m * extra(&p.q)), &rot);
-            let wp = self.weights[i][0];
-            for (r, &v) in rows.iter().enumerate().take(m) {
-                dirs.push(if r < 3 {
-                    f.m.row(r).transpose() * wp
-                } else {
-                    Vector3::zeros()
-                });
-                res.push(v);
-            }
-        }
-        (dirs, res)
-    }
-
     /// The linear map from a turn `w` (base frame, radians) of the modelled orientation
     /// `rot`, which moves it by `[w]× rot`, to the orientation rows measured against `yr`
     /// with weight `wo`: its columns are the rows of the unit turns about the three axes.
-    fn turn_rows(&self, yr: &Matrix3<f64>, rot: &Matrix3<f64>, wo: f64) -> Matrix3<f64> {
+    fn turn_rows(yr: &Matrix3<f64>, rot: &Matrix3<f64>, wo: f64) -> Matrix3<f64> {
         let yr_t = yr.transpose();
         let mut map = Matrix3::zeros();
         for k in 0..3 {
@@ -160,27 +166,71 @@ impl MeasurementModel<'_> {
         }
         map
     }
+}
 
-    /// Residual rows of tracker point `i` and the column of every parameter in `grad`
-    /// (one `Rows` per parameter of the layout).
-    pub(super) fn tracker_gradient(&self, e: &Evaluator, i: usize, grad: &mut [Rows]) -> Rows {
-        let layout = self.layout;
-        let n_links = e.n_links;
-        let trig = self.link_angle_trig(&e.joint_errors, i);
+impl Observation for Tracker {
+    type At = Vec<Frames>;
+
+    fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// The frames of every session, once per parameter vector.
+    fn at(&self, arm: &Arm<'_>, x: &[f64]) -> Vec<Frames> {
+        (0..arm.layout.sessions)
+            .map(|s| frames(arm.layout, x, s))
+            .collect()
+    }
+
+    fn point_rows(&self, p: &At<'_, '_>) -> Rows {
+        let (pos, rot) = self.prediction(p);
+        self.rows_of(p.arm, p.i, &pos, &rot)
+    }
+
+    /// `extra` moves the target in the base frame: a position row changes along its row of
+    /// the setup rotation, an orientation row not at all.
+    fn point_directions(&self, p: &At<'_, '_>, extra: Vector3<f64>) -> (Rows, Dirs) {
+        let (pos, rot) = self.prediction(p);
+        let f = &p.at[p.arm.points[p.i].session];
+        let rows = self.rows_of(p.arm, p.i, &(pos + f.m * extra), &rot);
+        let wp = self.weights[p.i][0];
+        let mut dirs = [Vector3::zeros(); 6];
+        for (r, d) in dirs.iter_mut().enumerate().take(3) {
+            *d = f.m.row(r).transpose() * wp;
+        }
+        (rows, dirs)
+    }
+
+    fn unweight(&self, i: usize, rows: &mut [f64]) {
+        let [wp, wo] = self.weights[i];
+        for (k, v) in rows.iter_mut().enumerate() {
+            *v /= if k < 3 { wp } else { wo };
+        }
+    }
+
+    fn normals_by_blocks(&self) -> bool {
+        true
+    }
+
+    fn point_gradient(&self, p: &At<'_, '_>, grad: &mut [Rows]) -> Rows {
+        let (arm, i) = (p.arm, p.i);
+        let layout = arm.layout;
+        let n_links = p.e.n_links;
+        let trig = arm.link_angle_trig(p.e, i);
         let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
         let mut d_axis = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
-        let (p, pose) = tool_pose_with_derivatives_trig(
-            &e.links[..n_links],
+        let (pt, pose) = tool_pose_with_derivatives_trig(
+            p.e.links(),
             &trig[..n_links],
-            &e.tool,
+            &p.e.tool,
             &mut d_point,
             &mut d_axis,
         );
-        let session = self.points[i].session;
-        let f = &e.setups[session];
-        let (pos, rot) = (f.m * p + f.u, f.m * pose.rotation * f.rt);
-        let rows = self.rows_of(i, &pos, &rot);
-        let (_, yr) = self.measured(i, &pos, &rot);
+        let session = arm.points[i].session;
+        let f = &p.at[session];
+        let (pos, rot) = (f.m * pt + f.u, f.m * pose.rotation * f.rt);
+        let rows = self.rows_of(arm, i, &pos, &rot);
+        let (_, yr) = Self::measured(arm, i, &pos, &rot);
         let [wp, wo] = self.weights[i];
         let column = |dy: Vector3<f64>, d_rot: Option<Matrix3<f64>>| {
             let mut c = [0.0; 6];
@@ -190,12 +240,12 @@ impl MeasurementModel<'_> {
             }
             c
         };
-        let pose_rows = self.rows() == 6;
+        let pose_rows = self.rows == 6;
         grad.iter_mut().for_each(|g| *g = [0.0; 6]);
         // A link parameter turns the flange about `w = M d_axis`, which turns the modelled
         // orientation by `[w]× rot`: its orientation rows are linear in `d_axis`, through
         // `turn_rows` (and its position rows through `M wp`).
-        let (move_rows, turn_rows) = (f.m * wp, self.turn_rows(&yr, &rot, wo) * f.m);
+        let (move_rows, turn_rows) = (f.m * wp, Self::turn_rows(&yr, &rot, wo) * f.m);
         for l in 0..n_links {
             for k in 0..LINK_PARAMS {
                 let j = LINK_PARAMS * l + k;
@@ -214,9 +264,9 @@ impl MeasurementModel<'_> {
             grad[layout.turn_index(k)] = column(Vector3::zeros(), turn);
             grad[layout.setup_index(session, k)] = column(Vector3::ith(k, 1.0), None);
             let dr = pose_rows.then(|| f.dm[k] * pose.rotation * f.rt);
-            grad[layout.setup_index(session, 3 + k)] = column(f.dm[k] * p, dr);
+            grad[layout.setup_index(session, 3 + k)] = column(f.dm[k] * pt, dr);
         }
-        self.joint_error_gradient(i, grad);
+        arm.joint_error_gradient(i, grad);
         rows
     }
 }
@@ -225,6 +275,7 @@ impl MeasurementModel<'_> {
 mod tests {
     use super::*;
     use crate::calib::params::{Layout, Measurement, ModelKind};
+    use crate::calib::residual::MeasurementModel;
     use cablecal_model::kinematics::links_of;
     use cablecal_model::point::{Point, Target};
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
@@ -319,6 +370,12 @@ mod tests {
         assert_eq!(r, r2);
         assert!((&blocks.gram - &whole.gram).norm() <= 1e-12 * whole.gram.norm());
         assert!((&blocks.a_t_r - &whole.a_t_r).norm() <= 1e-12 * whole.a_t_r.norm());
+    }
+
+    #[test]
+    fn no_row_weighs_more_than_a_hundred_median_rows() {
+        assert_eq!(weight_floor([0.05, 0.05, 1e-9, 0.04].into_iter()), 0.0005);
+        assert_eq!(weight_floor(std::iter::empty()), 0.0);
     }
 
     #[test]
