@@ -268,22 +268,6 @@ fn combination(v: impl Iterator<Item = f64>, names: &[String], rel: f64) -> Null
     }
 }
 
-/// Priority of a group when choosing which of two redundant parameters stays free. A
-/// tracker's target (a fact of the cell, like its setup) comes before the DH table, so the
-/// nominal arm with its setup and target fitted is the tracker's "before".
-fn priority(g: Group, tracker: bool) -> usize {
-    match g {
-        Group::Tool if tracker => 1,
-        Group::P0 | Group::Setup => 0,
-        Group::Offsets => 1,
-        Group::Dh => 2,
-        Group::Tool => 3,
-        Group::Gain => 4,
-        Group::Compliance => 5,
-        Group::Harmonic(_) => 6,
-    }
-}
-
 /// Picks a maximal subset of the (normalised) columns of `jac`, visiting them in order and
 /// keeping a column only if the smallest singular value of the kept set stays above
 /// `tolerance` times the largest singular value of the whole matrix. Returns positions.
@@ -529,8 +513,10 @@ pub fn candidates(layout: &Layout, fixed: &[Group]) -> Vec<usize> {
     let mut c: Vec<usize> = (0..layout.len())
         .filter(|&j| layout.params[j].modelled && !fixed.contains(&layout.params[j].group))
         .collect();
-    let tracker = layout.measurement.is_tracker();
-    c.sort_by_key(|&j| (priority(layout.params[j].group, tracker), j));
+    // The spec's priority: a tracker's target (a fact of the cell, like its setup) comes
+    // before the DH table, so the nominal arm with its setup and target fitted is the
+    // tracker's "before".
+    c.sort_by_key(|&j| (layout.params[j].spec.priority, j));
     c
 }
 

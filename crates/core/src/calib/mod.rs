@@ -20,6 +20,7 @@ pub mod run;
 pub mod selection;
 pub mod selection_rule;
 pub mod solve;
+pub mod spec;
 pub mod split;
 pub mod synth;
 pub mod tracker_start;

@@ -10,6 +10,7 @@
 //! base-to-tracker transform per session (translation x, y, z, then three small angles).
 //! Internal units: millimetres and radians (compliance: radians per metre of lever arm).
 
+use super::spec::Spec;
 use cablecal_model::joint_error::{JointErrors, compliant_joints};
 use cablecal_model::kinematics::{LINK_PARAMS, Link};
 use cablecal_model::robot::{CableSpec, JointSpec, RobotFile};
@@ -162,6 +163,8 @@ pub struct ParamInfo {
     pub name: String,
     /// False when the model itself holds the parameter (a Hayati link's d, any beta in DH).
     pub modelled: bool,
+    /// Its unit, bound, prior role and priority.
+    pub spec: Spec,
 }
 
 /// Layout of the full parameter vector.
@@ -190,7 +193,7 @@ pub struct Layout {
     nominal: Vec<Link>,
     pub measurement: Measurement,
     /// The weights of a tracker's rows.
-    pub sigma: TrackerSigma,
+    sigma: TrackerSigma,
     /// Index of the target's turn angles and of the first session's transform (tracker
     /// measurements only; both `params.len()` for a cable).
     turn0: usize,
@@ -217,12 +220,14 @@ fn link_params(model: ModelKind, nominal: &[Link]) -> Vec<ParamInfo> {
                 4 => hayati,
                 _ => true,
             };
+            let is_angle = k == 0 || k >= 3;
             params.push(ParamInfo {
                 kind: Kind::Link(i, k),
                 group: Group::Dh,
-                is_angle: k == 0 || k >= 3,
+                is_angle,
                 name: format!("{name}{}", i + 1),
                 modelled,
+                spec: Spec::link(is_angle),
             });
         }
     }
@@ -243,16 +248,20 @@ fn tracker_params(
     for p in params.iter_mut() {
         match p.kind {
             Kind::Anchor(_) | Kind::Offset(_) | Kind::Gain => p.modelled = false,
-            Kind::Tool(k) => p.name = format!("target_{}", ["x", "y", "z"][k]),
+            Kind::Tool(k) => {
+                p.name = format!("target_{}", ["x", "y", "z"][k]);
+                p.spec = Spec::target(false);
+            }
             _ => {}
         }
     }
-    let entry = |kind, group, is_angle, name: String, modelled| ParamInfo {
+    let entry = |kind, group, is_angle, name: String, modelled, spec| ParamInfo {
         kind,
         group,
         is_angle,
         name,
         modelled,
+        spec,
     };
     let turn0 = params.len();
     for (k, axis) in ["rx", "ry", "rz"].iter().enumerate() {
@@ -263,13 +272,22 @@ fn tracker_params(
             true,
             format!("target_{axis}"),
             pose,
+            Spec::target(true),
         ));
     }
     let setup0 = params.len();
     for s in 0..sessions {
         for (k, axis) in ["x", "y", "z", "rx", "ry", "rz"].iter().enumerate() {
             let name = format!("setup_s{s}_{axis}");
-            params.push(entry(Kind::Setup(s, k), Group::Setup, k >= 3, name, true));
+            let spec = Spec::setup(k >= 3);
+            params.push(entry(
+                Kind::Setup(s, k),
+                Group::Setup,
+                k >= 3,
+                name,
+                true,
+                spec,
+            ));
         }
     }
     (turn0, setup0)
@@ -289,6 +307,7 @@ fn harmonic_params(i: usize, order: usize) -> impl Iterator<Item = ParamInfo> {
                 is_angle: true,
                 name: format!("q{}_{name}{suffix}", i + 1),
                 modelled: true,
+                spec: Spec::harmonic(h),
             })
     })
 }
@@ -308,6 +327,7 @@ fn extra_anchors(anchor_of: &[usize]) -> Vec<ParamInfo> {
                     is_angle: false,
                     name: format!("p0_r{r}_{axis}"),
                     modelled: true,
+                    spec: Spec::anchor(),
                 })
         })
         .collect()
@@ -348,36 +368,42 @@ impl Layout {
         let n = nominal.len();
         let mut params = link_params(model, nominal);
         let link_index = (0..params.len()).collect();
-        let plain = |kind, group, name: String| ParamInfo {
+        let plain = |kind, group, name: String, spec| ParamInfo {
             kind,
             group,
             is_angle: false,
             name,
             modelled: true,
+            spec,
         };
         let anchor0 = params.len();
         for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-            params.push(plain(Kind::Anchor(k), Group::P0, format!("p0_{axis}")));
+            let name = format!("p0_{axis}");
+            params.push(plain(Kind::Anchor(k), Group::P0, name, Spec::anchor()));
         }
         let tool0 = params.len();
         for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-            params.push(plain(Kind::Tool(k), Group::Tool, format!("tool_{axis}")));
+            let name = format!("tool_{axis}");
+            params.push(plain(Kind::Tool(k), Group::Tool, name, Spec::tool()));
         }
         let offset0 = params.len();
         for s in 0..sessions {
-            params.push(plain(
-                Kind::Offset(s),
-                Group::Offsets,
-                format!("offset_s{s}"),
-            ));
+            let name = format!("offset_s{s}");
+            params.push(plain(Kind::Offset(s), Group::Offsets, name, Spec::offset()));
         }
         let gain = params.len();
-        params.push(plain(Kind::Gain, Group::Gain, "cable_gain".into()));
+        params.push(plain(
+            Kind::Gain,
+            Group::Gain,
+            "cable_gain".into(),
+            Spec::gain(),
+        ));
         let compliance = compliant_joints(nominal)
             .into_iter()
             .map(|j| {
                 let name = format!("compliance{}", j + 1);
-                params.push(plain(Kind::Compliance(j), Group::Compliance, name));
+                let spec = Spec::compliance();
+                params.push(plain(Kind::Compliance(j), Group::Compliance, name, spec));
                 (j, params.len() - 1)
             })
             .collect();
@@ -449,11 +475,25 @@ impl Layout {
         self.target_frame * super::rotation::small_turn(t(0), t(1), t(2)).0
     }
 
-    /// Sets the rotations the small angles turn from (from a first guess of the data).
-    pub fn set_frames(&mut self, setup: Vec<Matrix3<f64>>, target: Matrix3<f64>) {
+    /// The layout with the rotations the small angles turn from (from a first guess of
+    /// the data): one per session, and the target's.
+    pub fn with_frames(self, setup: Vec<Matrix3<f64>>, target: Matrix3<f64>) -> Layout {
         debug_assert_eq!(setup.len(), self.sessions);
-        self.setup_frames = setup;
-        self.target_frame = target;
+        Layout {
+            setup_frames: setup,
+            target_frame: target,
+            ..self
+        }
+    }
+
+    /// The layout with the weights of a tracker's rows.
+    pub fn with_sigma(self, sigma: TrackerSigma) -> Layout {
+        Layout { sigma, ..self }
+    }
+
+    /// The weights of a tracker's rows.
+    pub fn sigma(&self) -> TrackerSigma {
+        self.sigma
     }
 
     /// The compliant joints (0-based) and the index of each one's compliance parameter.
@@ -691,58 +731,27 @@ impl Layout {
         self.display_scale(j) * x[j]
     }
 
-    /// Solver units of each parameter `cols`: 1 mm for lengths, 1 mrad for angles, 100 ppm
-    /// for the cable gain, 1 mrad per metre of lever arm for a compliance, so the columns
-    /// of the scaled Jacobian have comparable size.
+    /// Solver units of each parameter `cols` (see [`super::spec::Unit::solver_scale`]).
     pub fn solver_scale(&self, cols: &[usize]) -> Vec<f64> {
         cols.iter()
-            .map(|&j| match self.params[j].group {
-                _ if self.params[j].is_angle => 1e-3,
-                Group::Gain => 1e-4,
-                Group::Compliance => 1e-3,
-                _ => 1.0,
-            })
+            .map(|&j| self.params[j].spec.unit.solver_scale())
             .collect()
     }
 
-    /// Internal units per SI unit of each parameter `cols` (1000 mm per metre, 1 rad per
-    /// rad; the gain is a ratio and the compliance in rad/m already).
+    /// Internal units per SI unit of each parameter `cols`.
     pub fn si_scale(&self, cols: &[usize]) -> Vec<f64> {
         cols.iter()
-            .map(|&j| {
-                let info = &self.params[j];
-                if info.is_angle || matches!(info.group, Group::Gain | Group::Compliance) {
-                    1.0
-                } else {
-                    1000.0
-                }
-            })
+            .map(|&j| self.params[j].spec.unit.si_scale())
             .collect()
     }
 
     /// Display units per internal unit of parameter `j`.
     pub fn display_scale(&self, j: usize) -> f64 {
-        if self.params[j].is_angle {
-            1f64.to_degrees()
-        } else {
-            match self.params[j].group {
-                Group::Gain => 1e6,
-                Group::Compliance => 1e3 * 1f64.to_degrees(),
-                _ => 1.0,
-            }
-        }
+        self.params[j].spec.unit.display_scale()
     }
 
     /// Display unit of parameter `j`.
     pub fn unit(&self, j: usize) -> &'static str {
-        if self.params[j].is_angle {
-            "deg"
-        } else {
-            match self.params[j].group {
-                Group::Gain => "ppm",
-                Group::Compliance => "mdeg_per_m",
-                _ => "mm",
-            }
-        }
+        self.params[j].spec.unit.name()
     }
 }

@@ -299,13 +299,8 @@ impl Setup<'_> {
     /// tracker setup's transform and the target on the flange.
     fn setup_cols(&self) -> Vec<usize> {
         let (_, free) = self.structural(Terms::default());
-        let tracker = self.layout.measurement.is_tracker();
         free.into_iter()
-            .filter(|&j| match self.layout.params[j].group {
-                Group::P0 | Group::Offsets | Group::Setup => true,
-                Group::Tool => tracker,
-                _ => false,
-            })
+            .filter(|&j| self.layout.params[j].spec.before)
             .collect()
     }
 }
@@ -409,11 +404,11 @@ fn guess_anchor(
 /// `all` has (a separate recording) from its own points with that target.
 fn initial_tracker_vector(
     robot: &RobotFile,
-    layout: &mut Layout,
+    layout: Layout,
     links: &[Link],
     train: &Dataset,
     all: &Dataset,
-) -> Result<Vec<f64>, CalibError> {
+) -> Result<(Layout, Vec<f64>), CalibError> {
     use super::tracker_start::{guess, place_setups};
     let sessions = layout.sessions;
     let tool = Vector3::from(robot.cable.tool_mm);
@@ -429,7 +424,7 @@ fn initial_tracker_vector(
         let label = all.sessions.get(s).cloned().unwrap_or_default();
         *setup = placed[s].ok_or(CalibError::NoSetup(label))?;
     }
-    layout.set_frames(setups.iter().map(|s| s.0).collect(), g.turn);
+    let layout = layout.with_frames(setups.iter().map(|s| s.0).collect(), g.turn);
     let mut x = layout.vector_from(robot, Vector3::zeros(), &[]);
     for k in 0..3 {
         x[layout.tool_index() + k] = g.target[k];
@@ -437,7 +432,7 @@ fn initial_tracker_vector(
             x[layout.setup_index(s, k)] = u[k];
         }
     }
-    Ok(x)
+    Ok((layout, x))
 }
 
 /// The harmonic order the layout must carry: the highest any candidate model of
@@ -474,20 +469,19 @@ fn layout_and_start(
         true => Vec::new(),
         false => all.session_recordings(),
     };
-    let mut layout = Layout::for_recordings(
+    let layout = Layout::for_recordings(
         settings.model,
         links,
         all.sessions.len(),
         settings.measurement,
         harmonic_order(robot, settings),
         &recordings,
-    );
-    layout.sigma = settings.sigma;
-    let x_nom = if settings.measurement.is_tracker() {
-        initial_tracker_vector(robot, &mut layout, links, train_all, all)?
-    } else {
-        initial_vector(robot, &layout, links, (train_all, all), anchored_to)?
-    };
+    )
+    .with_sigma(settings.sigma);
+    if settings.measurement.is_tracker() {
+        return initial_tracker_vector(robot, layout, links, train_all, all);
+    }
+    let x_nom = initial_vector(robot, &layout, links, (train_all, all), anchored_to)?;
     Ok((layout, x_nom))
 }
 

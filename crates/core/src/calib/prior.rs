@@ -1,9 +1,10 @@
 //! The LM prior toward the nominal robot, and LM run under it.
 
-use super::params::{Group, Layout};
+use super::params::Layout;
 use super::residual::MeasurementModel;
 use super::solve::Fit;
 use super::solve::lm::{LmOptions, Prior, levenberg_marquardt};
+use super::spec::{PriorRole, Unit};
 
 /// Prior standard deviation of every harmonic amplitude of order 2 and higher, degrees,
 /// whatever the prior of the geometry: such transmission errors are hundredths of a
@@ -39,18 +40,18 @@ impl PriorSettings {
     /// anchor, the offsets, a tracker's setups and its target (whose nominal is only a
     /// guess from the data) are left free of any prior.
     pub fn prior(&self, layout: &Layout, nominal: &[f64], cols: &[usize]) -> Prior {
-        let tracker = layout.measurement.is_tracker();
         let weight = cols
             .iter()
             .map(|&c| {
-                let info = &layout.params[c];
-                match info.group {
-                    Group::P0 | Group::Offsets | Group::Gain | Group::Setup => 0.0,
-                    Group::Tool if tracker => 0.0,
-                    Group::Harmonic(h) if h >= 2 => {
+                let spec = &layout.params[c].spec;
+                match spec.prior {
+                    PriorRole::Free => 0.0,
+                    PriorRole::HigherHarmonic => {
                         self.noise_mm / (HIGHER_HARMONIC_SIGMA_DEG.to_radians() / 1e-3)
                     }
-                    _ if info.is_angle => self.noise_mm / (self.sigma_deg.to_radians() / 1e-3),
+                    _ if spec.unit == Unit::Rad => {
+                        self.noise_mm / (self.sigma_deg.to_radians() / 1e-3)
+                    }
                     _ => self.noise_mm / self.sigma_mm,
                 }
             })
@@ -72,16 +73,14 @@ pub fn initial_variances(
     cols: &[usize],
     free: f64,
 ) -> Vec<f64> {
-    let tracker = layout.measurement.is_tracker();
     cols.iter()
         .map(|&c| {
-            let info = &layout.params[c];
-            match (prior, info.group) {
-                (_, Group::Tool) if tracker => free,
-                (Some(p), Group::Dh | Group::Tool) if info.is_angle => {
+            let spec = &layout.params[c].spec;
+            match (prior, spec.prior) {
+                (Some(p), PriorRole::Geometry) if spec.unit == Unit::Rad => {
                     p.sigma_deg.to_radians().powi(2)
                 }
-                (Some(p), Group::Dh | Group::Tool) => (p.sigma_mm * 1e-3).powi(2),
+                (Some(p), PriorRole::Geometry) => (p.sigma_mm * 1e-3).powi(2),
                 _ => free,
             }
         })

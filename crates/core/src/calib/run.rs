@@ -2,7 +2,7 @@
 //! derivative-free methods, and the dispatch by name.
 
 use super::method::{Method, MethodSettings};
-use super::params::{Group, Layout};
+use super::params::Layout;
 use super::prior::{initial_variances, lm_with_prior};
 
 /// Smallest measurement variance of the EKF, m² (1 µm): exact data would otherwise give a
@@ -21,6 +21,7 @@ use super::solve::rbf::{RbfOptions, rbf};
 use super::solve::space::SearchSpace;
 use super::solve::swarm::pso;
 use super::solve::ukf::ukf;
+use super::spec::Centre;
 
 /// Box bounds of the free parameters (solver units, relative to `x0`): DH lengths within
 /// 10 mm and DH angles within 2 degrees of `nominal`, the tool within 50 mm of `nominal`,
@@ -37,18 +38,12 @@ pub fn bounds(
     let mut lo = Vec::with_capacity(cols.len());
     let mut hi = Vec::with_capacity(cols.len());
     for (&c, &s) in cols.iter().zip(&scale) {
-        let info = &layout.params[c];
-        let (centre, half) = match info.group {
-            Group::Dh if info.is_angle => (nominal[c], 2f64.to_radians()),
-            Group::Dh => (nominal[c], 10.0),
-            Group::Tool if info.is_angle => (nominal[c], 5f64.to_radians()),
-            Group::Tool => (nominal[c], 50.0),
-            Group::Setup if info.is_angle => (x0[c], 2f64.to_radians()),
-            Group::Setup => (x0[c], 50.0),
-            Group::P0 | Group::Offsets => (x0[c], 200.0),
-            Group::Gain => (nominal[c], 0.01),
-            Group::Compliance | Group::Harmonic(_) => (nominal[c], 2f64.to_radians()),
+        let b = layout.params[c].spec.bound;
+        let centre = match b.centre {
+            Centre::Nominal => nominal[c],
+            Centre::Start => x0[c],
         };
+        let half = b.half_width;
         lo.push(((centre - half - x0[c]) / s).min(0.0));
         hi.push(((centre + half - x0[c]) / s).max(0.0));
     }

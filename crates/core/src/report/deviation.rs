@@ -2,7 +2,7 @@
 //! standard deviation: the figures behind `deviation_from_nominal`, `sigma` and the
 //! parameter plot.
 
-use crate::calib::params::{Group, Layout};
+use crate::calib::params::Layout;
 use crate::calib::pipeline::MethodRun;
 
 /// One free parameter's move.
@@ -41,10 +41,7 @@ pub(crate) fn deviations(
             unit: layout.unit(j),
             value: layout.display_value(j, x) - layout.display_value(j, nominal),
             sigma: None,
-            cell: matches!(
-                layout.params[j].group,
-                Group::P0 | Group::Offsets | Group::Gain | Group::Setup
-            ),
+            cell: layout.params[j].spec.cell,
         })
         .collect()
 }

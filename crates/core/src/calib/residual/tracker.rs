@@ -59,7 +59,7 @@ fn weight_floor(sigmas: impl Iterator<Item = f64>) -> f64 {
 
 /// The row weights of every point.
 fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
-    let (mm, deg) = (layout.sigma.mm, layout.sigma.deg);
+    let (mm, deg) = (layout.sigma().mm, layout.sigma().deg);
     let floor_mm = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_mm));
     let floor_deg = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_deg));
     points
@@ -313,10 +313,10 @@ mod tests {
     fn point_and_pose_jacobians_match_finite_differences() {
         let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
         for measurement in [Measurement::Point, Measurement::Pose] {
-            let mut layout =
-                Layout::for_measurement(ModelKind::Dh, &links_of(&robot), 2, measurement, 2);
             let frames = vec![small_turn(0.4, 1.2, -2.0).0, small_turn(-0.3, 0.2, 2.5).0];
-            layout.set_frames(frames, small_turn(1.0, -0.5, 0.3).0);
+            let layout =
+                Layout::for_measurement(ModelKind::Dh, &links_of(&robot), 2, measurement, 2)
+                    .with_frames(frames, small_turn(1.0, -0.5, 0.3).0);
             let mut x = layout.vector_from(&robot, nalgebra::Vector3::zeros(), &[]);
             for (j, v) in x.iter_mut().enumerate() {
                 *v += 1e-2 * ((j as f64) * 1.3).cos();
