@@ -368,9 +368,9 @@ fn long_functions(dir: &Path, limit: usize) -> Vec<(usize, String, usize, String
 }
 
 #[test]
-fn no_function_outside_tests_is_longer_than_80_lines() {
+fn no_function_outside_tests_is_longer_than_60_lines() {
     for dir in ["src", "crates", "drivers"] {
-        let found: Vec<_> = long_functions(&root().join(dir), 80)
+        let found: Vec<_> = long_functions(&root().join(dir), 60)
             .into_iter()
             .filter(|(_, f, _, _)| {
                 !f.contains("/tests/") && !f.contains("/fuzz/") && !f.contains("/benches/")
@@ -380,7 +380,10 @@ fn no_function_outside_tests_is_longer_than_80_lines() {
     }
     // The scanner sees a long function.
     let dir = tempfile::tempdir().unwrap();
-    let body: String = (0..90).map(|k| format!("    let _x{k} = {k};\n")).collect();
+    let body: String = (0..60).map(|k| format!("    let _x{k} = {k};\n")).collect();
     std::fs::write(dir.path().join("a.rs"), format!("fn long() {{\n{body}}}\n")).unwrap();
-    assert_eq!(long_functions(dir.path(), 80).len(), 1);
+    assert_eq!(long_functions(dir.path(), 60).len(), 1);
+    let body: String = (0..58).map(|k| format!("    let _x{k} = {k};\n")).collect();
+    std::fs::write(dir.path().join("a.rs"), format!("fn long() {{\n{body}}}\n")).unwrap();
+    assert!(long_functions(dir.path(), 60).is_empty());
 }

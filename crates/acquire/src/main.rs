@@ -496,33 +496,41 @@ async fn sim_indicator(config: Option<&Path>, shutdown: Shutdown) -> Result<(), 
     result
 }
 
-async fn run(cli: Cli) -> Result<(), AcquireError> {
+async fn run(mut cli: Cli) -> Result<(), AcquireError> {
     let shutdown = Shutdown::install();
     if cli.print_default_config {
         say_raw!("{EXAMPLE}");
         return Ok(());
     }
-    let config = cli.config.clone();
-    match cli.command {
+    match cli.command.take() {
         None => measure(cli, shutdown).await,
-        Some(Command::Indicator {
+        Some(command) => subcommand(command, cli.config, shutdown).await,
+    }
+}
+
+/// Runs a subcommand of `acquire`, `config` its `--config`.
+async fn subcommand(
+    command: Command,
+    config: Option<PathBuf>,
+    shutdown: Shutdown,
+) -> Result<(), AcquireError> {
+    match command {
+        Command::Indicator {
             count,
             json,
             tare,
             log_dir,
-        }) => {
+        } => {
             let tare = tare.then_some(log_dir);
             indicator(&config_path(&config), count, json, tare, shutdown).await
         }
-        Some(Command::Robot { count, json }) => {
-            robot(&config_path(&config), count, json, shutdown).await
-        }
-        Some(Command::SimRobot {
+        Command::Robot { count, json } => robot(&config_path(&config), count, json, shutdown).await,
+        Command::SimRobot {
             egm_target,
             rws_listen,
             rws_version,
             rws_cert,
-        }) => {
+        } => {
             let config = config.as_deref();
             sim_robot(
                 config,
@@ -534,38 +542,46 @@ async fn run(cli: Cli) -> Result<(), AcquireError> {
             )
             .await
         }
-        Some(Command::SimIndicator) => sim_indicator(config.as_deref(), shutdown).await,
-        Some(Command::Generate(what)) => {
-            cli::generate(<Cli as clap::CommandFactory>::command(), &what)
-                .map_err(|e| AcquireError::failed("cannot write the generated file".to_string(), e))
-        }
-        Some(Command::ExportRos2 { log, out, force }) => export_ros2(&log, &out, force),
-        Some(Command::Plan {
+        Command::SimIndicator => sim_indicator(config.as_deref(), shutdown).await,
+        Command::Generate(what) => cli::generate(<Cli as clap::CommandFactory>::command(), &what)
+            .map_err(|e| AcquireError::failed("cannot write the generated file".to_string(), e)),
+        Command::ExportRos2 { log, out, force } => export_ros2(&log, &out, force),
+        Command::Plan {
             points,
             sim,
             poses,
             export,
             force,
-        }) => {
-            let inputs: Vec<&Path> = poses.iter().chain(&config).map(PathBuf::as_path).collect();
-            files::check_outputs(&[("--export", &export)], &inputs, force)
-                .map_err(AcquireError::bad)?;
-            let args = RunArgs {
+        } => export_plan(
+            RunArgs {
                 config,
                 sim,
                 points,
                 poses,
                 ..RunArgs::default()
-            };
-            let plan = plan_of(&args)?;
-            let text = plan_export::render(&plan, &export)?;
-            files::write_atomically(&export, text.as_bytes()).map_err(|e| {
-                AcquireError::failed(format!("--export {}: cannot write", export.display()), e)
-            })?;
-            say!("wrote {} poses to {}", plan.poses.len(), export.display());
-            Ok(())
-        }
+            },
+            &export,
+            force,
+        ),
     }
+}
+
+/// `acquire plan`: the plan `args` gives, written to `export`.
+fn export_plan(args: RunArgs, export: &Path, force: bool) -> Result<(), AcquireError> {
+    let inputs: Vec<&Path> = args
+        .poses
+        .iter()
+        .chain(&args.config)
+        .map(PathBuf::as_path)
+        .collect();
+    files::check_outputs(&[("--export", export)], &inputs, force).map_err(AcquireError::bad)?;
+    let plan = plan_of(&args)?;
+    let text = plan_export::render(&plan, export)?;
+    files::write_atomically(export, text.as_bytes()).map_err(|e| {
+        AcquireError::failed(format!("--export {}: cannot write", export.display()), e)
+    })?;
+    say!("wrote {} poses to {}", plan.poses.len(), export.display());
+    Ok(())
 }
 
 fn main() -> ExitCode {

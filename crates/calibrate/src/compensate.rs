@@ -152,8 +152,8 @@ fn tell(targets: &[Target], results: &[Compensated], summary: &CompensationSumma
     tell!("calibrate compensate: note: {UNSEEN}");
 }
 
-/// Runs the subcommand.
-pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
+/// Refuses outputs that would overwrite an input (or, without --force, a file).
+fn check_files(args: &CompensateArgs) -> Result<()> {
     let outs: Vec<(&str, &std::path::Path)> = [("--csv", &args.csv), ("--rapid", &args.rapid)]
         .iter()
         .filter_map(|(flag, p)| p.as_deref().map(|p| (*flag, p)))
@@ -161,20 +161,30 @@ pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
     let mut inputs: Vec<&std::path::Path> = args.targets.iter().map(|p| p.as_path()).collect();
     inputs.push(&args.robot);
     inputs.extend(args.nominal.as_deref());
-    super::outputs::check_outputs(&outs, &inputs, None, args.force)?;
+    super::outputs::check_outputs(&outs, &inputs, None, args.force)
+}
+
+/// The flange point the targets mean: `--tool`, else the calibrated file's cable point.
+fn tool_point(args: &CompensateArgs, calibrated: &RobotFile) -> Result<[f64; 3]> {
+    match &args.tool {
+        Some(t) if t.len() != 3 || t.iter().any(|v| !v.is_finite()) => {
+            Err(bad(format!("--tool {t:?}: three finite numbers in mm")))
+        }
+        Some(t) => Ok([t[0], t[1], t[2]]),
+        None => Ok(calibrated.cable.tool_mm),
+    }
+}
+
+/// Runs the subcommand.
+pub(crate) fn run(args: &CompensateArgs) -> Result<()> {
+    check_files(args)?;
     let calibrated = load_robot(Some(&args.robot))?;
     let (nominal, nominal_source) = match (&args.nominal, calibrated.controller_robot()) {
         (None, Some(believed)) => (believed, "recorded"),
         (None, None) => (load_robot(None)?, "built-in"),
         (Some(given), _) => (load_robot(Some(given))?, "--nominal"),
     };
-    let point = match &args.tool {
-        Some(t) if t.len() != 3 || t.iter().any(|v| !v.is_finite()) => {
-            return Err(bad(format!("--tool {t:?}: three finite numbers in mm")));
-        }
-        Some(t) => [t[0], t[1], t[2]],
-        None => calibrated.cable.tool_mm,
-    };
+    let point = tool_point(args, &calibrated)?;
     if nominal.joints.len() != calibrated.joints.len() {
         return Err(bad(format!(
             "{}: {} joints, the nominal robot has {}",

@@ -11,7 +11,7 @@ use cablecal_core::calib::pipeline::{
 };
 use cablecal_core::calib::solve::space::Coordinates;
 use cablecal_core::calib::split::Split;
-use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize, to_csv};
+use cablecal_core::calib::synth::{CellSpec, synthetic_cell, to_csv, true_arm};
 use cablecal_core::calib::truth::Truth;
 use cablecal_core::input::tracker_csv::Mapping;
 use cablecal_core::input::{
@@ -19,7 +19,7 @@ use cablecal_core::input::{
 };
 use cablecal_core::report;
 use cablecal_export::{urdf, urdf_template};
-use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
+use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -395,18 +395,7 @@ fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
         },
         ..Settings::default()
     };
-    if !(args.train_fraction > 0.0 && args.train_fraction < 1.0) && s.split != Split::None {
-        return Err(bad(format!(
-            "--train-fraction {} must be in (0, 1)",
-            args.train_fraction
-        )));
-    }
-    if !(1..=MAX_REPEATS).contains(&args.repeats) {
-        return Err(bad(format!(
-            "--repeats {}: 1 to {MAX_REPEATS}",
-            args.repeats
-        )));
-    }
+    check_split(args, s.split)?;
     if let Some((base, terms)) = args.model {
         s.model = base;
         s.terms = Some(terms);
@@ -439,6 +428,24 @@ fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
         s.method.bas.iterations = t;
     }
     Ok(s)
+}
+
+/// Refuses a training fraction outside (0, 1) for a split that uses it, and a number of
+/// repeats outside 1..=MAX_REPEATS.
+fn check_split(args: &Args, split: Split) -> Result<()> {
+    if !(args.train_fraction > 0.0 && args.train_fraction < 1.0) && split != Split::None {
+        return Err(bad(format!(
+            "--train-fraction {} must be in (0, 1)",
+            args.train_fraction
+        )));
+    }
+    if !(1..=MAX_REPEATS).contains(&args.repeats) {
+        return Err(bad(format!(
+            "--repeats {}: 1 to {MAX_REPEATS}",
+            args.repeats
+        )));
+    }
+    Ok(())
 }
 
 /// `--model`'s value parser: `dh` or `hayati`, with optional `+compliance` and
@@ -529,43 +536,24 @@ fn load(args: &Args, robot: &mut RobotFile, mapping: Option<&Mapping>) -> Result
         if !args.inputs.is_empty() {
             return Err(bad("give either inputs or --synthetic, not both"));
         }
-        // The built-in cell's arm truly is Table IV; any other robot file gets a perturbed
-        // twin, so a synthetic run never fits one arm's data with another's model.
-        let truth = match &args.robot {
-            None => RobotFile::parse(IRB120_TABLE4, "built-in Table IV")
-                .map_err(|e| bad(e.to_string()))?,
-            Some(_) => perturbed(robot, args.seed),
-        };
-        let measurement = measurement_of(args, None)?;
-        let tracker = measurement.is_tracker().then(|| TrackerSynth {
-            position_noise_mm: args.noise_mm,
-            orientation_noise_deg: args.noise_deg,
-            ..TrackerSynth::standard(measurement, 1)
-        });
-        let spec = SynthSpec {
+        let truth =
+            true_arm(robot, args.robot.is_none(), args.seed).map_err(|e| bad(e.to_string()))?;
+        let cell = CellSpec {
             points: n,
-            length_noise_mm: args.noise_mm,
+            measurement: measurement_of(args, None)?,
+            noise_mm: args.noise_mm,
+            noise_deg: args.noise_deg,
             joint_noise_deg: args.joint_noise_deg,
             seed: args.seed,
-            tool: if measurement.is_tracker() {
-                [30.0, -20.0, 95.0]
-            } else {
-                [0.0; 3]
-            },
-            tracker,
-            ..SynthSpec::default()
         };
-        let data = synthesize(&truth, robot, &spec);
+        let (data, truth) = synthetic_cell(truth, robot, &cell);
         if let Some(path) = &args.write_data {
             write_text(path, &to_csv(&data))?;
         }
         return Ok(Inputs {
             data,
             names: vec![format!("synthetic:{n}")],
-            truth: (!measurement.is_tracker()).then_some(Truth {
-                robot: truth,
-                tool_mm: spec.tool,
-            }),
+            truth,
         });
     }
     let loaded = read_inputs(args, &args.inputs, robot, mapping, "file")?;

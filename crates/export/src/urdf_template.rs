@@ -162,24 +162,7 @@ fn arm_of(joints: Vec<Joint>, n: usize) -> Result<Arm, TemplateError> {
             at_depth[depth].push(i);
         }
     }
-    let mut movable = Vec::with_capacity(n);
-    for (depth, found) in at_depth.iter().enumerate() {
-        match found[..] {
-            [one] => movable.push(one),
-            [] => {
-                return fail(format!(
-                    "the template has {depth} revolute joints in a chain, the robot file {n}"
-                ));
-            }
-            _ => {
-                return fail(format!(
-                    "the template branches: joints {} are all arm joint {}",
-                    names(&joints, found),
-                    depth + 1
-                ));
-            }
-        }
-    }
+    let movable = one_per_depth(&joints, &at_depth, n)?;
     let mut fixed_before = vec![Matrix4::identity()];
     for w in movable.windows(2) {
         let mut f = Matrix4::identity();
@@ -196,6 +179,34 @@ fn arm_of(joints: Vec<Joint>, n: usize) -> Result<Arm, TemplateError> {
         movable,
         fixed_before,
     })
+}
+
+/// The movable joint at each depth of the chain: exactly one each, else the template has
+/// too few joints or branches.
+fn one_per_depth(
+    joints: &[Joint],
+    at_depth: &[Vec<usize>],
+    n: usize,
+) -> Result<Vec<usize>, TemplateError> {
+    let mut movable = Vec::with_capacity(n);
+    for (depth, found) in at_depth.iter().enumerate() {
+        match found[..] {
+            [one] => movable.push(one),
+            [] => {
+                return fail(format!(
+                    "the template has {depth} revolute joints in a chain, the robot file {n}"
+                ));
+            }
+            _ => {
+                return fail(format!(
+                    "the template branches: joints {} are all arm joint {}",
+                    names(joints, found),
+                    depth + 1
+                ));
+            }
+        }
+    }
+    Ok(movable)
 }
 
 fn names(joints: &[Joint], which: &[usize]) -> String {

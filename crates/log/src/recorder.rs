@@ -168,6 +168,54 @@ fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     }
 }
 
+/// Adds a schema and a channel per topic; returns each topic's channel.
+fn add_channels(
+    writer: &mut Writer<BufWriter<File>>,
+    active: &Path,
+) -> Result<HashMap<Topic, u16>, RecordError> {
+    let mut channels = HashMap::new();
+    for topic in Topic::ALL {
+        let (name, schema) = topic.schema();
+        let sid = writer
+            .add_schema(name, "jsonschema", schema.as_bytes())
+            .map_err(|e| failed(active, &e))?;
+        let cid = writer
+            .add_channel(sid, topic.name(), "json", &BTreeMap::new())
+            .map_err(|e| failed(active, &e))?;
+        channels.insert(topic, cid);
+    }
+    Ok(channels)
+}
+
+/// Writes the head's metadata and attachments.
+fn write_head(
+    writer: &mut Writer<BufWriter<File>>,
+    head: &FileHead,
+    active: &Path,
+) -> Result<(), RecordError> {
+    let now_ns = hostclock::Stamp::now().wall_ns;
+    for (name, map) in &head.metadata {
+        writer
+            .write_metadata(&Metadata {
+                name: name.clone(),
+                metadata: map.clone(),
+            })
+            .map_err(|e| failed(active, &e))?;
+    }
+    for a in &head.attachments {
+        writer
+            .attach(&Attachment {
+                log_time: now_ns,
+                create_time: now_ns,
+                name: a.name.clone(),
+                media_type: a.media_type.clone(),
+                data: std::borrow::Cow::Borrowed(a.text.as_bytes()),
+            })
+            .map_err(|e| failed(active, &e))?;
+    }
+    Ok(())
+}
+
 impl Recorder {
     /// Creates `target` (as its `.active` file) and writes the head.
     pub fn create(
@@ -196,37 +244,8 @@ impl Recorder {
             .library(concat!("cablecal ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .map_err(|e| failed(&active, &e))?;
-        let mut channels = HashMap::new();
-        for topic in Topic::ALL {
-            let (name, schema) = topic.schema();
-            let sid = writer
-                .add_schema(name, "jsonschema", schema.as_bytes())
-                .map_err(|e| failed(&active, &e))?;
-            let cid = writer
-                .add_channel(sid, topic.name(), "json", &BTreeMap::new())
-                .map_err(|e| failed(&active, &e))?;
-            channels.insert(topic, cid);
-        }
-        let now_ns = hostclock::Stamp::now().wall_ns;
-        for (name, map) in &head.metadata {
-            writer
-                .write_metadata(&Metadata {
-                    name: name.clone(),
-                    metadata: map.clone(),
-                })
-                .map_err(|e| failed(&active, &e))?;
-        }
-        for a in &head.attachments {
-            writer
-                .attach(&Attachment {
-                    log_time: now_ns,
-                    create_time: now_ns,
-                    name: a.name.clone(),
-                    media_type: a.media_type.clone(),
-                    data: std::borrow::Cow::Borrowed(a.text.as_bytes()),
-                })
-                .map_err(|e| failed(&active, &e))?;
-        }
+        let channels = add_channels(&mut writer, &active)?;
+        write_head(&mut writer, head, &active)?;
         Ok(Recorder {
             opts,
             writer: Some(writer),

@@ -459,6 +459,33 @@ fn joints_by_name(
     Ok(order.as_ref().and_then(|o| o.pick(&js.positions)))
 }
 
+/// Adds the length of message `m` of `length_topic` (a Float64) to `out`, and the
+/// topic's window if it carries one.
+fn take_length(
+    out: &mut BagStreams,
+    m: &mcap::Message<'_>,
+    length_topic: &str,
+) -> Result<(), Ros2Error> {
+    let schema = m.channel.schema.as_ref().map(|s| s.name.as_str());
+    if schema != Some(FLOAT64) {
+        return Err(Ros2Error(format!(
+            "{length_topic}: schema {schema:?}, {FLOAT64} expected"
+        )));
+    }
+    if out.window.is_none() {
+        out.window = m
+            .channel
+            .metadata
+            .get(WINDOW_KEY)
+            .and_then(|j| serde_json::from_str(j).ok());
+    }
+    match decode_float64(&m.data) {
+        Ok(v) if v.is_finite() => out.lengths.push((m.log_time, v)),
+        _ => out.skipped += 1,
+    }
+    Ok(())
+}
+
 /// The joint and length samples of a ROS 2 bag from `joint_topic` (JointState) and
 /// `length_topic` (Float64), both timed by their log time (the recorder's clock; the
 /// JointState's header stamp is the driver's, which may be another).
@@ -500,22 +527,7 @@ pub fn read_bag(
                 None => out.skipped += 1,
             }
         } else if m.channel.topic == length_topic {
-            if schema != Some(FLOAT64) {
-                return Err(Ros2Error(format!(
-                    "{length_topic}: schema {schema:?}, {FLOAT64} expected"
-                )));
-            }
-            if out.window.is_none() {
-                out.window = m
-                    .channel
-                    .metadata
-                    .get(WINDOW_KEY)
-                    .and_then(|j| serde_json::from_str(j).ok());
-            }
-            match decode_float64(&m.data) {
-                Ok(v) if v.is_finite() => out.lengths.push((m.log_time, v)),
-                _ => out.skipped += 1,
-            }
+            take_length(&mut out, &m, length_topic)?;
         }
     }
     if out.joints.is_empty() || out.lengths.is_empty() {

@@ -144,6 +144,50 @@ pub const ANOTHER_ROBOT_MM: f64 = 25.0;
 /// A DH angle that differs by more than this means two robot models, degrees.
 pub const ANOTHER_ROBOT_DEG: f64 = 5.0;
 
+/// Checks joint `joint` (1-based) of a robot file: finite values, positive speed and
+/// effort limits where given, and a range that is not empty.
+fn validate_joint(j: &JointSpec, joint: usize, origin: &str) -> Result<(), RobotFileError> {
+    let invalid = |message: String| RobotFileError::Invalid {
+        path: origin.to_string(),
+        joint,
+        message,
+    };
+    let values = [
+        ("alpha_deg", j.alpha_deg),
+        ("a_mm", j.a_mm),
+        ("d_mm", j.d_mm),
+        ("theta_deg", j.theta_deg),
+        ("beta_deg", j.beta_deg),
+        ("min_deg", j.min_deg),
+        ("max_deg", j.max_deg),
+        ("compliance_mdeg_per_m", j.compliance_mdeg_per_m),
+        ("harmonic_sin_deg", j.harmonic_sin_deg),
+        ("harmonic_cos_deg", j.harmonic_cos_deg),
+    ];
+    let higher = j.harmonics_deg.iter().enumerate().flat_map(|(k, h)| {
+        [(k, 0, h[0]), (k, 1, h[1])].map(|(k, c, v)| (format!("harmonics_deg[{k}][{c}]"), v))
+    });
+    let named = values.iter().map(|&(key, v)| (key.to_string(), v));
+    for (key, v) in named.chain(higher) {
+        if !v.is_finite() {
+            return Err(invalid(format!("{key} is not finite")));
+        }
+    }
+    for (key, v) in [
+        ("max_speed_deg_s", j.max_speed_deg_s),
+        ("max_effort_nm", j.max_effort_nm),
+    ] {
+        if v.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+            return Err(invalid(format!("{key} must be a positive number")));
+        }
+    }
+    if j.min_deg >= j.max_deg {
+        let message = format!("min_deg {} must be below max_deg {}", j.min_deg, j.max_deg);
+        return Err(invalid(message));
+    }
+    Ok(())
+}
+
 impl RobotFile {
     /// Parses TOML text; `origin` names the source in error messages.
     pub fn parse(text: &str, origin: &str) -> Result<Self, RobotFileError> {
@@ -246,51 +290,7 @@ impl RobotFile {
             });
         }
         for (i, j) in self.joints.iter().enumerate() {
-            let values = [
-                ("alpha_deg", j.alpha_deg),
-                ("a_mm", j.a_mm),
-                ("d_mm", j.d_mm),
-                ("theta_deg", j.theta_deg),
-                ("beta_deg", j.beta_deg),
-                ("min_deg", j.min_deg),
-                ("max_deg", j.max_deg),
-                ("compliance_mdeg_per_m", j.compliance_mdeg_per_m),
-                ("harmonic_sin_deg", j.harmonic_sin_deg),
-                ("harmonic_cos_deg", j.harmonic_cos_deg),
-            ];
-            let higher = j.harmonics_deg.iter().enumerate().flat_map(|(k, h)| {
-                [(k, 0, h[0]), (k, 1, h[1])]
-                    .map(|(k, c, v)| (format!("harmonics_deg[{k}][{c}]"), v))
-            });
-            let named = values.iter().map(|&(key, v)| (key.to_string(), v));
-            for (key, v) in named.chain(higher) {
-                if !v.is_finite() {
-                    return Err(RobotFileError::Invalid {
-                        path: origin.to_string(),
-                        joint: i + 1,
-                        message: format!("{key} is not finite"),
-                    });
-                }
-            }
-            for (key, v) in [
-                ("max_speed_deg_s", j.max_speed_deg_s),
-                ("max_effort_nm", j.max_effort_nm),
-            ] {
-                if v.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
-                    return Err(RobotFileError::Invalid {
-                        path: origin.to_string(),
-                        joint: i + 1,
-                        message: format!("{key} must be a positive number"),
-                    });
-                }
-            }
-            if j.min_deg >= j.max_deg {
-                return Err(RobotFileError::Invalid {
-                    path: origin.to_string(),
-                    joint: i + 1,
-                    message: format!("min_deg {} must be below max_deg {}", j.min_deg, j.max_deg),
-                });
-            }
+            validate_joint(j, i + 1, origin)?;
         }
         self.validate_names(origin)?;
         self.validate_cable(origin)?;

@@ -66,6 +66,39 @@ fn draw(state: &mut u64) -> f64 {
     ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// Any free port on the loopback of `target`'s family.
+fn loopback_like(target: SocketAddr) -> SocketAddr {
+    match target {
+        SocketAddr::V4(_) => (std::net::Ipv4Addr::LOCALHOST, 0).into(),
+        SocketAddr::V6(_) => (std::net::Ipv6Addr::LOCALHOST, 0).into(),
+    }
+}
+
+/// Feedback number `seq` at `t` after the start: the joints `(measured, planned)`, the
+/// controller's clock running `clock_scale` times the host's.
+fn sample_at(
+    seq: u32,
+    t: Duration,
+    (measured, planned): (Vec<f64>, Vec<f64>),
+    clock_scale: f64,
+) -> RobotSample {
+    let wall = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0);
+    RobotSample {
+        seqno: seq,
+        tm_ms: (t.as_secs_f64() * 1e3 * clock_scale) as u64 as u32,
+        joints_deg: measured,
+        planned_deg: planned,
+        robot_time_s: Some(wall),
+        motor: MotorState::On,
+        rapid: RapidState::Running,
+        mci: MciState::Running,
+        rapid_data: None,
+    }
+}
+
 impl EgmStream {
     /// Starts streaming to `target`.
     pub fn start(
@@ -73,14 +106,7 @@ impl EgmStream {
         opts: StreamOptions,
         joints: JointSource,
     ) -> std::io::Result<EgmStream> {
-        let bind: SocketAddr = if target.is_ipv4() {
-            "127.0.0.1:0"
-        } else {
-            "[::1]:0"
-        }
-        .parse()
-        .expect("address");
-        let socket = UdpSocket::bind(bind)?;
+        let socket = UdpSocket::bind(loopback_like(target))?;
         let stop = Arc::new(AtomicBool::new(false));
         let sent = Arc::new(AtomicU64::new(0));
         let dropped = Arc::new(AtomicU64::new(0));
@@ -107,22 +133,7 @@ impl EgmStream {
                         std::thread::sleep(at - now);
                     }
                     let t = start.elapsed();
-                    let (measured, planned) = joints(t);
-                    let wall = SystemTime::now()
-                        .duration_since(UNIX_EPOCH)
-                        .map(|d| d.as_secs_f64())
-                        .unwrap_or(0.0);
-                    let sample = RobotSample {
-                        seqno: seq,
-                        tm_ms: (t.as_secs_f64() * 1e3 * opts.clock_scale) as u64 as u32,
-                        joints_deg: measured,
-                        planned_deg: planned,
-                        robot_time_s: Some(wall),
-                        motor: MotorState::On,
-                        rapid: RapidState::Running,
-                        mci: MciState::Running,
-                        rapid_data: None,
-                    };
+                    let sample = sample_at(seq, t, joints(t), opts.clock_scale);
                     seq = seq.wrapping_add(1).max(1);
                     if draw(&mut rng) < opts.loss {
                         d.fetch_add(1, Ordering::SeqCst);

@@ -290,6 +290,27 @@ impl<O: Opener> Indicator<O> {
         }
     }
 
+    /// The reply to `expect` in the buffer, taken out of it, with the bytes skipped before
+    /// it; `None` while it is incomplete.
+    fn take_reply(&mut self, expect: &Expect) -> Option<(usize, Result<Vec<u16>, Fault>)> {
+        let (skipped, used, result) = match parse_reply(&self.buf, expect) {
+            Parsed::Incomplete { .. } => return None,
+            Parsed::Registers {
+                skipped,
+                values,
+                used,
+            } => (skipped, used, Ok(values)),
+            Parsed::Exception {
+                skipped,
+                code,
+                used,
+            } => (skipped, used, Err(Fault::Exception(code))),
+            Parsed::BadCrc { skipped, used } => (skipped, used, Err(Fault::BadCrc)),
+        };
+        self.buf.drain(..used);
+        Some((skipped, result))
+    }
+
     /// Sends `request` and waits for the reply `expect`, bounded by the timeout.
     async fn transact(
         &mut self,
@@ -324,30 +345,10 @@ impl<O: Opener> Indicator<O> {
             };
             let received = Stamp::now();
             self.buf.extend_from_slice(&scratch[..n]);
-            let parsed = parse_reply(&self.buf, &expect);
-            let (skipped, result) = match parsed {
-                Parsed::Incomplete { .. } => continue,
-                Parsed::Registers {
-                    skipped,
-                    values,
-                    used,
-                } => {
-                    self.buf.drain(..used);
-                    (skipped, Ok((values, sent, received)))
-                }
-                Parsed::Exception {
-                    skipped,
-                    code,
-                    used,
-                } => {
-                    self.buf.drain(..used);
-                    (skipped, Err(Fault::Exception(code)))
-                }
-                Parsed::BadCrc { skipped, used } => {
-                    self.buf.drain(..used);
-                    (skipped, Err(Fault::BadCrc))
-                }
+            let Some((skipped, result)) = self.take_reply(&expect) else {
+                continue;
             };
+            let result = result.map(|values| (values, sent, received));
             if skipped > 0 {
                 self.faults.garbage_events += 1;
                 self.faults.garbage_bytes += skipped as u64;

@@ -293,6 +293,26 @@ impl IndicatorFile {
         })
     }
 
+    /// The value's scale and offset: finite, the scale non-zero, and no fixed scale beside
+    /// a decimal-point register.
+    fn scaling(&self) -> Result<(f64, f64), ConfigError> {
+        let scale = self.scale.unwrap_or(1.0);
+        if !scale.is_finite() || scale == 0.0 {
+            return Err(err("scale", format!("{scale} must be finite and non-zero")));
+        }
+        if self.scale.is_some() && self.decimals_register.is_some() {
+            return Err(err(
+                "decimals_register",
+                "give either scale or decimals_register, not both",
+            ));
+        }
+        let offset = self.offset.unwrap_or(0.0);
+        if !offset.is_finite() {
+            return Err(err("offset", "must be finite"));
+        }
+        Ok((scale, offset))
+    }
+
     /// The value's table, type, registers and scaling.
     fn value(&self) -> Result<Value, ConfigError> {
         let tables = [("holding", Table::Holding), ("input", Table::Input)];
@@ -333,20 +353,7 @@ impl IndicatorFile {
                 format!("{address} + {count} registers run past 65535"),
             ));
         }
-        let scale = self.scale.unwrap_or(1.0);
-        if !scale.is_finite() || scale == 0.0 {
-            return Err(err("scale", format!("{scale} must be finite and non-zero")));
-        }
-        if self.scale.is_some() && self.decimals_register.is_some() {
-            return Err(err(
-                "decimals_register",
-                "give either scale or decimals_register, not both",
-            ));
-        }
-        let offset = self.offset.unwrap_or(0.0);
-        if !offset.is_finite() {
-            return Err(err("offset", "must be finite"));
-        }
+        let (scale, offset) = self.scaling()?;
         Ok(Value {
             table,
             data_type,

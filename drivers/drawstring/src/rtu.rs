@@ -98,6 +98,41 @@ pub enum Parsed {
     BadCrc { skipped: usize, used: usize },
 }
 
+/// The reply to `expect` at the start of `b` (`skipped` bytes into the buffer), once its
+/// slave, function and byte count have been checked: incomplete, damaged, or whole.
+fn whole_frame(b: &[u8], skipped: usize, expect: &Expect) -> Parsed {
+    let len = expect.length();
+    if b.len() < len {
+        return Parsed::Incomplete { skipped };
+    }
+    let frame = &b[..len];
+    if !crc_ok(frame) {
+        return Parsed::BadCrc {
+            skipped,
+            used: skipped + len,
+        };
+    }
+    let values = match *expect {
+        Expect::Registers { count, .. } => (0..count as usize)
+            .map(|k| u16::from_be_bytes([frame[3 + 2 * k], frame[4 + 2 * k]]))
+            .collect(),
+        Expect::Echo { address, value, .. } => {
+            if frame[2..6] != [address.to_be_bytes(), value.to_be_bytes()].concat()[..] {
+                return Parsed::BadCrc {
+                    skipped,
+                    used: skipped + len,
+                };
+            }
+            Vec::new()
+        }
+    };
+    Parsed::Registers {
+        skipped,
+        values,
+        used: skipped + len,
+    }
+}
+
 /// Parses the reply to `expect` from `buf`. Bytes that cannot start the expected reply
 /// (wrong slave, wrong function, wrong byte count) are skipped one at a time and counted.
 pub fn parse_reply(buf: &[u8], expect: &Expect) -> Parsed {
@@ -139,36 +174,7 @@ pub fn parse_reply(buf: &[u8], expect: &Expect) -> Parsed {
                 continue;
             }
         }
-        let len = expect.length();
-        if b.len() < len {
-            return Parsed::Incomplete { skipped };
-        }
-        let frame = &b[..len];
-        if !crc_ok(frame) {
-            return Parsed::BadCrc {
-                skipped,
-                used: skipped + len,
-            };
-        }
-        let values = match *expect {
-            Expect::Registers { count, .. } => (0..count as usize)
-                .map(|k| u16::from_be_bytes([frame[3 + 2 * k], frame[4 + 2 * k]]))
-                .collect(),
-            Expect::Echo { address, value, .. } => {
-                if frame[2..6] != [address.to_be_bytes(), value.to_be_bytes()].concat()[..] {
-                    return Parsed::BadCrc {
-                        skipped,
-                        used: skipped + len,
-                    };
-                }
-                Vec::new()
-            }
-        };
-        return Parsed::Registers {
-            skipped,
-            values,
-            used: skipped + len,
-        };
+        return whole_frame(b, skipped, expect);
     }
     Parsed::Incomplete { skipped }
 }

@@ -333,6 +333,66 @@ fn extra_anchors(anchor_of: &[usize]) -> Vec<ParamInfo> {
         .collect()
 }
 
+/// An entry in millimetres (or a plain ratio) that the model uses.
+fn plain(kind: Kind, group: Group, name: String, spec: Spec) -> ParamInfo {
+    ParamInfo {
+        kind,
+        group,
+        is_angle: false,
+        name,
+        modelled: true,
+        spec,
+    }
+}
+
+/// Appends the cable's block: the first anchor, the tool point, one offset per session
+/// and the gain. Returns the index of each part's first entry.
+fn cable_block(params: &mut Vec<ParamInfo>, sessions: usize) -> [usize; 4] {
+    let anchor0 = params.len();
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let name = format!("p0_{axis}");
+        params.push(plain(Kind::Anchor(k), Group::P0, name, Spec::anchor()));
+    }
+    let tool0 = params.len();
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let name = format!("tool_{axis}");
+        params.push(plain(Kind::Tool(k), Group::Tool, name, Spec::tool()));
+    }
+    let offset0 = params.len();
+    for s in 0..sessions {
+        let name = format!("offset_s{s}");
+        params.push(plain(Kind::Offset(s), Group::Offsets, name, Spec::offset()));
+    }
+    let gain = params.len();
+    let name = "cable_gain".to_string();
+    params.push(plain(Kind::Gain, Group::Gain, name, Spec::gain()));
+    [anchor0, tool0, offset0, gain]
+}
+
+/// Appends the joint errors' block: a compliance per compliant joint, then every joint's
+/// harmonics up to `order`. Returns the compliant joints with their entries' indices, and
+/// the index of the first harmonic.
+fn joint_error_block(
+    params: &mut Vec<ParamInfo>,
+    nominal: &[Link],
+    order: usize,
+) -> (Vec<(usize, usize)>, usize) {
+    let compliance = compliant_joints(nominal)
+        .into_iter()
+        .map(|j| {
+            let name = format!("compliance{}", j + 1);
+            let spec = Spec::compliance();
+            params.push(plain(Kind::Compliance(j), Group::Compliance, name, spec));
+            (j, params.len() - 1)
+        })
+        .collect();
+    let harmonic0 = params.len();
+    for i in 0..nominal.len() {
+        params.extend(harmonic_params(i, order));
+    }
+    (compliance, harmonic0)
+}
+
 impl Layout {
     /// Builds the layout of a cable calibration for a robot with nominal links `nominal`
     /// and `sessions` sessions.
@@ -368,49 +428,8 @@ impl Layout {
         let n = nominal.len();
         let mut params = link_params(model, nominal);
         let link_index = (0..params.len()).collect();
-        let plain = |kind, group, name: String, spec| ParamInfo {
-            kind,
-            group,
-            is_angle: false,
-            name,
-            modelled: true,
-            spec,
-        };
-        let anchor0 = params.len();
-        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-            let name = format!("p0_{axis}");
-            params.push(plain(Kind::Anchor(k), Group::P0, name, Spec::anchor()));
-        }
-        let tool0 = params.len();
-        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-            let name = format!("tool_{axis}");
-            params.push(plain(Kind::Tool(k), Group::Tool, name, Spec::tool()));
-        }
-        let offset0 = params.len();
-        for s in 0..sessions {
-            let name = format!("offset_s{s}");
-            params.push(plain(Kind::Offset(s), Group::Offsets, name, Spec::offset()));
-        }
-        let gain = params.len();
-        params.push(plain(
-            Kind::Gain,
-            Group::Gain,
-            "cable_gain".into(),
-            Spec::gain(),
-        ));
-        let compliance = compliant_joints(nominal)
-            .into_iter()
-            .map(|j| {
-                let name = format!("compliance{}", j + 1);
-                let spec = Spec::compliance();
-                params.push(plain(Kind::Compliance(j), Group::Compliance, name, spec));
-                (j, params.len() - 1)
-            })
-            .collect();
-        let harmonic0 = params.len();
-        for i in 0..n {
-            params.extend(harmonic_params(i, harmonic_order));
-        }
+        let [anchor0, tool0, offset0, gain] = cable_block(&mut params, sessions);
+        let (compliance, harmonic0) = joint_error_block(&mut params, nominal, harmonic_order);
         let (turn0, setup0) = tracker_params(&mut params, measurement, sessions);
         let anchor_of: Vec<usize> = (0..sessions)
             .map(|s| recording_of.get(s).copied().unwrap_or(0))

@@ -16,7 +16,7 @@ use super::residual::MeasurementModel;
 use super::run::run_method;
 use super::selection::{data_identifiable, refined};
 use super::solve::Fit;
-use super::split::{Split, SplitError, folds};
+use super::split::{Fold, Split, SplitError, folds};
 use super::uncertainty::{self, Prediction, Uncertainty};
 use super::validation::{self, Validation};
 use super::xyz_check::{self, XyzCheck, XyzVerdict};
@@ -520,6 +520,48 @@ pub fn calibrate_and_validate(
     calibrate_with_progress(robot, data, validation, settings, &Silent)
 }
 
+/// The points of `data` and then of `validation`, each checked: one dataset, so that the
+/// layout has an offset for every session of either.
+fn joined(
+    robot: &RobotFile,
+    data: &Dataset,
+    validation: Option<&Dataset>,
+    settings: &Settings,
+) -> Result<Dataset, CalibError> {
+    validate(robot, data, settings)?;
+    let mut all = data.clone();
+    if let Some(v) = validation {
+        validate(robot, v, settings)?;
+        all.extend(v.clone());
+    }
+    Ok(all)
+}
+
+/// Every joint's limits, radians.
+fn joint_limits(robot: &RobotFile) -> Vec<(f64, f64)> {
+    robot
+        .joints
+        .iter()
+        .map(|j| (j.min_deg.to_radians(), j.max_deg.to_radians()))
+        .collect()
+}
+
+/// The folds of the settings' split over the training points.
+fn fold_list(
+    settings: &Settings,
+    links: &[Link],
+    train_all: &Dataset,
+) -> Result<Vec<Fold>, CalibError> {
+    let groups = fold_labels(settings, links, train_all);
+    Ok(folds(
+        settings.split,
+        &groups,
+        settings.train_fraction,
+        settings.seed,
+        settings.repeats,
+    )?)
+}
+
 /// As [`calibrate_and_validate`], telling `progress` each method of each fold as it ends.
 pub fn calibrate_with_progress(
     robot: &RobotFile,
@@ -528,13 +570,7 @@ pub fn calibrate_with_progress(
     settings: &Settings,
     progress: &dyn Progress,
 ) -> Result<Calibration, CalibError> {
-    validate(robot, data, settings)?;
-    // One dataset, so that the layout has an offset for every session of either.
-    let mut all = data.clone();
-    if let Some(v) = validation {
-        validate(robot, v, settings)?;
-        all.extend(v.clone());
-    }
+    let all = joined(robot, data, validation, settings)?;
     let train_all = all.subset(&(0..data.points.len()).collect::<Vec<_>>());
     let links = links_of(robot);
     let controller = controller_links_of(robot);
@@ -550,11 +586,7 @@ pub fn calibrate_with_progress(
         layout: &layout,
         controller: &controller,
         anchor_xyz,
-        limits: robot
-            .joints
-            .iter()
-            .map(|j| (j.min_deg.to_radians(), j.max_deg.to_radians()))
-            .collect(),
+        limits: joint_limits(robot),
         x_nom,
         fixed,
         structural: Mutex::new(Vec::new()),
@@ -563,14 +595,7 @@ pub fn calibrate_with_progress(
     if setup.structural(Terms::default()).1.is_empty() {
         return Err(CalibError::NothingToFit);
     }
-    let groups = fold_labels(settings, &links, &train_all);
-    let fold_list = folds(
-        settings.split,
-        &groups,
-        settings.train_fraction,
-        settings.seed,
-        settings.repeats,
-    )?;
+    let fold_list = fold_list(settings, &links, &train_all)?;
     progress.steps(fold_list.len() * settings.methods.len());
     // Folds are independent (each with its own seeds): they run in parallel and are
     // collected in order, so the result does not depend on the number of threads.
@@ -784,13 +809,7 @@ fn run_fold(
     let test_model = spec.build(&test.points);
     let seen = sessions_seen(&train.points, setup.layout.sessions);
     let setup_cols = setup.setup_cols();
-    let (_, base_free) = setup.structural(Terms::default());
-    if train.points.len() < base_free.len() {
-        return Err(CalibError::TooFewPoints {
-            points: train.points.len(),
-            params: base_free.len(),
-        });
-    }
+    enough_points(setup, &train)?;
     let before_x = before_fit(&train_model, &setup.x_nom, &setup_cols, &settings.method.lm);
     let (candidate, selection) = choose_model(setup, &train, &setup_cols);
     let nominal = setup.automatic() && selection.as_ref().is_some_and(|s| s.verdict.is_nominal());
@@ -814,24 +833,8 @@ fn run_fold(
         candidate,
         nominal,
     };
-    let runs = settings
-        .methods
-        .iter()
-        .map(|&m| {
-            let seed = settings.seed.wrapping_add(r as u64);
-            let run = run_one(
-                setup,
-                &ctx,
-                &before_x,
-                &fold_free,
-                m,
-                &method_settings,
-                seed,
-            );
-            setup.progress.step_done();
-            run
-        })
-        .collect();
+    let seed = settings.seed.wrapping_add(r as u64);
+    let runs = run_methods(setup, &ctx, (&before_x, &fold_free), &method_settings, seed);
     Ok(FoldResult {
         seed: fold.seed,
         train: fold.train.clone(),
@@ -847,6 +850,39 @@ fn run_fold(
         nominal,
         runs,
     })
+}
+
+/// Refuses a fold with fewer training points than the base model has free parameters.
+fn enough_points(setup: &Setup<'_>, train: &Dataset) -> Result<(), CalibError> {
+    let (_, base_free) = setup.structural(Terms::default());
+    if train.points.len() < base_free.len() {
+        return Err(CalibError::TooFewPoints {
+            points: train.points.len(),
+            params: base_free.len(),
+        });
+    }
+    Ok(())
+}
+
+/// Every method of the settings on one fold, from `before_x` over `free`, telling the
+/// progress each one's end.
+fn run_methods(
+    setup: &Setup<'_>,
+    ctx: &FoldModels<'_>,
+    (before_x, free): (&[f64], &[usize]),
+    method_settings: &MethodSettings,
+    seed: u64,
+) -> Vec<MethodRun> {
+    setup
+        .settings
+        .methods
+        .iter()
+        .map(|&m| {
+            let run = run_one(setup, ctx, before_x, free, m, method_settings, seed);
+            setup.progress.step_done();
+            run
+        })
+        .collect()
 }
 
 /// The conditioning of `free` on the points of `model` at `x`.

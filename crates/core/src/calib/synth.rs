@@ -6,6 +6,7 @@
 
 use crate::calib::params::Measurement;
 use crate::calib::rotation::small_turn;
+use crate::calib::truth::Truth;
 use cablecal_model::cluster::wrist_groups;
 use cablecal_model::joint_error::JointErrors;
 use cablecal_model::kinematics::flange_pose;
@@ -13,7 +14,7 @@ use cablecal_model::kinematics::links_of;
 use cablecal_model::point::Target;
 use cablecal_model::point::{Dataset, Point};
 use cablecal_model::rng::Rng;
-use cablecal_model::robot::RobotFile;
+use cablecal_model::robot::{IRB120_TABLE4, RobotFile, RobotFileError};
 use nalgebra::{Matrix3, Vector3};
 
 /// What to synthesise.
@@ -163,17 +164,7 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
     };
     let mut true_q = Vec::with_capacity(spec.points);
     for i in 0..spec.points {
-        let q: Vec<f64> = truth
-            .joints
-            .iter()
-            .map(|j| {
-                let lo = j.min_deg.max(-180.0);
-                let hi = j.max_deg.min(180.0);
-                let mid = 0.5 * (lo + hi);
-                let half = 0.5 * (hi - lo) * spec.range_fraction;
-                rng.range(mid - half, mid + half).to_radians()
-            })
-            .collect();
+        let q = random_pose(truth, spec.range_fraction, &mut rng);
         let session = i * sessions / spec.points.max(1);
         let offset = spec.offsets.get(session).copied().unwrap_or(0.0);
         let moved = errors.apply(&believed, &q);
@@ -199,19 +190,102 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
         });
         true_q.push(q);
     }
-    let spans: Vec<f64> = truth
+    group_by_wrist(&mut data, truth, &true_q, spec.seed);
+    data
+}
+
+/// Joint angles (radians) drawn uniformly over the middle `range_fraction` of each
+/// joint's range (limited to ±180°).
+fn random_pose(robot: &RobotFile, range_fraction: f64, rng: &mut Rng) -> Vec<f64> {
+    robot
+        .joints
+        .iter()
+        .map(|j| {
+            let lo = j.min_deg.max(-180.0);
+            let hi = j.max_deg.min(180.0);
+            let mid = 0.5 * (lo + hi);
+            let half = 0.5 * (hi - lo) * range_fraction;
+            rng.range(mid - half, mid + half).to_radians()
+        })
+        .collect()
+}
+
+/// Gives the points of `data` their pose groups from the true angles `true_q`.
+fn group_by_wrist(data: &mut Dataset, robot: &RobotFile, true_q: &[Vec<f64>], seed: u64) {
+    let spans: Vec<f64> = robot
         .joints
         .iter()
         .map(|j| (j.max_deg.min(180.0) - j.min_deg.max(-180.0)).to_radians())
         .collect();
-    let groups = wrist_groups(&true_q, &spans, spec.seed);
+    let groups = wrist_groups(true_q, &spans, seed);
     for (p, g) in data.points.iter_mut().zip(groups) {
         p.group = g;
     }
     data.groups = (0..=data.points.iter().map(|p| p.group).max().unwrap_or(0))
         .map(|g| format!("synthetic:g{g}"))
         .collect();
-    data
+}
+
+/// What a synthetic cell measures and how noisily (`calibrate --synthetic`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellSpec {
+    pub points: usize,
+    pub measurement: Measurement,
+    /// Noise of a length or of a tracker's position, mm.
+    pub noise_mm: f64,
+    /// Noise of a tracker's orientation, degrees.
+    pub noise_deg: f64,
+    /// Noise of the recorded joint angles, degrees.
+    pub joint_noise_deg: f64,
+    pub seed: u64,
+}
+
+/// The true arm of a synthetic cell whose robot file is `believed`: the built-in IRB 120
+/// truly is Table IV; any other robot file gets a perturbed twin, so a synthetic run
+/// never fits one arm's data with another's model.
+pub fn true_arm(
+    believed: &RobotFile,
+    built_in: bool,
+    seed: u64,
+) -> Result<RobotFile, RobotFileError> {
+    match built_in {
+        true => RobotFile::parse(IRB120_TABLE4, "built-in Table IV"),
+        false => Ok(perturbed(believed, seed)),
+    }
+}
+
+/// A synthetic cell: the measurements of `truth` that a controller believing `believed`
+/// records, and for a cable the truth to score the calibration against.
+pub fn synthetic_cell(
+    truth: RobotFile,
+    believed: &RobotFile,
+    c: &CellSpec,
+) -> (Dataset, Option<Truth>) {
+    let tracking = c.measurement.is_tracker();
+    let tracker = tracking.then(|| TrackerSynth {
+        position_noise_mm: c.noise_mm,
+        orientation_noise_deg: c.noise_deg,
+        ..TrackerSynth::standard(c.measurement, 1)
+    });
+    let spec = SynthSpec {
+        points: c.points,
+        length_noise_mm: c.noise_mm,
+        joint_noise_deg: c.joint_noise_deg,
+        seed: c.seed,
+        tool: if tracking {
+            [30.0, -20.0, 95.0]
+        } else {
+            [0.0; 3]
+        },
+        tracker,
+        ..SynthSpec::default()
+    };
+    let data = synthesize(&truth, believed, &spec);
+    let truth = (!tracking).then_some(Truth {
+        robot: truth,
+        tool_mm: spec.tool,
+    });
+    (data, truth)
 }
 
 /// Writes a dataset as RobotCali CSV (degrees, mm) with a `session` column.

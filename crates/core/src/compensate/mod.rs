@@ -187,6 +187,16 @@ impl Compensator {
         rotation_vector(&(target.rotation * pose.rotation.transpose())).norm()
     }
 
+    /// The joints of `q` beyond their limits.
+    fn outside_limits(&self, q: &[f64]) -> Vec<usize> {
+        q.iter()
+            .zip(&self.limits)
+            .enumerate()
+            .filter(|(_, (v, (lo, hi)))| **v < *lo || **v > *hi)
+            .map(|(j, _)| j)
+            .collect()
+    }
+
     /// The corrected joints for the original target `q0` (rad).
     pub fn compensate(&self, q0: &[f64]) -> Compensated {
         let target = flange_pose(&self.nominal, q0);
@@ -233,13 +243,7 @@ impl Compensator {
                 break;
             }
         }
-        let outside_limits = q
-            .iter()
-            .zip(&self.limits)
-            .enumerate()
-            .filter(|(_, (v, (lo, hi)))| **v < *lo || **v > *hi)
-            .map(|(j, _)| j)
-            .collect();
+        let outside_limits = self.outside_limits(&q);
         Compensated {
             dq: q.iter().zip(q0).map(|(a, b)| a - b).collect(),
             residual_mm: e.rows(0, 3).norm(),

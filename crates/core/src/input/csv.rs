@@ -274,6 +274,26 @@ pub fn parse_csv(
     )
 }
 
+/// Whether every cell of `rec` is blank.
+fn blank(rec: &csv::StringRecord) -> bool {
+    rec.iter().all(|f| f.trim().is_empty())
+}
+
+/// Adds the point of `row`, which must have a cell per column of its header.
+fn push_row(
+    row: &Row<'_>,
+    data: &mut Dataset,
+    limits_deg: &[(f64, f64)],
+    default_session: &str,
+) -> Result<(), InputError> {
+    if row.cells.len() != row.header.names.len() {
+        let found = row.cells.len();
+        let expected = row.header.names.len();
+        return Err(row.err(None, format!("expected {expected} cells, found {found}")));
+    }
+    row.push_to(data, limits_deg, default_session)
+}
+
 /// As [`parse_csv`], in the given format.
 pub fn parse_csv_with(
     text: &str,
@@ -299,7 +319,6 @@ pub fn parse_csv_with(
         }
         None => Ok(None),
     };
-    let blank = |rec: &csv::StringRecord| rec.iter().all(|f| f.trim().is_empty());
     let header = loop {
         match record(records.next())? {
             Some(rec) if blank(&rec) => continue,
@@ -323,12 +342,7 @@ pub fn parse_csv_with(
             at: &at,
             decimal_comma,
         };
-        if row.cells.len() != header.names.len() {
-            let found = row.cells.len();
-            let expected = header.names.len();
-            return Err(row.err(None, format!("expected {expected} cells, found {found}")));
-        }
-        row.push_to(&mut data, limits_deg, default_session)?;
+        push_row(&row, &mut data, limits_deg, default_session)?;
         lines_of_points.push(row.line);
     }
     if data.points.is_empty() {

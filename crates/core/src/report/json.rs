@@ -54,19 +54,7 @@ fn parameters(
     free: &[usize],
     sessions: &[String],
 ) -> Parameters {
-    let dh = (0..layout.links)
-        .map(|i| {
-            let v = |k| x[layout.link_param(i, k)];
-            DhRow {
-                joint: i + 1,
-                alpha_deg: v(0).to_degrees(),
-                a_mm: v(1),
-                d_mm: v(2),
-                theta_deg: v(3).to_degrees(),
-                beta_deg: v(4).to_degrees(),
-            }
-        })
-        .collect();
+    let dh = dh_rows(layout, x);
     let deviation_from_nominal = deviations(layout, nominal, x, free)
         .iter()
         .map(|d| (d.key(), d.value))
@@ -96,6 +84,30 @@ fn parameters(
         out.setups = Some(tracker_setups(layout, x, sessions));
         return out;
     }
+    cable_cell(&mut out, layout, x, sessions);
+    out
+}
+
+/// The DH table of `x`, a row per joint.
+fn dh_rows(layout: &Layout, x: &[f64]) -> Vec<DhRow> {
+    (0..layout.links)
+        .map(|i| {
+            let v = |k| x[layout.link_param(i, k)];
+            DhRow {
+                joint: i + 1,
+                alpha_deg: v(0).to_degrees(),
+                a_mm: v(1),
+                d_mm: v(2),
+                theta_deg: v(3).to_degrees(),
+                beta_deg: v(4).to_degrees(),
+            }
+        })
+        .collect()
+}
+
+/// The cable's cell in `out`: anchor, tool point, offsets, and the anchor of each
+/// session's recording when there are several.
+fn cable_cell(out: &mut Parameters, layout: &Layout, x: &[f64], sessions: &[String]) {
     out.p0_mm = Some(xyz(layout.anchor(x)));
     out.tool_mm = Some(xyz(layout.tool(x)));
     out.offsets_mm = Some(
@@ -116,7 +128,6 @@ fn parameters(
                 .collect(),
         );
     }
-    out
 }
 
 /// Every tracker setup's base-to-tracker transform: a base point `p` is at `R p + t` in

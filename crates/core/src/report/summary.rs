@@ -2,7 +2,7 @@
 
 use crate::calib::method::Method;
 use crate::calib::metrics::{Metrics, spread};
-use crate::calib::pipeline::{Calibration, SplitMetrics};
+use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
 
 /// Means over folds of one method (or of "before").
 #[derive(Debug, Clone, PartialEq)]
@@ -51,14 +51,7 @@ pub fn summarise(cal: &Calibration) -> Summary {
     let befores: Vec<SplitMetrics> = cal.folds.iter().map(|f| f.before).collect();
     let (train, test, rmse_spread) = mean_of(&befores);
     let m = cal.layout.measurement;
-    let gather = |r: &mut dyn Iterator<Item = &Vec<f64>>| -> Vec<f64> {
-        r.flat_map(|v| v.iter().copied()).collect()
-    };
-    let orientation = |all: &[SplitMetrics]| {
-        let t: Vec<Metrics> = all.iter().filter_map(|s| s.orientation?.1).collect();
-        Metrics::mean(&t)
-    };
-    let before_rows = gather(&mut cal.folds.iter().map(|f| &f.before_test_residuals));
+    let before_rows = gathered(cal.folds.iter().map(|f| &f.before_test_residuals));
     let before = MethodSummary {
         method: None,
         train,
@@ -69,42 +62,52 @@ pub fn summarise(cal: &Calibration) -> Summary {
         iterations_to_converge: 0.0,
         pooled_test: Metrics::of_rows(m, &before_rows),
         folds_worse_than_before: 0,
-        orientation_test: orientation(&befores),
+        orientation_test: orientation_of(&befores),
         orientation_pooled: Metrics::orientation_of_rows(m, &before_rows),
     };
     let n_methods = cal.folds.first().map_or(0, |f| f.runs.len());
-    let methods = (0..n_methods)
-        .map(|k| {
-            let runs: Vec<_> = cal.folds.iter().map(|f| &f.runs[k]).collect();
-            let n = runs.len() as f64;
-            let after: Vec<SplitMetrics> = runs.iter().map(|r| r.after).collect();
-            let (train, test, rmse_spread) = mean_of(&after);
-            let rows = gather(&mut runs.iter().map(|r| &r.test_residuals));
-            MethodSummary {
-                method: Some(runs[0].method),
-                train,
-                test,
-                rmse_spread,
-                seconds: runs.iter().map(|r| r.seconds).sum::<f64>() / n,
-                iterations: runs.iter().map(|r| r.iterations as f64).sum::<f64>() / n,
-                iterations_to_converge: runs
-                    .iter()
-                    .map(|r| r.iterations_to_converge as f64)
-                    .sum::<f64>()
-                    / n,
-                pooled_test: Metrics::of_rows(m, &rows),
-                orientation_test: orientation(&after),
-                orientation_pooled: Metrics::orientation_of_rows(m, &rows),
-                folds_worse_than_before: cal
-                    .folds
-                    .iter()
-                    .filter(|f| match (f.runs[k].after.test, f.before.test) {
-                        (Some(a), Some(b)) => a.rmse > b.rmse,
-                        _ => false,
-                    })
-                    .count(),
-            }
-        })
-        .collect();
+    let methods = (0..n_methods).map(|k| method_summary(cal, k)).collect();
     Summary { before, methods }
+}
+
+/// Every row of every list, in order.
+fn gathered<'a>(lists: impl Iterator<Item = &'a Vec<f64>>) -> Vec<f64> {
+    lists.flat_map(|v| v.iter().copied()).collect()
+}
+
+/// The mean orientation metrics of the splits that have them.
+fn orientation_of(all: &[SplitMetrics]) -> Option<Metrics> {
+    let t: Vec<Metrics> = all.iter().filter_map(|s| s.orientation?.1).collect();
+    Metrics::mean(&t)
+}
+
+/// Method `k` over the folds of `cal`.
+fn method_summary(cal: &Calibration, k: usize) -> MethodSummary {
+    let m = cal.layout.measurement;
+    let runs: Vec<_> = cal.folds.iter().map(|f| &f.runs[k]).collect();
+    let n = runs.len() as f64;
+    let after: Vec<SplitMetrics> = runs.iter().map(|r| r.after).collect();
+    let (train, test, rmse_spread) = mean_of(&after);
+    let rows = gathered(runs.iter().map(|r| &r.test_residuals));
+    let mean = |f: &dyn Fn(&MethodRun) -> f64| runs.iter().map(|r| f(r)).sum::<f64>() / n;
+    MethodSummary {
+        method: Some(runs[0].method),
+        train,
+        test,
+        rmse_spread,
+        seconds: mean(&|r| r.seconds),
+        iterations: mean(&|r| r.iterations as f64),
+        iterations_to_converge: mean(&|r| r.iterations_to_converge as f64),
+        pooled_test: Metrics::of_rows(m, &rows),
+        orientation_test: orientation_of(&after),
+        orientation_pooled: Metrics::orientation_of_rows(m, &rows),
+        folds_worse_than_before: cal
+            .folds
+            .iter()
+            .filter(|f| match (f.runs[k].after.test, f.before.test) {
+                (Some(a), Some(b)) => a.rmse > b.rmse,
+                _ => false,
+            })
+            .count(),
+    }
 }

@@ -112,6 +112,32 @@ fn has_userinfo(url: &str) -> bool {
     authority.contains('@')
 }
 
+/// Checks `[robot] rws_url`: an http(s) URL without user or password, https for RWS 2.0,
+/// and for https a way to trust the controller's certificate (`trusted`).
+fn check_rws_url(url: &str, rws_version: u8, trusted: bool) -> Result<(), KeyError> {
+    if !url.starts_with("http://") && !url.starts_with("https://") {
+        return Err(format!("[robot] rws_url: {url:?} is not an http:// or https:// URL").into());
+    }
+    if has_userinfo(url) {
+        return Err(
+            "[robot] rws_url: user or password in the URL is refused (they would appear in every log line); use rws_user and rws_password_file"
+                .into(),
+        );
+    }
+    if rws_version == 2 && !url.starts_with("https://") {
+        return Err(format!(
+            "[robot] rws_url: {url:?}: RWS 2.0 (rws_version = 2) is served over https://"
+        )
+        .into());
+    }
+    if url.starts_with("https://") && !trusted {
+        return Err(format!(
+            "[robot] rws_ca_file: needed for {url:?} (the controller's self-signed certificate, PEM), or set rws_accept_invalid_certs = true"
+        ).into());
+    }
+    Ok(())
+}
+
 impl RobotTable {
     /// Checks every key; an error names it.
     pub fn validate(&self) -> Result<RobotConfig, KeyError> {
@@ -134,35 +160,9 @@ impl RobotTable {
         if self.rws_password_file.is_some() && self.rws_password_env.is_some() {
             return Err("[robot] rws_password_file: give it or rws_password_env, not both".into());
         }
-        if let Some(url) = &self.rws_url
-            && !url.starts_with("http://")
-            && !url.starts_with("https://")
-        {
-            return Err(
-                format!("[robot] rws_url: {url:?} is not an http:// or https:// URL").into(),
-            );
-        }
-        if let Some(url) = &self.rws_url
-            && has_userinfo(url)
-        {
-            return Err(
-                "[robot] rws_url: user or password in the URL is refused (they would appear in every log line); use rws_user and rws_password_file"
-                    .into(),
-            );
-        }
         let accept_any = self.rws_accept_invalid_certs.unwrap_or(false);
         if let Some(url) = &self.rws_url {
-            if rws_version == 2 && !url.starts_with("https://") {
-                return Err(format!(
-                    "[robot] rws_url: {url:?}: RWS 2.0 (rws_version = 2) is served over https://"
-                )
-                .into());
-            }
-            if url.starts_with("https://") && self.rws_ca_file.is_none() && !accept_any {
-                return Err(format!(
-                    "[robot] rws_ca_file: needed for {url:?} (the controller's self-signed certificate, PEM), or set rws_accept_invalid_certs = true"
-                ).into());
-            }
+            check_rws_url(url, rws_version, self.rws_ca_file.is_some() || accept_any)?;
         }
         let rws_password = match (&self.rws_password_file, &self.rws_password_env) {
             (Some(f), _) => PasswordSource::File(f.clone()),

@@ -156,22 +156,47 @@ fn load_robot_file(acq: &AcquireTable, origin: &str) -> Result<(RobotFile, Strin
     }
 }
 
+/// The plan of the log being resumed, its poses still to go checked against the robot.
+fn resumed_and_checked(log: &Path, cfg: &Loaded) -> Result<Planned, AcquireError> {
+    let planned = resumed_plan(log)?;
+    let name = log.display().to_string();
+    let rest = &planned.poses[planned.first_pose.min(planned.poses.len())..];
+    let acq = &cfg.acq;
+    plan::check_all(
+        &cfg.robot,
+        rest,
+        &cfg.plan,
+        acq.tool_mm,
+        acq.anchor_mm,
+        &name,
+    )
+    .map_err(bad)?;
+    Ok(planned)
+}
+
+/// The first `n` poses of the pose file `p`, checked against the robot.
+fn poses_of_file(p: &Path, n: usize, cfg: &Loaded) -> Result<Vec<Vec<f64>>, AcquireError> {
+    let name = p.display().to_string();
+    let text = std::fs::read_to_string(p).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+    let mut poses = plan::read_csv(&text, &name, &cfg.robot).map_err(bad)?;
+    poses.truncate(n.max(1));
+    let acq = &cfg.acq;
+    plan::check_all(
+        &cfg.robot,
+        &poses,
+        &cfg.plan,
+        acq.tool_mm,
+        acq.anchor_mm,
+        &name,
+    )
+    .map_err(bad)?;
+    Ok(poses)
+}
+
 fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
     let (acq, plan_table) = (&cfg.acq, &cfg.plan);
     if let Some(log) = &args.resume {
-        let planned = resumed_plan(log)?;
-        let name = log.display().to_string();
-        let rest = &planned.poses[planned.first_pose.min(planned.poses.len())..];
-        plan::check_all(
-            &cfg.robot,
-            rest,
-            plan_table,
-            acq.tool_mm,
-            acq.anchor_mm,
-            &name,
-        )
-        .map_err(bad)?;
-        return Ok(planned);
+        return resumed_and_checked(log, cfg);
     }
     let n = args.points.or(plan_table.points).ok_or_else(|| {
         bad(format!(
@@ -186,23 +211,7 @@ fn plan_run(args: &RunArgs, cfg: &Loaded) -> Result<Planned, AcquireError> {
     }
     let mut sigma_mm = Vec::new();
     let poses = match &args.poses {
-        Some(p) => {
-            let name = p.display().to_string();
-            let text =
-                std::fs::read_to_string(p).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-            let mut poses = plan::read_csv(&text, &name, &cfg.robot).map_err(bad)?;
-            poses.truncate(n.max(1));
-            plan::check_all(
-                &cfg.robot,
-                &poses,
-                plan_table,
-                acq.tool_mm,
-                acq.anchor_mm,
-                &name,
-            )
-            .map_err(bad)?;
-            poses
-        }
+        Some(p) => poses_of_file(p, n, cfg)?,
         None => {
             if n == 0 {
                 return Err(bad("--points must be at least 1"));

@@ -225,12 +225,9 @@ async fn step_once(
     };
     let current = match known {
         Some(c) => c,
-        None => match rws.read_symbol(STEP_MODULE, "command").await {
-            Ok(s) => match counter(&s) {
-                Ok(c) => c,
-                Err(e) => return failed(e.to_string()),
-            },
-            Err(e) => return failed(e.to_string()),
+        None => match read_counter(rws, "command").await {
+            Ok(c) => c,
+            Err(e) => return failed(e),
         },
     };
     let command = current + 1;
@@ -249,23 +246,40 @@ async fn step_once(
         command,
         at: Stamp::now(),
     }));
+    wait_done(rws, pose, command, timeout).await
+}
+
+/// The step module's counter `name`, or what went wrong reading it.
+async fn read_counter(rws: &mut RwsClient, name: &str) -> Result<u64, String> {
+    let s = rws
+        .read_symbol(STEP_MODULE, name)
+        .await
+        .map_err(|e| e.to_string())?;
+    counter(&s).map_err(|e| e.to_string())
+}
+
+/// Polls the step module's `done` until it reaches `command` or `timeout` passes.
+async fn wait_done(rws: &mut RwsClient, pose: usize, command: u64, timeout: Duration) -> StepEvent {
     let deadline = Instant::now() + timeout;
     loop {
         // The client paces requests itself; this only keeps a zero pace from spinning.
         tokio::time::sleep(Duration::from_millis(1)).await;
-        match rws.read_symbol(STEP_MODULE, "done").await {
-            Ok(s) => match counter(&s) {
-                Ok(d) if d == command => {
-                    return StepEvent::Done {
-                        pose,
-                        command,
-                        at: Stamp::now(),
-                    };
-                }
-                Ok(_) => {}
-                Err(e) => return failed(e.to_string()),
-            },
-            Err(e) => return failed(e.to_string()),
+        match read_counter(rws, "done").await {
+            Ok(d) if d == command => {
+                return StepEvent::Done {
+                    pose,
+                    command,
+                    at: Stamp::now(),
+                };
+            }
+            Ok(_) => {}
+            Err(message) => {
+                return StepEvent::Failed {
+                    pose,
+                    at: Stamp::now(),
+                    message,
+                };
+            }
         }
         if Instant::now() >= deadline {
             return StepEvent::Timeout {

@@ -210,6 +210,36 @@ impl std::fmt::Debug for SimRobot {
     }
 }
 
+/// Serves RWS at `addr` with the stepper's joints and the step module's variables at rest.
+async fn serve_rws(
+    addr: SocketAddr,
+    stepper: &Arc<Mutex<Stepper>>,
+    opts: SimRobotOptions,
+) -> Result<abb_rws::sim::RwsSim, AcquireError> {
+    let s = stepper.clone();
+    let joints: abb_rws::sim::JointsFn = Arc::new(move || {
+        let q = s.lock().map(|s| s.pose.clone()).unwrap_or_default();
+        std::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0))
+    });
+    let opts = abb_rws::sim::RwsSimOptions {
+        joints,
+        version: opts.rws_version,
+        ..Default::default()
+    };
+    let sim = abb_rws::sim::RwsSim::start(addr, opts)
+        .await
+        .map_err(|e| AcquireError::failed(format!("cannot serve RWS on {addr}"), e))?;
+    let module = abb_rws::client::STEP_MODULE;
+    sim.set_symbol(module, "command", "0");
+    sim.set_symbol(module, "done", "0");
+    sim.set_symbol(
+        module,
+        "target",
+        &abb_rws::resource::jointtarget_literal(&[0.0; 6]),
+    );
+    Ok(sim)
+}
+
 impl SimRobot {
     /// Streams EGM feedback to `target` and, with `rws`, serves RWS 1.0 there (factory
     /// account "Default User" / "robotics") with the pose-stepping variables of
@@ -229,30 +259,7 @@ impl SimRobot {
             seen: 0,
         }));
         let server = match rws {
-            Some(addr) => {
-                let s = stepper.clone();
-                let joints: abb_rws::sim::JointsFn = Arc::new(move || {
-                    let q = s.lock().map(|s| s.pose.clone()).unwrap_or_default();
-                    std::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0))
-                });
-                let opts = abb_rws::sim::RwsSimOptions {
-                    joints,
-                    version: opts.rws_version,
-                    ..Default::default()
-                };
-                let sim = abb_rws::sim::RwsSim::start(addr, opts)
-                    .await
-                    .map_err(|e| AcquireError::failed(format!("cannot serve RWS on {addr}"), e))?;
-                let module = abb_rws::client::STEP_MODULE;
-                sim.set_symbol(module, "command", "0");
-                sim.set_symbol(module, "done", "0");
-                sim.set_symbol(
-                    module,
-                    "target",
-                    &abb_rws::resource::jointtarget_literal(&[0.0; 6]),
-                );
-                Some(sim)
-            }
+            Some(addr) => Some(serve_rws(addr, &stepper, opts).await?),
             None => None,
         };
         let truth = TrueJoints {

@@ -332,6 +332,23 @@ fn joint_target_json(joints: &[f64; 6]) -> serde_json::Value {
     o
 }
 
+/// Sets the RAPID symbol `symbol` to the form's `value`.
+fn set_symbol(s: &mut State, req: &Request, symbol: Option<String>, reply: &Reply) -> Vec<u8> {
+    let value = req
+        .body
+        .split('&')
+        .filter_map(|kv| kv.split_once('='))
+        .find(|(k, _)| *k == "value")
+        .map(|(_, v)| form_decode(v));
+    match (value, symbol) {
+        (Some(v), Some(key)) => {
+            s.symbols.insert(key, v);
+            reply.no_content()
+        }
+        _ => reply.status(400, "Bad Request"),
+    }
+}
+
 /// Answers an authenticated request of `session`.
 fn route(s: &mut State, req: &Request, session: &str, reply: &Reply, joints: &[f64; 6]) -> Vec<u8> {
     let v2 = reply.v2;
@@ -380,19 +397,7 @@ fn route(s: &mut State, req: &Request, session: &str, reply: &Reply, joints: &[f
                 s.counts.refused += 1;
                 return reply.status(403, "Forbidden");
             }
-            let value = req
-                .body
-                .split('&')
-                .filter_map(|kv| kv.split_once('='))
-                .find(|(k, _)| *k == "value")
-                .map(|(_, v)| form_decode(v));
-            match (value, symbol) {
-                (Some(v), Some(key)) => {
-                    s.symbols.insert(key, v);
-                    reply.no_content()
-                }
-                _ => reply.status(400, "Bad Request"),
-            }
+            set_symbol(s, req, symbol, reply)
         }
         ("GET", _) if symbol.is_some() => match symbol.and_then(|k| s.symbols.get(&k).cloned()) {
             Some(v) => reply.state(serde_json::json!({"_type": "rap-data", "value": v})),

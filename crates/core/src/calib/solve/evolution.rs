@@ -122,6 +122,34 @@ impl Default for GaOptions {
     }
 }
 
+/// A child of parents `a` and `b`: a blend crossover with probability
+/// `opts.crossover_rate` (else `a`'s genes), each gene then mutated with probability
+/// `p_mut` by a normal step of `sigma`.
+fn offspring(
+    (a, b): (&[f64], &[f64]),
+    opts: &GaOptions,
+    (p_mut, sigma): (f64, f64),
+    rng: &mut Rng,
+) -> Vec<f64> {
+    let crossing = rng.uniform() < opts.crossover_rate;
+    a.iter()
+        .zip(b)
+        .map(|(&a, &b)| {
+            let mut v = if crossing {
+                let (lo, hi) = (a.min(b), a.max(b));
+                let ext = opts.blend * (hi - lo);
+                rng.range(lo - ext, hi + ext)
+            } else {
+                a
+            };
+            if rng.uniform() < p_mut {
+                v += sigma * rng.normal();
+            }
+            v
+        })
+        .collect()
+}
+
 /// Runs the genetic algorithm from the origin.
 pub fn genetic(objective: &impl Objective, opts: &GaOptions) -> SearchResult {
     let dim = objective.dim();
@@ -158,23 +186,7 @@ pub fn genetic(objective: &impl Objective, opts: &GaOptions) -> SearchResult {
         };
         while next.len() < n {
             let (pa, pb) = (tournament(&mut rng), tournament(&mut rng));
-            let crossing = rng.uniform() < opts.crossover_rate;
-            let child: Vec<f64> = (0..dim)
-                .map(|d| {
-                    let (a, b) = (pop[pa][d], pop[pb][d]);
-                    let mut v = if crossing {
-                        let (lo, hi) = (a.min(b), a.max(b));
-                        let ext = opts.blend * (hi - lo);
-                        rng.range(lo - ext, hi + ext)
-                    } else {
-                        a
-                    };
-                    if rng.uniform() < p_mut {
-                        v += sigma * rng.normal();
-                    }
-                    v
-                })
-                .collect();
+            let child = offspring((&pop[pa], &pop[pb]), opts, (p_mut, sigma), &mut rng);
             next.push(objective.project(&child));
         }
         pop = next;

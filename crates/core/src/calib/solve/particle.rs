@@ -101,6 +101,49 @@ fn resample(
         .collect()
 }
 
+/// `n` particles: the origin, and the others drawn around it with standard deviation
+/// `spread` per coordinate, projected onto the feasible states.
+fn initial_particles(
+    problem: &impl Sequential,
+    n: usize,
+    spread: f64,
+    rng: &mut Rng,
+) -> Vec<Vec<f64>> {
+    let dim = problem.dim();
+    (0..n)
+        .map(|j| {
+            if j == 0 {
+                vec![0.0; dim]
+            } else {
+                problem.project(&(0..dim).map(|_| spread * rng.normal()).collect::<Vec<_>>())
+            }
+        })
+        .collect()
+}
+
+/// The particles' weights after the rows `batch` (Gaussian likelihood of `variance`),
+/// normalised; `r` is room for the batch's residuals.
+fn updated_weights(
+    problem: &impl Sequential,
+    (particles, weights): (&[Vec<f64>], &[f64]),
+    batch: &[usize],
+    r: &mut [f64],
+    variance: f64,
+) -> Vec<f64> {
+    let mut logw: Vec<f64> = particles
+        .iter()
+        .zip(weights)
+        .map(|(p, &w)| {
+            problem.residuals(p, batch, r);
+            w.max(f64::MIN_POSITIVE).ln() - r.iter().map(|v| v * v).sum::<f64>() / (2.0 * variance)
+        })
+        .collect();
+    let top = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    logw.iter_mut().for_each(|v| *v = (*v - top).exp());
+    let total: f64 = logw.iter().sum();
+    logw.iter().map(|v| v / total).collect()
+}
+
 /// Runs the filter from `z = 0`; returns the estimate and the RMSE history.
 pub fn particle_filter(problem: &impl Sequential, opts: &PfOptions) -> (Vec<f64>, Vec<f64>) {
     let dim = problem.dim();
@@ -112,19 +155,7 @@ pub fn particle_filter(problem: &impl Sequential, opts: &PfOptions) -> (Vec<f64>
     }
     let mut rng = Rng::new(opts.seed);
     let unit = history[0] / (dim as f64).sqrt();
-    let mut particles: Vec<Vec<f64>> = (0..n)
-        .map(|j| {
-            if j == 0 {
-                origin.clone()
-            } else {
-                problem.project(
-                    &(0..dim)
-                        .map(|_| opts.spread * unit * rng.normal())
-                        .collect::<Vec<_>>(),
-                )
-            }
-        })
-        .collect();
+    let mut particles = initial_particles(problem, n, opts.spread * unit, &mut rng);
     let mut weights = vec![1.0 / n as f64; n];
     let mut estimate = origin;
     // Whole measurements (a tracker's point is several rows) in batches of about
@@ -143,19 +174,7 @@ pub fn particle_filter(problem: &impl Sequential, opts: &PfOptions) -> (Vec<f64>
             rows.extend(measurements.iter().flat_map(|&g| g * m..(g + 1) * m));
             let batch = rows.as_slice();
             let r = &mut residuals[..batch.len()];
-            let mut logw: Vec<f64> = particles
-                .iter()
-                .zip(&weights)
-                .map(|(p, &w)| {
-                    problem.residuals(p, batch, r);
-                    w.max(f64::MIN_POSITIVE).ln()
-                        - r.iter().map(|v| v * v).sum::<f64>() / (2.0 * variance)
-                })
-                .collect();
-            let top = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            logw.iter_mut().for_each(|v| *v = (*v - top).exp());
-            let total: f64 = logw.iter().sum();
-            weights = logw.iter().map(|v| v / total).collect();
+            weights = updated_weights(problem, (&particles, &weights), batch, r, variance);
             let ess = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
             if ess < 0.5 * n as f64 {
                 particles = resample(

@@ -19,6 +19,7 @@ mod places;
 mod style;
 
 use super::held_out::held_out;
+use crate::calib::params::Measurement;
 use crate::calib::pipeline::Calibration;
 use cablecal_model::point::Dataset;
 use std::path::PathBuf;
@@ -31,6 +32,9 @@ pub struct PlotError {
     pub message: String,
 }
 
+/// A plot's drawing into its SVG text.
+type Draw<'a> = Box<dyn Fn(&mut String) -> style::PlotResult + 'a>;
+
 /// Every plot of `cal` over the points of `data` (its inputs): each file's name and SVG
 /// text (the caller writes them).
 pub fn render_report(
@@ -39,21 +43,7 @@ pub fn render_report(
 ) -> Result<Vec<(&'static str, String)>, PlotError> {
     let m = cal.layout.measurement;
     let held = held_out(cal);
-    // A solver's history is the RMS of the rows it fits: for a tracker, weighted rows
-    // (position, and for a pose orientation in millimetre equivalents), not the 3-D error.
-    let (what, axis, history) = if m.is_tracker() {
-        (
-            "3-D position error",
-            "position error (mm)",
-            "train RMS of the weighted rows (mm)",
-        )
-    } else {
-        (
-            "cable-length error",
-            "model − measured (mm)",
-            "train RMSE (mm)",
-        )
-    };
+    let (what, axis, history) = labels(m);
     let curves: Vec<(String, Vec<f64>)> = cal.folds[0]
         .runs
         .iter()
@@ -61,7 +51,6 @@ pub fn render_report(
         .collect();
     let run0 = &cal.folds[0].runs[0];
     let moved = crate::report::deviation::run_deviations(&cal.layout, &cal.nominal, run0);
-    type Draw<'a> = Box<dyn Fn(&mut String) -> style::PlotResult + 'a>;
     let mut plots: Vec<(&'static str, Draw)> = vec![
         (
             "residuals.svg",
@@ -88,6 +77,32 @@ pub fn render_report(
             Box::new(|s| places::positions(s, &held, data)),
         ));
     }
+    draw_all(plots)
+}
+
+/// What the plots of measurement `m` call its error, their error axis and the solvers'
+/// history. A solver's history is the RMS of the rows it fits: for a tracker, weighted
+/// rows (position, and for a pose orientation in millimetre equivalents), not the 3-D error.
+fn labels(m: Measurement) -> (&'static str, &'static str, &'static str) {
+    if m.is_tracker() {
+        (
+            "3-D position error",
+            "position error (mm)",
+            "train RMS of the weighted rows (mm)",
+        )
+    } else {
+        (
+            "cable-length error",
+            "model − measured (mm)",
+            "train RMSE (mm)",
+        )
+    }
+}
+
+/// Each plot drawn into its SVG text, named.
+fn draw_all(
+    plots: Vec<(&'static str, Draw<'_>)>,
+) -> Result<Vec<(&'static str, String)>, PlotError> {
     plots
         .into_iter()
         .map(|(name, draw)| {

@@ -39,58 +39,70 @@ pub(super) fn parameters(svg: &mut String, method: &str, moved: &[Deviation]) ->
             .iter()
             .filter(|d| d.cell == cell && d.unit == unit)
             .collect();
-        let reach = these
-            .iter()
-            .map(|d| d.value.abs() + d.sigma.unwrap_or(0.0))
-            .fold(0.0f64, f64::max)
-            .max(1e-9)
-            * 1.15;
-        let n = these.len();
-        let mut chart = ChartBuilder::on(area)
-            .caption(caption, ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(70)
-            .y_label_area_size(64)
-            .build_cartesian_2d((0..n.max(1) - 1).into_segmented(), -reach..reach)?;
-        let names: Vec<String> = these.iter().map(|d| d.name.clone()).collect();
-        chart
-            .configure_mesh()
-            .x_labels(n.min(60))
-            .x_label_style(
-                ("sans-serif", 12)
-                    .into_font()
-                    .transform(FontTransform::Rotate90),
-            )
-            .x_label_formatter(&|v| match v {
-                SegmentValue::CenterOf(k) => names.get(*k).cloned().unwrap_or_default(),
-                _ => String::new(),
-            })
-            .y_desc(format!("calibrated − nominal ({unit})"))
-            .y_label_formatter(&|v| sig(*v))
-            .draw()?;
-        let c = colour(1);
-        chart.draw_series(these.iter().enumerate().map(|(k, d)| {
-            let corners = [
-                (SegmentValue::Exact(k), 0.0),
-                (SegmentValue::Exact(k + 1), d.value),
-            ];
-            let mut bar = Rectangle::new(corners, c.mix(0.6).filled());
-            bar.set_margin(0, 0, 3, 3);
-            bar
-        }))?;
-        chart.draw_series(these.iter().enumerate().filter_map(|(k, d)| {
-            let s = d.sigma?;
-            let x = SegmentValue::CenterOf(k);
-            Some(ErrorBar::new_vertical(
-                x,
-                d.value - s,
-                d.value,
-                d.value + s,
-                BLACK.stroke_width(2),
-                8,
-            ))
-        }))?;
+        panel(area, caption, unit, &these)?;
     }
     root.present()?;
+    Ok(())
+}
+
+/// One panel: a bar per parameter of `these` from zero to its deviation (in `unit`), and
+/// its ±σ where known.
+fn panel(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    caption: &str,
+    unit: &str,
+    these: &[&Deviation],
+) -> PlotResult {
+    let reach = these
+        .iter()
+        .map(|d| d.value.abs() + d.sigma.unwrap_or(0.0))
+        .fold(0.0f64, f64::max)
+        .max(1e-9)
+        * 1.15;
+    let n = these.len();
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(70)
+        .y_label_area_size(64)
+        .build_cartesian_2d((0..n.max(1) - 1).into_segmented(), -reach..reach)?;
+    let names: Vec<String> = these.iter().map(|d| d.name.clone()).collect();
+    chart
+        .configure_mesh()
+        .x_labels(n.min(60))
+        .x_label_style(
+            ("sans-serif", 12)
+                .into_font()
+                .transform(FontTransform::Rotate90),
+        )
+        .x_label_formatter(&|v| match v {
+            SegmentValue::CenterOf(k) => names.get(*k).cloned().unwrap_or_default(),
+            _ => String::new(),
+        })
+        .y_desc(format!("calibrated − nominal ({unit})"))
+        .y_label_formatter(&|v| sig(*v))
+        .draw()?;
+    let c = colour(1);
+    chart.draw_series(these.iter().enumerate().map(|(k, d)| {
+        let corners = [
+            (SegmentValue::Exact(k), 0.0),
+            (SegmentValue::Exact(k + 1), d.value),
+        ];
+        let mut bar = Rectangle::new(corners, c.mix(0.6).filled());
+        bar.set_margin(0, 0, 3, 3);
+        bar
+    }))?;
+    chart.draw_series(these.iter().enumerate().filter_map(|(k, d)| {
+        let s = d.sigma?;
+        let x = SegmentValue::CenterOf(k);
+        Some(ErrorBar::new_vertical(
+            x,
+            d.value - s,
+            d.value,
+            d.value + s,
+            BLACK.stroke_width(2),
+            8,
+        ))
+    }))?;
     Ok(())
 }

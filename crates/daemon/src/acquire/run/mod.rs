@@ -173,6 +173,21 @@ fn new_run<'a>(
     }
 }
 
+/// The run with its log created (its first file, tapped by the live view if any).
+fn open_log<'a>(
+    setup: &'a RunSetup,
+    counters: Arc<Counters>,
+    cmd_tx: mpsc::UnboundedSender<(usize, [f64; 6])>,
+) -> Result<Run<'a>, RunError> {
+    let first = run_msg(setup, 0, setup.first_pose);
+    let target = split_path(&setup.output, 0);
+    let mut rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
+    if let Some(live) = &setup.live {
+        rec.set_tap(live.tap());
+    }
+    Ok(new_run(setup, rec, counters, cmd_tx))
+}
+
 /// Runs the plan from `setup.first_pose` to the end, or until `shutdown` and the current
 /// pose are done. The log is created only once both streams have spoken (their first
 /// messages are kept and logged); a `shutdown` before then ends the run with no log.
@@ -210,13 +225,7 @@ pub async fn run(
             return other.map(|_| RunSummary::stopped_before_start());
         }
     };
-    let first = run_msg(setup, 0, setup.first_pose);
-    let target = split_path(&setup.output, 0);
-    let mut rec = LogWriter::start(&target, setup.recorder.clone(), setup.head.clone(), &first)?;
-    if let Some(live) = &setup.live {
-        rec.set_tap(live.tap());
-    }
-    let mut run = new_run(setup, rec, counters, cmd_tx);
+    let mut run = open_log(setup, counters, cmd_tx)?;
     let result = async {
         run.foxglove_head()?;
         for ev in early {

@@ -362,63 +362,76 @@ impl Run<'_> {
             self.cell.window(start);
         }
         match o {
-            Outcome::Point(measured) => {
-                self.cell
-                    .point(measured.start_mono_ns, measured.end_mono_ns);
-                let msg = PointMsg {
-                    index: self.points,
-                    pose_index: self.pose,
-                    session: self.setup.session.clone(),
-                    attempt: self.attempt,
-                    group: self.setup.groups.get(self.pose).copied(),
-                    cell_time_s: Some(self.cell.spent().total_s),
-                    measured,
-                };
-                self.log(Topic::Point, now, &msg)?;
-                self.points += 1;
-                self.learn(&msg.measured.joints_deg, msg.measured.length);
-                obs.point(&msg, now.wall_ns, &self.progress());
-                self.next_pose();
-            }
-            Outcome::Disturbed(reason) => {
-                tracing::debug!(
-                    pose = self.pose,
-                    ?reason,
-                    "window disturbed; measuring again"
-                );
-                let msg = DisturbanceMsg {
-                    pose_index: self.pose,
-                    attempt: self.attempt,
-                    reason: &reason,
-                };
-                self.rec
-                    .write(Topic::Disturbance, now.wall_ns, now.wall_ns, &msg)?;
-                self.remeasured += 1;
-                self.attempt += 1;
-                if let Disturbance::OffTarget {
-                    joint,
-                    deviation_deg,
-                } = reason
-                {
-                    // Not the commanded pose (a command reported done unexecuted): the
-                    // window is never stored; command the pose again.
-                    tracing::warn!(
-                        pose = self.pose,
-                        joint,
-                        deviation_deg,
-                        "robot is not at the commanded target; commanding it again"
-                    );
-                    self.foxglove_log(
-                        LogLevel::Warning,
-                        format!(
-                            "pose {}: joint {joint} is {deviation_deg:.3} deg off the commanded target; commanding it again",
-                            self.pose
-                        ),
-                    )?;
-                    self.measurer.cancel();
-                    self.command();
-                }
-            }
+            Outcome::Point(measured) => self.on_point(measured, now, obs),
+            Outcome::Disturbed(reason) => self.on_disturbed(reason, now),
+        }
+    }
+
+    /// Logs a measured point and moves on to the next pose.
+    fn on_point(
+        &mut self,
+        measured: cablecal_log::measure::Measured,
+        now: Stamp,
+        obs: &mut dyn RunObserver,
+    ) -> Result<(), RecordError> {
+        self.cell
+            .point(measured.start_mono_ns, measured.end_mono_ns);
+        let msg = PointMsg {
+            index: self.points,
+            pose_index: self.pose,
+            session: self.setup.session.clone(),
+            attempt: self.attempt,
+            group: self.setup.groups.get(self.pose).copied(),
+            cell_time_s: Some(self.cell.spent().total_s),
+            measured,
+        };
+        self.log(Topic::Point, now, &msg)?;
+        self.points += 1;
+        self.learn(&msg.measured.joints_deg, msg.measured.length);
+        obs.point(&msg, now.wall_ns, &self.progress());
+        self.next_pose();
+        Ok(())
+    }
+
+    /// Logs a disturbed window and measures again; off the commanded target, commands
+    /// the pose again first.
+    fn on_disturbed(&mut self, reason: Disturbance, now: Stamp) -> Result<(), RecordError> {
+        tracing::debug!(
+            pose = self.pose,
+            ?reason,
+            "window disturbed; measuring again"
+        );
+        let msg = DisturbanceMsg {
+            pose_index: self.pose,
+            attempt: self.attempt,
+            reason: &reason,
+        };
+        self.rec
+            .write(Topic::Disturbance, now.wall_ns, now.wall_ns, &msg)?;
+        self.remeasured += 1;
+        self.attempt += 1;
+        if let Disturbance::OffTarget {
+            joint,
+            deviation_deg,
+        } = reason
+        {
+            // Not the commanded pose (a command reported done unexecuted): the window is
+            // never stored; command the pose again.
+            tracing::warn!(
+                pose = self.pose,
+                joint,
+                deviation_deg,
+                "robot is not at the commanded target; commanding it again"
+            );
+            self.foxglove_log(
+                LogLevel::Warning,
+                format!(
+                    "pose {}: joint {joint} is {deviation_deg:.3} deg off the commanded target; commanding it again",
+                    self.pose
+                ),
+            )?;
+            self.measurer.cancel();
+            self.command();
         }
         Ok(())
     }
