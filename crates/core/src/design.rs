@@ -20,6 +20,7 @@
 use crate::calib::identify::{random_poses, structural};
 use crate::calib::params::{Group, Layout, ModelKind};
 use crate::calib::residual::MeasurementModel;
+use crate::calib::solve::rows::RowModel;
 use cablecal_model::kinematics::links_of;
 use cablecal_model::point::Point;
 use cablecal_model::robot::RobotFile;

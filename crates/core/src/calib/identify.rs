@@ -10,6 +10,7 @@
 
 use super::params::{Group, Layout};
 use super::residual::MeasurementModel;
+use super::solve::rows::RowModel;
 use cablecal_model::point::Point;
 use cablecal_model::rng::Rng;
 use nalgebra::DMatrix;

@@ -16,6 +16,7 @@ use super::residual::MeasurementModel;
 use super::run::run_method;
 use super::selection::{data_identifiable, refined};
 use super::solve::Fit;
+use super::solve::rows::RowModel;
 use super::split::{Fold, Split, SplitError, folds};
 use super::uncertainty::{self, Prediction, Uncertainty};
 use super::validation::{self, Validation};

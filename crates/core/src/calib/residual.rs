@@ -11,7 +11,6 @@
 mod arm;
 mod cable;
 mod observation;
-mod row_model;
 mod tracker;
 
 use super::normal::Normal;
@@ -112,11 +111,6 @@ impl<'a> MeasurementModel<'a> {
         }
     }
 
-    /// Residual rows per point.
-    pub fn rows(&self) -> usize {
-        with_kind!(self, o => o.rows())
-    }
-
     /// The measurement of this model.
     pub fn measurement(&self) -> Measurement {
         self.layout.measurement
@@ -132,15 +126,6 @@ impl<'a> MeasurementModel<'a> {
                 o.unweight(i, chunk);
             }
         })
-    }
-
-    /// Number of residual rows.
-    pub fn len(&self) -> usize {
-        self.points.len() * self.rows()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
     }
 
     fn eval<'x, O: Observation>(&self, o: &O, x: &'x [f64]) -> Eval<'x, O::At> {
@@ -161,59 +146,6 @@ impl<'a> MeasurementModel<'a> {
         }
     }
 
-    /// Residual rows (model minus measurement, mm) into `out`.
-    pub fn residuals(&self, x: &[f64], out: &mut [f64]) {
-        with_kind!(self, o => {
-            let v = self.eval(o, x);
-            let m = o.rows();
-            for (i, chunk) in out.chunks_mut(m).enumerate().take(self.points.len()) {
-                chunk.copy_from_slice(&o.point_rows(&self.point(&v, i))[..m]);
-            }
-        })
-    }
-
-    /// Residual row `i` (mm).
-    pub fn residual_at(&self, x: &[f64], i: usize) -> f64 {
-        let mut out = [0.0];
-        self.residuals_of(x, &[i], &mut out);
-        out[0]
-    }
-
-    /// Residual rows `idx` (mm) into `out`. A point's rows next to each other in `idx` are
-    /// computed together.
-    pub fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
-        with_kind!(self, o => {
-            let v = self.eval(o, x);
-            let m = o.rows();
-            let mut last: Option<(usize, Rows)> = None;
-            for (&i, r) in idx.iter().zip(out.iter_mut()) {
-                let rows = match last {
-                    Some((point, rows)) if point == i / m => rows,
-                    _ => o.point_rows(&self.point(&v, i / m)),
-                };
-                *r = rows[i % m];
-                last = Some((i / m, rows));
-            }
-        })
-    }
-
-    /// The residual rows of point `i` (the first [`MeasurementModel::rows`] entries) and
-    /// their gradients: `grad[j][r]` is row `r`'s derivative with respect to parameter `j`.
-    pub fn point_gradient(&self, x: &[f64], i: usize, grad: &mut [[f64; 6]]) -> [f64; 6] {
-        with_kind!(self, o => o.point_gradient(&self.point(&self.eval(o, x), i), grad))
-    }
-
-    /// Residual row `i` and its gradient with respect to every parameter.
-    pub fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
-        let m = self.rows();
-        let mut all = vec![[0.0; 6]; self.layout.len()];
-        let rows = self.point_gradient(x, i / m, &mut all);
-        for (g, a) in grad.iter_mut().zip(&all) {
-            *g = a[i % m];
-        }
-        rows[i % m]
-    }
-
     /// Residuals (mm) when a position correction `extra(q)` is added to every flange point
     /// (the RBF method's learned error model).
     pub fn residuals_with(
@@ -226,116 +158,11 @@ impl<'a> MeasurementModel<'a> {
         out.copy_from_slice(&res);
     }
 
-    /// How each residual row changes with a position error of its point (base frame):
-    /// for a cable the unit vector from the anchor to the attachment times the gain, for a
-    /// tracker the row of the setup rotation (zero for orientation rows); and the rows, at
-    /// `x` with `extra`.
-    pub fn directions_with(
-        &self,
-        x: &[f64],
-        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
-    ) -> (Vec<Vector3<f64>>, Vec<f64>) {
-        let mut dirs = Vec::with_capacity(self.len());
-        let mut res = Vec::with_capacity(self.len());
-        with_kind!(self, o => {
-            let v = self.eval(o, x);
-            let m = o.rows();
-            for (i, p) in self.points.iter().enumerate() {
-                let (rows, d) = o.point_directions(&self.point(&v, i), extra(&p.q));
-                dirs.extend_from_slice(&d[..m]);
-                res.extend_from_slice(&rows[..m]);
-            }
-        });
-        (dirs, res)
-    }
-
     /// Residual vector as a new allocation.
     pub fn residual_vec(&self, x: &[f64]) -> Vec<f64> {
         let mut r = vec![0.0; self.len()];
         self.residuals(x, &mut r);
         r
-    }
-
-    /// Mean squared residual row (the paper's objective, equation 5), mm².
-    pub fn cost(&self, x: &[f64]) -> f64 {
-        if self.points.is_empty() {
-            return 0.0;
-        }
-        let sum: f64 = with_kind!(self, o => {
-            let v = self.eval(o, x);
-            let m = o.rows();
-            (0..self.points.len())
-                .map(|i| square_sum(&o.point_rows(&self.point(&v, i))[..m]))
-                .sum()
-        });
-        sum / self.len() as f64
-    }
-
-    /// [`MeasurementModel::cost`] from the residual rows `r` of [`MeasurementModel::residuals`]
-    /// at some point, summed point by point.
-    pub fn cost_of(&self, r: &[f64]) -> f64 {
-        if self.points.is_empty() {
-            return 0.0;
-        }
-        let sum: f64 = r[..self.len()].chunks(self.rows()).map(square_sum).sum();
-        sum / self.len() as f64
-    }
-
-    /// As [`MeasurementModel::jacobian_into`], into `jac` resized to N x cols.len().
-    pub fn jacobian(
-        &self,
-        x: &[f64],
-        cols: &[usize],
-        scale: &[f64],
-        residuals: &mut [f64],
-        jac: &mut DMatrix<f64>,
-    ) {
-        RowModel::jacobian(self, x, cols, scale, residuals, jac)
-    }
-
-    /// The residuals and the Jacobian over the parameters `cols` (full-vector indices),
-    /// each column times `scale[k]`, into the first `N` rows of `jac` (which has
-    /// `cols.len()` columns): a solver's Jacobian can hold further rows below.
-    pub fn jacobian_into(
-        &self,
-        x: &[f64],
-        cols: &[usize],
-        scale: &[f64],
-        residuals: &mut [f64],
-        jac: &mut DMatrixViewMut<'_, f64>,
-    ) {
-        let n = self.len();
-        let block = ColumnsOf { cols, scale };
-        let mut rows = jac.rows_mut(0, n);
-        with_kind!(self, o => {
-            let v = self.eval(o, x);
-            self.fill(o, &v, 0, &block, &mut residuals[..n], &mut rows)
-        })
-    }
-
-    /// The residuals at `x` (into `residuals`) and the normal equations of the Jacobian
-    /// over `cols` in solver units `scale`, as [`MeasurementModel::jacobian_into`] gives it.
-    /// A kind with several rows per point sums them over blocks of points, in parallel
-    /// and in a fixed order (so the figures do not depend on the number of threads), and
-    /// never holds its Jacobian whole: each block's part stays in the processor's cache.
-    pub fn normal_equations(
-        &self,
-        x: &[f64],
-        cols: &[usize],
-        scale: &[f64],
-        residuals: &mut [f64],
-    ) -> Normal {
-        let n = self.len();
-        let block = ColumnsOf { cols, scale };
-        with_kind!(self, o => {
-            let v = self.eval(o, x);
-            if o.normals_by_blocks() {
-                return self.normal_by_blocks(o, &v, 0, &block, &mut residuals[..n]);
-            }
-            let mut jac = DMatrix::zeros(n, cols.len());
-            self.fill(o, &v, 0, &block, &mut residuals[..n], &mut jac.as_view_mut());
-            Normal::of(&jac, &residuals[..n])
-        })
     }
 
     /// The normal equations of the rows of the points from `first` on that `residuals`
@@ -424,6 +251,176 @@ impl<'a> MeasurementModel<'a> {
             }
         }
         (pos + self.arm.correction(i), out)
+    }
+}
+
+impl RowModel for MeasurementModel<'_> {
+    fn parameters(&self) -> usize {
+        self.layout.len()
+    }
+
+    fn point_input(&self, i: usize) -> &[f64] {
+        &self.points[i].q
+    }
+
+    fn si_units(&self, cols: &[usize]) -> Vec<f64> {
+        self.layout.si_scale(cols)
+    }
+
+    /// Residual rows per point.
+    fn rows(&self) -> usize {
+        with_kind!(self, o => o.rows())
+    }
+
+    /// Number of residual rows.
+    fn len(&self) -> usize {
+        self.points.len() * self.rows()
+    }
+
+    /// Residual rows (model minus measurement, mm) into `out`.
+    fn residuals(&self, x: &[f64], out: &mut [f64]) {
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            for (i, chunk) in out.chunks_mut(m).enumerate().take(self.points.len()) {
+                chunk.copy_from_slice(&o.point_rows(&self.point(&v, i))[..m]);
+            }
+        })
+    }
+
+    /// Residual row `i` (mm).
+    fn residual_at(&self, x: &[f64], i: usize) -> f64 {
+        let mut out = [0.0];
+        self.residuals_of(x, &[i], &mut out);
+        out[0]
+    }
+
+    /// Residual rows `idx` (mm) into `out`. A point's rows next to each other in `idx` are
+    /// computed together.
+    fn residuals_of(&self, x: &[f64], idx: &[usize], out: &mut [f64]) {
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            let mut last: Option<(usize, Rows)> = None;
+            for (&i, r) in idx.iter().zip(out.iter_mut()) {
+                let rows = match last {
+                    Some((point, rows)) if point == i / m => rows,
+                    _ => o.point_rows(&self.point(&v, i / m)),
+                };
+                *r = rows[i % m];
+                last = Some((i / m, rows));
+            }
+        })
+    }
+
+    /// The residual rows of point `i` (the first [`MeasurementModel::rows`] entries) and
+    /// their gradients: `grad[j][r]` is row `r`'s derivative with respect to parameter `j`.
+    fn point_gradient(&self, x: &[f64], i: usize, grad: &mut [[f64; 6]]) -> [f64; 6] {
+        with_kind!(self, o => o.point_gradient(&self.point(&self.eval(o, x), i), grad))
+    }
+
+    /// Residual row `i` and its gradient with respect to every parameter.
+    fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
+        let m = self.rows();
+        let mut all = vec![[0.0; 6]; self.layout.len()];
+        let rows = self.point_gradient(x, i / m, &mut all);
+        for (g, a) in grad.iter_mut().zip(&all) {
+            *g = a[i % m];
+        }
+        rows[i % m]
+    }
+
+    /// How each residual row changes with a position error of its point (base frame):
+    /// for a cable the unit vector from the anchor to the attachment times the gain, for a
+    /// tracker the row of the setup rotation (zero for orientation rows); and the rows, at
+    /// `x` with `extra`.
+    fn directions_with(
+        &self,
+        x: &[f64],
+        extra: &dyn Fn(&[f64]) -> Vector3<f64>,
+    ) -> (Vec<Vector3<f64>>, Vec<f64>) {
+        let mut dirs = Vec::with_capacity(self.len());
+        let mut res = Vec::with_capacity(self.len());
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            for (i, p) in self.points.iter().enumerate() {
+                let (rows, d) = o.point_directions(&self.point(&v, i), extra(&p.q));
+                dirs.extend_from_slice(&d[..m]);
+                res.extend_from_slice(&rows[..m]);
+            }
+        });
+        (dirs, res)
+    }
+
+    /// Mean squared residual row (the paper's objective, equation 5), mm².
+    fn cost(&self, x: &[f64]) -> f64 {
+        if self.points.is_empty() {
+            return 0.0;
+        }
+        let sum: f64 = with_kind!(self, o => {
+            let v = self.eval(o, x);
+            let m = o.rows();
+            (0..self.points.len())
+                .map(|i| square_sum(&o.point_rows(&self.point(&v, i))[..m]))
+                .sum()
+        });
+        sum / self.len() as f64
+    }
+
+    /// [`MeasurementModel::cost`] from the residual rows `r` of [`MeasurementModel::residuals`]
+    /// at some point, summed point by point.
+    fn cost_of(&self, r: &[f64]) -> f64 {
+        if self.points.is_empty() {
+            return 0.0;
+        }
+        let sum: f64 = r[..self.len()].chunks(self.rows()).map(square_sum).sum();
+        sum / self.len() as f64
+    }
+
+    /// The residuals and the Jacobian over the parameters `cols` (full-vector indices),
+    /// each column times `scale[k]`, into the first `N` rows of `jac` (which has
+    /// `cols.len()` columns): a solver's Jacobian can hold further rows below.
+    fn jacobian_into(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+        jac: &mut DMatrixViewMut<'_, f64>,
+    ) {
+        let n = self.len();
+        let block = ColumnsOf { cols, scale };
+        let mut rows = jac.rows_mut(0, n);
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            self.fill(o, &v, 0, &block, &mut residuals[..n], &mut rows)
+        })
+    }
+
+    /// The residuals at `x` (into `residuals`) and the normal equations of the Jacobian
+    /// over `cols` in solver units `scale`, as [`MeasurementModel::jacobian_into`] gives it.
+    /// A kind with several rows per point sums them over blocks of points, in parallel
+    /// and in a fixed order (so the figures do not depend on the number of threads), and
+    /// never holds its Jacobian whole: each block's part stays in the processor's cache.
+    fn normal_equations(
+        &self,
+        x: &[f64],
+        cols: &[usize],
+        scale: &[f64],
+        residuals: &mut [f64],
+    ) -> Normal {
+        let n = self.len();
+        let block = ColumnsOf { cols, scale };
+        with_kind!(self, o => {
+            let v = self.eval(o, x);
+            if o.normals_by_blocks() {
+                return self.normal_by_blocks(o, &v, 0, &block, &mut residuals[..n]);
+            }
+            let mut jac = DMatrix::zeros(n, cols.len());
+            self.fill(o, &v, 0, &block, &mut residuals[..n], &mut jac.as_view_mut());
+            Normal::of(&jac, &residuals[..n])
+        })
     }
 }
 

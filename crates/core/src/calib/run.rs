@@ -18,6 +18,7 @@ use super::solve::lm::levenberg_marquardt;
 use super::solve::particle::particle_filter;
 use super::solve::problem::{SearchResult, SpaceSequence};
 use super::solve::rbf::{RbfOptions, rbf};
+use super::solve::rows::RowModel;
 use super::solve::space::SearchSpace;
 use super::solve::swarm::pso;
 use super::solve::ukf::ukf;

@@ -3,6 +3,7 @@
 
 use super::identify;
 use super::residual::MeasurementModel;
+use super::solve::rows::RowModel;
 
 /// Least share of a newly freed parameter's (unit) data column that must lie outside the
 /// span of the parameters already free, for the data to tell it apart from them.

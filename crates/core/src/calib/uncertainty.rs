@@ -10,6 +10,7 @@
 use super::identify::random_poses;
 use super::residual::MeasurementModel;
 use super::solve::lm::Prior;
+use super::solve::rows::RowModel;
 use nalgebra::DMatrix;
 
 /// Correlations stronger than this are listed.

@@ -276,6 +276,7 @@ mod tests {
     use super::*;
     use crate::calib::params::{Layout, Measurement, ModelKind};
     use crate::calib::residual::MeasurementModel;
+    use crate::calib::solve::rows::RowModel;
     use cablecal_model::kinematics::links_of;
     use cablecal_model::point::{Point, Target};
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
