@@ -206,6 +206,9 @@ impl<'a> MeasurementModel<'a> {
         jac: &mut DMatrixViewMut<'_, f64>,
     ) {
         let m = o.rows();
+        if m == 1 {
+            return self.fill_rows(o, v, first, block, residuals, jac);
+        }
         let mut grad = vec![[0.0; 6]; self.layout.len()];
         for i in 0..residuals.len() / m {
             let rows = o.point_gradient(&self.point(v, first + i), &mut grad);
@@ -214,6 +217,25 @@ impl<'a> MeasurementModel<'a> {
                 for r in 0..m {
                     jac[(m * i + r, k)] = grad[c][r] * s;
                 }
+            }
+        }
+    }
+
+    /// As [`MeasurementModel::fill`] for a kind of one row per point, row by row.
+    fn fill_rows<O: Observation>(
+        &self,
+        o: &O,
+        v: &Eval<'_, O::At>,
+        first: usize,
+        block: &ColumnsOf<'_>,
+        residuals: &mut [f64],
+        jac: &mut DMatrixViewMut<'_, f64>,
+    ) {
+        let mut row = vec![0.0; self.layout.len()];
+        for (i, r) in residuals.iter_mut().enumerate() {
+            *r = o.row_gradient(&self.point(v, first + i), 0, &mut row);
+            for (k, (&c, &s)) in block.cols.iter().zip(block.scale).enumerate() {
+                jac[(i, k)] = row[c] * s;
             }
         }
     }
@@ -322,12 +344,7 @@ impl RowModel for MeasurementModel<'_> {
     /// Residual row `i` and its gradient with respect to every parameter.
     fn gradient(&self, x: &[f64], i: usize, grad: &mut [f64]) -> f64 {
         let m = self.rows();
-        let mut all = vec![[0.0; 6]; self.layout.len()];
-        let rows = self.point_gradient(x, i / m, &mut all);
-        for (g, a) in grad.iter_mut().zip(&all) {
-            *g = a[i % m];
-        }
-        rows[i % m]
+        with_kind!(self, o => o.row_gradient(&self.point(&self.eval(o, x), i / m), i % m, grad))
     }
 
     /// How each residual row changes with a position error of its point (base frame):

@@ -203,19 +203,28 @@ impl<'a> Arm<'a> {
     }
 }
 
-/// A gradient entry that can be scaled: one row's value, or the rows of a point.
+/// A gradient entry that can be scaled: one row's value, or the rows of a point (the
+/// first row given, the others zero).
 pub(super) trait Scaled: Copy {
     fn times(self, k: f64) -> Self;
+    /// The entry of a point whose only row has derivative `v`.
+    fn first_row(v: f64) -> Self;
 }
 
 impl Scaled for f64 {
     fn times(self, k: f64) -> Self {
         self * k
     }
+    fn first_row(v: f64) -> Self {
+        v
+    }
 }
 
 impl Scaled for [f64; 6] {
     fn times(self, k: f64) -> Self {
         self.map(|v| v * k)
+    }
+    fn first_row(v: f64) -> Self {
+        [v, 0.0, 0.0, 0.0, 0.0, 0.0]
     }
 }

@@ -7,7 +7,7 @@
 //! minus the nominal model's (so the model becomes "controller FK + correction"). Each
 //! recording has its anchor; each session its offset.
 
-use super::arm::Arm;
+use super::arm::{Arm, Scaled};
 use super::observation::{Dirs, Observation, PointAt, Rows};
 use cablecal_model::kinematics::{LINK_PARAMS, MAX_LINKS, tool_point_with_derivatives_trig};
 use nalgebra::Vector3;
@@ -40,6 +40,46 @@ fn residual_of_cable(p: &At<'_, '_>, cable: &Vector3<f64>) -> f64 {
 
 fn one_row(v: f64) -> Rows {
     [v, 0.0, 0.0, 0.0, 0.0, 0.0]
+}
+
+/// The point's residual and its gradient in `grad`, as one value or one row's column per
+/// parameter.
+fn gradient_into<T: Scaled>(p: &At<'_, '_>, grad: &mut [T]) -> f64 {
+    let (arm, x, i) = (p.arm, p.x, p.i);
+    let layout = arm.layout;
+    let n_links = p.e.n_links;
+    let point = &arm.points[i];
+    let tool = layout.tool(x);
+    let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
+    let trig = arm.link_angle_trig(p.e, i);
+    let (pos, pose) =
+        tool_point_with_derivatives_trig(p.e.links(), &trig[..n_links], &tool, &mut d_point);
+    let a0 = layout.session_anchor_index(point.session);
+    let diff = pos + arm.correction(i) - Vector3::new(x[a0], x[a0 + 1], x[a0 + 2]);
+    let dist = diff.norm();
+    let gain = 1.0 + x[layout.gain_index()];
+    let u = if dist > 0.0 {
+        diff * (gain / dist)
+    } else {
+        Vector3::zeros()
+    };
+    grad.iter_mut().for_each(|g| *g = T::first_row(0.0));
+    for l in 0..n_links {
+        for k in 0..LINK_PARAMS {
+            grad[layout.link_param(l, k)] = T::first_row(u.dot(&d_point[LINK_PARAMS * l + k]));
+        }
+    }
+    let t0 = layout.tool_index();
+    let ut = pose.rotation.transpose() * u;
+    for k in 0..3 {
+        grad[a0 + k] = T::first_row(-u[k]);
+        grad[t0 + k] = T::first_row(ut[k]);
+    }
+    let oi = layout.offset_index(point.session);
+    grad[oi] = T::first_row(1.0);
+    grad[layout.gain_index()] = T::first_row(dist);
+    arm.joint_error_gradient(i, grad);
+    gain * dist + x[oi] - point.length
 }
 
 impl Observation for Cable {
@@ -75,40 +115,10 @@ impl Observation for Cable {
     }
 
     fn point_gradient(&self, p: &At<'_, '_>, grad: &mut [Rows]) -> Rows {
-        let (arm, x, i) = (p.arm, p.x, p.i);
-        let layout = arm.layout;
-        let n_links = p.e.n_links;
-        let point = &arm.points[i];
-        let tool = layout.tool(x);
-        let mut d_point = [Vector3::zeros(); LINK_PARAMS * MAX_LINKS];
-        let trig = arm.link_angle_trig(p.e, i);
-        let (pos, pose) =
-            tool_point_with_derivatives_trig(p.e.links(), &trig[..n_links], &tool, &mut d_point);
-        let a0 = layout.session_anchor_index(point.session);
-        let diff = pos + arm.correction(i) - Vector3::new(x[a0], x[a0 + 1], x[a0 + 2]);
-        let dist = diff.norm();
-        let gain = 1.0 + x[layout.gain_index()];
-        let u = if dist > 0.0 {
-            diff * (gain / dist)
-        } else {
-            Vector3::zeros()
-        };
-        grad.iter_mut().for_each(|g| *g = [0.0; 6]);
-        for l in 0..n_links {
-            for k in 0..LINK_PARAMS {
-                grad[layout.link_param(l, k)] = one_row(u.dot(&d_point[LINK_PARAMS * l + k]));
-            }
-        }
-        let t0 = layout.tool_index();
-        let ut = pose.rotation.transpose() * u;
-        for k in 0..3 {
-            grad[a0 + k] = one_row(-u[k]);
-            grad[t0 + k] = one_row(ut[k]);
-        }
-        let oi = layout.offset_index(point.session);
-        grad[oi] = one_row(1.0);
-        grad[layout.gain_index()] = one_row(dist);
-        arm.joint_error_gradient(i, grad);
-        one_row(gain * dist + x[oi] - point.length)
+        one_row(gradient_into(p, grad))
+    }
+
+    fn row_gradient(&self, p: &At<'_, '_>, _row: usize, grad: &mut [f64]) -> f64 {
+        gradient_into(p, grad)
     }
 }

@@ -31,6 +31,18 @@ pub(super) trait Observation: Sync {
     /// Point `i`'s rows and every parameter's column of them in `grad`.
     fn point_gradient(&self, p: &PointAt<'_, '_, Self::At>, grad: &mut [Rows]) -> Rows;
 
+    /// Row `row` of point `i` and its gradient in `grad` (one entry per parameter). The
+    /// default takes it from [`Observation::point_gradient`]; a kind of one row per point
+    /// gives it directly, without the columns of rows it does not have.
+    fn row_gradient(&self, p: &PointAt<'_, '_, Self::At>, row: usize, grad: &mut [f64]) -> f64 {
+        let mut all = vec![[0.0; 6]; grad.len()];
+        let rows = self.point_gradient(p, &mut all);
+        for (g, a) in grad.iter_mut().zip(&all) {
+            *g = a[row];
+        }
+        rows[row]
+    }
+
     /// Divides point `i`'s rows by their weights, back to mm (positions) and radians
     /// (orientations); rows that carry no weight stay as they are.
     fn unweight(&self, _i: usize, _rows: &mut [f64]) {}
