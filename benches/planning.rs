@@ -45,7 +45,12 @@ fn bench(c: &mut Criterion) {
     let points: Vec<(Vec<f64>, f64)> = data
         .points
         .iter()
-        .map(|p| (p.q.iter().map(|v| v.to_degrees()).collect(), p.length))
+        .map(|p| {
+            (
+                p.q.iter().map(|v| v.to_degrees()).collect(),
+                p.length().unwrap(),
+            )
+        })
         .collect();
     let mut guess = robot.clone();
     guess.cable.anchor_mm = Some(spec.anchor);

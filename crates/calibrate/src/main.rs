@@ -323,17 +323,17 @@ fn measurement_of(args: &Args, mapping: Option<&Mapping>) -> Result<Measurement>
     let m =
         Measurement::parse(text).ok_or_else(|| bad(format!("unknown --measurement {text:?}")))?;
     let real_inputs = !args.inputs.is_empty();
-    if real_inputs && m.is_tracker() && mapping.is_none() {
+    if real_inputs && m.reads_position() && mapping.is_none() {
         return Err(bad(format!(
             "--measurement {text} needs --mapping FILE naming the tracker columns"
         )));
     }
-    if real_inputs && m == Measurement::Pose && inferred == Measurement::Point {
+    if real_inputs && m.reads_turn() && !inferred.reads_turn() {
         return Err(bad(
             "--measurement pose needs a mapping with an [orientation] section",
         ));
     }
-    if real_inputs && m == Measurement::Cable && mapping.is_some() {
+    if real_inputs && !m.reads_position() && mapping.is_some() {
         return Err(bad(
             "--mapping reads tracker exports: use --measurement point or pose",
         ));

@@ -22,7 +22,7 @@ use crate::calib::params::{Group, Layout, ModelKind};
 use crate::calib::residual::MeasurementModel;
 use crate::calib::solve::rows::RowModel;
 use cablecal_model::kinematics::links_of;
-use cablecal_model::point::Point;
+use cablecal_model::point::{Point, Reading};
 use cablecal_model::robot::RobotFile;
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
@@ -72,11 +72,10 @@ pub enum DesignError {
 fn point(q: &[f64]) -> Point {
     Point {
         q: q.to_vec(),
-        length: 0.0,
+        reading: Reading::Length(0.0),
         session: 0,
         xyz: None,
         group: 0,
-        target: None,
     }
 }
 

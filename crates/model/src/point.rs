@@ -6,13 +6,13 @@
 /// that flickers by one step does not start a group of its own.
 pub const WRIST_RUN_TOLERANCE_DEG: f64 = 0.15;
 
-/// One measurement: joint angles and the cable length at one settled pose.
+/// One measurement: joint angles and what was measured at one settled pose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
     /// Joint angles, radians.
     pub q: Vec<f64>,
-    /// Measured cable length, mm.
-    pub length: f64,
+    /// What was measured.
+    pub reading: Reading,
     /// Dense session index into `Dataset::sessions`.
     pub session: usize,
     /// The controller's own flange position (mm), when the input carries it.
@@ -20,9 +20,34 @@ pub struct Point {
     /// Dense pose-group index into `Dataset::groups`: points that were recorded around one
     /// pose cluster (grouped validation holds out whole groups).
     pub group: usize,
-    /// What an external tracker measured of a target on the flange (point and pose
-    /// calibrations); `None` for a cable reading.
-    pub target: Option<Target>,
+}
+
+/// What was measured at a point: one per measurement kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    /// A cable's length from its anchor to the flange, mm.
+    Length(f64),
+    /// An external tracker's reading of a target on the flange (point and pose
+    /// calibrations).
+    Target(Target),
+}
+
+impl Point {
+    /// The measured cable length, mm, if the reading is one.
+    pub fn length(&self) -> Option<f64> {
+        match self.reading {
+            Reading::Length(mm) => Some(mm),
+            Reading::Target(_) => None,
+        }
+    }
+
+    /// The tracker's reading of the target, if the reading is one.
+    pub fn target(&self) -> Option<&Target> {
+        match &self.reading {
+            Reading::Length(_) => None,
+            Reading::Target(t) => Some(t),
+        }
+    }
 }
 
 /// A tracker's reading of a target fixed to the flange, in the tracker's own frame (a
@@ -201,12 +226,14 @@ impl Dataset {
     pub fn drop_repeated_points(&mut self) -> usize {
         let key = |p: &Point| {
             let mut k: Vec<u64> = p.q.iter().map(|v| v.to_bits()).collect();
-            k.push(p.length.to_bits());
             k.push(p.session as u64);
             k.extend(p.xyz.iter().flatten().map(|v| v.to_bits()));
-            if let Some(t) = &p.target {
-                k.extend(t.position.iter().map(|v| v.to_bits()));
-                k.extend(t.rotation.iter().flatten().flatten().map(|v| v.to_bits()));
+            match &p.reading {
+                Reading::Length(mm) => k.push(mm.to_bits()),
+                Reading::Target(t) => {
+                    k.extend(t.position.iter().map(|v| v.to_bits()));
+                    k.extend(t.rotation.iter().flatten().flatten().map(|v| v.to_bits()));
+                }
             }
             k
         };

@@ -2,7 +2,7 @@
 //! points, the "before" fit (nominal robot, only the cell's anchor and offsets fitted), the
 //! LM fit under a prior, and residuals at held-out points.
 
-use super::params::Layout;
+use super::params::{Layout, Placement};
 use super::prior::{PriorSettings, lm_with_prior};
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
@@ -112,7 +112,7 @@ pub fn held_out_rows(
     seen: &[bool],
     rows: impl Fn(&[f64]) -> Vec<f64>,
 ) -> Vec<f64> {
-    if model.measurement().is_tracker() {
+    if model.measurement().placement() == Placement::Setup {
         let x = refit_unseen_setups(model, x, seen);
         let mut r = rows(&x);
         model.unweighted(&mut r);
@@ -197,15 +197,15 @@ pub fn refit_unseen_setups(model: &MeasurementModel<'_>, x: &[f64], seen: &[bool
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cablecal_model::point::Reading;
 
     fn point(session: usize) -> Point {
         Point {
             q: vec![0.0; 6],
-            length: 0.0,
+            reading: Reading::Length(0.0),
             session,
             xyz: None,
             group: 0,
-            target: None,
         }
     }
 

@@ -11,7 +11,7 @@
 use super::params::{Group, Layout};
 use super::residual::MeasurementModel;
 use super::solve::rows::RowModel;
-use cablecal_model::point::Point;
+use cablecal_model::point::{Point, Reading};
 use cablecal_model::rng::Rng;
 use nalgebra::DMatrix;
 use serde::Serialize;
@@ -535,11 +535,10 @@ pub fn random_poses(limits: &[(f64, f64)], sessions: usize, count: usize, seed: 
                     rng.range(lo, hi)
                 })
                 .collect(),
-            length: 0.0,
+            reading: Reading::Length(0.0),
             session: i % sessions.max(1),
             xyz: None,
             group: 0,
-            target: None,
         })
         .collect()
 }

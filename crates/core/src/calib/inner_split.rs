@@ -182,16 +182,15 @@ fn points_in_single_groups(groups: &[usize]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cablecal_model::point::Point;
+    use cablecal_model::point::{Point, Reading};
 
     fn point(q0: f64, session: usize, group: usize) -> Point {
         Point {
             q: vec![q0, 0.3 * q0.sin(), -0.5, 0.1, 0.2, 0.0],
-            length: 0.0,
+            reading: Reading::Length(0.0),
             session,
             xyz: None,
             group,
-            target: None,
         }
     }
 

@@ -17,17 +17,9 @@ pub struct Metrics {
 /// One error per point from unweighted residual rows: the cable-length residual itself
 /// (signed), or a tracker point's 3-D position distance.
 pub fn point_errors(measurement: Measurement, rows: &[f64]) -> Vec<f64> {
-    if !measurement.is_tracker() {
-        return rows.to_vec();
-    }
     rows.chunks(measurement.rows())
-        .map(|c| position_square(c).sqrt())
+        .map(|c| measurement.point_error(c))
         .collect()
-}
-
-/// The squared 3-D position error (mm²) of one tracker point's unweighted rows.
-pub fn position_square(rows: &[f64]) -> f64 {
-    rows[0] * rows[0] + rows[1] * rows[1] + rows[2] * rows[2]
 }
 
 /// The orientation error (degrees) of one `pose` point's six unweighted rows: the angle
@@ -67,7 +59,7 @@ impl Metrics {
     /// Orientation metrics (degrees) of unweighted `pose` rows: the angle of each point's
     /// orientation error. `None` for the other measurements.
     pub fn orientation_of_rows(measurement: Measurement, rows: &[f64]) -> Option<Metrics> {
-        if measurement != Measurement::Pose {
+        if !measurement.reads_turn() {
             return None;
         }
         let angles: Vec<f64> = rows.chunks(6).map(orientation_error_deg).collect();

@@ -5,6 +5,7 @@ pub mod anchor;
 pub mod fitting;
 pub mod identify;
 pub mod inner_split;
+pub mod measurement;
 pub mod method;
 pub mod metrics;
 pub mod model_selection;

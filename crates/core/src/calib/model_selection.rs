@@ -17,7 +17,6 @@
 use super::fitting::{ModelSpec, before_fit, held_out_residuals, lm_fit, sessions_seen};
 use super::identify::PinnedParameter;
 use super::inner_split::{self, FoldKind};
-use super::metrics::position_square;
 use super::params::{Group, Measurement, ModelKind};
 use super::plausible::implausible;
 use super::prior::PriorSettings;
@@ -410,11 +409,8 @@ fn score_ladder_fold(
 /// reports: cable-length residuals, or for a tracker the 3-D distance of every point's
 /// position (the orientation rows of a pose are not scored; they weigh in the fit).
 fn squares_of(m: Measurement, unweighted: &[f64]) -> (f64, usize) {
-    if !m.is_tracker() {
-        return (unweighted.iter().map(|v| v * v).sum(), unweighted.len());
-    }
     let rows = m.rows();
-    let sum = unweighted.chunks(rows).map(position_square).sum();
+    let sum = unweighted.chunks(rows).map(|c| m.point_square(c)).sum();
     (sum, unweighted.len() / rows)
 }
 

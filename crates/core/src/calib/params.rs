@@ -10,56 +10,12 @@
 //! base-to-tracker transform per session (translation x, y, z, then three small angles).
 //! Internal units: millimetres and radians (compliance: radians per metre of lever arm).
 
+pub use super::measurement::{Measurement, Placement, ReadingKind};
 use super::spec::Spec;
 use cablecal_model::joint_error::{JointErrors, compliant_joints};
 use cablecal_model::kinematics::{LINK_PARAMS, Link};
 use cablecal_model::robot::{CableSpec, JointSpec, RobotFile};
 use nalgebra::{Matrix3, Vector3};
-
-/// What an input measures of the arm: the contract names of `--measurement`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Measurement {
-    /// A drawstring's length from a fixed anchor to a point on the flange.
-    #[default]
-    Cable,
-    /// The 3-D position of a target on the flange, in a tracker's frame.
-    Point,
-    /// Position and orientation of that target.
-    Pose,
-}
-
-impl Measurement {
-    pub fn parse(s: &str) -> Option<Measurement> {
-        match s {
-            "cable" => Some(Measurement::Cable),
-            "point" => Some(Measurement::Point),
-            "pose" => Some(Measurement::Pose),
-            _ => None,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Measurement::Cable => "cable",
-            Measurement::Point => "point",
-            Measurement::Pose => "pose",
-        }
-    }
-
-    /// Residual rows per measured point: a length, a position, or a position and a turn.
-    pub fn rows(self) -> usize {
-        match self {
-            Measurement::Cable => 1,
-            Measurement::Point => 3,
-            Measurement::Pose => 6,
-        }
-    }
-
-    /// Whether the measurement is a tracker's (in a frame of its own).
-    pub fn is_tracker(self) -> bool {
-        self != Measurement::Cable
-    }
-}
 
 /// Which kinematic parametrisation is used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -242,7 +198,7 @@ fn tracker_params(
     measurement: Measurement,
     sessions: usize,
 ) -> (usize, usize) {
-    if !measurement.is_tracker() {
+    if measurement.placement() == Placement::Anchor {
         return (params.len(), params.len());
     }
     for p in params.iter_mut() {
@@ -265,7 +221,7 @@ fn tracker_params(
     };
     let turn0 = params.len();
     for (k, axis) in ["rx", "ry", "rz"].iter().enumerate() {
-        let pose = measurement == Measurement::Pose;
+        let pose = measurement.reads_turn();
         params.push(entry(
             Kind::TargetTurn(k),
             Group::Tool,
@@ -727,14 +683,13 @@ impl Layout {
         let a = self.anchor(x);
         let t = self.tool(x);
         // A tracker calibration identifies no cable: the template's cell stays as it was.
-        let cable = if self.measurement.is_tracker() {
-            template.cable.clone()
-        } else {
-            CableSpec {
+        let cable = match self.measurement.placement() {
+            Placement::Setup => template.cable.clone(),
+            Placement::Anchor => CableSpec {
                 tool_mm: [t.x, t.y, t.z],
                 anchor_mm: Some([a.x, a.y, a.z]),
                 offsets_mm: (0..self.sessions).map(|s| x[self.offset0 + s]).collect(),
-            }
+            },
         };
         RobotFile {
             name: name.to_string(),

@@ -11,7 +11,7 @@ use super::inner_split;
 use super::method::{Method, MethodSettings, PriorSettings};
 use super::metrics::Metrics;
 use super::model_selection::{self, Candidate, Context, Selection, Terms};
-use super::params::{Group, Layout, Measurement, ModelKind, TrackerSigma};
+use super::params::{Group, Layout, Measurement, ModelKind, Placement, TrackerSigma};
 use super::residual::MeasurementModel;
 use super::run::run_method;
 use super::selection::{data_identifiable, refined};
@@ -115,6 +115,8 @@ pub enum CalibError {
     NoPoints,
     #[error("a {0} calibration needs a measured target {1} in every point")]
     MissingTarget(&'static str, &'static str),
+    #[error("a {0} calibration needs a measured length in every point")]
+    MissingLength(&'static str),
     #[error("tracker setup {0} has too few points (or all on one line) to be placed")]
     NoSetup(String),
     #[error(transparent)]
@@ -322,11 +324,14 @@ fn validate(robot: &RobotFile, data: &Dataset, settings: &Settings) -> Result<()
         return Err(CalibError::MissingXyz);
     }
     let m = settings.measurement;
-    if m.is_tracker() && data.points.iter().any(|p| p.target.is_none()) {
-        return Err(CalibError::MissingTarget(m.name(), "position"));
+    if data.points.iter().any(|p| !m.accepts(&p.reading)) {
+        return Err(match m.reads_position() {
+            true => CalibError::MissingTarget(m.name(), "position"),
+            false => CalibError::MissingLength(m.name()),
+        });
     }
-    let no_turn = |p: &Point| p.target.is_some_and(|t| t.rotation.is_none());
-    if m == Measurement::Pose && data.points.iter().any(no_turn) {
+    let no_turn = |p: &Point| p.target().is_some_and(|t| t.rotation.is_none());
+    if m.reads_turn() && data.points.iter().any(no_turn) {
         return Err(CalibError::MissingTarget(m.name(), "orientation"));
     }
     if !(settings.train_fraction > 0.0 && settings.train_fraction <= 1.0) {
@@ -395,7 +400,7 @@ fn guess_anchor(
         .collect();
     let lengths: Vec<f64> = points
         .iter()
-        .map(|p| p.length - x[layout.offset_index(p.session)])
+        .map(|p| p.length().unwrap_or(f64::NAN) - x[layout.offset_index(p.session)])
         .collect();
     trilaterate(&pos, &lengths).ok_or(CalibError::NoAnchor)
 }
@@ -442,7 +447,7 @@ fn initial_tracker_vector(
 fn harmonic_order(robot: &RobotFile, settings: &Settings) -> usize {
     let models = match settings.terms {
         Some(t) => usize::from(t.harmonic),
-        None if settings.measurement.is_tracker() => {
+        None if settings.measurement.offers_harmonics() => {
             usize::from(model_selection::TRACKER_MAX_HARMONIC)
         }
         None => 1,
@@ -466,9 +471,9 @@ fn layout_and_start(
 ) -> Result<(Layout, Vec<f64>), CalibError> {
     // A cable's anchor is a fact of the recording (the sensor may be moved between two);
     // a tracker's placements are its sessions' own.
-    let recordings = match settings.measurement.is_tracker() {
-        true => Vec::new(),
-        false => all.session_recordings(),
+    let recordings = match settings.measurement.placement() {
+        Placement::Setup => Vec::new(),
+        Placement::Anchor => all.session_recordings(),
     };
     let layout = Layout::for_recordings(
         settings.model,
@@ -479,7 +484,7 @@ fn layout_and_start(
         &recordings,
     )
     .with_sigma(settings.sigma);
-    if settings.measurement.is_tracker() {
+    if settings.measurement.placement() == Placement::Setup {
         return initial_tracker_vector(robot, layout, links, train_all, all);
     }
     let x_nom = initial_vector(robot, &layout, links, (train_all, all), anchored_to)?;
@@ -642,7 +647,9 @@ fn position_model(
     controller: &[Link],
     all: &Dataset,
 ) -> (bool, Option<XyzCheck>) {
-    if settings.measurement.is_tracker() || settings.position == PositionModel::Kinematic {
+    // Only a fit to an anchor in the base frame takes the controller's own positions.
+    let anchored = settings.measurement.placement() == Placement::Anchor;
+    if !anchored || settings.position == PositionModel::Kinematic {
         return (false, None);
     }
     let check = xyz_check::check(controller, &all.points);
@@ -667,7 +674,7 @@ fn candidates(setup: &Setup<'_>) -> Vec<Candidate> {
             // A tracker's three or six rows per pose can carry the harmonic joint errors
             // too (two per joint); a cable's one length per pose is left the smaller set.
             // Orders 2 to 4 follow in the second round ([`higher_harmonics`]).
-            if setup.layout.measurement.is_tracker() {
+            if setup.layout.measurement.offers_harmonics() {
                 t.push(Terms {
                     compliance: true,
                     harmonic: 1,
@@ -779,7 +786,7 @@ fn add_free_sets(setup: &Setup<'_>, cands: &[Candidate], free_of: &mut Vec<(Term
 /// terms are given, for a cable, or when the first round did not choose the first order). Scoring them at the chosen prior only keeps the
 /// round to three candidates instead of three term sets times every prior.
 fn higher_harmonics(setup: &Setup<'_>, chosen: Candidate) -> Vec<Candidate> {
-    let offered = setup.settings.terms.is_none() && setup.layout.measurement.is_tracker();
+    let offered = setup.settings.terms.is_none() && setup.layout.measurement.offers_harmonics();
     // A higher order is offered only on top of a first order that earned its place.
     if !offered || chosen.terms.harmonic == 0 {
         return Vec::new();

@@ -446,6 +446,7 @@ mod tests {
     use super::*;
     use crate::calib::params::ModelKind;
     use cablecal_model::kinematics::links_of;
+    use cablecal_model::point::Reading;
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 
     fn points() -> Vec<Point> {
@@ -454,11 +455,10 @@ mod tests {
                 let t = i as f64;
                 Point {
                     q: (0..6).map(|j| (0.3 * t + 0.7 * j as f64).sin()).collect(),
-                    length: 500.0 + t,
+                    reading: Reading::Length(500.0 + t),
                     session: i % 2,
                     xyz: None,
                     group: 0,
-                    target: None,
                 }
             })
             .collect()
@@ -499,7 +499,7 @@ mod tests {
             let r = m.residual_at(&x, i);
             let offset = x[layout.offset_index(pts[i].session)];
             let gain = 1.0 + x[layout.gain_index()];
-            let len = gain * (p - layout.anchor(&x)).norm() + offset - pts[i].length;
+            let len = gain * (p - layout.anchor(&x)).norm() + offset - pts[i].length().unwrap();
             assert!((r - len).abs() < 1e-9);
         }
     }

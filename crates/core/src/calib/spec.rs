@@ -226,134 +226,88 @@ impl Spec {
 
 #[cfg(test)]
 mod tests {
-    //! The policy tables the stages kept before the specs, as oracles: every spec read
-    //! must give what its table gave, entry for entry, on every kind of layout.
+    //! The policy the specs carry, stated as rules over every entry of every kind of
+    //! layout. (The seven tables the stages kept before the specs were checked against
+    //! these reads entry for entry until they matched, then deleted.)
     use super::*;
-    use crate::calib::params::{Group, Layout, Measurement, ModelKind};
+    use crate::calib::params::{Group, Layout, Measurement, ModelKind, Placement};
     use cablecal_model::kinematics::links_of;
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 
-    /// (display scale, unit, solver scale, SI scale) as `Layout` computed them.
-    fn units_table(g: Group, is_angle: bool) -> (f64, &'static str, f64, f64) {
-        let (display, unit) = if is_angle {
-            (1f64.to_degrees(), "deg")
-        } else {
-            match g {
-                Group::Gain => (1e6, "ppm"),
-                Group::Compliance => (1e3 * 1f64.to_degrees(), "mdeg_per_m"),
-                _ => (1.0, "mm"),
-            }
-        };
-        let solver = match g {
-            _ if is_angle => 1e-3,
-            Group::Gain => 1e-4,
-            Group::Compliance => 1e-3,
-            _ => 1.0,
-        };
-        let si = if is_angle || matches!(g, Group::Gain | Group::Compliance) {
-            1.0
-        } else {
-            1000.0
-        };
-        (display, unit, solver, si)
-    }
-
-    /// The search box of `run::bounds`: (centred on the start, half width).
-    fn bounds_table(g: Group, is_angle: bool) -> (bool, f64) {
-        match g {
-            Group::Dh if is_angle => (false, 2f64.to_radians()),
-            Group::Dh => (false, 10.0),
-            Group::Tool if is_angle => (false, 5f64.to_radians()),
-            Group::Tool => (false, 50.0),
-            Group::Setup if is_angle => (true, 2f64.to_radians()),
-            Group::Setup => (true, 50.0),
-            Group::P0 | Group::Offsets => (true, 200.0),
-            Group::Gain => (false, 0.01),
-            Group::Compliance | Group::Harmonic(_) => (false, 2f64.to_radians()),
-        }
-    }
-
-    /// The prior's weight class (0 free, 1 higher harmonic, 2 angle, 3 length) and
-    /// whether the filters start from the prior's spread.
-    fn prior_table(g: Group, is_angle: bool, tracker: bool) -> (u8, bool) {
-        let weight = match g {
-            Group::P0 | Group::Offsets | Group::Gain | Group::Setup => 0,
-            Group::Tool if tracker => 0,
-            Group::Harmonic(h) if h >= 2 => 1,
-            _ if is_angle => 2,
-            _ => 3,
-        };
-        let spread = match g {
-            Group::Tool if tracker => false,
-            Group::Dh | Group::Tool => true,
-            _ => false,
-        };
-        (weight, spread)
-    }
-
-    /// (priority, fitted by "before", a fact of the cell).
-    fn roles_table(g: Group, tracker: bool) -> (u8, bool, bool) {
-        let priority = match g {
-            Group::Tool if tracker => 1,
-            Group::P0 | Group::Setup => 0,
-            Group::Offsets => 1,
-            Group::Dh => 2,
-            Group::Tool => 3,
-            Group::Gain => 4,
-            Group::Compliance => 5,
-            Group::Harmonic(_) => 6,
-        };
-        let before = match g {
-            Group::P0 | Group::Offsets | Group::Setup => true,
-            Group::Tool => tracker,
-            _ => false,
-        };
-        let cell = matches!(g, Group::P0 | Group::Offsets | Group::Gain | Group::Setup);
-        (priority, before, cell)
-    }
-
-    fn prior_class(s: &Spec) -> (u8, bool) {
-        let weight = match s.prior {
-            PriorRole::Free => 0,
-            PriorRole::HigherHarmonic => 1,
-            _ if s.unit == Unit::Rad => 2,
-            _ => 3,
-        };
-        (weight, s.prior == PriorRole::Geometry)
-    }
-
-    #[test]
-    fn every_spec_reads_as_the_policy_tables_did() {
+    fn every_layout() -> Vec<Layout> {
         let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
         let nominal = links_of(&robot);
-        let mut checked = 0;
+        let mut all = Vec::new();
         for measurement in [Measurement::Cable, Measurement::Point, Measurement::Pose] {
             for model in [ModelKind::Dh, ModelKind::Hayati] {
                 for order in [1, 3] {
-                    let layout =
-                        Layout::for_recordings(model, &nominal, 3, measurement, order, &[0, 1, 1]);
-                    let tracker = measurement != Measurement::Cable;
-                    for (j, p) in layout.params.iter().enumerate() {
-                        let (g, a, s) = (p.group, p.is_angle, &p.spec);
-                        let u = s.unit;
-                        let units = (u.display_scale(), u.name(), u.solver_scale(), u.si_scale());
-                        assert_eq!(units, units_table(g, a), "{}", p.name);
-                        assert_eq!(layout.unit(j), units_table(g, a).1);
-                        let start = s.bound.centre == Centre::Start;
-                        assert_eq!(
-                            (start, s.bound.half_width),
-                            bounds_table(g, a),
-                            "{}",
-                            p.name
-                        );
-                        assert_eq!(prior_class(s), prior_table(g, a, tracker), "{}", p.name);
-                        let roles = (s.priority, s.before, s.cell);
-                        assert_eq!(roles, roles_table(g, tracker), "{}", p.name);
-                        checked += 1;
-                    }
+                    all.push(Layout::for_recordings(
+                        model,
+                        &nominal,
+                        3,
+                        measurement,
+                        order,
+                        &[0, 1, 1],
+                    ));
                 }
             }
         }
-        assert!(checked > 500, "{checked}");
+        all
+    }
+
+    #[test]
+    fn angles_are_radians_and_boxes_are_positive() {
+        for layout in every_layout() {
+            for (j, p) in layout.params.iter().enumerate() {
+                let s = &p.spec;
+                assert_eq!(p.is_angle, s.unit == Unit::Rad, "{}", p.name);
+                assert_eq!(layout.unit(j), s.unit.name());
+                assert!(s.bound.half_width > 0.0, "{}", p.name);
+                // A box centred on the start is one around a guess from the data.
+                let guessed = matches!(p.group, Group::P0 | Group::Offsets | Group::Setup);
+                assert_eq!(s.bound.centre == Centre::Start, guessed, "{}", p.name);
+            }
+        }
+    }
+
+    #[test]
+    fn facts_of_the_cell_have_no_prior_and_come_first() {
+        for layout in every_layout() {
+            let tracker = layout.measurement.placement() == Placement::Setup;
+            for p in &layout.params {
+                let s = &p.spec;
+                if s.cell || (tracker && p.group == Group::Tool) {
+                    assert_eq!(s.prior, PriorRole::Free, "{}", p.name);
+                }
+                if s.before {
+                    assert!(s.priority <= 1, "{}: the setup stays free first", p.name);
+                }
+                let arm = matches!(p.group, Group::Dh | Group::Compliance | Group::Harmonic(_));
+                assert!(!(arm && (s.cell || s.before)), "{}", p.name);
+                let higher = matches!(p.group, Group::Harmonic(h) if h >= 2);
+                assert_eq!(s.prior == PriorRole::HigherHarmonic, higher, "{}", p.name);
+            }
+        }
+    }
+
+    #[test]
+    fn the_arm_outranks_the_joint_errors_and_the_gain() {
+        for layout in every_layout() {
+            let priority = |g: Group| {
+                layout
+                    .params
+                    .iter()
+                    .filter(|p| p.group == g)
+                    .map(|p| p.spec.priority)
+                    .max()
+            };
+            let dh = priority(Group::Dh).unwrap();
+            for g in [Group::Compliance, Group::Harmonic(1)] {
+                assert!(priority(g).unwrap() > dh, "{g:?}");
+            }
+            if layout.measurement.placement() == Placement::Anchor {
+                assert!(priority(Group::Gain).unwrap() > dh);
+            }
+        }
     }
 }

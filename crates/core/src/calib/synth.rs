@@ -4,15 +4,14 @@
 //! Gaussian noise on the lengths and on the recorded joint angles; or, for a tracker, the
 //! target's position (and orientation) in the frame of a hidden tracker setup per session.
 
-use crate::calib::params::Measurement;
+use crate::calib::params::{Measurement, Placement};
 use crate::calib::rotation::small_turn;
 use crate::calib::truth::Truth;
 use cablecal_model::cluster::wrist_groups;
 use cablecal_model::joint_error::JointErrors;
 use cablecal_model::kinematics::flange_pose;
 use cablecal_model::kinematics::links_of;
-use cablecal_model::point::Target;
-use cablecal_model::point::{Dataset, Point};
+use cablecal_model::point::{Dataset, Point, Reading, Target};
 use cablecal_model::rng::Rng;
 use cablecal_model::robot::{IRB120_TABLE4, RobotFile, RobotFileError};
 use nalgebra::{Matrix3, Vector3};
@@ -100,7 +99,9 @@ impl TrackerSynth {
         let y = wobble * r * pose.rotation * Self::turn(self.turn_deg);
         Target {
             position: position.into(),
-            rotation: (self.measurement == Measurement::Pose)
+            rotation: self
+                .measurement
+                .reads_turn()
                 .then(|| std::array::from_fn(|a| std::array::from_fn(|b| y[(a, b)]))),
             sigma_mm: None,
             sigma_deg: None,
@@ -172,21 +173,22 @@ pub fn synthesize(truth: &RobotFile, controller: &RobotFile, spec: &SynthSpec) -
             + offset
             + spec.length_noise_mm * rng.normal();
         let xyz = flange_pose(&believed, &q).origin;
-        let target = spec
-            .tracker
-            .as_ref()
-            .map(|t| t.reading(&flange_pose(&links, &moved), &tool, session, &mut rng));
+        let reading = match &spec.tracker {
+            Some(t) => {
+                Reading::Target(t.reading(&flange_pose(&links, &moved), &tool, session, &mut rng))
+            }
+            None => Reading::Length(length),
+        };
         let recorded: Vec<f64> = q
             .iter()
             .map(|v| v + (spec.joint_noise_deg * rng.normal()).to_radians())
             .collect();
         data.points.push(Point {
             q: recorded,
-            length,
+            reading,
             session,
             xyz: Some([xyz.x, xyz.y, xyz.z]),
             group: 0,
-            target,
         });
         true_q.push(q);
     }
@@ -261,7 +263,7 @@ pub fn synthetic_cell(
     believed: &RobotFile,
     c: &CellSpec,
 ) -> (Dataset, Option<Truth>) {
-    let tracking = c.measurement.is_tracker();
+    let tracking = c.measurement.placement() == Placement::Setup;
     let tracker = tracking.then(|| TrackerSynth {
         position_noise_mm: c.noise_mm,
         orientation_noise_deg: c.noise_deg,
@@ -306,7 +308,8 @@ pub fn to_csv(data: &Dataset) -> String {
         let group = group.rsplit(':').next().unwrap_or(group);
         out.push_str(&format!(
             ",{},{},{group}\n",
-            p.length, data.sessions[p.session]
+            p.length().map_or_else(String::new, |l| l.to_string()),
+            data.sessions[p.session]
         ));
     }
     out

@@ -59,7 +59,7 @@ pub fn nearest_rotation(m: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 fn measured(p: &Point) -> Vector3<f64> {
-    p.target
+    p.target()
         .map_or_else(Vector3::zeros, |t| Vector3::from(t.position))
 }
 
@@ -142,7 +142,7 @@ pub fn guess(
         .iter()
         .zip(&poses)
         .filter_map(|(p, f)| {
-            let y = p.target?.rotation?;
+            let y = p.target()?.rotation?;
             let y = Matrix3::from_fn(|a, b| y[a][b]);
             Some((setups[p.session].0 * f.rotation).transpose() * y)
         })
@@ -164,7 +164,7 @@ mod tests {
     use super::*;
     use crate::calib::rotation::small_turn;
     use cablecal_model::kinematics::links_of;
-    use cablecal_model::point::Target;
+    use cablecal_model::point::{Reading, Target};
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
 
     #[test]
@@ -193,11 +193,10 @@ mod tests {
                 let y = r * f.rotation * turn;
                 Point {
                     q,
-                    length: 0.0,
                     session: i % 2,
                     xyz: None,
                     group: 0,
-                    target: Some(Target {
+                    reading: Reading::Target(Target {
                         position: (r * f.transform(&target) + u).into(),
                         rotation: Some(std::array::from_fn(|a| std::array::from_fn(|b| y[(a, b)]))),
                         sigma_mm: None,

@@ -143,11 +143,7 @@ pub fn length_sigma(model: &MeasurementModel<'_>, x: &[f64], unc: &Uncertainty) 
         model.unweighted(column.as_mut_slice());
     }
     let m = model.rows();
-    let counted = if model.measurement().is_tracker() {
-        3
-    } else {
-        1
-    };
+    let counted = model.measurement().error_rows();
     let mut total = 0.0;
     for i in 0..model.len() {
         if i % m < counted {

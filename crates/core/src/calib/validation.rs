@@ -6,6 +6,7 @@
 
 use super::fitting::{unseen_anchor_cols, unseen_setup_cols};
 use super::metrics::Metrics;
+use super::params::Placement;
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
 use super::solve::lm::{LmOptions, levenberg_marquardt};
@@ -40,7 +41,7 @@ pub struct Validation {
 pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> {
     let layout = model.layout;
     let present = |s: usize| model.points.iter().any(|p| p.session == s);
-    if layout.measurement.is_tracker() {
+    if layout.measurement.placement() == Placement::Setup {
         return unseen_setup_cols(model, trained);
     }
     let mut cols = unseen_anchor_cols(model, trained);

@@ -149,6 +149,7 @@ fn rounding_variance(
 mod tests {
     use super::*;
     use cablecal_model::kinematics::links_of;
+    use cablecal_model::point::Reading;
     use cablecal_model::rng::Rng;
     use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 
@@ -168,11 +169,10 @@ mod tests {
                 let o = flange_pose(controller, &exact).origin;
                 Point {
                     q: q.iter().map(|&v| round(v, step).to_radians()).collect(),
-                    length: 500.0,
+                    reading: Reading::Length(500.0),
                     session: 0,
                     xyz: Some([round(o.x, 0.1), round(o.y, 0.1), round(o.z, 0.1)]),
                     group: 0,
-                    target: None,
                 }
             })
             .collect()

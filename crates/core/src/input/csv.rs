@@ -6,7 +6,7 @@
 //! Read with the `csv` crate: quoted fields, a `,` or `;` delimiter (found from the header
 //! unless given) and, on request (or with `;`), decimal commas.
 
-use super::{Dataset, InputError, Point};
+use super::{Dataset, InputError, Point, Reading};
 
 /// A cable that changes by less than this over a whole file is a stuck sensor, mm.
 pub const STUCK_SENSOR_MM: f64 = 0.5;
@@ -220,11 +220,10 @@ impl Row<'_> {
         };
         data.points.push(Point {
             q,
-            length,
+            reading: Reading::Length(length),
             session,
             xyz,
             group,
-            target: None,
         });
         Ok(())
     }
@@ -237,7 +236,8 @@ fn refuse_stuck_sensor(data: &Dataset, lines: &[usize], at: &At) -> Result<(), I
         .points
         .iter()
         .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
-            (lo.min(p.length), hi.max(p.length))
+            let l = p.length().unwrap_or(f64::NAN);
+            (lo.min(l), hi.max(l))
         });
     if data.points.len() >= 3 && hi - lo < STUCK_SENSOR_MM {
         return Err(at.err(
@@ -380,7 +380,7 @@ mod tests {
         let d = parse_csv(&text, "a.csv", &LIMITS, "s").unwrap();
         assert_eq!(d.points.len(), 1);
         assert!((d.points[0].q[0] - (-74.5f64).to_radians()).abs() < 1e-15);
-        assert_eq!(d.points[0].length, 509.19);
+        assert_eq!(d.points[0].length(), Some(509.19));
         assert_eq!(d.points[0].xyz, Some([106.2, -451.9, 498.9]));
         assert_eq!(d.sessions, vec!["s".to_string()]);
     }
@@ -480,7 +480,7 @@ mod format_tests {
         let plain = parse_csv(&rows(",", "."), "a.csv", &LIMITS, "s").unwrap();
         let european = parse_csv(&rows(";", ","), "b.csv", &LIMITS, "s").unwrap();
         assert_eq!(plain.points, european.points);
-        assert!((plain.points[2].length - 502.25).abs() < 1e-12);
+        assert!((plain.points[2].length().unwrap() - 502.25).abs() < 1e-12);
         let given = CsvFormat {
             delimiter: Some(b';'),
             decimal_comma: Some(true),

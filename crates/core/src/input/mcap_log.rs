@@ -1,7 +1,7 @@
 //! The daemon's MCAP logs as calibration input: their stored points, or points re-derived
 //! from the raw streams (the log format itself is `cablecal-log`).
 
-use super::{Dataset, InputError, Loaded, Point};
+use super::{Dataset, InputError, Loaded, Point, Reading};
 use cablecal_log::measure::Measured;
 use cablecal_log::reader::{read_log, rederive, sim_truth};
 
@@ -83,10 +83,9 @@ pub fn load(path: &str, rederived: bool) -> Result<Loaded, InputError> {
 pub fn point_of(m: &Measured, session: usize, group: usize) -> Point {
     Point {
         q: m.joints_deg.iter().map(|v| v.to_radians()).collect(),
-        length: m.length,
+        reading: Reading::Length(m.length),
         session,
         xyz: None,
         group,
-        target: None,
     }
 }

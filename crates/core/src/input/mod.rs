@@ -12,7 +12,7 @@ pub use ros2_bag::BagTopics;
 pub use cablecal_log::records::SimTruth;
 use std::path::Path;
 
-pub use cablecal_model::point::{Dataset, Point, WRIST_RUN_TOLERANCE_DEG};
+pub use cablecal_model::point::{Dataset, Point, Reading, WRIST_RUN_TOLERANCE_DEG};
 
 /// A bad input: names the file, the line and the column where it can.
 #[derive(Debug, thiserror::Error)]

@@ -27,7 +27,7 @@
 //! and column: a tracker reading with a hole in it is not a measurement.
 
 use super::{Dataset, InputError, Point};
-use cablecal_model::point::Target;
+use cablecal_model::point::{Reading, Target};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
@@ -524,11 +524,10 @@ fn read_point(
     let group = format!("{default_session}:{}", group.join("/"));
     Ok(Point {
         q,
-        length: 0.0,
         session: data.session_index(&session),
         xyz: None,
         group: data.group_index(&group),
-        target: Some(Target {
+        reading: Reading::Target(Target {
             position: [p[0], p[1], p[2]],
             rotation,
             sigma_mm,
@@ -564,7 +563,7 @@ group = ["x", "y"]
         let text = "a;b;x;y;z;rx;ry;rz\n0,5;-1;1;2;0,25;90;0;0\n0;0;1;2;3;0;90;0\n";
         let d = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap();
         assert_eq!(d.points.len(), 2);
-        let t = d.points[0].target.unwrap();
+        let t = d.points[0].target().copied().unwrap();
         assert_eq!(d.points[0].q, vec![0.5, -1.0]);
         assert_eq!(t.position, [1000.0, 2000.0, 250.0]);
         let r = t.rotation.unwrap();
@@ -608,7 +607,7 @@ group = ["x", "y"]
         // 90 degrees about z, rounded as an export writes it.
         let text = "a;b;x;y;z;qx;qy;qz;qw\n0;0;1;2;3;0;0;0,70711;0,70711\n";
         let d = parse_tracker_csv(text, "t.csv", &m, &[], "f1").unwrap();
-        let r = d.points[0].target.unwrap().rotation.unwrap();
+        let r = d.points[0].target().copied().unwrap().rotation.unwrap();
         assert!(
             (r[1][0] - 1.0).abs() < 1e-9 && r[0][0].abs() < 1e-9,
             "{r:?}"

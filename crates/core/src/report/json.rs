@@ -11,7 +11,7 @@ use super::document::{
 use super::summary::{MethodSummary, Summary, summarise};
 use crate::calib::metrics::Metrics;
 use crate::calib::model_selection::{Candidate, Selection};
-use crate::calib::params::{Layout, Measurement, ModelKind};
+use crate::calib::params::{Layout, ModelKind, Placement, ReadingKind};
 use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
 use crate::calib::plausible::{Implausible, implausible};
 use crate::calib::truth::Truth;
@@ -77,10 +77,12 @@ fn parameters(
         correlations: None,
         rbf: None,
     };
-    if layout.measurement.is_tracker() {
+    if layout.measurement.placement() == Placement::Setup {
         out.target_mm = Some(xyz(layout.tool(x)));
-        out.target_rotation =
-            (layout.measurement == Measurement::Pose).then(|| rows_of(&layout.target_rotation(x)));
+        out.target_rotation = layout
+            .measurement
+            .reads_turn()
+            .then(|| rows_of(&layout.target_rotation(x)));
         out.setups = Some(tracker_setups(layout, x, sessions));
         return out;
     }
@@ -211,7 +213,8 @@ pub fn with_truth(mut doc: Report, cal: &Calibration, robot: &RobotFile, truth: 
 /// The true position error of method `k`'s first fit, if it is a kinematic cable model.
 pub fn truth_of(cal: &Calibration, k: usize, robot: &RobotFile, truth: &Truth) -> Option<TruthDoc> {
     let run = &cal.folds[0].runs.get(k)?;
-    if cal.layout.measurement.is_tracker() || !run.method.is_kinematic() {
+    // The truth is aligned on the placement a cable cannot see (its anchor's frame).
+    if cal.layout.measurement.placement() != Placement::Anchor || !run.method.is_kinematic() {
         return None;
     }
     let calibrated = cal.layout.robot_file(&run.x, robot, "calibrated");
@@ -282,8 +285,9 @@ fn method_result(cal: &Calibration, summary: &Summary, k: usize) -> MethodResult
         &run0.free,
         &cal.structural.pinned,
     );
-    let tracker = cal.layout.measurement.is_tracker();
-    let pose = cal.layout.measurement == Measurement::Pose;
+    let reading = cal.layout.measurement.reading();
+    let position = reading != ReadingKind::Length;
+    let pose = reading == ReadingKind::PositionAndTurn;
     let unseen = first
         .selection
         .as_ref()
@@ -296,7 +300,7 @@ fn method_result(cal: &Calibration, summary: &Summary, k: usize) -> MethodResult
         iterations_to_converge: m.iterations_to_converge.round() as u64,
         before: train_test(summary.before.train, summary.before.test),
         after: train_test(m.train, m.test),
-        position: tracker.then(|| tracker_position(summary, m)),
+        position: position.then(|| tracker_position(summary, m)),
         orientation: pose.then(|| tracker_orientation(cal, summary, k)),
         test_rmse_spread: m.rmse_spread,
         pooled: Pooled {
@@ -322,7 +326,7 @@ fn validation(cal: &Calibration, v: &Validation) -> ValidationDoc {
         after: metrics(v.after.metrics),
         anchor_mm: v.after.anchor_mm,
         refitted: v.after.refitted.clone(),
-        orientation: (cal.layout.measurement == Measurement::Pose).then(|| BeforeAfter {
+        orientation: cal.layout.measurement.reads_turn().then(|| BeforeAfter {
             before: v.before.orientation.map(metrics),
             after: v.after.orientation.map(metrics),
         }),

@@ -13,8 +13,8 @@
 //! its signed components `<m>_dx_mm, <m>_dy_mm, <m>_dz_mm` (tracker frame) and, for a
 //! `pose`, its orientation error `<m>_deg`.
 
-use crate::calib::metrics::{orientation_error_deg, position_square};
-use crate::calib::params::Measurement;
+use crate::calib::metrics::orientation_error_deg;
+use crate::calib::params::{Measurement, ReadingKind};
 use crate::calib::pipeline::{Calibration, FoldResult};
 use cablecal_model::point::Dataset;
 
@@ -34,11 +34,7 @@ fn header(cal: &Calibration, joints: usize) -> Vec<String> {
         .map(|s| s.to_string())
         .collect();
     h.extend((1..=joints).map(|j| format!("q{j}")));
-    if m.is_tracker() {
-        h.extend(["x_mm", "y_mm", "z_mm"].map(String::from));
-    } else {
-        h.push("length_mm".into());
-    }
+    h.extend(measured_names(m).iter().map(|s| s.to_string()));
     let mut names = vec!["before"];
     if let Some(f) = cal.folds.first() {
         names.extend(f.runs.iter().map(|r| r.method.name()));
@@ -49,12 +45,20 @@ fn header(cal: &Calibration, joints: usize) -> Vec<String> {
     h
 }
 
+/// The columns of what was measured.
+fn measured_names(m: Measurement) -> &'static [&'static str] {
+    match m.reading() {
+        ReadingKind::Length => &["length_mm"],
+        ReadingKind::Position | ReadingKind::PositionAndTurn => &["x_mm", "y_mm", "z_mm"],
+    }
+}
+
 /// The suffixes of a series' residual columns.
 fn residual_names(m: Measurement) -> &'static [&'static str] {
-    match m {
-        Measurement::Cable => &["_mm"],
-        Measurement::Point => &["_mm", "_dx_mm", "_dy_mm", "_dz_mm"],
-        Measurement::Pose => &["_mm", "_dx_mm", "_dy_mm", "_dz_mm", "_deg"],
+    match m.reading() {
+        ReadingKind::Length => &["_mm"],
+        ReadingKind::Position => &["_mm", "_dx_mm", "_dy_mm", "_dz_mm"],
+        ReadingKind::PositionAndTurn => &["_mm", "_dx_mm", "_dy_mm", "_dz_mm", "_deg"],
     }
 }
 
@@ -65,12 +69,12 @@ fn residual_cells(m: Measurement, rows: &[f64], n: usize) -> Vec<String> {
     let Some(r) = rows.get(n * per..(n + 1) * per) else {
         return vec![String::new(); residual_names(m).len()];
     };
-    if !m.is_tracker() {
-        return vec![r[0].to_string()];
+    let mut out = vec![m.point_error(r).to_string()];
+    if m.reading() == ReadingKind::Length {
+        return out;
     }
-    let mut out = vec![position_square(r).sqrt().to_string()];
     out.extend(r[..3].iter().map(f64::to_string));
-    if m == Measurement::Pose {
+    if m.reading() == ReadingKind::PositionAndTurn {
         out.push(orientation_error_deg(r).to_string());
     }
     out
@@ -78,12 +82,12 @@ fn residual_cells(m: Measurement, rows: &[f64], n: usize) -> Vec<String> {
 
 /// What was measured at point `p`: the cable length, or the target's position.
 fn measured_cells(m: Measurement, p: &cablecal_model::point::Point) -> Vec<String> {
-    if !m.is_tracker() {
-        return vec![p.length.to_string()];
-    }
-    match &p.target {
-        Some(t) => t.position.iter().map(f64::to_string).collect(),
-        None => vec![String::new(); 3],
+    match m.reading() {
+        ReadingKind::Length => vec![p.length().map_or_else(String::new, |l| l.to_string())],
+        ReadingKind::Position | ReadingKind::PositionAndTurn => match p.target() {
+            Some(t) => t.position.iter().map(f64::to_string).collect(),
+            None => vec![String::new(); 3],
+        },
     }
 }
 
@@ -188,7 +192,9 @@ mod tests {
         let length: f64 = rows[0][5 + 6].parse().unwrap();
         assert_eq!(
             length,
-            data.points[rows[0][1].parse::<usize>().unwrap()].length
+            data.points[rows[0][1].parse::<usize>().unwrap()]
+                .length()
+                .unwrap()
         );
     }
 }

@@ -8,6 +8,7 @@
 //! as numbers for a Plot panel. The Foxglove layout `config/foxglove/layout.json` opens it.
 
 use super::held_out::{HeldOut, held_out};
+use crate::calib::params::Placement;
 use crate::calib::pipeline::Calibration;
 use cablecal_export::frames::{Edge, chain_edges, joint_positions, translation_quaternion};
 use cablecal_log::foxglove::{
@@ -220,7 +221,7 @@ pub fn render_scene(
         nominal: links_of(nominal),
         calibrated: links_of(&calibrated),
         tool_mm: calibrated.cable.tool_mm,
-        anchor_mm: (!cal.layout.measurement.is_tracker())
+        anchor_mm: (cal.layout.measurement.placement() == Placement::Anchor)
             .then_some(calibrated.cable.anchor_mm)
             .flatten(),
     };

@@ -6,8 +6,8 @@ use super::summary::Summary;
 use crate::calib::identify::Analysis;
 use crate::calib::inner_split::FoldKind;
 use crate::calib::metrics::Metrics;
-use crate::calib::params::Measurement;
 use crate::calib::params::{Layout, ModelKind};
+use crate::calib::params::{Measurement, Placement};
 use crate::calib::pipeline::{Calibration, FoldResult, MethodRun};
 use crate::calib::truth::Truth;
 use crate::calib::xyz_check::XyzVerdict;
@@ -232,7 +232,7 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
         );
     }
     let t = layout.tool(x);
-    if layout.measurement.is_tracker() {
+    if layout.measurement.placement() == Placement::Setup {
         out.push_str(&tracker_cell(layout, x));
         return out;
     }
@@ -313,11 +313,7 @@ pub fn identifiability_text(
         data.condition_number
     );
     if !structural.pinned.is_empty() {
-        let what = match layout.measurement {
-            Measurement::Cable => "a single cable length",
-            Measurement::Point => "a tracked point (in a tracker frame of its own)",
-            Measurement::Pose => "a tracked pose (in a tracker frame of its own)",
-        };
+        let what = layout.measurement.description();
         let _ = writeln!(
             out,
             "held at nominal, because {what} cannot tell them apart from the free ones:"
@@ -427,11 +423,7 @@ pub fn headline_text(fold: &FoldResult, measurement: Measurement) -> String {
     let (Some(run), Some(sel)) = (fold.runs.first(), &fold.selection) else {
         return String::new();
     };
-    let what = if measurement.is_tracker() {
-        "position error"
-    } else {
-        "cable-length error"
-    };
+    let what = measurement.error_name();
     let like = run.after.test.unwrap_or(run.after.train).rmse;
     let place = match sel.kind {
         FoldKind::Recordings => "on another recording",

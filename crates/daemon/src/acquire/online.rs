@@ -10,7 +10,7 @@ use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::pipeline::{PositionModel, PriorChoice, Settings, calibrate};
 use cablecal_core::calib::prior::PriorSettings;
 use cablecal_core::calib::split::Split;
-use cablecal_model::point::{Dataset, Point};
+use cablecal_model::point::{Dataset, Point, Reading};
 use cablecal_model::robot::RobotFile;
 use std::sync::mpsc;
 
@@ -64,11 +64,10 @@ pub fn estimate(
         .iter()
         .map(|(q, length)| Point {
             q: q.iter().map(|v| v.to_radians()).collect(),
-            length: *length,
+            reading: Reading::Length(*length),
             session,
             xyz: None,
             group,
-            target: None,
         })
         .collect();
     let cal = calibrate(robot, &data, &settings(compliance)).ok()?;
@@ -193,7 +192,12 @@ mod tests {
         let pts = data
             .points
             .iter()
-            .map(|p| (p.q.iter().map(|v| v.to_degrees()).collect(), p.length))
+            .map(|p| {
+                (
+                    p.q.iter().map(|v| v.to_degrees()).collect(),
+                    p.length().unwrap(),
+                )
+            })
             .collect();
         (robot, pts)
     }

@@ -10,6 +10,7 @@
 use super::arm::{Arm, Scaled};
 use super::observation::{Dirs, Observation, PointAt, Rows};
 use cablecal_model::kinematics::{LINK_PARAMS, MAX_LINKS, tool_point_with_derivatives_trig};
+use cablecal_model::point::Point;
 use nalgebra::Vector3;
 
 /// The cable measurement: one row per point.
@@ -35,7 +36,13 @@ fn cable(p: &At<'_, '_>, extra: Vector3<f64>) -> Vector3<f64> {
 /// The point's residual given its cable vector.
 fn residual_of_cable(p: &At<'_, '_>, cable: &Vector3<f64>) -> f64 {
     let point = &p.arm.points[p.i];
-    p.at.gain * cable.norm() + p.x[p.arm.layout.offset_index(point.session)] - point.length
+    p.at.gain * cable.norm() + p.x[p.arm.layout.offset_index(point.session)] - measured(point)
+}
+
+/// The point's measured length: NaN, so that no fit can use it, for a reading that is no
+/// length (the pipeline refuses such a point before it builds a cable model).
+fn measured(point: &Point) -> f64 {
+    point.length().unwrap_or(f64::NAN)
 }
 
 fn one_row(v: f64) -> Rows {
@@ -79,7 +86,7 @@ fn gradient_into<T: Scaled>(p: &At<'_, '_>, grad: &mut [T]) -> f64 {
     grad[oi] = T::first_row(1.0);
     grad[layout.gain_index()] = T::first_row(dist);
     arm.joint_error_gradient(i, grad);
-    gain * dist + x[oi] - point.length
+    gain * dist + x[oi] - measured(point)
 }
 
 impl Observation for Cable {

@@ -60,12 +60,12 @@ fn weight_floor(sigmas: impl Iterator<Item = f64>) -> f64 {
 /// The row weights of every point.
 fn weights_of(layout: &Layout, points: &[Point]) -> Vec<[f64; 2]> {
     let (mm, deg) = (layout.sigma().mm, layout.sigma().deg);
-    let floor_mm = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_mm));
-    let floor_deg = weight_floor(points.iter().filter_map(|p| p.target.as_ref()?.sigma_deg));
+    let floor_mm = weight_floor(points.iter().filter_map(|p| p.target()?.sigma_mm));
+    let floor_deg = weight_floor(points.iter().filter_map(|p| p.target()?.sigma_deg));
     points
         .iter()
         .map(|p| {
-            let t = p.target.as_ref();
+            let t = p.target();
             // The floor bounds what a row claims of itself, not the default `--sigma`.
             let own_mm = t.and_then(|t| t.sigma_mm).map_or(mm, |s| s.max(floor_mm));
             let own_deg = t
@@ -131,7 +131,7 @@ impl Tracker {
         pos: &Vector3<f64>,
         rot: &Matrix3<f64>,
     ) -> (Vector3<f64>, Matrix3<f64>) {
-        match &arm.points[i].target {
+        match arm.points[i].target() {
             Some(t) => (
                 Vector3::from(t.position),
                 t.rotation
@@ -278,7 +278,7 @@ mod tests {
     use crate::calib::residual::MeasurementModel;
     use crate::calib::solve::rows::RowModel;
     use cablecal_model::kinematics::links_of;
-    use cablecal_model::point::{Point, Target};
+    use cablecal_model::point::{Point, Reading, Target};
     use cablecal_model::robot::{IRB120_NOMINAL, RobotFile};
     use nalgebra::DMatrix;
 
@@ -293,11 +293,10 @@ mod tests {
                 let turn = small_turn(0.1 * t, -0.2, 0.05 * t).0;
                 Point {
                     q: (0..6).map(|j| (0.3 * t + 0.7 * j as f64).sin()).collect(),
-                    length: 0.0,
                     session: i % 2,
                     xyz: None,
                     group: 0,
-                    target: Some(Target {
+                    reading: Reading::Target(Target {
                         position: [100.0 + t, -2000.0, 30.0 * t],
                         rotation: Some(std::array::from_fn(|a| {
                             std::array::from_fn(|b| turn[(a, b)])

@@ -19,7 +19,7 @@ mod places;
 mod style;
 
 use super::held_out::held_out;
-use crate::calib::params::Measurement;
+use crate::calib::params::{Measurement, ReadingKind};
 use crate::calib::pipeline::Calibration;
 use cablecal_model::point::Dataset;
 use std::path::PathBuf;
@@ -71,7 +71,7 @@ pub fn render_report(
             Box::new(|s| convergence::convergence(s, &curves, history)),
         ),
     ];
-    if m.is_tracker() {
+    if m.reads_position() {
         plots.push((
             "positions.svg",
             Box::new(|s| places::positions(s, &held, data)),
@@ -84,18 +84,17 @@ pub fn render_report(
 /// history. A solver's history is the RMS of the rows it fits: for a tracker, weighted
 /// rows (position, and for a pose orientation in millimetre equivalents), not the 3-D error.
 fn labels(m: Measurement) -> (&'static str, &'static str, &'static str) {
-    if m.is_tracker() {
-        (
+    match m.reading() {
+        ReadingKind::Position | ReadingKind::PositionAndTurn => (
             "3-D position error",
             "position error (mm)",
             "train RMS of the weighted rows (mm)",
-        )
-    } else {
-        (
+        ),
+        ReadingKind::Length => (
             "cable-length error",
             "model − measured (mm)",
             "train RMSE (mm)",
-        )
+        ),
     }
 }
 

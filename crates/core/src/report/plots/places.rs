@@ -161,12 +161,7 @@ pub(super) fn positions(svg: &mut String, held: &HeldOut, data: &Dataset) -> Plo
     let at: Vec<[f64; 3]> = held
         .points
         .iter()
-        .map(|&i| {
-            data.points[i]
-                .target
-                .as_ref()
-                .map_or([0.0; 3], |t| t.position)
-        })
+        .map(|&i| data.points[i].target().map_or([0.0; 3], |t| t.position))
         .collect();
     let after = &held.first().errors;
     let (_, max) = rms_max(after);
