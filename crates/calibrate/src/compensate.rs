@@ -1,7 +1,7 @@
 //! `calibrate compensate`: corrected joint targets for a calibrated robot.
 
-use super::{bad, write_text};
-use anyhow::Result;
+use super::write_text;
+use crate::error::{Error, Result, bad};
 use cablecal_core::compensate::document::{
     CompensationReport, CompensationSummary, Setting, compensation_report,
 };
@@ -68,10 +68,8 @@ pub(crate) struct CompensateArgs {
 
 fn load_robot(path: Option<&PathBuf>) -> Result<RobotFile> {
     match path {
-        Some(p) => RobotFile::load(p).map_err(|e| bad(e.to_string())),
-        None => {
-            RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml").map_err(|e| bad(e.to_string()))
-        }
+        Some(p) => Ok(RobotFile::load(p)?),
+        None => Ok(RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")?),
     }
 }
 
@@ -82,14 +80,13 @@ fn read_targets(files: &[PathBuf], robot: &RobotFile) -> Result<Vec<Target>> {
     let mut seen = std::collections::HashSet::new();
     for f in files {
         let name = f.display().to_string();
-        let bytes = std::fs::read(f).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
+        let bytes = std::fs::read(f).map_err(|e| Error::read(f, e))?;
         let text = decode_text(bytes);
         let read = if targets::is_rapid(&name) {
             targets::rapid_targets(&text, &name, joints)
         } else {
             targets::csv_targets(&text, &name, joints)
-        }
-        .map_err(|e| bad(e.to_string()))?;
+        }?;
         for t in read {
             for (k, (v, j)) in t.joints_deg.iter().zip(&robot.joints).enumerate() {
                 if *v < j.min_deg || *v > j.max_deg {
@@ -309,6 +306,9 @@ fn write_rapid(
         false => Unmet::Mark,
     };
     let text = targets::corrected_module(&module, &header, targets, results, names, unmet)
-        .map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        .map_err(|e| Error::Unfit {
+            path: path.display().to_string(),
+            source: e.into(),
+        })?;
     write_text(path, &text)
 }

@@ -1,8 +1,7 @@
 //! `calibrate`: identify a robot's kinematic parameters from logged joint angles and cable
 //! lengths, compare methods on held-out points, and write the calibrated robot.
 
-use anyhow::{Context, Result};
-use cablecal_core::calib::method::{Method, PriorSettings};
+use cablecal_core::calib::method::Method;
 use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::params::{Group, Measurement, ModelKind, TrackerSigma};
 use cablecal_core::calib::pipeline::Calibration;
@@ -29,7 +28,11 @@ extern crate cablecal;
 use cablecal::{cli, console, files};
 
 mod compensate;
+mod error;
 mod outputs;
+mod values;
+
+use error::{Error, Result, bad};
 
 /// What `calibrate` does besides calibrating.
 #[derive(Debug, clap::Subcommand)]
@@ -151,8 +154,8 @@ struct Args {
     #[arg(long, default_value_t = 1, help_heading = "Validation")]
     repeats: usize,
     /// Parameter groups held at their nominal or configured values.
-    #[arg(long, value_delimiter = ',', value_parser = ["dh", "p0", "tool", "offsets"], help_heading = "Model")]
-    fix: Vec<String>,
+    #[arg(long, value_delimiter = ',', value_parser = values::fixed_group(), help_heading = "Model")]
+    fix: Vec<Group>,
     /// Nominal robot file (TOML); default: the built-in ABB IRB 120 of the paper's Table I.
     #[arg(long, help_heading = "Model")]
     robot: Option<PathBuf>,
@@ -169,10 +172,11 @@ struct Args {
     #[arg(
         long,
         default_value = "auto",
+        value_parser = values::prior,
         value_name = "auto|SIGMA_MM,SIGMA_DEG|none",
         help_heading = "Model"
     )]
-    prior: String,
+    prior: PriorChoice,
     /// A separate recording to validate the calibration on: the robot is held, and only
     /// what the recording does not share with the inputs is refitted there (a cable
     /// anchor and zeros, a tracker placement's transform); a file whose session column
@@ -279,16 +283,16 @@ struct Args {
     /// positions) or pose (positions and orientations).
     ///
     /// Default: from --mapping (pose when it maps an orientation, else point), else cable.
-    #[arg(long, value_parser = ["cable", "point", "pose"], help_heading = "Model")]
-    measurement: Option<String>,
+    #[arg(long, value_parser = values::measurement(), help_heading = "Model")]
+    measurement: Option<Measurement>,
     /// A TOML column mapping for tracker exports (CSV): which columns are the joints, the
     /// position, the orientation, their units and conventions (see config/mappings/).
     #[arg(long, value_name = "FILE", help_heading = "Input")]
     mapping: Option<PathBuf>,
     /// Tracker rows without deviations of their own weigh as readings of this standard
     /// deviation: position mm, orientation degrees.
-    #[arg(long, value_name = "MM,DEG", help_heading = "Model")]
-    sigma: Option<String>,
+    #[arg(long, value_name = "MM,DEG", value_parser = values::sigma, help_heading = "Model")]
+    sigma: Option<TrackerSigma>,
     /// Orientation noise of a --synthetic pose measurement, degrees (standard deviation
     /// per axis; --noise-mm is then the position noise per axis).
     #[arg(long, default_value_t = 0.001, help_heading = "Synthetic data")]
@@ -303,11 +307,8 @@ fn mapping_of(args: &Args) -> Result<Option<Mapping>> {
         return Ok(None);
     };
     let origin = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| bad(format!("{origin}: cannot read: {e}")))?;
-    Mapping::parse(&text, &origin)
-        .map(Some)
-        .map_err(|e| bad(e.to_string()))
+    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+    Ok(Some(Mapping::parse(&text, &origin)?))
 }
 
 /// `--measurement`, or what the mapping implies.
@@ -317,11 +318,10 @@ fn measurement_of(args: &Args, mapping: Option<&Mapping>) -> Result<Measurement>
         Some(_) => Measurement::Point,
         None => Measurement::Cable,
     };
-    let Some(text) = &args.measurement else {
+    let Some(m) = args.measurement else {
         return Ok(inferred);
     };
-    let m =
-        Measurement::parse(text).ok_or_else(|| bad(format!("unknown --measurement {text:?}")))?;
+    let text = m.name();
     let real_inputs = !args.inputs.is_empty();
     if real_inputs && m.reads_position() && mapping.is_none() {
         return Err(bad(format!(
@@ -339,41 +339,6 @@ fn measurement_of(args: &Args, mapping: Option<&Mapping>) -> Result<Measurement>
         ));
     }
     Ok(m)
-}
-
-/// `--sigma MM,DEG`.
-fn sigma_of(text: &str) -> Result<TrackerSigma> {
-    match two_positive(text) {
-        Some(Ok((mm, deg))) => Ok(TrackerSigma { mm, deg }),
-        Some(Err(())) => Err(bad(format!(
-            "--sigma {text:?}: expected two positive numbers"
-        ))),
-        None => Err(bad(format!("--sigma {text:?}: expected MM,DEG"))),
-    }
-}
-
-/// `A,B` as two positive finite numbers: `None` when it is not two comma-separated
-/// fields, `Some(Err(()))` when a field is not such a number.
-fn two_positive(text: &str) -> Option<Result<(f64, f64), ()>> {
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite() && *v > 0.0)
-    };
-    match text.split(',').collect::<Vec<_>>().as_slice() {
-        [a, b] => Some(parse(a).zip(parse(b)).ok_or(())),
-        _ => None,
-    }
-}
-
-/// Errors of the user's making (exit code 2) as opposed to failures (exit code 1).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct BadInput(String);
-
-fn bad(msg: impl Into<String>) -> anyhow::Error {
-    BadInput(msg.into()).into()
 }
 
 fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
@@ -404,19 +369,12 @@ fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {
         CoordinatesArg::Whitened => Coordinates::Whitened,
         CoordinatesArg::Raw => Coordinates::Raw,
     };
-    for g in &args.fix {
-        let group = Group::parse(g.trim())
-            .ok_or_else(|| bad(format!("unknown --fix group {g:?} (dh, p0, tool, offsets)")))?;
-        s.fixed.push(group);
-    }
+    s.fixed.extend(&args.fix);
     s.cable_gain = args.cable_gain;
-    s.prior = match args.prior.as_str() {
-        "auto" => PriorChoice::Auto,
-        text => PriorChoice::Given(parse_prior(text)?),
-    };
+    s.prior = args.prior;
     s.measurement = measurement_of(args, mapping)?;
-    if let Some(text) = &args.sigma {
-        s.sigma = sigma_of(text)?;
+    if let Some(sigma) = args.sigma {
+        s.sigma = sigma;
     }
     if let Some(p) = args.ekf_passes {
         s.method.ekf.passes = p;
@@ -487,25 +445,6 @@ fn harmonic_order(n: &str) -> std::result::Result<u8, String> {
     }
 }
 
-fn parse_prior(text: &str) -> Result<Option<PriorSettings>> {
-    if text == "none" {
-        return Ok(None);
-    }
-    match two_positive(text) {
-        Some(Ok((sigma_mm, sigma_deg))) => Ok(Some(PriorSettings {
-            sigma_mm,
-            sigma_deg,
-            ..PriorSettings::default()
-        })),
-        Some(Err(())) => Err(bad(format!(
-            "--prior {text:?}: expected two positive numbers, auto or none"
-        ))),
-        None => Err(bad(format!(
-            "--prior {text:?}: expected SIGMA_MM,SIGMA_DEG, auto or none"
-        ))),
-    }
-}
-
 /// The robot's joint limits, degrees.
 /// How the CSV inputs are written, from `--delimiter` and `--decimal-comma`.
 fn csv_format(args: &Args) -> CsvFormat {
@@ -536,8 +475,7 @@ fn load(args: &Args, robot: &mut RobotFile, mapping: Option<&Mapping>) -> Result
         if !args.inputs.is_empty() {
             return Err(bad("give either inputs or --synthetic, not both"));
         }
-        let truth =
-            true_arm(robot, args.robot.is_none(), args.seed).map_err(|e| bad(e.to_string()))?;
+        let truth = true_arm(robot, args.robot.is_none(), args.seed)?;
         let cell = CellSpec {
             points: n,
             measurement: measurement_of(args, None)?,
@@ -603,8 +541,7 @@ fn read_inputs(
         mapping,
         label_prefix,
     };
-    let mut loaded =
-        load_inputs_as(paths, &limits_of(robot), &how).map_err(|e| bad(e.to_string()))?;
+    let mut loaded = load_inputs_as(paths, &limits_of(robot), &how)?;
     for n in std::mem::take(&mut loaded.notes) {
         warn_once(&n);
     }
@@ -766,11 +703,12 @@ fn write_report(
     robot: &RobotFile,
     dir: &std::path::Path,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    for (name, svg) in report::render_report(cal, data)? {
+    std::fs::create_dir_all(dir).map_err(|e| Error::write(dir, "create", e))?;
+    let plots = report::render_report(cal, data).map_err(|e| Error::report("--report", e))?;
+    for (name, svg) in plots {
         write_text(&dir.join(name), &svg)?;
     }
-    let scene = report::render_scene(cal, data, robot)?;
+    let scene = report::render_scene(cal, data, robot).map_err(|e| Error::report("--report", e))?;
     write_bytes(&dir.join("scene.mcap"), &scene)
 }
 
@@ -847,10 +785,11 @@ fn into_template(
     calibrated: &RobotFile,
 ) -> Result<String> {
     let name = template.display();
-    let text =
-        std::fs::read_to_string(template).map_err(|e| bad(format!("{name}: cannot read: {e}")))?;
-    urdf_template::calibrated_template(&text, nominal, calibrated)
-        .map_err(|e| bad(format!("{name}: {e}")))
+    let text = std::fs::read_to_string(template).map_err(|e| Error::read(template, e))?;
+    urdf_template::calibrated_template(&text, nominal, calibrated).map_err(|e| Error::Unfit {
+        path: name.to_string(),
+        source: e.into(),
+    })
 }
 
 /// A bar on standard error for runs of several steps (methods times folds), on a
@@ -913,9 +852,8 @@ fn run(args: &Args) -> Result<()> {
     let mapping = mapping_of(args)?;
     let settings = settings(args, mapping.as_ref())?;
     let mut robot = match &args.robot {
-        Some(p) => RobotFile::load(p).map_err(|e| bad(e.to_string()))?,
-        None => RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")
-            .map_err(|e| bad(e.to_string()))?,
+        Some(p) => RobotFile::load(p)?,
+        None => RobotFile::parse(IRB120_NOMINAL, "built-in irb120.toml")?,
     };
     let Inputs {
         data,
@@ -924,8 +862,7 @@ fn run(args: &Args) -> Result<()> {
     } = load(args, &mut robot, mapping.as_ref())?;
     let validation = load_validation(args, &robot, mapping.as_ref())?;
     let bar = StepBar::new();
-    let cal = calibrate_with_progress(&robot, &data, validation.as_ref(), &settings, &bar)
-        .map_err(|e| bad(e.to_string()))?;
+    let cal = calibrate_with_progress(&robot, &data, validation.as_ref(), &settings, &bar)?;
     bar.0.finish_and_clear();
     let summary = report::summarise(&cal);
     if args.verbosity.verbose > 0 {
@@ -953,7 +890,8 @@ fn run(args: &Args) -> Result<()> {
     }
     write_urdfs(args, &cal, &robot)?;
     if let Some(path) = &args.export_points {
-        let text = report::points_csv(&cal, &data).context("--export-points")?;
+        let text =
+            report::points_csv(&cal, &data).map_err(|e| Error::report("--export-points", e))?;
         write_text(path, &text)?;
     }
     if let Some(dir) = &args.report {
@@ -973,20 +911,16 @@ fn main() -> ExitCode {
         Some(Command::Compensate(c)) => compensate::run(c),
         Some(Command::Generate(what)) => {
             cli::generate(<Args as clap::CommandFactory>::command(), what)
-                .context("cannot write the generated file")
+                .map_err(|e| Error::write("the generated file".as_ref(), "write", e))
         }
         None => run(&args),
     };
-    let result = result.and_then(|()| console::stdout_status().map_err(anyhow::Error::msg));
+    let result = result.and_then(|()| console::stdout_status().map_err(Error::Stdout));
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            note!("calibrate: error: {e:#}");
-            if e.downcast_ref::<BadInput>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            note!("calibrate: error: {e}");
+            ExitCode::from(e.exit_code())
         }
     }
 }

@@ -2,8 +2,7 @@
 //! starts, by file identity, so another name or a link to the input is caught too), never
 //! over an existing file without `--force`, and whole or not at all ([`crate::files`]).
 
-use super::bad;
-use anyhow::{Context, Result};
+use crate::error::{Error, Result, bad};
 use std::path::Path;
 
 /// Checks every output before the work starts ([`crate::files::check_outputs`]: none is
@@ -24,6 +23,5 @@ pub(crate) fn check_outputs(
 
 /// Writes `text` to `path` whole or not at all (see [`crate::files`]).
 pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::files::write_atomically(path, bytes)
-        .with_context(|| format!("{}: cannot write", path.display()))
+    crate::files::write_atomically(path, bytes).map_err(|e| Error::write(path, "write", e))
 }
