@@ -60,7 +60,7 @@ fn coverage(data: impl Fn(u64) -> (Dataset, Dataset), anchored: bool) -> (usize,
             } else {
                 eprintln!(
                     "seed {seed}: {} off by {z:.1} sigma",
-                    cal.layout.params[p].name
+                    cal.layout.params()[p].name
                 );
             }
         }

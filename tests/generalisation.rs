@@ -389,7 +389,7 @@ fn a_validation_recording_of_a_trained_setup_keeps_its_transform() {
     let model = MeasurementModel::new(&cal.layout, &same.points);
     let mut rows = model.residual_vec(&run.x);
     model.unweighted(&mut rows);
-    let direct = Metrics::of_rows(cal.layout.measurement, &rows).unwrap();
+    let direct = Metrics::of_rows(cal.layout.measurement(), &rows).unwrap();
     assert!(
         (direct.rmse - v.after.metrics.rmse).abs() < 1e-12,
         "{direct:?} vs {v:?}"
@@ -438,7 +438,7 @@ fn with_nothing_to_gain_the_calibration_is_the_nominal_robot() {
         );
         assert!(fold.nominal);
         let x = &fold.runs[0].x;
-        for (j, p) in cal.layout.params.iter().enumerate() {
+        for (j, p) in cal.layout.params().iter().enumerate() {
             if p.group == cablecal_core::calib::params::Group::Dh {
                 assert_eq!(x[j], cal.nominal[j], "seed {seed}: {} moved", p.name);
             }

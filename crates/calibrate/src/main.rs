@@ -614,7 +614,7 @@ fn print_tables(cal: &Calibration, summary: &report::Summary) {
         "{}",
         report::identifiability_text(&cal.structural, &first.data, &cal.layout, &first.free)
     );
-    say_raw!("{}", report::selection_text(first, cal.layout.model));
+    say_raw!("{}", report::selection_text(first, cal.layout.model()));
     say_raw!("{}", report::metrics_table(summary, cal.folds.len()));
     say_raw!("{}", report::orientation_table(summary, cal.folds.len()));
     say_raw!("{}", report::pooled_text(summary, cal.folds.len()));
@@ -628,7 +628,7 @@ fn print_tables(cal: &Calibration, summary: &report::Summary) {
             report::uncertainty_table(&cal.layout, &cal.nominal, run)
         );
     }
-    say_raw!("{}", report::headline_text(first, cal.layout.measurement));
+    say_raw!("{}", report::headline_text(first, cal.layout.measurement()));
 }
 
 /// The calibrated robot of the first method and fold, named after it.
@@ -658,7 +658,7 @@ fn write_robot_file(
         env!("CARGO_PKG_VERSION"),
         inputs.join(", "),
         run.method.name(),
-        cal.folds[0].candidate.describe(cal.layout.model),
+        cal.folds[0].candidate.describe(cal.layout.model()),
         cal.folds[0].train.len()
     );
     if let Some(u) = &run.uncertainty {
@@ -666,7 +666,7 @@ fn write_robot_file(
         for (&j, &sd) in u.free.iter().zip(&u.sigma) {
             comment.push_str(&format!(
                 "\n  {} = {:.6} +- {:.6} {}",
-                cal.layout.params[j].name,
+                cal.layout.params()[j].name,
                 cal.layout.display_value(j, &run.x),
                 sd * cal.layout.display_scale(j),
                 cal.layout.unit(j)

@@ -131,7 +131,7 @@ pub fn held_out_rows(
 pub fn unseen_anchor_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<usize> {
     let layout = model.layout;
     let seen_of = |s: usize| seen.get(s).copied().unwrap_or(false);
-    let trained: Vec<usize> = (0..layout.sessions)
+    let trained: Vec<usize> = (0..layout.sessions())
         .filter(|&s| seen_of(s))
         .map(|s| layout.anchor_of(s))
         .collect();
@@ -177,11 +177,11 @@ fn refit_only(model: &MeasurementModel<'_>, x: &[f64], cols: &[usize]) -> Vec<f6
 /// does not mark.
 pub fn unseen_setup_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<usize> {
     let layout = model.layout;
-    let mut present = vec![false; layout.sessions];
+    let mut present = vec![false; layout.sessions()];
     for p in model.points {
         present[p.session] = true;
     }
-    (0..layout.sessions)
+    (0..layout.sessions())
         .filter(|&s| present[s] && !seen.get(s).copied().unwrap_or(false))
         .flat_map(|s| (0..6).map(move |k| layout.setup_index(s, k)))
         .collect()

@@ -512,12 +512,12 @@ fn gram_schmidt_independent(jac: &DMatrix<f64>) -> Vec<usize> {
 /// priority order used to choose between redundant ones.
 pub fn candidates(layout: &Layout, fixed: &[Group]) -> Vec<usize> {
     let mut c: Vec<usize> = (0..layout.len())
-        .filter(|&j| layout.params[j].modelled && !fixed.contains(&layout.params[j].group))
+        .filter(|&j| layout.params()[j].modelled && !fixed.contains(&layout.params()[j].group))
         .collect();
     // The spec's priority: a tracker's target (a fact of the cell, like its setup) comes
     // before the DH table, so the nominal arm with its setup and target fitted is the
     // tracker's "before".
-    c.sort_by_key(|&j| (layout.params[j].spec.priority, j));
+    c.sort_by_key(|&j| (layout.params()[j].spec.priority, j));
     c
 }
 
@@ -571,14 +571,14 @@ pub fn structural(
     // Parameters already free stay first, so a re-selection only ever adds to them.
     cand.sort_by_key(|j| !keep.contains(j));
     // Ten residual rows per candidate: a tracker's pose gives three or six.
-    let rows = layout.measurement.rows();
+    let rows = layout.measurement().rows();
     let count = (10 * cand.len().max(8)).div_ceil(rows);
-    let poses = random_poses(limits, layout.sessions, count, seed);
+    let poses = random_poses(limits, layout.sessions(), count, seed);
     let model = MeasurementModel::new(layout, &poses);
     let jac = normalised_jacobian(&model, x, &cand);
     let names: Vec<String> = cand
         .iter()
-        .map(|&j| layout.params[j].name.clone())
+        .map(|&j| layout.params()[j].name.clone())
         .collect();
     let mut analysis = analyse(&jac, &names);
     let chosen = independent_columns(&jac, RANK_TOLERANCE);

@@ -376,7 +376,7 @@ fn fit_and_score(
 /// The held-out (sum of squares, count) of the estimate `x` on an inner fold.
 fn held_score(ctx: &Context<'_>, fold: &InnerFold<'_>, x: &[f64]) -> (f64, usize) {
     let r = held_out_residuals(&fold.held_model, x, &fold.seen);
-    squares_of(ctx.spec.layout.measurement, &r)
+    squares_of(ctx.spec.layout.measurement(), &r)
 }
 
 /// A ladder of candidates on one inner fold, each fit warm-started from the one before and
@@ -559,7 +559,7 @@ fn part_spreads(
                 .iter()
                 .map(|x| {
                     let mut without = x.clone();
-                    for (j, p) in layout.params.iter().enumerate() {
+                    for (j, p) in layout.params().iter().enumerate() {
                         if p.group == group {
                             without[j] = ctx.x_nom[j];
                         }

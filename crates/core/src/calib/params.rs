@@ -126,10 +126,10 @@ pub struct ParamInfo {
 /// Layout of the full parameter vector.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
-    pub model: ModelKind,
-    pub links: usize,
-    pub sessions: usize,
-    pub params: Vec<ParamInfo>,
+    model: ModelKind,
+    links: usize,
+    sessions: usize,
+    params: Vec<ParamInfo>,
     /// The anchor (recording) of every session.
     anchor_of: Vec<usize>,
     /// Index of the anchor of recording 1 (further recordings follow, three each).
@@ -147,7 +147,7 @@ pub struct Layout {
     harmonic_order: usize,
     /// The nominal links the joint-error regressors are computed from.
     nominal: Vec<Link>,
-    pub measurement: Measurement,
+    measurement: Measurement,
     /// The weights of a tracker's rows.
     sigma: TrackerSigma,
     /// Index of the target's turn angles and of the first session's transform (tracker
@@ -415,6 +415,31 @@ impl Layout {
             setup_frames: vec![Matrix3::identity(); sessions],
             target_frame: Matrix3::identity(),
         }
+    }
+
+    /// The kinematic parametrisation.
+    pub fn model(&self) -> ModelKind {
+        self.model
+    }
+
+    /// The number of links.
+    pub fn links(&self) -> usize {
+        self.links
+    }
+
+    /// The number of sessions.
+    pub fn sessions(&self) -> usize {
+        self.sessions
+    }
+
+    /// Every entry of the parameter vector, in order.
+    pub fn params(&self) -> &[ParamInfo] {
+        &self.params
+    }
+
+    /// What the layout's measurements are.
+    pub fn measurement(&self) -> Measurement {
+        self.measurement
     }
 
     /// Index of the target's turn angle `k` (tracker measurements).

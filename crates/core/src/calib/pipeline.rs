@@ -303,7 +303,7 @@ impl Setup<'_> {
     fn setup_cols(&self) -> Vec<usize> {
         let (_, free) = self.structural(Terms::default());
         free.into_iter()
-            .filter(|&j| self.layout.params[j].spec.before)
+            .filter(|&j| self.layout.params()[j].spec.before)
             .collect()
     }
 }
@@ -416,7 +416,7 @@ fn initial_tracker_vector(
     all: &Dataset,
 ) -> Result<(Layout, Vec<f64>), CalibError> {
     use super::tracker_start::{guess, place_setups};
-    let sessions = layout.sessions;
+    let sessions = layout.sessions();
     let tool = Vector3::from(robot.cable.tool_mm);
     let g = guess(links, &train.points, sessions, tool)
         .ok_or_else(|| CalibError::NoSetup(train.sessions.join(", ")))?;
@@ -674,7 +674,7 @@ fn candidates(setup: &Setup<'_>) -> Vec<Candidate> {
             // A tracker's three or six rows per pose can carry the harmonic joint errors
             // too (two per joint); a cable's one length per pose is left the smaller set.
             // Orders 2 to 4 follow in the second round ([`higher_harmonics`]).
-            if setup.layout.measurement.offers_harmonics() {
+            if setup.layout.measurement().offers_harmonics() {
                 t.push(Terms {
                     compliance: true,
                     harmonic: 1,
@@ -786,7 +786,7 @@ fn add_free_sets(setup: &Setup<'_>, cands: &[Candidate], free_of: &mut Vec<(Term
 /// terms are given, for a cable, or when the first round did not choose the first order). Scoring them at the chosen prior only keeps the
 /// round to three candidates instead of three term sets times every prior.
 fn higher_harmonics(setup: &Setup<'_>, chosen: Candidate) -> Vec<Candidate> {
-    let offered = setup.settings.terms.is_none() && setup.layout.measurement.offers_harmonics();
+    let offered = setup.settings.terms.is_none() && setup.layout.measurement().offers_harmonics();
     // A higher order is offered only on top of a first order that earned its place.
     if !offered || chosen.terms.harmonic == 0 {
         return Vec::new();
@@ -815,7 +815,7 @@ fn run_fold(
     let spec = setup.spec();
     let train_model = spec.build(&train.points);
     let test_model = spec.build(&test.points);
-    let seen = sessions_seen(&train.points, setup.layout.sessions);
+    let seen = sessions_seen(&train.points, setup.layout.sessions());
     let setup_cols = setup.setup_cols();
     enough_points(setup, &train)?;
     let before_x = before_fit(&train_model, &setup.x_nom, &setup_cols, &settings.method.lm);
@@ -829,7 +829,7 @@ fn run_fold(
     // What these training points can carry of the structurally free set.
     let fold_free = data_identifiable(&train_model, &before_x, &free);
     let data_analysis = data_conditioning(setup, &train_model, &before_x, &fold_free);
-    let all_seen = vec![true; setup.layout.sessions];
+    let all_seen = vec![true; setup.layout.sessions()];
     let btr_r = held_out_residuals(&train_model, &before_x, &all_seen);
     let bte_r = held_out_residuals(&test_model, &before_x, &seen);
     let mut method_settings = settings.method;
@@ -850,7 +850,7 @@ fn run_fold(
         free: fold_free,
         data: data_analysis,
         before_x,
-        before: SplitMetrics::of(setup.layout.measurement, &btr_r, &bte_r),
+        before: SplitMetrics::of(setup.layout.measurement(), &btr_r, &bte_r),
         before_train_residuals: btr_r,
         before_test_residuals: bte_r,
         selection,
@@ -902,7 +902,7 @@ fn data_conditioning(
 ) -> Analysis {
     let names: Vec<String> = free
         .iter()
-        .map(|&j| setup.layout.params[j].name.clone())
+        .map(|&j| setup.layout.params()[j].name.clone())
         .collect();
     let jac = identify::normalised_jacobian(model, x, free);
     identify::analyse(&identify::reduced(jac), &names)
@@ -1006,7 +1006,7 @@ fn assess(
     seed: u64,
 ) -> MethodRun {
     let train_model = fold.train;
-    let tr_r = residuals_with(train_model, &fit, &vec![true; setup.layout.sessions]);
+    let tr_r = residuals_with(train_model, &fit, &vec![true; setup.layout.sessions()]);
     let te_r = residuals_with(fold.test, &fit, fold.seen);
     let uncertainty = method
         .is_kinematic()
@@ -1024,7 +1024,7 @@ fn assess(
         seconds,
         iterations: fit.iterations,
         iterations_to_converge: fit.iterations_to_converge(),
-        after: SplitMetrics::of(setup.layout.measurement, &tr_r, &te_r),
+        after: SplitMetrics::of(setup.layout.measurement(), &tr_r, &te_r),
         x: fit.x,
         history: fit.history,
         test_residuals: te_r,
@@ -1042,7 +1042,7 @@ fn assess(
 fn validate_runs(setup: &Setup<'_>, train: &Dataset, held: &Dataset, fold: &mut FoldResult) {
     let spec = setup.spec();
     let model = spec.build(&held.points);
-    let trained = sessions_seen(&train.subset(&fold.train).points, setup.layout.sessions);
+    let trained = sessions_seen(&train.subset(&fold.train).points, setup.layout.sessions());
     let cols = validation::setup_cols(&model, &trained);
     let lm = setup.settings.method.lm;
     let before = validation::evaluate(&model, &fold.before_x, &cols, &lm);

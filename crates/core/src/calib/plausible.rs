@@ -38,15 +38,15 @@ pub fn beyond_range(
     pinned: &[PinnedParameter],
 ) -> Vec<Implausible> {
     free.iter()
-        .filter(|&&j| layout.params[j].group == Group::Dh)
+        .filter(|&&j| layout.params()[j].group == Group::Dh)
         .filter_map(|&j| {
             let d = layout.display_value(j, x) - layout.display_value(j, nominal);
-            let limit = if layout.params[j].is_angle {
+            let limit = if layout.params()[j].is_angle {
                 PLAUSIBLE_DEG
             } else {
                 PLAUSIBLE_MM
             };
-            let name = &layout.params[j].name;
+            let name = &layout.params()[j].name;
             (d.abs() > limit).then(|| Implausible {
                 parameter: name.clone(),
                 deviation: d,

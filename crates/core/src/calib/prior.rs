@@ -43,7 +43,7 @@ impl PriorSettings {
         let weight = cols
             .iter()
             .map(|&c| {
-                let spec = &layout.params[c].spec;
+                let spec = &layout.params()[c].spec;
                 match spec.prior {
                     PriorRole::Free => 0.0,
                     PriorRole::HigherHarmonic => {
@@ -75,7 +75,7 @@ pub fn initial_variances(
 ) -> Vec<f64> {
     cols.iter()
         .map(|&c| {
-            let spec = &layout.params[c].spec;
+            let spec = &layout.params()[c].spec;
             match (prior, spec.prior) {
                 (Some(p), PriorRole::Geometry) if spec.unit == Unit::Rad => {
                     p.sigma_deg.to_radians().powi(2)

@@ -35,7 +35,7 @@ enum Kind {
 
 impl Kind {
     fn of(layout: &Layout, points: &[Point]) -> Kind {
-        match layout.measurement {
+        match layout.measurement() {
             Measurement::Cable => Kind::Cable(Cable),
             m @ (Measurement::Point | Measurement::Pose) => {
                 Kind::Tracker(Tracker::new(layout, points, m.rows()))
@@ -113,7 +113,7 @@ impl<'a> MeasurementModel<'a> {
 
     /// The measurement of this model.
     pub fn measurement(&self) -> Measurement {
-        self.layout.measurement
+        self.layout.measurement()
     }
 
     /// Divides every row by its weight, so positions are in mm and orientations in
@@ -491,7 +491,7 @@ mod tests {
                 assert!(
                     err < 1e-4 * (1.0 + fd.norm()),
                     "{}: {fd} {}",
-                    layout.params[c].name,
+                    layout.params()[c].name,
                     jac.column(c)
                 );
             }
@@ -529,7 +529,7 @@ mod tests {
             let mut jac = DMatrix::zeros(0, 0);
             m.jacobian(&x, &cols, &scale, &mut r, &mut jac);
             for c in cols {
-                let h = if layout.params[c].is_angle {
+                let h = if layout.params()[c].is_angle {
                     1e-7
                 } else {
                     1e-5
@@ -546,7 +546,7 @@ mod tests {
                     assert!(
                         (fd - jac[(i, c)]).abs() < tol,
                         "{model:?} {}: point {i}: fd {fd} analytic {}",
-                        layout.params[c].name,
+                        layout.params()[c].name,
                         jac[(i, c)]
                     );
                 }

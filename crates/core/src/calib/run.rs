@@ -39,7 +39,7 @@ pub fn bounds(
     let mut lo = Vec::with_capacity(cols.len());
     let mut hi = Vec::with_capacity(cols.len());
     for (&c, &s) in cols.iter().zip(&scale) {
-        let b = layout.params[c].spec.bound;
+        let b = layout.params()[c].spec.bound;
         let centre = match b.centre {
             Centre::Nominal => nominal[c],
             Centre::Start => x0[c],

@@ -258,7 +258,7 @@ mod tests {
     #[test]
     fn angles_are_radians_and_boxes_are_positive() {
         for layout in every_layout() {
-            for (j, p) in layout.params.iter().enumerate() {
+            for (j, p) in layout.params().iter().enumerate() {
                 let s = &p.spec;
                 assert_eq!(p.is_angle, s.unit == Unit::Rad, "{}", p.name);
                 assert_eq!(layout.unit(j), s.unit.name());
@@ -273,8 +273,8 @@ mod tests {
     #[test]
     fn facts_of_the_cell_have_no_prior_and_come_first() {
         for layout in every_layout() {
-            let tracker = layout.measurement.placement() == Placement::Setup;
-            for p in &layout.params {
+            let tracker = layout.measurement().placement() == Placement::Setup;
+            for p in layout.params() {
                 let s = &p.spec;
                 if s.cell || (tracker && p.group == Group::Tool) {
                     assert_eq!(s.prior, PriorRole::Free, "{}", p.name);
@@ -295,7 +295,7 @@ mod tests {
         for layout in every_layout() {
             let priority = |g: Group| {
                 layout
-                    .params
+                    .params()
                     .iter()
                     .filter(|p| p.group == g)
                     .map(|p| p.spec.priority)
@@ -305,7 +305,7 @@ mod tests {
             for g in [Group::Compliance, Group::Harmonic(1)] {
                 assert!(priority(g).unwrap() > dh, "{g:?}");
             }
-            if layout.measurement.placement() == Placement::Anchor {
+            if layout.measurement().placement() == Placement::Anchor {
                 assert!(priority(Group::Gain).unwrap() > dh);
             }
         }

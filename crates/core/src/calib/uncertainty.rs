@@ -112,7 +112,7 @@ pub fn predict(
     limits: &[(f64, f64)],
     seed: u64,
 ) -> Prediction {
-    let poses = random_poses(limits, layout.sessions, PREDICTION_POSES, seed ^ 0x5eed);
+    let poses = random_poses(limits, layout.sessions(), PREDICTION_POSES, seed ^ 0x5eed);
     let model = MeasurementModel::new(layout, &poses);
     let ones = vec![1.0; unc.free.len()];
     let mut total = 0.0;

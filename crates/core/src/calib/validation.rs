@@ -41,11 +41,11 @@ pub struct Validation {
 pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> {
     let layout = model.layout;
     let present = |s: usize| model.points.iter().any(|p| p.session == s);
-    if layout.measurement.placement() == Placement::Setup {
+    if layout.measurement().placement() == Placement::Setup {
         return unseen_setup_cols(model, trained);
     }
     let mut cols = unseen_anchor_cols(model, trained);
-    for s in 0..layout.sessions {
+    for s in 0..layout.sessions() {
         let col = layout.offset_index(s);
         if present(s) && !trained.get(s).copied().unwrap_or(false) && !cols.contains(&col) {
             cols.push(col);
@@ -76,10 +76,10 @@ pub fn evaluate(
     ValidationFit {
         refitted: cols
             .iter()
-            .map(|&j| layout.params[j].name.clone())
+            .map(|&j| layout.params()[j].name.clone())
             .collect(),
-        metrics: Metrics::of_rows(layout.measurement, &residuals).unwrap_or_default(),
-        orientation: Metrics::orientation_of_rows(layout.measurement, &residuals),
+        metrics: Metrics::of_rows(layout.measurement(), &residuals).unwrap_or_default(),
+        orientation: Metrics::orientation_of_rows(layout.measurement(), &residuals),
         residuals,
         anchor_mm: [a.x, a.y, a.z],
     }

@@ -28,7 +28,7 @@ pub fn closing_line(
         return "calibrate: no method ran".to_string();
     };
     let name = first.method.map_or("?", |m| m.name());
-    let model = cal.folds[0].candidate.describe(cal.layout.model);
+    let model = cal.folds[0].candidate.describe(cal.layout.model());
     let (before, _) = quoted(&summary.before);
     let (after, what) = quoted(first);
     let folds = cal.folds.len();
@@ -76,7 +76,7 @@ pub fn fold_lines(cal: &Calibration) -> Vec<String> {
                 k + 1,
                 fold.train.len(),
                 fold.test.len(),
-                fold.candidate.describe(cal.layout.model),
+                fold.candidate.describe(cal.layout.model()),
                 if fold.nominal { " (held at nominal)" } else { "" },
                 rmse(&fold.before),
             )

@@ -37,11 +37,11 @@ pub(crate) fn deviations(
 ) -> Vec<Deviation> {
     free.iter()
         .map(|&j| Deviation {
-            name: layout.params[j].name.clone(),
+            name: layout.params()[j].name.clone(),
             unit: layout.unit(j),
             value: layout.display_value(j, x) - layout.display_value(j, nominal),
             sigma: None,
-            cell: layout.params[j].spec.cell,
+            cell: layout.params()[j].spec.cell,
         })
         .collect()
 }

@@ -36,7 +36,7 @@ impl HeldOut {
 
 /// The pooled points of [`HeldOut`].
 pub(super) fn held_out(cal: &Calibration) -> HeldOut {
-    let m = cal.layout.measurement;
+    let m = cal.layout.measurement();
     let test = cal.folds.iter().any(|f| !f.test.is_empty());
     let names = std::iter::once("before").chain(cal.folds[0].runs.iter().map(|r| r.method.name()));
     let mut out = HeldOut {

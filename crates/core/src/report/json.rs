@@ -70,17 +70,17 @@ fn parameters(
         setups: None,
         free: free
             .iter()
-            .map(|&j| layout.params[j].name.clone())
+            .map(|&j| layout.params()[j].name.clone())
             .collect(),
         deviation_from_nominal,
         sigma: None,
         correlations: None,
         rbf: None,
     };
-    if layout.measurement.placement() == Placement::Setup {
+    if layout.measurement().placement() == Placement::Setup {
         out.target_mm = Some(xyz(layout.tool(x)));
         out.target_rotation = layout
-            .measurement
+            .measurement()
             .reads_turn()
             .then(|| rows_of(&layout.target_rotation(x)));
         out.setups = Some(tracker_setups(layout, x, sessions));
@@ -92,7 +92,7 @@ fn parameters(
 
 /// The DH table of `x`, a row per joint.
 fn dh_rows(layout: &Layout, x: &[f64]) -> Vec<DhRow> {
-    (0..layout.links)
+    (0..layout.links())
         .map(|i| {
             let v = |k| x[layout.link_param(i, k)];
             DhRow {
@@ -178,8 +178,8 @@ pub fn report(cal: &Calibration, input: &[String], split_name: &str) -> Report {
             many => Input::Many(many.to_vec()),
         },
         points: cal.points,
-        model: first.candidate.terms.name(cal.layout.model),
-        measurement: cal.layout.measurement.name().to_string(),
+        model: first.candidate.terms.name(cal.layout.model()),
+        measurement: cal.layout.measurement().name().to_string(),
         position_model: if cal.anchor_xyz {
             "xyz-anchored"
         } else {
@@ -193,7 +193,11 @@ pub fn report(cal: &Calibration, input: &[String], split_name: &str) -> Report {
             seeds: cal.folds.iter().map(|f| f.seed).collect(),
         },
         identifiability: identifiability(cal),
-        selection: selection(first.selection.as_ref(), &first.candidate, cal.layout.model),
+        selection: selection(
+            first.selection.as_ref(),
+            &first.candidate,
+            cal.layout.model(),
+        ),
         results: (0..summary.methods.len())
             .map(|k| method_result(cal, &summary, k))
             .collect(),
@@ -214,7 +218,7 @@ pub fn with_truth(mut doc: Report, cal: &Calibration, robot: &RobotFile, truth: 
 pub fn truth_of(cal: &Calibration, k: usize, robot: &RobotFile, truth: &Truth) -> Option<TruthDoc> {
     let run = &cal.folds[0].runs.get(k)?;
     // The truth is aligned on the placement a cable cannot see (its anchor's frame).
-    if cal.layout.measurement.placement() != Placement::Anchor || !run.method.is_kinematic() {
+    if cal.layout.measurement().placement() != Placement::Anchor || !run.method.is_kinematic() {
         return None;
     }
     let calibrated = cal.layout.robot_file(&run.x, robot, "calibrated");
@@ -285,7 +289,7 @@ fn method_result(cal: &Calibration, summary: &Summary, k: usize) -> MethodResult
         &run0.free,
         &cal.structural.pinned,
     );
-    let reading = cal.layout.measurement.reading();
+    let reading = cal.layout.measurement().reading();
     let position = reading != ReadingKind::Length;
     let pose = reading == ReadingKind::PositionAndTurn;
     let unseen = first
@@ -326,7 +330,7 @@ fn validation(cal: &Calibration, v: &Validation) -> ValidationDoc {
         after: metrics(v.after.metrics),
         anchor_mm: v.after.anchor_mm,
         refitted: v.after.refitted.clone(),
-        orientation: cal.layout.measurement.reads_turn().then(|| BeforeAfter {
+        orientation: cal.layout.measurement().reads_turn().then(|| BeforeAfter {
             before: v.before.orientation.map(metrics),
             after: v.after.orientation.map(metrics),
         }),
@@ -364,7 +368,7 @@ fn repeats(cal: &Calibration, k: usize) -> Vec<Repeat> {
             Repeat {
                 seed: f.seed,
                 implausible: far.iter().map(Implausible::describe).collect(),
-                model: candidate(&f.candidate, cal.layout.model),
+                model: candidate(&f.candidate, cal.layout.model()),
                 verdict: f.selection.as_ref().map(|s| s.verdict.name().to_string()),
                 unseen_position_rmse_mm: f.selection.as_ref().map(|s| s.unseen_rmse(f.nominal)),
                 seconds: r.seconds,
@@ -389,7 +393,7 @@ fn identifiability(cal: &Calibration) -> Identifiability {
         free: first
             .free
             .iter()
-            .map(|&j| cal.layout.params[j].name.clone())
+            .map(|&j| cal.layout.params()[j].name.clone())
             .collect(),
         data_condition_number: finite(first.data.condition_number),
         unidentifiable: structural
@@ -419,7 +423,7 @@ fn sigma(layout: &Layout, u: &Uncertainty) -> BTreeMap<String, f64> {
         .iter()
         .zip(&u.sigma)
         .map(|(&j, &s)| {
-            let key = format!("{}_{}", layout.params[j].name, layout.unit(j));
+            let key = format!("{}_{}", layout.params()[j].name, layout.unit(j));
             (key, s * layout.display_scale(j))
         })
         .collect()
@@ -427,7 +431,7 @@ fn sigma(layout: &Layout, u: &Uncertainty) -> BTreeMap<String, f64> {
 
 /// Pairs of free parameters correlated beyond |r| = 0.9.
 fn correlations(layout: &Layout, u: &Uncertainty) -> Vec<Correlation> {
-    let name = |i: usize| layout.params[u.free[i]].name.clone();
+    let name = |i: usize| layout.params()[u.free[i]].name.clone();
     u.correlations
         .iter()
         .map(|&(a, b, r)| Correlation {

@@ -28,7 +28,7 @@ fn degrees(rad: f64) -> String {
 
 /// The header row.
 fn header(cal: &Calibration, joints: usize) -> Vec<String> {
-    let m = cal.layout.measurement;
+    let m = cal.layout.measurement();
     let mut h: Vec<String> = ["fold", "point", "session", "group", "role"]
         .iter()
         .map(|s| s.to_string())
@@ -132,7 +132,7 @@ pub fn points_csv(cal: &Calibration, data: &Dataset) -> Result<String, csv::Erro
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(header(cal, joints))?;
     for (k, fold) in cal.folds.iter().enumerate() {
-        for row in fold_rows(k, fold, data, cal.layout.measurement) {
+        for row in fold_rows(k, fold, data, cal.layout.measurement()) {
             w.write_record(row)?;
         }
     }

@@ -221,7 +221,7 @@ pub fn render_scene(
         nominal: links_of(nominal),
         calibrated: links_of(&calibrated),
         tool_mm: calibrated.cable.tool_mm,
-        anchor_mm: (cal.layout.measurement.placement() == Placement::Anchor)
+        anchor_mm: (cal.layout.measurement().placement() == Placement::Anchor)
             .then_some(calibrated.cable.anchor_mm)
             .flatten(),
     };

@@ -50,7 +50,7 @@ fn mean_of(all: &[SplitMetrics]) -> (Metrics, Option<Metrics>, f64) {
 pub fn summarise(cal: &Calibration) -> Summary {
     let befores: Vec<SplitMetrics> = cal.folds.iter().map(|f| f.before).collect();
     let (train, test, rmse_spread) = mean_of(&befores);
-    let m = cal.layout.measurement;
+    let m = cal.layout.measurement();
     let before_rows = gathered(cal.folds.iter().map(|f| &f.before_test_residuals));
     let before = MethodSummary {
         method: None,
@@ -83,7 +83,7 @@ fn orientation_of(all: &[SplitMetrics]) -> Option<Metrics> {
 
 /// Method `k` over the folds of `cal`.
 fn method_summary(cal: &Calibration, k: usize) -> MethodSummary {
-    let m = cal.layout.measurement;
+    let m = cal.layout.measurement();
     let runs: Vec<_> = cal.folds.iter().map(|f| &f.runs[k]).collect();
     let n = runs.len() as f64;
     let after: Vec<SplitMetrics> = runs.iter().map(|r| r.after).collect();

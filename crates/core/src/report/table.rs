@@ -218,7 +218,7 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
         "{:<6}{:>12}{:>12}{:>12}{:>12}{:>10}",
         "joint", "alpha/deg", "a/mm", "d/mm", "theta/deg", "beta/deg"
     );
-    for i in 0..layout.links {
+    for i in 0..layout.links() {
         let v = |k| x[layout.link_param(i, k)];
         let _ = writeln!(
             out,
@@ -232,7 +232,7 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
         );
     }
     let t = layout.tool(x);
-    if layout.measurement.placement() == Placement::Setup {
+    if layout.measurement().placement() == Placement::Setup {
         out.push_str(&tracker_cell(layout, x));
         return out;
     }
@@ -250,7 +250,7 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
         );
     }
     let _ = writeln!(out, "tool (mm):      [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z);
-    for s in 0..layout.sessions {
+    for s in 0..layout.sessions() {
         let _ = writeln!(
             out,
             "offset session {s} (mm): {:.4}",
@@ -269,7 +269,7 @@ fn tracker_cell(layout: &Layout, x: &[f64]) -> String {
         "target in the flange (mm): [{:.4}, {:.4}, {:.4}]\n",
         t.x, t.y, t.z
     );
-    for s in 0..layout.sessions {
+    for s in 0..layout.sessions() {
         let (_, u) = layout.setup_transform(x, s);
         let _ = writeln!(
             out,
@@ -299,7 +299,7 @@ pub fn identifiability_text(
     );
     let names: Vec<&str> = free
         .iter()
-        .map(|&j| layout.params[j].name.as_str())
+        .map(|&j| layout.params()[j].name.as_str())
         .collect();
     let _ = writeln!(
         out,
@@ -313,7 +313,7 @@ pub fn identifiability_text(
         data.condition_number
     );
     if !structural.pinned.is_empty() {
-        let what = layout.measurement.description();
+        let what = layout.measurement().description();
         let _ = writeln!(
             out,
             "held at nominal, because {what} cannot tell them apart from the free ones:"
@@ -345,7 +345,7 @@ pub fn uncertainty_table(layout: &Layout, nominal: &[f64], run: &MethodRun) -> S
         let _ = writeln!(
             out,
             "{:<14}{:>14.4}{:>14.4}{:>12.4}  {}",
-            layout.params[j].name,
+            layout.params()[j].name,
             layout.display_value(j, &run.x),
             layout.display_value(j, &run.x) - layout.display_value(j, nominal),
             s * layout.display_scale(j),
@@ -356,7 +356,8 @@ pub fn uncertainty_table(layout: &Layout, nominal: &[f64], run: &MethodRun) -> S
         let _ = writeln!(
             out,
             "correlated: {} and {} (r = {r:+.3})",
-            layout.params[u.free[a]].name, layout.params[u.free[b]].name
+            layout.params()[u.free[a]].name,
+            layout.params()[u.free[b]].name
         );
     }
     if let Some(p) = &run.prediction {

@@ -42,7 +42,7 @@ fn nominal_warning(cal: &Calibration) -> Option<String> {
         format!(
             "the given model ({}) is not clearly better than the nominal robot on the \
              held-out folds; it is used as asked by --model and --prior",
-            fold.candidate.describe(cal.layout.model)
+            fold.candidate.describe(cal.layout.model())
         )
     })
 }

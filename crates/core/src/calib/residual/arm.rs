@@ -162,7 +162,7 @@ impl<'a> Arm<'a> {
 
     fn link_trig(&self, x: &[f64]) -> ([LinkTrig; MAX_LINKS], usize) {
         let layout = self.layout;
-        let n = layout.links.min(MAX_LINKS);
+        let n = layout.links().min(MAX_LINKS);
         let mut out = [LinkTrig::default(); MAX_LINKS];
         for (l, t) in out.iter_mut().enumerate().take(n) {
             let v = |k| x[layout.link_param(l, k)];
@@ -193,7 +193,7 @@ impl<'a> Arm<'a> {
         for (&(j, c), lever) in layout.compliance().iter().zip(self.point_levers(i)) {
             grad[c] = grad[layout.link_param(j, 3)].times(*lever);
         }
-        for (k, &(cq, sq)) in self.point_trig(i).iter().enumerate().take(layout.links) {
+        for (k, &(cq, sq)) in self.point_trig(i).iter().enumerate().take(layout.links()) {
             let d_theta = grad[layout.link_param(k, 3)];
             for_each_harmonic(layout.harmonic_order(), (sq, cq), |h, s, c| {
                 grad[layout.harmonic_index(k, 2 * h)] = d_theta.times(s);

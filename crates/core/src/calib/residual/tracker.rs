@@ -177,7 +177,7 @@ impl Observation for Tracker {
 
     /// The frames of every session, once per parameter vector.
     fn at(&self, arm: &Arm<'_>, x: &[f64]) -> Vec<Frames> {
-        (0..arm.layout.sessions)
+        (0..arm.layout.sessions())
             .map(|s| frames(arm.layout, x, s))
             .collect()
     }
@@ -337,7 +337,7 @@ mod tests {
                 for row in 0..m.len() {
                     let fd = (rp[row] - rm[row]) / (2.0 * h);
                     let tol = 1e-5 * (1.0 + fd.abs());
-                    let name = &layout.params[c].name;
+                    let name = &layout.params()[c].name;
                     assert!(
                         (fd - jac[(row, c)]).abs() < tol,
                         "{measurement:?} {name} row {row}: {fd} {}",

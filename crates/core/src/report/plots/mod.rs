@@ -41,7 +41,7 @@ pub fn render_report(
     cal: &Calibration,
     data: &Dataset,
 ) -> Result<Vec<(&'static str, String)>, PlotError> {
-    let m = cal.layout.measurement;
+    let m = cal.layout.measurement();
     let held = held_out(cal);
     let (what, axis, history) = labels(m);
     let curves: Vec<(String, Vec<f64>)> = cal.folds[0]
