@@ -141,13 +141,31 @@ fn load_configuration(args: &RunArgs) -> Result<Loaded, AcquireError> {
     })
 }
 
+/// The robot axes the ABB link moves and reads: an EGM joint message's and a RAPID
+/// `jointtarget`'s arm axes (external axes are apart, and not mapped).
+pub const LINK_AXES: usize = 6;
+
+/// Refuses a robot file whose joints the link cannot carry: a joint the commands and the
+/// joint stream do not have would be dropped from every pose without a word.
+fn check_axes(robot: &RobotFile, which: &str) -> Result<(), AcquireError> {
+    match robot.joints.len() {
+        LINK_AXES => Ok(()),
+        n => Err(bad(format!(
+            "{which}: {n} joints, but the ABB link (EGM and the RWS jointtarget) moves \
+             {LINK_AXES} arm axes; a further axis is an external axis, which acquire does not map"
+        ))),
+    }
+}
+
 /// The robot file `[acquire] robot_file` names, or the built-in IRB 120; and its text.
 fn load_robot_file(acq: &AcquireTable, origin: &str) -> Result<(RobotFile, String), AcquireError> {
     match &acq.robot_file {
         Some(p) => {
             let t = std::fs::read_to_string(p)
                 .map_err(|e| bad(format!("{origin}: [acquire] robot_file: {p}: {e}")))?;
-            Ok((RobotFile::parse(&t, p).map_err(bad)?, t))
+            let robot = RobotFile::parse(&t, p).map_err(bad)?;
+            check_axes(&robot, &format!("{origin}: [acquire] robot_file {p}"))?;
+            Ok((robot, t))
         }
         None => Ok((
             RobotFile::parse(IRB120_NOMINAL, "built-in irb120").map_err(bad)?,
@@ -838,4 +856,25 @@ pub async fn acquire(
         },
         RunError::Record(r) => r.into(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_robot_of_other_than_six_axes_is_refused_by_name() {
+        let mut robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
+        assert!(check_axes(&robot, "irb120").is_ok());
+        robot.joints.push(robot.joints[5].clone());
+        let e = check_axes(&robot, "cell.toml: [acquire] robot_file seven.toml").unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let text = e.to_string();
+        assert!(
+            text.contains("seven.toml") && text.contains("7 joints"),
+            "{text}"
+        );
+        robot.joints.truncate(5);
+        assert!(check_axes(&robot, "five").is_err());
+    }
 }

@@ -71,6 +71,8 @@ pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> R
     }
 }
 
+/// The command of pose `q`: its joints, which number [`super::super::start::LINK_AXES`]
+/// (the start refuses a robot file of any other count).
 fn target_of(q: &[f64]) -> [f64; 6] {
     std::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0))
 }
