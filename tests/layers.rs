@@ -306,6 +306,21 @@ fn building_calibrate_builds_no_runtime_network_or_tls() {
     assert!(acquire.contains("tokio") && acquire.contains("reqwest"));
 }
 
+/// The last line of the test module that starts at line `i` (a `#[cfg(test)]` before a
+/// `mod name {`), if one does: rustfmt's layout closes it at its own indentation.
+fn test_module_end(lines: &[&str], i: usize) -> Option<usize> {
+    let opens = lines
+        .get(i + 1)
+        .is_some_and(|n| n.trim_start().starts_with("mod ") && n.ends_with('{'));
+    if lines[i].trim() != "#[cfg(test)]" || !opens {
+        return None;
+    }
+    let indent = lines[i].len() - lines[i].trim_start().len();
+    let end =
+        (i + 2..lines.len()).find(|&k| lines[k].len() == indent + 1 && lines[k].ends_with('}'));
+    Some(end.unwrap_or(lines.len()))
+}
+
 /// Functions (outside test modules and test files) longer than `limit` lines, as
 /// (lines, file, line, name). Relies on rustfmt's layout: a function ends at the first
 /// line that is its own indentation followed by `}`.
@@ -327,12 +342,8 @@ fn long_functions(dir: &Path, limit: usize) -> Vec<(usize, String, usize, String
                 (from..lines.len())
                     .find(|&k| lines[k].len() == indent + 1 && lines[k].ends_with('}'))
             };
-            if l.trim() == "#[cfg(test)]"
-                && lines
-                    .get(i + 1)
-                    .is_some_and(|n| n.trim_start().starts_with("mod ") && n.ends_with('{'))
-            {
-                i = closing(i + 2).unwrap_or(lines.len()) + 1;
+            if let Some(end) = test_module_end(&lines, i) {
+                i = end + 1;
                 continue;
             }
             let t = l.trim_start();
@@ -386,4 +397,70 @@ fn no_function_outside_tests_is_longer_than_60_lines() {
     let body: String = (0..58).map(|k| format!("    let _x{k} = {k};\n")).collect();
     std::fs::write(dir.path().join("a.rs"), format!("fn long() {{\n{body}}}\n")).unwrap();
     assert!(long_functions(dir.path(), 60).is_empty());
+}
+
+/// Where the measurement kinds are named (outside tests): the one file that says what each
+/// kind is, the model's dispatch, and the input's inference from a mapping.
+const KINDS_NAMED_IN: [&str; 3] = [
+    "crates/core/src/calib/measurement.rs",
+    "crates/core/src/calib/residual.rs",
+    "crates/calibrate/src/main.rs",
+];
+
+/// Lines (outside test modules) of the files under `dir` that name a measurement kind
+/// (`Measurement::Cable`, `::Point`, `::Pose`), as (file, line).
+fn kinds_named(dir: &Path) -> Vec<(String, usize)> {
+    let mut files = Vec::new();
+    sources(dir, &mut files);
+    let mut out = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut i = 0;
+        while i < lines.len() {
+            if let Some(end) = test_module_end(&lines, i) {
+                i = end + 1;
+                continue;
+            }
+            let named = ["Cable", "Point", "Pose"]
+                .iter()
+                .any(|k| lines[i].contains(&format!("Measurement::{k}")));
+            if named {
+                out.push((f.display().to_string(), i + 1));
+            }
+            i += 1;
+        }
+    }
+    out
+}
+
+#[test]
+fn measurement_kinds_are_named_only_where_they_are_listed() {
+    let root = root();
+    let mut found = Vec::new();
+    for dir in ["src", "crates", "drivers"] {
+        found.extend(kinds_named(&root.join(dir)).into_iter().filter(|(f, _)| {
+            let f = Path::new(f)
+                .strip_prefix(root)
+                .unwrap()
+                .to_string_lossy()
+                .to_string();
+            !KINDS_NAMED_IN.contains(&f.as_str())
+                && !f.contains("/tests/")
+                && !f.contains("/benches/")
+        }));
+    }
+    assert!(
+        found.is_empty(),
+        "a kind flag outside the dispatch: {found:#?}"
+    );
+    // The scanner sees a kind named in code, and not in a test module.
+    let dir = tempfile::tempdir().unwrap();
+    let code = "fn f(m: Measurement) -> bool {\n    m != Measurement::Cable\n}\n";
+    let tests = "#[cfg(test)]\nmod tests {\n    const K: Measurement = Measurement::Pose;\n}\n";
+    std::fs::write(dir.path().join("a.rs"), format!("{code}{tests}")).unwrap();
+    assert_eq!(
+        kinds_named(dir.path()),
+        vec![(dir.path().join("a.rs").display().to_string(), 2)]
+    );
 }

@@ -353,7 +353,7 @@ impl Layout {
     /// Builds the layout of a cable calibration for a robot with nominal links `nominal`
     /// and `sessions` sessions.
     pub fn new(model: ModelKind, nominal: &[Link], sessions: usize) -> Self {
-        Self::for_measurement(model, nominal, sessions, Measurement::Cable, 1)
+        Self::for_measurement(model, nominal, sessions, Measurement::default(), 1)
     }
 
     /// Builds the layout for `measurement`, with joint harmonics up to `harmonic_order`

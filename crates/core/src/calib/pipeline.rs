@@ -90,7 +90,7 @@ impl Default for Settings {
             repeats: 1,
             position: PositionModel::Auto,
             cable_gain: false,
-            measurement: Measurement::Cable,
+            measurement: Measurement::default(),
             sigma: TrackerSigma::default(),
             method: MethodSettings::default(),
         }
