@@ -1,77 +1,76 @@
 //! The `calibrate` command line: its JSON contract, its outputs and its refusals.
 
 use crate::common::{calibrate, d1, fixture, stderr};
-use serde_json::Value;
+use cablecal_core::report::Report;
+use cablecal_core::report::document::{Input, MetricsDoc, XyzCheckDoc};
 use std::fs;
 
-fn json_of(args: &[&str]) -> Value {
+/// The `--json` document of a run, read as the contract's types.
+fn json_of(args: &[&str]) -> Report {
     let out = calibrate(args);
     assert!(out.status.success(), "{}", stderr(&out));
-    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+    serde_json::from_slice(&out.stdout).expect("stdout is the JSON contract's document")
 }
 
-fn assert_metrics(m: &Value) {
-    for key in ["rmse", "std_paper", "std", "max"] {
-        let v = m[key]
-            .as_f64()
-            .unwrap_or_else(|| panic!("{key} missing in {m}"));
+fn assert_metrics(m: &MetricsDoc) {
+    for (key, v) in [
+        ("rmse", m.rmse),
+        ("std_paper", m.std_paper),
+        ("std", m.std),
+        ("max", m.max),
+    ] {
         assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
     }
+}
+
+/// The x, y, z check of a document, which it must have.
+fn xyz_check(doc: &Report) -> &XyzCheckDoc {
+    doc.xyz_check.as_ref().expect("an xyz check")
 }
 
 #[test]
 fn json_output_follows_the_contract() {
     let path = d1();
     let doc = json_of(&[path.to_str().unwrap(), "--method", "lm,ekf-qibas", "--json"]);
-    assert_eq!(doc["input"], path.to_str().unwrap());
-    assert_eq!(doc["points"], 120);
-    let results = doc["results"].as_array().unwrap();
-    assert_eq!(results.len(), 2);
-    assert_eq!(results[0]["method"], "lm");
-    assert_eq!(results[1]["method"], "ekf-qibas");
-    for r in results {
-        assert!(r["seconds"].as_f64().unwrap() > 0.0);
-        assert!(r["iterations"].as_u64().unwrap() > 0);
-        for phase in ["before", "after"] {
-            for set in ["train", "test"] {
-                assert_metrics(&r[phase][set]);
-            }
+    assert_eq!(doc.input, Input::One(path.to_str().unwrap().into()));
+    assert_eq!(doc.points, 120);
+    let methods: Vec<&str> = doc.results.iter().map(|r| r.method.as_str()).collect();
+    assert_eq!(methods, ["lm", "ekf-qibas"]);
+    for r in &doc.results {
+        assert!(r.seconds > 0.0);
+        assert!(r.iterations > 0);
+        for phase in [&r.before, &r.after] {
+            assert_metrics(&phase.train);
+            assert_metrics(phase.test.as_ref().expect("a random split tests"));
         }
-        let p = &r["parameters"];
-        assert_eq!(p["dh"].as_array().unwrap().len(), 6);
-        assert_eq!(p["p0_mm"].as_array().unwrap().len(), 3);
-        assert!(
-            r.get("repeats").is_none(),
-            "a single split has no repeats list"
-        );
+        assert_eq!(r.parameters.dh.len(), 6);
+        assert!(r.parameters.p0_mm.is_some(), "a cable has an anchor");
+        assert!(r.repeats.is_none(), "a single split has no repeats list");
     }
-    assert_eq!(doc["identifiability"]["structural_rank"], 22);
+    assert_eq!(doc.identifiability.structural_rank, 22);
 }
 
 #[test]
 fn repeats_report_means_and_every_split() {
     let path = d1();
     let doc = json_of(&[path.to_str().unwrap(), "--repeats", "3", "--json"]);
-    let r = &doc["results"][0];
-    let reps = r["repeats"].as_array().unwrap();
+    let r = &doc.results[0];
+    let reps = r.repeats.as_ref().expect("a repeats list");
     assert_eq!(reps.len(), 3);
-    let mean: f64 = reps
-        .iter()
-        .map(|x| x["after"]["test"]["rmse"].as_f64().unwrap())
-        .sum::<f64>()
-        / 3.0;
-    assert!((mean - r["after"]["test"]["rmse"].as_f64().unwrap()).abs() < 1e-12);
-    let seeds: Vec<u64> = reps.iter().map(|x| x["seed"].as_u64().unwrap()).collect();
-    assert_eq!(seeds, vec![42, 43, 44]);
+    let test_rmse = |t: &cablecal_core::report::document::TrainTest| t.test.as_ref().unwrap().rmse;
+    let mean: f64 = reps.iter().map(|x| test_rmse(&x.after)).sum::<f64>() / 3.0;
+    assert!((mean - test_rmse(&r.after)).abs() < 1e-12);
+    let seeds: Vec<Option<u64>> = reps.iter().map(|x| x.seed).collect();
+    assert_eq!(seeds, [Some(42), Some(43), Some(44)]);
 }
 
 #[test]
 fn split_none_has_no_test_metrics_and_kfold_tests_every_point() {
     let path = d1();
     let doc = json_of(&[path.to_str().unwrap(), "--split", "none", "--json"]);
-    assert!(doc["results"][0]["after"]["test"].is_null());
+    assert!(doc.results[0].after.test.is_none());
     let doc = json_of(&[path.to_str().unwrap(), "--split", "kfold:4", "--json"]);
-    assert_eq!(doc["results"][0]["repeats"].as_array().unwrap().len(), 4);
+    assert_eq!(doc.results[0].repeats.as_ref().map(Vec::len), Some(4));
 }
 
 #[test]
@@ -102,12 +101,8 @@ fn output_file_is_a_robot_file_that_seeds_the_next_run() {
     ]);
     // With the calibrated robot as nominal, fitting only the anchor already gives the
     // calibrated accuracy.
-    let after = first["results"][0]["after"]["train"]["rmse"]
-        .as_f64()
-        .unwrap();
-    let before = again["results"][0]["before"]["train"]["rmse"]
-        .as_f64()
-        .unwrap();
+    let after = first.results[0].after.train.rmse;
+    let before = again.results[0].before.train.rmse;
     assert!(
         (before - after).abs() < 1e-3 * after.max(1e-3),
         "{before} vs {after}"
@@ -250,23 +245,23 @@ fn too_few_points_and_bad_options_are_refused() {
 fn the_position_model_uses_xyz_when_they_check_out_and_says_so() {
     let path = d1();
     let doc = json_of(&[path.to_str().unwrap(), "--json"]);
-    assert_eq!(doc["position_model"], "xyz-anchored");
-    let check = &doc["xyz_check"];
-    assert_eq!(check["verdict"], "used");
-    assert_eq!(check["points"], 120);
-    assert_eq!(check["joint_step_deg"][3], 0.1);
-    let ratio = check["rms_mm"].as_f64().unwrap() / check["expected_mm"].as_f64().unwrap();
-    assert!((0.8..1.25).contains(&ratio), "{check}");
+    assert_eq!(doc.position_model, "xyz-anchored");
+    let check = xyz_check(&doc);
+    assert_eq!(check.verdict, "used");
+    assert_eq!(check.points, 120);
+    assert_eq!(check.joint_step_deg[3], 0.1);
+    let ratio = check.rms_mm / check.expected_mm;
+    assert!((0.8..1.25).contains(&ratio), "{check:?}");
     let forced = json_of(&[path.to_str().unwrap(), "--anchor-xyz", "--json"]);
-    assert_eq!(forced["position_model"], "xyz-anchored");
+    assert_eq!(forced.position_model, "xyz-anchored");
     let plain = json_of(&[
         path.to_str().unwrap(),
         "--position-model",
         "kinematic",
         "--json",
     ]);
-    assert_eq!(plain["position_model"], "kinematic");
-    assert!(plain["xyz_check"].is_null());
+    assert_eq!(plain.position_model, "kinematic");
+    assert!(plain.xyz_check.is_none());
     let table = calibrate(&[path.to_str().unwrap()]);
     assert!(
         String::from_utf8_lossy(&table.stdout)
@@ -284,8 +279,8 @@ fn the_position_model_uses_xyz_when_they_check_out_and_says_so() {
     }
     fs::write(&p, text).unwrap();
     let none = json_of(&[p.to_str().unwrap(), "--json"]);
-    assert_eq!(none["position_model"], "kinematic");
-    assert_eq!(none["xyz_check"]["verdict"], "missing");
+    assert_eq!(none.position_model, "kinematic");
+    assert_eq!(xyz_check(&none).verdict, "missing");
     assert_refused(&[p.to_str().unwrap(), "--anchor-xyz"], &["x, y, z"]);
     assert_refused(
         &[p.to_str().unwrap(), "--position-model", "xyz"],
@@ -332,18 +327,11 @@ fn a_calibrated_robot_file_keeps_the_controllers_table_for_xyz() {
         ])
     };
     let again = args(out.to_str().unwrap());
-    assert_eq!(
-        again["xyz_check"]["verdict"], "used",
-        "{}",
-        again["xyz_check"]
-    );
+    assert_eq!(xyz_check(&again).verdict, "used", "{:?}", again.xyz_check);
     let bare = dir.path().join("bare.toml");
     fs::write(&bare, &text[..text.find("[[controller_joint]]").unwrap()]).unwrap();
     let mixed = args(bare.to_str().unwrap());
-    assert_eq!(mixed["position_model"], "kinematic");
-    assert_eq!(
-        mixed["xyz_check"]["verdict"], "inconsistent",
-        "{}",
-        mixed["xyz_check"]
-    );
+    assert_eq!(mixed.position_model, "kinematic");
+    let verdict = &xyz_check(&mixed).verdict;
+    assert_eq!(verdict, "inconsistent", "{:?}", mixed.xyz_check);
 }
