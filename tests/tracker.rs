@@ -10,6 +10,8 @@ use cablecal_core::calib::residual::MeasurementModel;
 use cablecal_core::calib::rotation::small_turn;
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, TrackerSynth, perturbed, synthesize};
+use cablecal_core::report::Report;
+use cablecal_core::report::document::{BeforeAfter, MethodResult, ThreeWay};
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
 
 fn irb120() -> (RobotFile, RobotFile) {
@@ -240,55 +242,62 @@ const UR10: &str = "config/robots/ur10.toml";
 const MAPPING: &str = "config/mappings/ipa-ur10-tracker.toml";
 const SERIES_B: &str = "fixtures/ipa-ur10-tracker/measurements_joint_configurations.csv";
 
-fn json_of(args: &[&str]) -> serde_json::Value {
+/// The `--json` document of a run, read as the contract's types.
+fn json_of(args: &[&str]) -> Report {
     let out = crate::common::calibrate(args);
     assert!(out.status.success(), "{}", crate::common::stderr(&out));
-    serde_json::from_slice(&out.stdout).expect("one JSON object")
+    serde_json::from_slice(&out.stdout).expect("the JSON contract's document")
+}
+
+/// The test figure of a before-or-after, which a split with a test set has.
+fn test_rmse(t: &ThreeWay) -> f64 {
+    t.test.as_ref().expect("a test set").rmse
+}
+
+/// A method's position metrics, which a tracker's result has.
+fn position(r: &MethodResult) -> &BeforeAfter<ThreeWay> {
+    r.position.as_ref().expect("tracker position metrics")
+}
+
+/// A method's orientation metrics, which a pose result has.
+fn orientation(r: &MethodResult) -> &BeforeAfter<ThreeWay> {
+    r.orientation.as_ref().expect("pose orientation metrics")
 }
 
 #[test]
 fn the_ur10_tracker_series_calibrates_as_a_pose_and_as_points() {
     let pose = json_of(&["--robot", UR10, "--mapping", MAPPING, SERIES_B, "--json"]);
-    assert_eq!(pose["measurement"], "pose");
-    let r = &pose["results"][0];
-    let (before, after) = (
-        &r["position"]["before"]["test"],
-        &r["position"]["after"]["test"],
-    );
+    assert_eq!(pose.measurement, "pose");
+    let r = &pose.results[0];
     let (b, a) = (
-        before["rmse"].as_f64().unwrap(),
-        after["rmse"].as_f64().unwrap(),
+        test_rmse(&position(r).before),
+        test_rmse(&position(r).after),
     );
     eprintln!("pose: position {b:.3} -> {a:.3} mm");
     // The nominal arm is about a millimetre off; the calibrated one well under half that.
     assert!(b > 0.9 && a < 0.5, "{b} -> {a}");
     assert_eq!(
-        after, &r["after"]["test"],
+        position(r).after.test,
+        r.after.test,
         "for a tracker `after` is the position"
     );
-    let o = &r["orientation"]["after"]["test"]["rmse"];
-    assert!(o.as_f64().unwrap() < r["orientation"]["before"]["test"]["rmse"].as_f64().unwrap());
+    assert!(test_rmse(&orientation(r).after) < test_rmse(&orientation(r).before));
     // The second round of the selection: harmonics of orders 2 to 4 at the chosen prior,
     // scored beside the first round's 18 candidates; nothing beyond order 4.
-    let sel = &pose["selection"];
-    let models: Vec<&str> = sel["candidates"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| c["model"].as_str().unwrap())
-        .collect();
+    let sel = &pose.selection;
+    let models: Vec<&str> = sel.candidates.iter().map(|c| c.model.as_str()).collect();
     assert_eq!(models.len(), 18 + 3, "{models:?}");
     for (m, order) in models[18..].iter().zip(["2", "3", "4"]) {
         assert!(m.ends_with(&format!("+harmonic:{order}")), "{models:?}");
     }
     assert!(models.iter().all(|m| !m.contains(":5")), "{models:?}");
-    let second: Vec<&serde_json::Value> =
-        sel["candidates"].as_array().unwrap()[18..].iter().collect();
     assert!(
-        second.iter().all(|c| c["prior"] == sel["chosen"]["prior"]),
-        "{sel}"
+        sel.candidates[18..]
+            .iter()
+            .all(|c| c.prior == sel.chosen.prior),
+        "{sel:?}"
     );
-    assert!(models.contains(&sel["chosen"]["model"].as_str().unwrap()));
+    assert!(models.contains(&sel.chosen.model.as_str()));
     let point = json_of(&[
         "--robot",
         UR10,
@@ -299,11 +308,9 @@ fn the_ur10_tracker_series_calibrates_as_a_pose_and_as_points() {
         "--measurement",
         "point",
     ]);
-    assert_eq!(point["measurement"], "point");
-    assert!(point["results"][0].get("orientation").is_none());
-    let sigma = point["results"][0]["parameters"]["sigma"]
-        .as_object()
-        .unwrap();
+    assert_eq!(point.measurement, "point");
+    assert!(point.results[0].orientation.is_none());
+    let sigma = point.results[0].parameters.sigma.as_ref().expect("sigmas");
     assert!(
         sigma.contains_key("setup_s0_x_mm") && sigma.contains_key("target_x_mm"),
         "{sigma:?}"
@@ -377,24 +384,20 @@ fn synthetic_tracker_cells_from_the_command_line() {
             "0",
             "--json",
         ]);
-        let result = &j["results"][0];
-        let test = result["position"]["after"]["test"]["rmse"]
-            .as_f64()
-            .unwrap();
+        let result = &j.results[0];
+        let test = test_rmse(&position(result).after);
         assert!(test < bound, "{m} {model}: {test}");
         if m == "pose" {
-            let deg = result["orientation"]["after"]["test"]["rmse"]
-                .as_f64()
-                .unwrap();
+            let deg = test_rmse(&orientation(result).after);
             assert!(deg < 1e-6, "{m} {model}: {deg} deg");
         }
     }
 }
 
-/// The largest entry of `a - b` for two 3x3 rotations given as JSON rows and a matrix.
-fn rotation_gap(rows: &serde_json::Value, r: &nalgebra::Matrix3<f64>) -> f64 {
+/// The largest entry of `a - b` for two 3x3 rotations given as rows and a matrix.
+fn rotation_gap(rows: &[[f64; 3]; 3], r: &nalgebra::Matrix3<f64>) -> f64 {
     (0..9)
-        .map(|k| (rows[k / 3][k % 3].as_f64().unwrap() - r[(k / 3, k % 3)]).abs())
+        .map(|k| (rows[k / 3][k % 3] - r[(k / 3, k % 3)]).abs())
         .fold(0.0, f64::max)
 }
 
@@ -416,30 +419,26 @@ fn a_tracker_cell_is_reported_as_the_tracker_sees_it() {
     ];
     let mut with_json = args.to_vec();
     with_json.push("--json");
-    let p = &json_of(&with_json)["results"][0]["parameters"];
+    let doc = json_of(&with_json);
+    let p = &doc.results[0].parameters;
     let turn = |a: [f64; 3]| small_turn(a[0].to_radians(), a[1].to_radians(), a[2].to_radians()).0;
-    let setups = p["setups"].as_object().unwrap();
-    assert_eq!(setups.len(), 1, "{p}");
+    let setups = p.setups.as_ref().expect("tracker setups");
+    assert_eq!(setups.len(), 1, "{p:?}");
     let setup = setups.values().next().unwrap();
-    let (rows, t) = (&setup["rotation"], &setup["translation_mm"]);
     assert!(
-        rotation_gap(rows, &turn([-90.0, 20.0, 175.0])) < 0.01,
-        "{setup}"
+        rotation_gap(&setup.rotation, &turn([-90.0, 20.0, 175.0])) < 0.01,
+        "{setup:?}"
     );
     for (k, want) in [-200.0, -3100.0, 150.0].into_iter().enumerate() {
-        assert!((t[k].as_f64().unwrap() - want).abs() < 3.0, "{setup}");
+        assert!((setup.translation_mm[k] - want).abs() < 3.0, "{setup:?}");
     }
+    let target = p.target_mm.expect("a target");
     for (k, want) in [30.0, -20.0, 95.0].into_iter().enumerate() {
-        assert!(
-            (p["target_mm"][k].as_f64().unwrap() - want).abs() < 3.0,
-            "{p}"
-        );
+        assert!((target[k] - want).abs() < 3.0, "{p:?}");
     }
-    assert!(rotation_gap(&p["target_rotation"], &turn([12.0, -30.0, 95.0])) < 0.01);
-    assert!(
-        p.get("p0_mm").is_none() && p.get("offsets_mm").is_none(),
-        "{p}"
-    );
+    let target_rotation = p.target_rotation.expect("a pose's target rotation");
+    assert!(rotation_gap(&target_rotation, &turn([12.0, -30.0, 95.0])) < 0.01);
+    assert!(p.p0_mm.is_none() && p.offsets_mm.is_none(), "{p:?}");
     // The terminal report: the orientation table and the tracker cell, no cable.
     let out = crate::common::calibrate(&args);
     let text = String::from_utf8_lossy(&out.stdout);
@@ -499,12 +498,12 @@ fn a_tracker_export_and_plots_have_one_entry_per_point_with_its_position_and_ori
         squares.2 += 1;
     }
     // The exported errors are the ones the test metrics are made of.
-    let after = &j["results"][0];
+    let after = &j.results[0];
     let n = squares.2 as f64;
-    let position = after["position"]["after"]["test"]["rmse"].as_f64().unwrap();
-    let orientation = after["orientation"]["after"]["test"]["rmse"]
-        .as_f64()
-        .unwrap();
+    let (position, orientation) = (
+        test_rmse(&position(after).after),
+        test_rmse(&orientation(after).after),
+    );
     assert!(((squares.0 / n).sqrt() - position).abs() < 1e-9 * (1.0 + position));
     assert!(((squares.1 / n).sqrt() - orientation).abs() < 1e-9 * (1.0 + orientation));
 }
@@ -532,12 +531,9 @@ fn a_later_tracker_recording_validates_with_only_its_setup_refitted() {
         later,
         "--json",
     ]);
-    let v = &j["results"][0]["validation"];
-    assert_eq!(v["points"], 495);
-    let (b, a) = (
-        v["before"]["rmse"].as_f64().unwrap(),
-        v["after"]["rmse"].as_f64().unwrap(),
-    );
+    let v = j.results[0].validation.as_ref().expect("a validation");
+    assert_eq!(v.points, 495);
+    let (b, a) = (v.before.rmse, v.after.rmse);
     eprintln!("validation on the later rows: {b:.3} -> {a:.3} mm");
     assert!(a < 0.6 * b, "{b} -> {a}");
 }
