@@ -7,18 +7,19 @@ use cablecal_core::calib::model_selection::Terms;
 use cablecal_core::calib::pipeline::{PriorChoice, Settings, calibrate_and_validate};
 use cablecal_core::calib::split::Split;
 use cablecal_core::calib::synth::{SynthSpec, synthesize};
+use cablecal_core::report::Report;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4, RobotFile};
-use serde_json::Value;
 use std::fs;
 
-fn json_of(args: &[&str]) -> Value {
+/// The `--json` document of a run, read as the contract's types.
+fn json_of(args: &[&str]) -> Report {
     let out = calibrate(args);
     assert!(out.status.success(), "{}", stderr(&out));
-    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+    serde_json::from_slice(&out.stdout).expect("stdout is the JSON contract's document")
 }
 
 /// D1 calibrated with `args` and `--json --export-points`: the JSON and the export's text.
-fn d1_with_export(args: &[&str]) -> (Value, String) {
+fn d1_with_export(args: &[&str]) -> (Report, String) {
     let path = d1();
     let dir = tempfile::tempdir().unwrap();
     let points = dir.path().join("points.csv");
@@ -39,7 +40,7 @@ fn refused(args: &[&str], needle: &str) {
 #[test]
 fn blocks_hold_out_each_wrist_cluster_and_report_pooled_figures() {
     let (doc, text) = d1_with_export(&["--split", "blocks"]);
-    assert_eq!(doc["split"]["folds"], 8, "D1 has 8 wrist blocks");
+    assert_eq!(doc.split.folds, 8, "D1 has 8 wrist blocks");
     // The per-point export: every point in every fold, each held out in exactly one.
     let rows: Vec<Vec<&str>> = text
         .lines()
@@ -59,21 +60,20 @@ fn blocks_hold_out_each_wrist_cluster_and_report_pooled_figures() {
         text.starts_with("fold,point,session,group,role,q1,"),
         "{text:.80}"
     );
-    let r = &doc["results"][0];
-    let pooled = &r["pooled"];
-    assert_eq!(pooled["folds"], 8);
-    let after = pooled["after"]["rmse"].as_f64().unwrap();
-    let before = pooled["before"]["rmse"].as_f64().unwrap();
+    let r = &doc.results[0];
+    let pooled = &r.pooled;
+    assert_eq!(pooled.folds, 8);
+    let after = pooled.after.as_ref().expect("pooled after").rmse;
+    let before = pooled.before.as_ref().expect("pooled before").rmse;
     assert!(after > 0.0 && after < before, "{after} vs {before}");
-    assert!(pooled["folds_worse_than_before"].as_u64().unwrap() <= 8);
+    assert!(pooled.folds_worse_than_before <= 8);
     // Issue 10's line for the default (xyz-anchored on D1): pooled at most 0.42 mm. Measured
     // 0.395; from the joints alone 0.474 (README, "Generalisation").
-    assert_eq!(doc["position_model"], "xyz-anchored");
+    assert_eq!(doc.position_model, "xyz-anchored");
     assert!(after <= 0.42, "pooled {after} mm");
-    for rep in r["repeats"].as_array().unwrap() {
-        assert!(rep["implausible"].is_array());
-        assert!(rep["model"]["model"].is_string());
-    }
+    let repeats = r.repeats.as_ref().expect("one entry per fold");
+    assert_eq!(repeats.len(), 8);
+    assert!(repeats.iter().all(|rep| !rep.model.model.is_empty()));
 }
 
 /// `runs:K` holds out consecutive stretches of the recording: with D1's 8 wrist blocks and
@@ -81,8 +81,8 @@ fn blocks_hold_out_each_wrist_cluster_and_report_pooled_figures() {
 #[test]
 fn runs_hold_out_consecutive_stretches_of_the_recording() {
     let (doc, text) = d1_with_export(&["--split", "runs:4", "--prior", "10,1"]);
-    assert_eq!(doc["split"]["folds"], 4);
-    assert_eq!(doc["results"][0]["pooled"]["folds"], 4);
+    assert_eq!(doc.split.folds, 4);
+    assert_eq!(doc.results[0].pooled.folds, 4);
     let mut groups_of_fold: Vec<Vec<String>> = vec![Vec::new(); 4];
     let mut held = Vec::new();
     for row in text
@@ -118,33 +118,29 @@ fn runs_hold_out_consecutive_stretches_of_the_recording() {
 fn the_selection_and_the_uncertainty_are_in_the_json() {
     let path = d1();
     let doc = json_of(&[path.to_str().unwrap(), "--json"]);
-    let sel = &doc["selection"];
-    assert!(sel["criterion"].as_str().unwrap().contains("pose groups"));
-    let cands = sel["candidates"].as_array().unwrap();
+    let sel = &doc.selection;
+    assert!(sel.criterion.contains("pose groups"), "{}", sel.criterion);
+    let cands = &sel.candidates;
     assert!(cands.len() >= 6);
     for c in cands {
-        assert!(c["rmse"].as_f64().unwrap() > 0.0);
-        assert!(c["standard_error"].as_f64().unwrap() >= 0.0);
+        assert!(c.rmse > 0.0);
+        assert!(c.standard_error >= 0.0);
     }
     assert!(
         cands
             .iter()
-            .any(|c| c["model"] == sel["chosen"]["model"] && c["prior"] == sel["chosen"]["prior"])
+            .any(|c| c.model == sel.chosen.model && c.prior == sel.chosen.prior)
     );
-    let r = &doc["results"][0];
-    let dev = r["parameters"]["deviation_from_nominal"]
-        .as_object()
-        .unwrap();
-    let sigma = r["parameters"]["sigma"].as_object().unwrap();
-    let mut a: Vec<&String> = dev.keys().collect();
-    let mut b: Vec<&String> = sigma.keys().collect();
-    a.sort();
-    b.sort();
+    let r = &doc.results[0];
+    let dev = &r.parameters.deviation_from_nominal;
+    let sigma = r.parameters.sigma.as_ref().expect("sigmas");
+    // Both maps are ordered by key.
+    let (a, b): (Vec<&String>, Vec<&String>) = (dev.keys().collect(), sigma.keys().collect());
     assert_eq!(a, b, "sigma has the keys of deviation_from_nominal");
-    assert!(sigma.values().all(|v| v.as_f64().unwrap() > 0.0));
-    let p = r["prediction"]["position_sigma_mm"].as_f64().unwrap();
+    assert!(sigma.values().all(|&v| v > 0.0));
+    let p = r.prediction.as_ref().and_then(|p| p.position_sigma_mm);
+    let p = p.expect("a predicted position sigma");
     assert!(p.is_finite() && p > 0.0);
-    assert!(r["implausible"].is_array());
 }
 
 #[test]
@@ -160,16 +156,18 @@ fn an_explicit_prior_and_model_override_the_selection() {
     ]);
     // Scored on the held-out folds all the same (the figure for unseen regions), and used
     // as given whatever the verdict.
-    assert_eq!(doc["selection"]["candidates"].as_array().unwrap().len(), 1);
+    assert_eq!(doc.selection.candidates.len(), 1);
+    let prediction = doc.results[0].prediction.as_ref().expect("a prediction");
     assert!(
-        doc["results"][0]["prediction"]["unseen_position_rmse_mm"]
-            .as_f64()
-            .unwrap()
+        prediction
+            .unseen_position_rmse_mm
+            .expect("an unseen figure")
             > 0.0
     );
-    assert_eq!(doc["selection"]["chosen"]["model"], "dh+compliance");
-    assert_eq!(doc["selection"]["chosen"]["prior"]["sigma_mm"], 10.0);
-    let free = doc["results"][0]["parameters"]["free"].as_array().unwrap();
+    assert_eq!(doc.selection.chosen.model, "dh+compliance");
+    let prior = doc.selection.chosen.prior.as_ref().expect("a prior");
+    assert_eq!(prior.sigma_mm, 10.0);
+    let free = &doc.results[0].parameters.free;
     assert!(free.iter().any(|f| f == "compliance2"), "{free:?}");
 }
 
@@ -251,12 +249,12 @@ fn validate_on_the_command_line_gives_its_own_block() {
         b.to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(doc["split"]["kind"], "none");
-    let v = &doc["results"][0]["validation"];
-    assert_eq!(v["points"], 150);
-    let after = v["after"]["rmse"].as_f64().unwrap();
+    assert_eq!(doc.split.kind, "none");
+    let v = doc.results[0].validation.as_ref().expect("a validation");
+    assert_eq!(v.points, 150);
+    let after = v.after.rmse;
     assert!(after < 0.05, "{after}");
-    assert!(v["before"]["rmse"].as_f64().unwrap() > after);
+    assert!(v.before.rmse > after);
 }
 
 #[test]
@@ -312,8 +310,8 @@ fn repeated_inputs_and_points_are_counted_once_with_a_warning() {
     let out = calibrate(&[p, p, "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("given more than once"));
-    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(doc["points"], 120);
+    let doc: Report = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc.points, 120);
 }
 
 /// A synthetic tracker cell of `points` random poses, one pose a group (as a random-pose
@@ -450,13 +448,9 @@ fn with_nothing_to_gain_the_calibration_is_the_nominal_robot() {
     let file = dir.path().join("nominal.csv");
     fs::write(&file, cablecal_core::calib::synth::to_csv(&nominal_cell(4))).unwrap();
     let doc = json_of(&[file.to_str().unwrap(), "--split", "none", "--json"]);
-    assert_eq!(doc["selection"]["verdict"], "nominal");
-    assert!(
-        doc["selection"]["reason"]
-            .as_str()
-            .unwrap()
-            .contains("nominal robot")
-    );
+    assert_eq!(doc.selection.verdict.as_deref(), Some("nominal"));
+    let reason = doc.selection.reason.as_deref().expect("a reason");
+    assert!(reason.contains("nominal robot"), "{reason}");
 }
 
 /// Several recordings in one calibration: the selection leaves one recording out, and

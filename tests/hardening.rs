@@ -492,15 +492,10 @@ fn a_daemon_log_carries_the_plans_pose_groups_for_grouped_validation() {
     );
     let out = calibrate(&[file.to_str().unwrap(), "--split", "blocks", "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(doc["split"]["folds"], 8);
-    assert!(
-        doc["results"][0]["pooled"]["after"]["rmse"]
-            .as_f64()
-            .unwrap()
-            < 0.05,
-        "{doc}"
-    );
+    let doc: cablecal_core::report::Report = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc.split.folds, 8);
+    let pooled = doc.results[0].pooled.after.as_ref().expect("pooled after");
+    assert!(pooled.rmse < 0.05, "{pooled:?}");
 }
 
 /// Second review (reliability-2026-12), items 6, 20 and 26: nothing left to fit, an
@@ -566,8 +561,8 @@ fn copies_of_an_input_are_read_once_and_named() {
     let (d1, copy) = (d1(), copy.to_str().unwrap().to_string());
     let out = calibrate(&[d1.to_str().unwrap(), &copy, "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(doc["points"], 120);
+    let doc: cablecal_core::report::Report = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc.points, 120);
     assert!(
         stderr(&out).contains("the same bytes as"),
         "{}",
@@ -723,10 +718,9 @@ fn a_validation_recording_with_a_new_cable_zero_gets_it_refitted() {
     let after = |v: &str| {
         let out = calibrate(&[&a, "--validate", v, "--json"]);
         assert!(out.status.success(), "{}", stderr(&out));
-        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        doc["results"][0]["validation"]["after"]["rmse"]
-            .as_f64()
-            .unwrap()
+        let doc: cablecal_core::report::Report = serde_json::from_slice(&out.stdout).unwrap();
+        let validation = doc.results[0].validation.as_ref();
+        validation.expect("a validation").after.rmse
     };
     let (same, moved) = (after(&b), after(&b50));
     assert!(

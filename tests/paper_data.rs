@@ -6,7 +6,13 @@
 //! also reads D1's x, y, z, which makes every figure lower.
 
 use crate::common::{calibrate, d1, stderr};
-use serde_json::Value;
+use cablecal_core::report::Report;
+use cablecal_core::report::document::{MetricsDoc, TrainTest};
+
+/// The test metrics of a before-or-after, which a random split has.
+fn test_of(t: &TrainTest) -> &MetricsDoc {
+    t.test.as_ref().expect("a test set")
+}
 
 #[test]
 fn d1_every_method_beats_before_and_meets_the_targets() {
@@ -26,13 +32,12 @@ fn d1_every_method_beats_before_and_meets_the_targets() {
         "--json",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let doc: Report = serde_json::from_slice(&out.stdout).unwrap();
     let mut seen = Vec::new();
-    for r in doc["results"].as_array().unwrap() {
-        let name = r["method"].as_str().unwrap().to_string();
-        let before = r["before"]["test"]["rmse"].as_f64().unwrap();
-        let after = r["after"]["test"]["rmse"].as_f64().unwrap();
-        let max = r["after"]["test"]["max"].as_f64().unwrap();
+    for r in &doc.results {
+        let name = r.method.clone();
+        let before = test_of(&r.before).rmse;
+        let (after, max) = (test_of(&r.after).rmse, test_of(&r.after).max);
         assert!(
             after < before,
             "{name}: after {after} not below before {before}"
@@ -68,12 +73,11 @@ fn d1_every_method_beats_before_and_meets_the_targets() {
 
 /// Splits of `doc`'s first result on which the method's test RMSE is below the nominal
 /// robot's, and the number of splits.
-fn splits_better_than_before(doc: &Value) -> (usize, usize) {
-    let repeats = doc["results"][0]["repeats"].as_array().unwrap();
-    let rmse = |r: &Value, which: &str| r[which]["test"]["rmse"].as_f64().unwrap();
+fn splits_better_than_before(doc: &Report) -> (usize, usize) {
+    let repeats = doc.results[0].repeats.as_ref().expect("repeats");
     let better = repeats
         .iter()
-        .filter(|r| rmse(r, "after") < rmse(r, "before"))
+        .filter(|r| test_of(&r.after).rmse < test_of(&r.before).rmse)
         .count();
     (better, repeats.len())
 }
@@ -97,7 +101,7 @@ fn d1_the_ekf_starts_where_the_others_start_and_beats_before_on_the_splits() {
             "--json",
         ]);
         assert!(out.status.success(), "{}", stderr(&out));
-        let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let doc: Report = serde_json::from_slice(&out.stdout).unwrap();
         let (better, splits) = splits_better_than_before(&doc);
         assert_eq!(splits, 20);
         assert!(
