@@ -12,6 +12,7 @@ use super::method::{Method, MethodSettings, PriorSettings};
 use super::metrics::Metrics;
 use super::model_selection::{self, Candidate, Context, Selection, Terms};
 use super::params::{Group, Layout, Measurement, ModelKind, Placement, TrackerSigma};
+use super::plausible::{self, Implausible};
 use super::residual::MeasurementModel;
 use super::run::run_method;
 use super::selection::{data_identifiable, refined};
@@ -172,6 +173,18 @@ pub struct MethodRun {
     pub test_length_sigma_mm: Option<f64>,
     /// The result on the separate recording of `--validate`, if any.
     pub validation: Option<Validation>,
+    /// Its free DH parameters that moved beyond the plausible range, each with the held
+    /// parameter it may stand in for: judged once, against the calibration's pinned set,
+    /// when the calibration is assembled.
+    pub beyond_range: Vec<Implausible>,
+}
+
+impl MethodRun {
+    /// Its parameters beyond the plausible range that stand in for no held parameter.
+    pub fn implausible(&self) -> Vec<Implausible> {
+        let alone = |i: &&Implausible| i.stands_in_for.is_none();
+        self.beyond_range.iter().filter(alone).cloned().collect()
+    }
 }
 
 /// One fold: its "before" fit and every method run on it.
@@ -615,6 +628,10 @@ pub fn calibrate_with_progress(
         validate_runs(&setup, &train_all, &held, &mut results[0]);
     }
     let (structural, free) = setup.structural(results[0].candidate.terms);
+    for run in results.iter_mut().flat_map(|f| f.runs.iter_mut()) {
+        let (x_nom, pinned) = (&setup.x_nom, &structural.pinned);
+        run.beyond_range = plausible::beyond_range(&layout, x_nom, &run.x, &run.free, pinned);
+    }
     Ok(Calibration {
         layout: layout.clone(),
         nominal: setup.x_nom.clone(),
@@ -1035,6 +1052,7 @@ fn assess(
         prediction,
         test_length_sigma_mm,
         validation: None,
+        beyond_range: Vec::new(),
     }
 }
 

@@ -13,7 +13,7 @@ use crate::calib::metrics::Metrics;
 use crate::calib::model_selection::{Candidate, Selection};
 use crate::calib::params::{Layout, ModelKind, Placement, ReadingKind};
 use crate::calib::pipeline::{Calibration, MethodRun, SplitMetrics};
-use crate::calib::plausible::{Implausible, implausible};
+use crate::calib::plausible::Implausible;
 use crate::calib::truth::Truth;
 use crate::calib::uncertainty::Uncertainty;
 use crate::calib::validation::Validation;
@@ -282,13 +282,7 @@ fn method_result(cal: &Calibration, summary: &Summary, k: usize) -> MethodResult
     let first = &cal.folds[0];
     let run0 = &first.runs[k];
     let folds = cal.folds.len();
-    let far = implausible(
-        &cal.layout,
-        &cal.nominal,
-        &run0.x,
-        &run0.free,
-        &cal.structural.pinned,
-    );
+    let far = run0.implausible();
     let reading = cal.layout.measurement().reading();
     let position = reading != ReadingKind::Length;
     let pose = reading == ReadingKind::PositionAndTurn;
@@ -358,13 +352,7 @@ fn repeats(cal: &Calibration, k: usize) -> Vec<Repeat> {
         .iter()
         .map(|f| {
             let r = &f.runs[k];
-            let far = implausible(
-                &cal.layout,
-                &cal.nominal,
-                &r.x,
-                &r.free,
-                &cal.structural.pinned,
-            );
+            let far = r.implausible();
             Repeat {
                 seed: f.seed,
                 implausible: far.iter().map(Implausible::describe).collect(),

@@ -2,7 +2,7 @@
 //! the calibrated parameters.
 
 use crate::calib::pipeline::{Calibration, MethodRun};
-use crate::calib::plausible::{Implausible, PLAUSIBLE_DEG, PLAUSIBLE_MM, beyond_range};
+use crate::calib::plausible::{Implausible, PLAUSIBLE_DEG, PLAUSIBLE_MM};
 
 /// Data condition number above which the poses are called poorly excited.
 const POOR_EXCITATION: f64 = 1e4;
@@ -19,11 +19,7 @@ pub fn warnings(cal: &Calibration) -> Vec<String> {
             fold.data.condition_number
         ));
     }
-    out.extend(
-        fold.runs
-            .iter()
-            .filter_map(|run| implausible_warning(cal, run)),
-    );
+    out.extend(fold.runs.iter().filter_map(implausible_warning));
     out
 }
 
@@ -48,14 +44,8 @@ fn nominal_warning(cal: &Calibration) -> Option<String> {
 }
 
 /// When `run` moved DH parameters beyond the plausible range: which, and why.
-fn implausible_warning(cal: &Calibration, run: &MethodRun) -> Option<String> {
-    let far = beyond_range(
-        &cal.layout,
-        &cal.nominal,
-        &run.x,
-        &run.free,
-        &cal.structural.pinned,
-    );
+fn implausible_warning(run: &MethodRun) -> Option<String> {
+    let far = &run.beyond_range;
     if far.is_empty() {
         return None;
     }
