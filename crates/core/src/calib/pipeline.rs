@@ -628,10 +628,7 @@ pub fn calibrate_with_progress(
         validate_runs(&setup, &train_all, &held, &mut results[0]);
     }
     let (structural, free) = setup.structural(results[0].candidate.terms);
-    for run in results.iter_mut().flat_map(|f| f.runs.iter_mut()) {
-        let (x_nom, pinned) = (&setup.x_nom, &structural.pinned);
-        run.beyond_range = plausible::beyond_range(&layout, x_nom, &run.x, &run.free, pinned);
-    }
+    judge_plausibility(&mut results, &layout, &setup.x_nom, &structural);
     Ok(Calibration {
         layout: layout.clone(),
         nominal: setup.x_nom.clone(),
@@ -644,6 +641,14 @@ pub fn calibrate_with_progress(
         validation_points: validation.map_or(0, |v| v.points.len()),
         sessions: all.sessions.to_vec(),
     })
+}
+
+/// Every run's parameters beyond the plausible range, judged against the first fold's
+/// pinned set (what the report lists and warns of).
+fn judge_plausibility(folds: &mut [FoldResult], layout: &Layout, x_nom: &[f64], s: &Analysis) {
+    for run in folds.iter_mut().flat_map(|f| f.runs.iter_mut()) {
+        run.beyond_range = plausible::beyond_range(layout, x_nom, &run.x, &run.free, &s.pinned);
+    }
 }
 
 /// What the outer split holds out together: every point's session for `sessions`, its
