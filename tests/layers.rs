@@ -399,16 +399,13 @@ fn no_function_outside_tests_is_longer_than_60_lines() {
     assert!(long_functions(dir.path(), 60).is_empty());
 }
 
-/// Where the measurement kinds are named (outside tests): the one file that says what each
-/// kind is, the model's dispatch, and the input's inference from a mapping.
-const KINDS_NAMED_IN: [&str; 3] = [
-    "crates/core/src/calib/measurement.rs",
-    "crates/core/src/calib/residual.rs",
-    "crates/calibrate/src/main.rs",
-];
+/// Where the measurement kinds are named (outside tests): the one file that maps each kind
+/// to its facts. Everything else asks a kind's facts (the model's dispatch its reading,
+/// the input's inference its mapping).
+const KINDS_NAMED_IN: [&str; 1] = ["crates/core/src/calib/measurement/mod.rs"];
 
 /// Lines (outside test modules) of the files under `dir` that name a measurement kind
-/// (`Measurement::Cable`, `::Point`, `::Pose`), as (file, line).
+/// (`Measurement::` and a variant, such as `Measurement::Cable`), as (file, line).
 fn kinds_named(dir: &Path) -> Vec<(String, usize)> {
     let mut files = Vec::new();
     sources(dir, &mut files);
@@ -422,9 +419,9 @@ fn kinds_named(dir: &Path) -> Vec<(String, usize)> {
                 i = end + 1;
                 continue;
             }
-            let named = ["Cable", "Point", "Pose"]
-                .iter()
-                .any(|k| lines[i].contains(&format!("Measurement::{k}")));
+            let named = lines[i].match_indices("Measurement::").any(|(at, m)| {
+                lines[i][at + m.len()..].starts_with(|c: char| c.is_ascii_uppercase())
+            });
             if named {
                 out.push((f.display().to_string(), i + 1));
             }

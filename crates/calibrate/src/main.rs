@@ -313,32 +313,30 @@ fn mapping_of(args: &Args) -> Result<Option<Mapping>> {
 
 /// `--measurement`, or what the mapping implies.
 fn measurement_of(args: &Args, mapping: Option<&Mapping>) -> Result<Measurement> {
-    let inferred = match mapping {
-        Some(m) if m.has_orientation() => Measurement::Pose,
-        Some(_) => Measurement::Point,
-        None => Measurement::Cable,
-    };
+    let mapped = mapping.map(Mapping::reading);
+    let inferred = Measurement::implied(mapped)
+        .ok_or_else(|| bad("the mapping's readings are of no measurement kind"))?;
     let Some(m) = args.measurement else {
         return Ok(inferred);
     };
     let text = m.name();
-    let real_inputs = !args.inputs.is_empty();
-    if real_inputs && m.reads_position() && mapping.is_none() {
-        return Err(bad(format!(
-            "--measurement {text} needs --mapping FILE naming the tracker columns"
-        )));
+    if args.inputs.is_empty() {
+        return Ok(m);
     }
-    if real_inputs && m.reads_turn() && !inferred.reads_turn() {
-        return Err(bad(
-            "--measurement pose needs a mapping with an [orientation] section",
-        ));
+    match mapped {
+        None if m.mapped() => Err(bad(format!(
+            "--measurement {text} needs --mapping FILE naming the input's columns"
+        ))),
+        Some(_) if !m.mapped() => Err(bad(format!(
+            "--mapping names the columns of a mapped input: --measurement {text} reads none (use {})",
+            inferred.name()
+        ))),
+        Some(r) if !r.feeds(m.reading()) => Err(bad(format!(
+            "--measurement {text} needs a mapping that reads {}",
+            m.description()
+        ))),
+        _ => Ok(m),
     }
-    if real_inputs && !m.reads_position() && mapping.is_some() {
-        return Err(bad(
-            "--mapping reads tracker exports: use --measurement point or pose",
-        ));
-    }
-    Ok(m)
 }
 
 fn settings(args: &Args, mapping: Option<&Mapping>) -> Result<Settings> {

@@ -32,6 +32,25 @@ pub enum Reading {
     Target(Target),
 }
 
+/// What one reading of a kind is: a length, a position, or a position and a turn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReadingKind {
+    /// A distance (mm) from a fixed point to a point on the flange.
+    Length,
+    /// A target's position (mm) in an instrument's frame.
+    Position,
+    /// A target's position and orientation in an instrument's frame.
+    PositionAndTurn,
+}
+
+impl ReadingKind {
+    /// Whether readings of this kind can feed a kind that reads `wanted`: its own, or a
+    /// position taken from a position and a turn.
+    pub fn feeds(self, wanted: ReadingKind) -> bool {
+        self == wanted || (self, wanted) == (ReadingKind::PositionAndTurn, ReadingKind::Position)
+    }
+}
+
 impl Point {
     /// The measured cable length, mm, if the reading is one.
     pub fn length(&self) -> Option<f64> {

@@ -2,7 +2,7 @@
 //! points, the "before" fit (nominal robot, only the cell's anchor and offsets fitted), the
 //! LM fit under a prior, and residuals at held-out points.
 
-use super::params::{Layout, Placement};
+use super::params::{Layout, Placement, Zero};
 use super::prior::{PriorSettings, lm_with_prior};
 use super::residual::MeasurementModel;
 use super::selection::data_identifiable;
@@ -120,7 +120,9 @@ pub fn held_out_rows(
     }
     let x = refit_unseen_anchors(model, x, seen);
     let mut r = rows(&x);
-    remove_unseen_zeros(model.points, &mut r, seen);
+    if model.measurement().zero() == Zero::Fitted {
+        remove_unseen_zeros(model.points, &mut r, seen);
+    }
     r
 }
 
@@ -150,7 +152,7 @@ pub fn unseen_anchor_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<us
                 cols.push(a0 + k);
             }
         }
-        if !seen_of(s) {
+        if !seen_of(s) && layout.params()[layout.offset_index(s)].modelled {
             cols.push(layout.offset_index(s));
         }
     }

@@ -10,7 +10,7 @@
 //! base-to-tracker transform per session (translation x, y, z, then three small angles).
 //! Internal units: millimetres and radians (compliance: radians per metre of lever arm).
 
-pub use super::measurement::{Measurement, Placement, ReadingKind};
+pub use super::measurement::{AnchorPer, Measurement, Placement, ReadingKind, Zero};
 use super::spec::Spec;
 use cablecal_model::joint_error::{JointErrors, compliant_joints};
 use cablecal_model::kinematics::{LINK_PARAMS, Link};
@@ -385,6 +385,12 @@ impl Layout {
         let mut params = link_params(model, nominal);
         let link_index = (0..params.len()).collect();
         let [anchor0, tool0, offset0, gain] = cable_block(&mut params, sessions);
+        if measurement.zero() == Zero::Known {
+            // The readings are whole distances: no zero to fit.
+            for p in &mut params[offset0..gain] {
+                p.modelled = false;
+            }
+        }
         let (compliance, harmonic0) = joint_error_block(&mut params, nominal, harmonic_order);
         let (turn0, setup0) = tracker_params(&mut params, measurement, sessions);
         let anchor_of: Vec<usize> = (0..sessions)

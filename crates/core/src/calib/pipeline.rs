@@ -11,7 +11,9 @@ use super::inner_split;
 use super::method::{Method, MethodSettings, PriorSettings};
 use super::metrics::Metrics;
 use super::model_selection::{self, Candidate, Context, Selection, Terms};
-use super::params::{Group, Layout, Measurement, ModelKind, Placement, TrackerSigma};
+use super::params::{
+    AnchorPer, Group, Layout, Measurement, ModelKind, Placement, TrackerSigma, Zero,
+};
 use super::plausible::{self, Implausible};
 use super::residual::MeasurementModel;
 use super::run::run_method;
@@ -366,7 +368,17 @@ fn initial_vector(
     (train, all): (&Dataset, &Dataset),
     anchored_to: Option<&[Link]>,
 ) -> Result<Vec<f64>, CalibError> {
-    let mut x = layout.vector_from(robot, Vector3::zeros(), &robot.cable.offsets_mm);
+    let m = layout.measurement();
+    // A zero the readings hold is none of the robot file's; nor is an anchor per setup.
+    let offsets = match m.zero() {
+        Zero::Fitted => &robot.cable.offsets_mm[..],
+        Zero::Known => &[],
+    };
+    let given = match m.anchors() {
+        AnchorPer::Recording => robot.cable.anchor_mm,
+        AnchorPer::Session => None,
+    };
+    let mut x = layout.vector_from(robot, Vector3::zeros(), offsets);
     for r in 0..layout.anchors() {
         let of = |d: &Dataset| -> Vec<Point> {
             let points = d.points.iter();
@@ -379,7 +391,7 @@ fn initial_vector(
         if points.is_empty() {
             points = of(all);
         }
-        let anchor = match robot.cable.anchor_mm {
+        let anchor = match given {
             Some(a) => Vector3::from(a),
             None => guess_anchor(layout, links, &x, &points, anchored_to)?,
         };
@@ -482,11 +494,14 @@ fn layout_and_start(
     settings: &Settings,
     anchored_to: Option<&[Link]>,
 ) -> Result<(Layout, Vec<f64>), CalibError> {
-    // A cable's anchor is a fact of the recording (the sensor may be moved between two);
-    // a tracker's placements are its sessions' own.
-    let recordings = match settings.measurement.placement() {
-        Placement::Setup => Vec::new(),
-        Placement::Anchor => all.session_recordings(),
+    // A cable's anchor is a fact of the recording (the sensor may be moved between two),
+    // a fixed point placed per setup the session's; a tracker's placements are its
+    // sessions' own.
+    let m = settings.measurement;
+    let recordings = match (m.placement(), m.anchors()) {
+        (Placement::Setup, _) => Vec::new(),
+        (Placement::Anchor, AnchorPer::Recording) => all.session_recordings(),
+        (Placement::Anchor, AnchorPer::Session) => (0..all.sessions.len()).collect(),
     };
     let layout = Layout::for_recordings(
         settings.model,

@@ -14,7 +14,7 @@ mod observation;
 mod tracker;
 
 use super::normal::Normal;
-use super::params::{Layout, Measurement};
+use super::params::{Layout, Measurement, ReadingKind};
 use super::solve::rows::RowModel;
 use arm::{Arm, ArmAt};
 use cable::Cable;
@@ -34,10 +34,13 @@ enum Kind {
 }
 
 impl Kind {
+    /// The observation of a layout's readings: a length from a fixed point is the cable's,
+    /// a position (and turn) in an instrument's frame the tracker's.
     fn of(layout: &Layout, points: &[Point]) -> Kind {
-        match layout.measurement() {
-            Measurement::Cable => Kind::Cable(Cable),
-            m @ (Measurement::Point | Measurement::Pose) => {
+        let m = layout.measurement();
+        match m.reading() {
+            ReadingKind::Length => Kind::Cable(Cable),
+            ReadingKind::Position | ReadingKind::PositionAndTurn => {
                 Kind::Tracker(Tracker::new(layout, points, m.rows()))
             }
         }

@@ -238,7 +238,7 @@ mod tests {
         let robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
         let nominal = links_of(&robot);
         let mut all = Vec::new();
-        for measurement in [Measurement::Cable, Measurement::Point, Measurement::Pose] {
+        for measurement in Measurement::ALL {
             for model in [ModelKind::Dh, ModelKind::Hayati] {
                 for order in [1, 3] {
                     all.push(Layout::for_recordings(

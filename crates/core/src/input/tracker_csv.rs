@@ -27,7 +27,7 @@
 //! and column: a tracker reading with a hole in it is not a measurement.
 
 use super::{Dataset, InputError, Point};
-use cablecal_model::point::{Reading, Target};
+use cablecal_model::point::{Reading, ReadingKind, Target};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
@@ -161,6 +161,14 @@ impl Mapping {
     /// Whether the mapping reads orientations (the measurement is then a pose).
     pub fn has_orientation(&self) -> bool {
         self.orientation.is_some()
+    }
+
+    /// What one row's reading is.
+    pub fn reading(&self) -> ReadingKind {
+        match self.orientation {
+            Some(_) => ReadingKind::PositionAndTurn,
+            None => ReadingKind::Position,
+        }
     }
 }
 

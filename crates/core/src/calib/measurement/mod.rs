@@ -1,10 +1,15 @@
-//! What an input measures of the arm, and the facts of each kind the rest of the core
-//! reads: what one reading is ([`ReadingKind`]), where its frame is ([`Placement`]), and how a
-//! point's residual rows become its error. Every question about a kind outside the
-//! residual models is answered here, by an exhaustive match, so a new kind is one arm in
-//! each of these functions and the compiler lists them.
+//! What an input measures of the arm. Each kind is a constant of [`Facts`] in its own file
+//! ([`cable`], [`tracker`]): what one reading is ([`ReadingKind`]), where its frame is
+//! ([`Placement`]), how its anchors and zeros are ([`AnchorPer`], [`Zero`]), and its
+//! words. Everything else the core asks of a kind (its rows, a point's error, what a new
+//! recording refits) is derived from those facts, so a new kind is its file, one variant
+//! here and one arm of [`Measurement::facts`].
+
+mod cable;
+mod tracker;
 
 use cablecal_model::point;
+pub use cablecal_model::point::ReadingKind;
 
 /// What an input measures of the arm: the contract names of `--measurement`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -18,62 +23,113 @@ pub enum Measurement {
     Pose,
 }
 
-/// What one reading of a kind is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ReadingKind {
-    /// A distance (mm) from a fixed point to a point on the flange.
-    Length,
-    /// A target's position (mm) in an instrument's frame.
-    Position,
-    /// A target's position and orientation in an instrument's frame.
-    PositionAndTurn,
-}
-
 /// Where a kind's readings are referred to, and so what a new recording brings that the
 /// calibration has to fit again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Placement {
-    /// To an anchor fixed in the robot's base frame, one per recording, with a zero per
-    /// session: a new recording refits its anchor and its zeros.
+    /// To a point fixed in the robot's base frame (an anchor), with a zero per session: a
+    /// new recording refits its anchors and those of its zeros that are not known.
     Anchor,
     /// To an instrument's own frame, placed anew for every session: a new recording
     /// refits the base-to-instrument transform of its sessions.
     Setup,
 }
 
+/// How many anchors a kind of [`Placement::Anchor`] has (a [`Placement::Setup`] kind has
+/// none; its facts say [`AnchorPer::Recording`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AnchorPer {
+    /// One per recording: the sensor stays where it is for all sessions of a file (it may
+    /// be moved between two), and the robot file may give it.
+    Recording,
+    /// One per session: every setup places its fixed point anew, and only the data can
+    /// say where.
+    Session,
+}
+
+/// Whether a session's zero (the length a reading adds to the distance) is fitted or known.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Zero {
+    /// Fitted per session (a drawstring's zero is wherever the indicator was tared).
+    Fitted,
+    /// Known: the reading is the whole distance (held at zero offset, so the distances'
+    /// scale is the instrument's and the fit can see the arm's).
+    Known,
+}
+
+/// The facts of one measurement kind: all the core reads of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Facts {
+    /// The contract name of `--measurement` and of the JSON's `measurement`.
+    pub name: &'static str,
+    pub reading: ReadingKind,
+    pub placement: Placement,
+    pub anchors: AnchorPer,
+    pub zero: Zero,
+    /// Whether an input is read through a `--mapping` file naming its columns.
+    pub mapped: bool,
+    /// What one reading is, in words (why a parameter it cannot see is held).
+    pub description: &'static str,
+}
+
 impl Measurement {
-    pub fn parse(s: &str) -> Option<Measurement> {
-        match s {
-            "cable" => Some(Measurement::Cable),
-            "point" => Some(Measurement::Point),
-            "pose" => Some(Measurement::Pose),
-            _ => None,
+    /// Every kind, in the order `--help` lists them.
+    pub const ALL: [Measurement; 3] = [Measurement::Cable, Measurement::Point, Measurement::Pose];
+
+    /// The kind's facts: the one place each kind is mapped to what it is.
+    pub fn facts(self) -> &'static Facts {
+        match self {
+            Measurement::Cable => &cable::CABLE,
+            Measurement::Point => &tracker::POINT,
+            Measurement::Pose => &tracker::POSE,
         }
     }
 
+    /// The kind an input implies: the mapped kind of the reading a `--mapping` file gives,
+    /// or without one the kind read without a mapping (the cable).
+    pub fn implied(mapped: Option<ReadingKind>) -> Option<Measurement> {
+        let wanted = mapped.unwrap_or(ReadingKind::Length);
+        Measurement::ALL
+            .into_iter()
+            .find(|m| m.mapped() == mapped.is_some() && m.reading() == wanted)
+    }
+
+    pub fn parse(s: &str) -> Option<Measurement> {
+        Measurement::ALL.into_iter().find(|m| m.name() == s)
+    }
+
     pub fn name(self) -> &'static str {
-        match self {
-            Measurement::Cable => "cable",
-            Measurement::Point => "point",
-            Measurement::Pose => "pose",
-        }
+        self.facts().name
     }
 
     /// What one reading is.
     pub fn reading(self) -> ReadingKind {
-        match self {
-            Measurement::Cable => ReadingKind::Length,
-            Measurement::Point => ReadingKind::Position,
-            Measurement::Pose => ReadingKind::PositionAndTurn,
-        }
+        self.facts().reading
     }
 
     /// Where the readings are referred to.
     pub fn placement(self) -> Placement {
-        match self {
-            Measurement::Cable => Placement::Anchor,
-            Measurement::Point | Measurement::Pose => Placement::Setup,
-        }
+        self.facts().placement
+    }
+
+    /// How many anchors the kind has.
+    pub fn anchors(self) -> AnchorPer {
+        self.facts().anchors
+    }
+
+    /// Whether a session's zero is fitted.
+    pub fn zero(self) -> Zero {
+        self.facts().zero
+    }
+
+    /// Whether an input names its columns in a `--mapping` file.
+    pub fn mapped(self) -> bool {
+        self.facts().mapped
+    }
+
+    /// What one reading is, in words (why a parameter it cannot see is held).
+    pub fn description(self) -> &'static str {
+        self.facts().description
     }
 
     /// Residual rows per measured point: a length, a position, or a position and a turn.
@@ -119,8 +175,7 @@ impl Measurement {
         }
     }
 
-    /// Whether a reading is a target's position (and so an input names its columns in a
-    /// `--mapping` file, and a point without one is refused).
+    /// Whether a reading is a target's position (a point without one is refused).
     pub fn reads_position(self) -> bool {
         match self.reading() {
             ReadingKind::Length => false,
@@ -151,15 +206,6 @@ impl Measurement {
         }
     }
 
-    /// What one reading is, in words (why a parameter it cannot see is held).
-    pub fn description(self) -> &'static str {
-        match self {
-            Measurement::Cable => "a single cable length",
-            Measurement::Point => "a tracked point (in a tracker frame of its own)",
-            Measurement::Pose => "a tracked pose (in a tracker frame of its own)",
-        }
-    }
-
     /// Whether a point's rows are enough to carry the harmonic joint errors (two per joint)
     /// in the automatic model selection: several rows per point are, a single length is
     /// left the smaller set.
@@ -177,17 +223,15 @@ pub fn position_square(rows: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
-    const ALL: [Measurement; 3] = [Measurement::Cable, Measurement::Point, Measurement::Pose];
-
     #[test]
     fn names_parse_back_and_rows_follow_the_reading() {
-        for m in ALL {
+        for m in Measurement::ALL {
             assert_eq!(Measurement::parse(m.name()), Some(m));
             assert!(m.error_rows() <= m.rows());
         }
         assert_eq!(Measurement::parse("laser"), None);
         assert_eq!(
-            ALL.map(Measurement::rows),
+            [Measurement::Cable, Measurement::Point, Measurement::Pose].map(Measurement::rows),
             [1, 3, 6],
             "a length, a position, a position and a turn"
         );
