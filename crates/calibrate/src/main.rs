@@ -279,10 +279,10 @@ struct Args {
     /// Also save the --synthetic points as CSV.
     #[arg(long, help_heading = "Synthetic data")]
     write_data: Option<PathBuf>,
-    /// What the inputs measure: cable (drawstring lengths), point (a tracker's 3-D target
-    /// positions) or pose (positions and orientations).
+    /// What the inputs measure: cable (drawstring lengths), or a kind read through
+    /// --mapping (a tracker's point or pose, a ball-bar's distance; docs/calibrate.md).
     ///
-    /// Default: from --mapping (pose when it maps an orientation, else point), else cable.
+    /// Default: the kind of what --mapping reads, else cable.
     #[arg(long, value_parser = values::measurement(), help_heading = "Model")]
     measurement: Option<Measurement>,
     /// A TOML column mapping for tracker exports (CSV): which columns are the joints, the

@@ -9,7 +9,7 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 
 /// `--measurement`: the kinds by their contract names (listed in `--help`).
 pub(crate) fn measurement() -> impl TypedValueParser<Value = Measurement> {
-    PossibleValuesParser::new(["cable", "point", "pose"])
+    PossibleValuesParser::new(Measurement::ALL.map(Measurement::name))
         .try_map(|s| Measurement::parse(&s).ok_or_else(|| format!("unknown measurement {s:?}")))
 }
 
