@@ -1,5 +1,6 @@
-//! Tracker export files: a CSV whose columns a small TOML mapping file names (see
-//! config/mappings/ for ready ones and docs/calibrate.md for every key).
+//! Mapped exports: a CSV (a laser tracker's, a ball-bar's) whose columns a small TOML
+//! mapping file names (see config/mappings/ for ready ones and docs/calibrate.md for every
+//! key).
 //!
 //! ```toml
 //! delimiter = ";"            # or ","
@@ -23,6 +24,19 @@
 //! group = ["gx", "gy", "gz"] # a pose group: rows with equal values in these columns
 //! ```
 //!
+//! A ball-bar (a bar of known length between a ball fixed in the cell and a ball on the
+//! flange) maps a distance instead of a position:
+//!
+//! ```toml
+//! [distance]
+//! column = "deviation"       # the bar's reading: its length less the nominal
+//! unit = "mm"                # or "m"
+//! nominal_mm = 150.0         # the bar's nominal length, or one per row:
+//! # nominal_column = "bar_mm"  (mm)
+//! [labels]
+//! session = "setup"          # a setup: the fixed ball placed anew
+//! ```
+//!
 //! A row with an empty or unreadable field in a mapped column is refused naming its line
 //! and column: a tracker reading with a hole in it is not a measurement.
 
@@ -40,7 +54,10 @@ pub struct Mapping {
     #[serde(default)]
     pub decimal_comma: bool,
     pub joints: Joints,
-    pub position: Position,
+    /// A tracker's target position, or
+    pub position: Option<Position>,
+    /// a ball-bar's distance.
+    pub distance: Option<Distance>,
     pub orientation: Option<Orientation>,
     #[serde(default)]
     pub std: Deviations,
@@ -73,6 +90,21 @@ pub struct Position {
 fn mm() -> String {
     "mm".into()
 }
+
+/// A ball-bar's reading: the bar's length less its nominal length, which the mapping
+/// gives for every row (`nominal_mm`) or names a column of (`nominal_column`, mm).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Distance {
+    pub column: String,
+    #[serde(default = "mm")]
+    pub unit: String,
+    pub nominal_mm: Option<f64>,
+    pub nominal_column: Option<String>,
+}
+
+/// The longest nominal bar a mapping may give, mm (a bar of 10 m is a typing error).
+const MAX_BAR_MM: f64 = 1e4;
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -135,11 +167,18 @@ impl Mapping {
         if self.joint_units().is_none() {
             return bad("joints: give `unit` (rad or deg) or one of `units` per column".into());
         }
-        if length_unit(&self.position.unit).is_none() {
-            return bad(format!(
-                "position.unit {:?}: expected mm or m",
-                self.position.unit
-            ));
+        match (&self.position, &self.distance) {
+            (Some(p), None) if length_unit(&p.unit).is_none() => {
+                return bad(format!("position.unit {:?}: expected mm or m", p.unit));
+            }
+            (Some(_), None) => {}
+            (None, Some(d)) => check_distance(d).map_err(|m| InputError::file(origin, m))?,
+            _ => return bad("map either a [position] or a [distance], not both".into()),
+        }
+        if self.distance.is_some()
+            && (self.orientation.is_some() || self.std != Deviations::default())
+        {
+            return bad("a [distance] has no [orientation] or [std]".into());
         }
         if let Some(o) = &self.orientation {
             turn_of(o).map_err(|m| InputError::file(origin, format!("orientation: {m}")))?;
@@ -165,10 +204,27 @@ impl Mapping {
 
     /// What one row's reading is.
     pub fn reading(&self) -> ReadingKind {
-        match self.orientation {
-            Some(_) => ReadingKind::PositionAndTurn,
-            None => ReadingKind::Position,
+        match (&self.distance, &self.orientation) {
+            (Some(_), _) => ReadingKind::Length,
+            (None, Some(_)) => ReadingKind::PositionAndTurn,
+            (None, None) => ReadingKind::Position,
         }
+    }
+}
+
+/// A distance's unit and nominal length: one of `nominal_mm` (above 0, at most
+/// [`MAX_BAR_MM`]) and `nominal_column`.
+fn check_distance(d: &Distance) -> Result<(), String> {
+    if length_unit(&d.unit).is_none() {
+        return Err(format!("distance.unit {:?}: expected mm or m", d.unit));
+    }
+    match (d.nominal_mm, &d.nominal_column) {
+        (Some(l), None) if l > 0.0 && l <= MAX_BAR_MM => Ok(()),
+        (Some(l), None) => Err(format!(
+            "distance.nominal_mm {l}: a bar's length above 0 and at most {MAX_BAR_MM} mm"
+        )),
+        (None, Some(_)) => Ok(()),
+        _ => Err("distance: give `nominal_mm` or `nominal_column`, one of them".into()),
     }
 }
 
@@ -263,6 +319,8 @@ fn rotation_of(turn: Turn, v: &[f64]) -> Result<Matrix3<f64>, String> {
 struct Columns {
     q: Vec<usize>,
     pos: Vec<usize>,
+    /// A distance's reading and nominal length columns.
+    distance: Vec<usize>,
     turn: Vec<usize>,
     std_pos: Vec<usize>,
     std_turn: Vec<usize>,
@@ -293,7 +351,18 @@ fn locate(header: &csv::StringRecord, m: &Mapping, origin: &str) -> Result<Colum
     };
     Ok(Columns {
         q: all(&m.joints.columns)?,
-        pos: all(&m.position.columns)?,
+        pos: m
+            .position
+            .as_ref()
+            .map_or(Ok(Vec::new()), |p| all(&p.columns))?,
+        distance: match &m.distance {
+            None => Vec::new(),
+            Some(d) => [Some(&d.column), d.nominal_column.as_ref()]
+                .into_iter()
+                .flatten()
+                .map(find)
+                .collect::<Result<_, _>>()?,
+        },
         turn: m
             .orientation
             .as_ref()
@@ -503,7 +572,40 @@ fn read_point(
     default_session: &str,
 ) -> Result<Point, InputError> {
     let q = read_joints(row, m, cols, limits_deg)?;
-    let scale = length_unit(&m.position.unit).unwrap_or(1.0);
+    let reading = match (&m.position, &m.distance) {
+        (Some(p), _) => read_target(row, m, cols, length_unit(&p.unit).unwrap_or(1.0))?,
+        (None, Some(d)) => read_distance(row, d, cols)?,
+        (None, None) => {
+            return Err(InputError::file(row.origin, "the mapping maps no reading"));
+        }
+    };
+    let session = match cols.session {
+        Some(c) => row.text(c)?.to_string(),
+        None => default_session.to_string(),
+    };
+    let group: Vec<&str> = cols
+        .group
+        .iter()
+        .map(|&c| row.text(c))
+        .collect::<Result<_, _>>()?;
+    let group = format!("{default_session}:{}", group.join("/"));
+    Ok(Point {
+        q,
+        session: data.session_index(&session),
+        xyz: None,
+        group: data.group_index(&group),
+        reading,
+    })
+}
+
+/// A row's tracker reading: the target's position (`scale` mm per unit of the file), its
+/// orientation when mapped, and the row's own deviations.
+fn read_target(
+    row: &Row<'_>,
+    m: &Mapping,
+    cols: &Columns,
+    scale: f64,
+) -> Result<Reading, InputError> {
     let p = row.checked(
         &cols.pos,
         scale,
@@ -520,28 +622,36 @@ fn read_point(
         None => None,
     };
     let (sigma_mm, sigma_deg) = read_deviations(row, m, cols, scale)?;
-    let session = match cols.session {
-        Some(c) => row.text(c)?.to_string(),
-        None => default_session.to_string(),
+    Ok(Reading::Target(Target {
+        position: [p[0], p[1], p[2]],
+        rotation,
+        sigma_mm,
+        sigma_deg,
+    }))
+}
+
+/// A row's ball-bar reading as the whole distance between the balls: the nominal length
+/// plus the reading, above 0 and at most [`MAX_BAR_MM`].
+fn read_distance(row: &Row<'_>, d: &Distance, cols: &Columns) -> Result<Reading, InputError> {
+    let scale = length_unit(&d.unit).unwrap_or(1.0);
+    let reading = row.number(cols.distance[0])? * scale;
+    let nominal = match d.nominal_mm {
+        Some(l) => l,
+        None => row.checked(
+            &cols.distance[1..],
+            1.0,
+            |v| v > 0.0 && v <= MAX_BAR_MM,
+            &format!("a bar's length above 0 and at most {MAX_BAR_MM} mm"),
+        )?[0],
     };
-    let group: Vec<&str> = cols
-        .group
-        .iter()
-        .map(|&c| row.text(c))
-        .collect::<Result<_, _>>()?;
-    let group = format!("{default_session}:{}", group.join("/"));
-    Ok(Point {
-        q,
-        session: data.session_index(&session),
-        xyz: None,
-        group: data.group_index(&group),
-        reading: Reading::Target(Target {
-            position: [p[0], p[1], p[2]],
-            rotation,
-            sigma_mm,
-            sigma_deg,
-        }),
-    })
+    let length = nominal + reading;
+    if !(length > 0.0 && length <= MAX_BAR_MM) {
+        let msg = format!(
+            "{reading} mm makes the bar {length} mm long: not above 0 and at most {MAX_BAR_MM} mm"
+        );
+        return Err(row.err(cols.distance[0], msg));
+    }
+    Ok(Reading::Length(length))
 }
 
 #[cfg(test)]
@@ -564,6 +674,62 @@ sequence = "XYZ"
 [labels]
 group = ["x", "y"]
 "#;
+
+    const BAR: &str = r#"
+[joints]
+columns = ["a", "b"]
+unit = "deg"
+[distance]
+column = "dr"
+unit = "m"
+nominal_column = "bar"
+[labels]
+session = "setup"
+"#;
+
+    #[test]
+    fn a_ball_bar_reading_is_the_whole_distance_between_the_balls() {
+        let m = Mapping::parse(BAR, "bar.toml").unwrap();
+        assert_eq!(m.reading(), ReadingKind::Length);
+        let text = "setup,a,b,dr,bar\ns1,10,20,0.0002,150\ns2,0,0,-0.001,300\n";
+        let d = parse_tracker_csv(text, "b.csv", &m, &[], "f1").unwrap();
+        assert_eq!(d.points[0].length(), Some(150.2));
+        assert_eq!(d.points[1].length(), Some(299.0));
+        assert_eq!(d.sessions.len(), 2);
+        // A bar of no length, or one the reading makes absurd, is refused where it is.
+        let text = "setup,a,b,dr,bar\ns1,0,0,0,150\ns1,0,0,0,0\n";
+        let e = parse_tracker_csv(text, "b.csv", &m, &[], "f1").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("bar")));
+        let text = "setup,a,b,dr,bar\ns1,0,0,-0.2,150\n";
+        let e = parse_tracker_csv(text, "b.csv", &m, &[], "f1").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(2), Some("dr")));
+    }
+
+    #[test]
+    fn a_distance_mapping_names_one_reading_and_one_nominal_length() {
+        let refused = |text: &str, what: &str| {
+            let e = Mapping::parse(text, "bar.toml").unwrap_err().to_string();
+            assert!(e.contains(what), "{e}");
+        };
+        refused(&BAR.replace("nominal_column = \"bar\"", ""), "nominal_mm");
+        refused(
+            &BAR.replace("nominal_column = \"bar\"", "nominal_mm = -5.0"),
+            "above 0",
+        );
+        refused(
+            &BAR.replace("unit = \"m\"", "unit = \"in\""),
+            "distance.unit",
+        );
+        let both = format!("{BAR}[position]\ncolumns = [\"x\", \"y\", \"z\"]\n");
+        refused(&both, "not both");
+        let turn = format!("{BAR}[orientation]\ncolumns = [\"r\"]\nconvention = \"euler\"\n");
+        refused(&turn, "no [orientation]");
+        let none = BAR.replace(
+            "[distance]\ncolumn = \"dr\"\nunit = \"m\"\nnominal_column = \"bar\"\n",
+            "",
+        );
+        refused(&none, "either a [position] or a [distance]");
+    }
 
     #[test]
     fn reads_decimal_commas_units_and_an_intrinsic_euler_turn() {

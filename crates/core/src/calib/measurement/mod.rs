@@ -5,6 +5,7 @@
 //! recording refits) is derived from those facts, so a new kind is its file, one variant
 //! here and one arm of [`Measurement::facts`].
 
+mod ball_bar;
 mod cable;
 mod tracker;
 
@@ -21,6 +22,8 @@ pub enum Measurement {
     Point,
     /// Position and orientation of that target.
     Pose,
+    /// A ball-bar's length between a ball fixed per setup and a ball on the flange.
+    BallBar,
 }
 
 /// Where a kind's readings are referred to, and so what a new recording brings that the
@@ -74,7 +77,12 @@ pub struct Facts {
 
 impl Measurement {
     /// Every kind, in the order `--help` lists them.
-    pub const ALL: [Measurement; 3] = [Measurement::Cable, Measurement::Point, Measurement::Pose];
+    pub const ALL: [Measurement; 4] = [
+        Measurement::Cable,
+        Measurement::Point,
+        Measurement::Pose,
+        Measurement::BallBar,
+    ];
 
     /// The kind's facts: the one place each kind is mapped to what it is.
     pub fn facts(self) -> &'static Facts {
@@ -82,6 +90,7 @@ impl Measurement {
             Measurement::Cable => &cable::CABLE,
             Measurement::Point => &tracker::POINT,
             Measurement::Pose => &tracker::POSE,
+            Measurement::BallBar => &ball_bar::BALL_BAR,
         }
     }
 
