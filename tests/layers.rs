@@ -404,6 +404,17 @@ fn no_function_outside_tests_is_longer_than_60_lines() {
 /// the input's inference its mapping).
 const KINDS_NAMED_IN: [&str; 1] = ["crates/core/src/calib/measurement/mod.rs"];
 
+/// Whether `rest` (what follows `Measurement::`) starts with a variant's name: upper camel
+/// case (`Cable`, `BallBar`), not an associated constant (`ALL`) or function (`parse`).
+fn names_a_variant(rest: &str) -> bool {
+    let name: String = rest
+        .chars()
+        .take_while(|c| c.is_ascii_alphanumeric())
+        .collect();
+    name.starts_with(|c: char| c.is_ascii_uppercase())
+        && name.chars().any(|c| c.is_ascii_lowercase())
+}
+
 /// Lines (outside test modules) of the files under `dir` that name a measurement kind
 /// (`Measurement::` and a variant, such as `Measurement::Cable`), as (file, line).
 fn kinds_named(dir: &Path) -> Vec<(String, usize)> {
@@ -419,9 +430,9 @@ fn kinds_named(dir: &Path) -> Vec<(String, usize)> {
                 i = end + 1;
                 continue;
             }
-            let named = lines[i].match_indices("Measurement::").any(|(at, m)| {
-                lines[i][at + m.len()..].starts_with(|c: char| c.is_ascii_uppercase())
-            });
+            let named = lines[i]
+                .match_indices("Measurement::")
+                .any(|(at, m)| names_a_variant(&lines[i][at + m.len()..]));
             if named {
                 out.push((f.display().to_string(), i + 1));
             }
@@ -453,7 +464,8 @@ fn measurement_kinds_are_named_only_where_they_are_listed() {
     );
     // The scanner sees a kind named in code, and not in a test module.
     let dir = tempfile::tempdir().unwrap();
-    let code = "fn f(m: Measurement) -> bool {\n    m != Measurement::Cable\n}\n";
+    let code = "fn f(m: Measurement) -> bool {\n    m != Measurement::Cable\n}\n\
+                const KINDS: [Measurement; 4] = Measurement::ALL;\n";
     let tests = "#[cfg(test)]\nmod tests {\n    const K: Measurement = Measurement::Pose;\n}\n";
     std::fs::write(dir.path().join("a.rs"), format!("{code}{tests}")).unwrap();
     assert_eq!(

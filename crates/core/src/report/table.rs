@@ -6,8 +6,8 @@ use super::summary::Summary;
 use crate::calib::identify::Analysis;
 use crate::calib::inner_split::FoldKind;
 use crate::calib::metrics::Metrics;
+use crate::calib::params::{AnchorPer, Measurement, Placement, Zero};
 use crate::calib::params::{Layout, ModelKind};
-use crate::calib::params::{Measurement, Placement};
 use crate::calib::pipeline::{Calibration, FoldResult, MethodRun};
 use crate::calib::truth::Truth;
 use crate::calib::xyz_check::XyzVerdict;
@@ -231,17 +231,31 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
             v(4).to_degrees()
         );
     }
-    let t = layout.tool(x);
     if layout.measurement().placement() == Placement::Setup {
         out.push_str(&tracker_cell(layout, x));
         return out;
     }
+    out.push_str(&anchor_cell(layout, x));
+    out.push('\n');
+    out
+}
+
+/// The anchored cell of Table IV: every anchor, the tool point and the fitted zeros.
+fn anchor_cell(layout: &Layout, x: &[f64]) -> String {
+    let mut out = String::new();
+    let t = layout.tool(x);
+    let m = layout.measurement();
+    // An anchor per recording (a cable) or per session (a ball-bar's fixed ball).
+    let per = match m.anchors() {
+        AnchorPer::Recording => "recording",
+        AnchorPer::Session => "session",
+    };
     for r in 0..layout.anchors() {
         let a = layout.anchor_at(x, r);
         let which = if r == 0 {
             String::new()
         } else {
-            format!(" of recording {}", r + 1)
+            format!(" of {per} {}", r + 1)
         };
         let _ = writeln!(
             out,
@@ -250,14 +264,19 @@ pub fn dh_table(layout: &Layout, x: &[f64], title: &str) -> String {
         );
     }
     let _ = writeln!(out, "tool (mm):      [{:.4}, {:.4}, {:.4}]", t.x, t.y, t.z);
-    for s in 0..layout.sessions() {
+    // A known zero is no result.
+    let offsets = if m.zero() == Zero::Fitted {
+        layout.sessions()
+    } else {
+        0
+    };
+    for s in 0..offsets {
         let _ = writeln!(
             out,
             "offset session {s} (mm): {:.4}",
             x[layout.offset_index(s)]
         );
     }
-    out.push('\n');
     out
 }
 
