@@ -5,6 +5,7 @@
 //! exported pose plan (`plan`), the ROS 2 bag export (`ros2`) and the stop rules
 //! (`until`).
 
+mod axes;
 mod config;
 mod faults;
 mod live;

@@ -13,6 +13,7 @@ fn bench(c: &mut Criterion) {
         seqno: 1,
         tm_ms: 1000,
         joints_deg: vec![10.0, -20.0, 30.0, -40.0, 50.0, -60.0],
+        external_deg: Vec::new(),
         planned_deg: vec![10.0, -20.0, 30.0, -40.0, 50.0, -60.0],
         robot_time_s: Some(1.7e9),
         motor: MotorState::On,

@@ -37,8 +37,11 @@ pub struct RobotSample {
     pub seqno: u32,
     /// Controller send time stamp, ms (for differences only).
     pub tm_ms: u32,
-    /// Measured joints, degrees.
+    /// Measured joints of the robot, degrees (EGM's `joints`: at most [`ROBOT_AXES`]).
     pub joints_deg: Vec<f64>,
+    /// Measured external axes, degrees (mm for linear ones): EGM's `externalJoints`, where
+    /// a 7-axis arm reports its seventh axis and a track or positioner its own.
+    pub external_deg: Vec<f64>,
     /// Planned (reference) joints, degrees.
     pub planned_deg: Vec<f64>,
     /// Controller clock when the robot was at the measured position, seconds since 1970.
@@ -59,6 +62,27 @@ pub enum DecodeError {
     Malformed(String),
     #[error("EgmRobot without {0}")]
     Missing(&'static str),
+}
+
+/// The axes EGM's `joints` carries; further axes of an arm (an IRB 14000's seventh) come
+/// as external joints, in the order RAPID's `eax_a`, `eax_b`, ... name them.
+pub const ROBOT_AXES: usize = 6;
+
+impl RobotSample {
+    /// The first `n` measured axes: the robot's, then the external ones (the order a robot
+    /// file lists an arm's joints); `None` when the sample has fewer.
+    pub fn axes(&self, n: usize) -> Option<Vec<f64>> {
+        let all = self.joints_deg.iter().chain(&self.external_deg);
+        (self.joints_deg.len() + self.external_deg.len() >= n)
+            .then(|| all.take(n).copied().collect())
+    }
+
+    /// A sample of the arm's axes `all` (degrees) as EGM carries them: the first
+    /// [`ROBOT_AXES`] as joints, the rest as external joints.
+    pub fn split_axes(all: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let robot = all.len().min(ROBOT_AXES);
+        (all[..robot].to_vec(), all[robot..].to_vec())
+    }
 }
 
 fn clock_seconds(c: &EgmClock) -> f64 {
@@ -89,7 +113,17 @@ pub fn decode_robot(datagram: &[u8]) -> Result<RobotSample, DecodeError> {
         .joints
         .as_ref()
         .ok_or(DecodeError::Missing("feedBack.joints"))?;
-    if measured.joints.iter().any(|v| !v.is_finite()) {
+    let external = fb
+        .external_joints
+        .as_ref()
+        .map(|j| j.joints.clone())
+        .unwrap_or_default();
+    if measured
+        .joints
+        .iter()
+        .chain(&external)
+        .any(|v| !v.is_finite())
+    {
         return Err(DecodeError::Malformed("non-finite joint value".into()));
     }
     let state = |s: &Option<EgmState>| s.as_ref().and_then(|s| s.state).unwrap_or(0);
@@ -97,6 +131,7 @@ pub fn decode_robot(datagram: &[u8]) -> Result<RobotSample, DecodeError> {
         seqno,
         tm_ms: header.tm.unwrap_or(0),
         joints_deg: measured.joints.clone(),
+        external_deg: external,
         planned_deg: joints(&msg.planned),
         robot_time_s: fb.time.as_ref().map(clock_seconds),
         motor: match state(&msg.motor_state) {
@@ -132,7 +167,9 @@ pub fn encode_robot(sample: &RobotSample) -> Vec<u8> {
             joints: Some(EgmJoints {
                 joints: sample.joints_deg.clone(),
             }),
-            external_joints: None,
+            external_joints: (!sample.external_deg.is_empty()).then(|| EgmJoints {
+                joints: sample.external_deg.clone(),
+            }),
             time: sample.robot_time_s.map(|_| EgmClock {
                 sec: secs.floor() as u64,
                 usec: ((secs - secs.floor()) * 1e6).round() as u64,
@@ -210,6 +247,32 @@ mod tests {
             .step_by(2)
             .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
             .collect()
+    }
+
+    #[test]
+    fn a_seventh_axis_travels_as_the_first_external_joint() {
+        let arm = [10.0, -20.0, 30.0, -40.0, 50.0, -60.0, 70.0];
+        let (joints_deg, external_deg) = RobotSample::split_axes(&arm);
+        assert_eq!((joints_deg.len(), &external_deg[..]), (6, &[70.0][..]));
+        let sample = RobotSample {
+            seqno: 1,
+            tm_ms: 4,
+            joints_deg,
+            external_deg,
+            planned_deg: Vec::new(),
+            robot_time_s: None,
+            motor: MotorState::On,
+            rapid: RapidState::Running,
+            mci: MciState::Running,
+            rapid_data: None,
+        };
+        let back = decode_robot(&encode_robot(&sample)).unwrap();
+        assert_eq!(back, sample);
+        assert_eq!(back.axes(7).as_deref(), Some(&arm[..]));
+        // A six-axis arm on a track reads its own six; an arm of more axes than the
+        // stream carries reads none.
+        assert_eq!(back.axes(6).as_deref(), Some(&arm[..6]));
+        assert_eq!(back.axes(8), None);
     }
 
     const ROBOT: &str = "0a07080110e807180212430a36090000000000000000090000000000002440090000000000003440090000000000003ec0090000000000c0464009000000000080564022090880e2cfaa0610a01f2202080142020802";

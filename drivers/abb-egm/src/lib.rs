@@ -16,6 +16,6 @@ pub mod seq;
 pub mod sim;
 pub mod udp;
 
-pub use codec::{DecodeError, RobotSample, decode_robot, encode_robot, encode_sensor};
+pub use codec::{DecodeError, ROBOT_AXES, RobotSample, decode_robot, encode_robot, encode_sensor};
 pub use seq::{SeqEvent, SeqStats, SeqTracker};
 pub use udp::{EgmReceiver, Received, RecvStats};

@@ -86,10 +86,12 @@ fn sample_at(
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_secs_f64())
         .unwrap_or(0.0);
+    let (joints_deg, external_deg) = RobotSample::split_axes(&measured);
     RobotSample {
         seqno: seq,
         tm_ms: (t.as_secs_f64() * 1e3 * clock_scale) as u64 as u32,
-        joints_deg: measured,
+        joints_deg,
+        external_deg,
         planned_deg: planned,
         robot_time_s: Some(wall),
         motor: MotorState::On,

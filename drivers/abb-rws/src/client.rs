@@ -98,6 +98,8 @@ pub enum RwsError {
     Status { status: u16, path: String },
     #[error(transparent)]
     Parse(#[from] ParseError),
+    #[error(transparent)]
+    Axes(#[from] resource::TooManyAxes),
 }
 
 /// What the client has done, for the logs.
@@ -266,8 +268,9 @@ impl RwsClient {
         Ok(body)
     }
 
-    /// Robot axes of the joint target, degrees.
-    pub async fn joint_target(&mut self) -> Result<[f64; 6], RwsError> {
+    /// The axes of the joint target, degrees: the robot's six, then the external axes in
+    /// use (see [`resource::joint_target`]).
+    pub async fn joint_target(&mut self) -> Result<Vec<f64>, RwsError> {
         let body = self
             .request(reqwest::Method::GET, self.opts.version.joint_target(), None)
             .await?;
@@ -328,7 +331,7 @@ impl RwsClient {
     /// Pose stepping with `config/rapid/CalibStep.mod`: writes the target, increments the
     /// command counter and polls (at the client's request pace, at most 10 Hz) until RAPID
     /// reports the same counter as done, bounded by `timeout`. Returns the command number.
-    pub async fn move_to(&mut self, joints: &[f64; 6], timeout: Duration) -> Result<u64, RwsError> {
+    pub async fn move_to(&mut self, joints: &[f64], timeout: Duration) -> Result<u64, RwsError> {
         let parse = |s: &str| {
             s.trim()
                 .parse::<f64>()
@@ -340,7 +343,7 @@ impl RwsClient {
         self.write_symbol(
             STEP_MODULE,
             "target",
-            &resource::jointtarget_literal(joints),
+            &resource::jointtarget_literal(joints)?,
         )
         .await?;
         self.write_symbol(STEP_MODULE, "command", &next.to_string())

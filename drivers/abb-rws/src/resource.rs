@@ -39,18 +39,45 @@ fn string_field(o: &serde_json::Map<String, Value>, key: &str) -> Result<String,
         .ok_or_else(|| ParseError::Field(key.into()))
 }
 
-/// Robot axes of a joint target, degrees (`rax_1` … `rax_6`, sent as strings).
-pub fn joint_target(body: &str) -> Result<[f64; 6], ParseError> {
+/// The robot axes of a `jointtarget` (`rax_1` … `rax_6`).
+pub const ROBOT_AXES: usize = 6;
+
+/// Its external axes (`eax_a` … `eax_f`): where a 7-axis arm's seventh axis, a track or a
+/// positioner are.
+pub const EXTERNAL_AXES: usize = 6;
+
+/// The value RAPID writes for an external axis that is not in use.
+const UNUSED: &str = "9E9";
+
+/// Whether an external axis value means "not in use" (9E9, which a controller may send
+/// back rounded through single precision as 8999999488).
+fn unused(v: f64) -> bool {
+    v.abs() >= 1e9
+}
+
+/// The axes of a joint target, degrees (mm for linear external axes): the six robot axes
+/// (`rax_1` … `rax_6`), then every external axis in use (`eax_a` …, up to the first one
+/// that is not), all sent as strings.
+pub fn joint_target(body: &str) -> Result<Vec<f64>, ParseError> {
     let o = state_object(body, "ms-jointtarget")?;
-    let mut q = [0.0f64; 6];
-    for (k, v) in q.iter_mut().enumerate() {
-        let key = format!("rax_{}", k + 1);
-        *v = string_field(&o, &key)?
+    let number = |key: String| -> Result<f64, ParseError> {
+        let v: f64 = string_field(&o, &key)?
             .trim()
             .parse()
             .map_err(|_| ParseError::Field(key.clone()))?;
-        if !(*v).is_finite() {
-            return Err(ParseError::Field(key));
+        v.is_finite().then_some(v).ok_or(ParseError::Field(key))
+    };
+    let mut q = (1..=ROBOT_AXES)
+        .map(|k| number(format!("rax_{k}")))
+        .collect::<Result<Vec<_>, _>>()?;
+    for e in "abcdef".chars() {
+        let key = format!("eax_{e}");
+        if !o.contains_key(&key) {
+            break;
+        }
+        match number(key)? {
+            v if unused(v) => break,
+            v => q.push(v),
         }
     }
     Ok(q)
@@ -71,23 +98,49 @@ pub fn symbol_value(body: &str) -> Result<String, ParseError> {
     string_field(&state_object(body, "rap-data")?, "value")
 }
 
-/// A RAPID `jointtarget` literal for six robot axes (external axes unused).
-pub fn jointtarget_literal(q: &[f64; 6]) -> String {
-    let axes: Vec<String> = q.iter().map(|v| format!("{v:.6}")).collect();
-    format!("[[{}],[9E9,9E9,9E9,9E9,9E9,9E9]]", axes.join(","))
+/// An arm's axes that a `jointtarget` cannot hold: it has six robot and six external axes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("a jointtarget holds 6 robot axes and 6 external ones, not {axes} axes")]
+pub struct TooManyAxes {
+    pub axes: usize,
 }
 
-/// The six robot axes of a RAPID `jointtarget` literal (`[[j1,...,j6],[e1,...]]`).
-pub fn parse_jointtarget_literal(s: &str) -> Option<[f64; 6]> {
+/// A RAPID `jointtarget` literal of an arm's axes: the first six are the robot's, a
+/// seventh and more the external axes `eax_a`, ... in order; every slot left is 9E9
+/// (unused).
+pub fn jointtarget_literal(q: &[f64]) -> Result<String, TooManyAxes> {
+    if q.len() > ROBOT_AXES + EXTERNAL_AXES {
+        return Err(TooManyAxes { axes: q.len() });
+    }
+    let slot = |k: usize| q.get(k).map_or(UNUSED.to_string(), |v| format!("{v:.6}"));
+    let robot: Vec<String> = (0..ROBOT_AXES).map(slot).collect();
+    let external: Vec<String> = (ROBOT_AXES..ROBOT_AXES + EXTERNAL_AXES).map(slot).collect();
+    Ok(format!("[[{}],[{}]]", robot.join(","), external.join(",")))
+}
+
+/// The axes of a RAPID `jointtarget` literal (`[[j1,...,j6],[e1,...,e6]]`): the six robot
+/// axes, then the external axes in use up to the first unused one (9E9).
+pub fn parse_jointtarget_literal(s: &str) -> Option<Vec<f64>> {
     let inner = s.trim().strip_prefix("[[")?;
-    let axes = &inner[..inner.find(']')?];
-    let values: Vec<f64> = axes
-        .split(',')
-        .map(|v| v.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .ok()?;
-    let q: [f64; 6] = values.try_into().ok()?;
-    q.iter().all(|v| v.is_finite()).then_some(q)
+    let (robot, rest) = inner.split_once(']')?;
+    let numbers = |list: &str| -> Option<Vec<f64>> {
+        list.split(',')
+            .map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+            .collect()
+    };
+    let mut q = numbers(robot)?;
+    if q.len() != ROBOT_AXES {
+        return None;
+    }
+    let external = rest
+        .trim_start_matches(|c: char| c == ',' || c.is_whitespace())
+        .strip_prefix('[')
+        .and_then(|e| e.split_once(']'))
+        .map(|(e, _)| e);
+    if let Some(e) = external {
+        q.extend(numbers(e)?.into_iter().take_while(|&v| !unused(v)));
+    }
+    Some(q)
 }
 
 /// Percent-encodes a form value.
@@ -156,15 +209,33 @@ mod tests {
     }
 
     #[test]
+    fn a_seventh_axis_is_the_first_external_one() {
+        let arm = [1.0, -2.5, 3.0, 0.0, 45.0, -90.0, 12.5];
+        let lit = jointtarget_literal(&arm).unwrap();
+        assert!(lit.ends_with("],[12.500000,9E9,9E9,9E9,9E9,9E9]]"), "{lit}");
+        assert_eq!(parse_jointtarget_literal(&lit).as_deref(), Some(&arm[..]));
+        assert_eq!(
+            jointtarget_literal(&[0.0; 13]),
+            Err(TooManyAxes { axes: 13 })
+        );
+        let body = r#"{"state":[{"_type":"ms-jointtarget","rax_1":"1","rax_2":"2","rax_3":"3","rax_4":"4","rax_5":"5","rax_6":"6","eax_a":"7.5","eax_b":"8999999488","eax_c":"3"}]}"#;
+        assert_eq!(
+            joint_target(body).unwrap(),
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.5],
+            "the axes in use, up to the first that is not"
+        );
+    }
+
+    #[test]
     fn literals_and_forms() {
         assert_eq!(
-            jointtarget_literal(&[0.0, -30.0, 30.0, 0.0, 60.0, 0.0]),
+            jointtarget_literal(&[0.0, -30.0, 30.0, 0.0, 60.0, 0.0]).unwrap(),
             "[[0.000000,-30.000000,30.000000,0.000000,60.000000,0.000000],[9E9,9E9,9E9,9E9,9E9,9E9]]"
         );
-        let lit = jointtarget_literal(&[1.0, -2.5, 3.0, 0.0, 45.0, -90.0]);
+        let lit = jointtarget_literal(&[1.0, -2.5, 3.0, 0.0, 45.0, -90.0]).unwrap();
         assert_eq!(
             parse_jointtarget_literal(&lit),
-            Some([1.0, -2.5, 3.0, 0.0, 45.0, -90.0])
+            Some(vec![1.0, -2.5, 3.0, 0.0, 45.0, -90.0])
         );
         assert_eq!(parse_jointtarget_literal("[[1,2,3]]"), None);
         assert_eq!(parse_jointtarget_literal("garbage"), None);

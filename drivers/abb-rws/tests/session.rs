@@ -68,7 +68,7 @@ async fn busy_replies_are_retried_after_a_back_off() {
 #[tokio::test]
 async fn pose_stepping_variables_are_written_and_read_back() {
     let (sim, mut c) = setup().await;
-    let target = jointtarget_literal(&[0.0, -30.0, 30.0, 0.0, 60.0, 0.0]);
+    let target = jointtarget_literal(&[0.0, -30.0, 30.0, 0.0, 60.0, 0.0]).unwrap();
     c.write_symbol("CalibStep", "target", &target)
         .await
         .unwrap();

@@ -42,7 +42,7 @@ async fn https_basic_auth_one_session_and_writes_under_edit_mastership() {
     assert_eq!(c.execution_state().await.unwrap(), "running");
     assert_eq!(c.ctrl_state().await.unwrap(), "motoron");
     sim.set_symbol("CalibStep", "command", "0");
-    let target = jointtarget_literal(&[10.0, 20.0, 30.0, 0.0, 40.0, 0.0]);
+    let target = jointtarget_literal(&[10.0, 20.0, 30.0, 0.0, 40.0, 0.0]).unwrap();
     c.write_symbol("CalibStep", "target", &target)
         .await
         .unwrap();

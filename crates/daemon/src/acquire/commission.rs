@@ -252,7 +252,7 @@ pub async fn read_robot(
 pub async fn read_rws_joints(
     cfg: &super::config::RobotConfig,
     password: &str,
-) -> Result<[f64; 6], AcquireError> {
+) -> Result<Vec<f64>, AcquireError> {
     let url = cfg
         .rws_url
         .as_deref()

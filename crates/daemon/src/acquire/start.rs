@@ -141,18 +141,22 @@ fn load_configuration(args: &RunArgs) -> Result<Loaded, AcquireError> {
     })
 }
 
-/// The robot axes the ABB link moves and reads: an EGM joint message's and a RAPID
-/// `jointtarget`'s arm axes (external axes are apart, and not mapped).
-pub const LINK_AXES: usize = 6;
+/// The axes the ABB link moves and reads: a RAPID `jointtarget`'s six robot axes and its
+/// six external ones, which EGM streams as its joints and external joints. A robot file's
+/// joints are the arm's axes in that order (an IRB 14000 arm's seventh is `eax_a`).
+pub const LINK_ROBOT_AXES: usize = abb_rws::resource::ROBOT_AXES;
+pub const LINK_AXES: usize = LINK_ROBOT_AXES + abb_rws::resource::EXTERNAL_AXES;
 
-/// Refuses a robot file whose joints the link cannot carry: a joint the commands and the
-/// joint stream do not have would be dropped from every pose without a word.
+/// Refuses a robot file whose joints the link cannot carry: fewer than its six robot axes
+/// (the commands would move axes the file does not describe) or more than a jointtarget
+/// holds (a joint would be dropped from every pose without a word).
 fn check_axes(robot: &RobotFile, which: &str) -> Result<(), AcquireError> {
     match robot.joints.len() {
-        LINK_AXES => Ok(()),
+        LINK_ROBOT_AXES..=LINK_AXES => Ok(()),
         n => Err(bad(format!(
-            "{which}: {n} joints, but the ABB link (EGM and the RWS jointtarget) moves \
-             {LINK_AXES} arm axes; a further axis is an external axis, which acquire does not map"
+            "{which}: {n} joints, but the ABB link (EGM and the RWS jointtarget) carries \
+             {LINK_ROBOT_AXES} robot axes and up to {} external ones after them",
+            LINK_AXES - LINK_ROBOT_AXES
         ))),
     }
 }
@@ -863,15 +867,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_robot_of_other_than_six_axes_is_refused_by_name() {
+    fn a_robot_the_link_cannot_carry_is_refused_by_name() {
         let mut robot = RobotFile::parse(IRB120_NOMINAL, "irb120").unwrap();
         assert!(check_axes(&robot, "irb120").is_ok());
+        // A seventh axis is the first external one.
         robot.joints.push(robot.joints[5].clone());
-        let e = check_axes(&robot, "cell.toml: [acquire] robot_file seven.toml").unwrap_err();
+        assert!(check_axes(&robot, "seven").is_ok());
+        robot.joints.resize(13, robot.joints[5].clone());
+        let e = check_axes(&robot, "cell.toml: [acquire] robot_file many.toml").unwrap_err();
         assert_eq!(e.exit_code(), 2);
         let text = e.to_string();
         assert!(
-            text.contains("seven.toml") && text.contains("7 joints"),
+            text.contains("many.toml") && text.contains("13 joints"),
             "{text}"
         );
         robot.joints.truncate(5);

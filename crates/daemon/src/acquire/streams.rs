@@ -124,7 +124,7 @@ pub fn spawn_indicator(
 /// stage. It stops when the command channel closes, and logs out.
 pub fn spawn_stepper(
     mut rws: RwsClient,
-    mut commands: mpsc::UnboundedReceiver<(usize, [f64; 6])>,
+    mut commands: mpsc::UnboundedReceiver<(usize, Vec<f64>)>,
     tx: mpsc::UnboundedSender<Event>,
     move_timeout: Duration,
     counters: Arc<Counters>,
@@ -198,7 +198,7 @@ async fn step(
     rws: &mut RwsClient,
     known: &mut Option<u64>,
     pose: usize,
-    target: &[f64; 6],
+    target: &[f64],
     timeout: Duration,
     tx: &mpsc::UnboundedSender<Event>,
 ) -> StepEvent {
@@ -214,7 +214,7 @@ async fn step_once(
     rws: &mut RwsClient,
     known: Option<u64>,
     pose: usize,
-    target: &[f64; 6],
+    target: &[f64],
     timeout: Duration,
     tx: &mpsc::UnboundedSender<Event>,
 ) -> StepEvent {
@@ -231,7 +231,10 @@ async fn step_once(
         },
     };
     let command = current + 1;
-    let literal = abb_rws::resource::jointtarget_literal(target);
+    let literal = match abb_rws::resource::jointtarget_literal(target) {
+        Ok(l) => l,
+        Err(e) => return failed(e.to_string()),
+    };
     if let Err(e) = rws.write_symbol(STEP_MODULE, "target", &literal).await {
         return failed(e.to_string());
     }

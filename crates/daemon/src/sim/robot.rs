@@ -143,6 +143,9 @@ impl Stepper {
                 .symbol(module, "target")
                 .and_then(|s| abb_rws::resource::parse_jointtarget_literal(&s));
             if let Some(q) = target {
+                // The simulated controller has the axes it is commanded (a real one those
+                // it is configured with): a seventh starts at zero like the others.
+                self.pose.resize(q.len(), 0.0);
                 let m = Move::plan(&self.pose, &q, &[self.opts.limits]);
                 self.moving = Some((t, m, command));
             }
@@ -235,7 +238,7 @@ async fn serve_rws(
     sim.set_symbol(
         module,
         "target",
-        &abb_rws::resource::jointtarget_literal(&[0.0; 6]),
+        &abb_rws::resource::jointtarget_literal(&[0.0; 6]).unwrap_or_default(),
     );
     Ok(sim)
 }
@@ -360,7 +363,7 @@ mod tests {
             [-20.0, 5.0, 0.0, 0.0, 40.0, 0.0],
         );
         sim.set_symbol(STEP_MODULE, "done", "0");
-        sim.set_symbol(STEP_MODULE, "target", &jointtarget_literal(&a));
+        sim.set_symbol(STEP_MODULE, "target", &jointtarget_literal(&a).unwrap());
         sim.set_symbol(STEP_MODULE, "command", "1");
         let mut st = Stepper {
             opts: SimRobotOptions {
@@ -383,7 +386,7 @@ mod tests {
         st.advance(0.0, Some(&sim));
         assert!(st.moving.is_some(), "the move to pose 1 started");
         st.advance(0.1, Some(&sim));
-        sim.set_symbol(STEP_MODULE, "target", &jointtarget_literal(&b));
+        sim.set_symbol(STEP_MODULE, "target", &jointtarget_literal(&b).unwrap());
         sim.set_symbol(STEP_MODULE, "command", "2");
         for k in 2..2000 {
             let pose = st.advance(k as f64 * 0.05, Some(&sim));
@@ -394,7 +397,7 @@ mod tests {
         panic!("command 2 never reported done");
     }
 
-    fn near(p: &[f64], q: &[f64; 6]) -> bool {
+    fn near(p: &[f64], q: &[f64]) -> bool {
         p.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-6)
     }
 

@@ -139,7 +139,7 @@ fn new_run<'a>(
     setup: &'a RunSetup,
     rec: LogWriter,
     counters: Arc<Counters>,
-    commands: mpsc::UnboundedSender<(usize, [f64; 6])>,
+    commands: mpsc::UnboundedSender<(usize, Vec<f64>)>,
 ) -> Run<'a> {
     Run {
         setup,
@@ -177,7 +177,7 @@ fn new_run<'a>(
 fn open_log<'a>(
     setup: &'a RunSetup,
     counters: Arc<Counters>,
-    cmd_tx: mpsc::UnboundedSender<(usize, [f64; 6])>,
+    cmd_tx: mpsc::UnboundedSender<(usize, Vec<f64>)>,
 ) -> Result<Run<'a>, RunError> {
     let first = run_msg(setup, 0, setup.first_pose);
     let target = split_path(&setup.output, 0);

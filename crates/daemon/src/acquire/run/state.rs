@@ -29,7 +29,7 @@ pub(super) struct Run<'a> {
     pub(super) measurer: Measurer,
     pub(super) clock: ClockSync,
     pub(super) counters: Arc<Counters>,
-    pub(super) commands: mpsc::UnboundedSender<(usize, [f64; 6])>,
+    pub(super) commands: mpsc::UnboundedSender<(usize, Vec<f64>)>,
     pub(super) pose: usize,
     pub(super) attempt: u32,
     pub(super) pose_started: Instant,
@@ -71,10 +71,21 @@ pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> R
     }
 }
 
-/// The command of pose `q`: its joints, which number [`super::super::start::LINK_AXES`]
-/// (the start refuses a robot file of any other count).
-fn target_of(q: &[f64]) -> [f64; 6] {
-    std::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0))
+/// The arm's `n` axes of an EGM sample (its robot axes, then as many external ones as the
+/// robot file has further joints), or all it carries when `n` is 0 or more than that (the
+/// window logic then refuses the sample for its count).
+fn arm_axes(s: &abb_egm::RobotSample, n: usize) -> Vec<f64> {
+    let all = || {
+        s.joints_deg
+            .iter()
+            .chain(&s.external_deg)
+            .copied()
+            .collect()
+    };
+    match n {
+        0 => all(),
+        n => s.axes(n).unwrap_or_else(all),
+    }
 }
 
 impl Run<'_> {
@@ -83,7 +94,8 @@ impl Run<'_> {
     }
 
     pub(super) fn command(&mut self) {
-        let q = target_of(&self.setup.poses[self.pose]);
+        // A pose has the robot file's joints; the stepper writes them all.
+        let q = self.setup.poses[self.pose].clone();
         let _ = self.commands.send((self.pose, q));
         self.retry_at = None;
     }
@@ -289,7 +301,7 @@ impl Run<'_> {
             tm_ms: s.tm_ms,
             t_mono_ns: r.received.mono_ns,
             robot_time_s: s.robot_time_s,
-            joints_deg: s.joints_deg.clone(),
+            joints_deg: arm_axes(s, self.setup.window.joints),
             planned_deg: s.planned_deg.clone(),
             motor: format!("{:?}", s.motor),
             rapid: format!("{:?}", s.rapid),
