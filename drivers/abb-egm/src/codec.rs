@@ -154,6 +154,22 @@ pub fn decode_robot(datagram: &[u8]) -> Result<RobotSample, DecodeError> {
     })
 }
 
+/// The measured part of a sample: its joints, external joints and clock (`secs`).
+fn feedback(sample: &RobotSample, secs: f64) -> EgmFeedBack {
+    EgmFeedBack {
+        joints: Some(EgmJoints {
+            joints: sample.joints_deg.clone(),
+        }),
+        external_joints: (!sample.external_deg.is_empty()).then(|| EgmJoints {
+            joints: sample.external_deg.clone(),
+        }),
+        time: sample.robot_time_s.map(|_| EgmClock {
+            sec: secs.floor() as u64,
+            usec: ((secs - secs.floor()) * 1e6).round() as u64,
+        }),
+    }
+}
+
 /// Encodes an EgmRobot message (used by the simulated controller).
 pub fn encode_robot(sample: &RobotSample) -> Vec<u8> {
     let secs = sample.robot_time_s.unwrap_or(0.0);
@@ -163,18 +179,7 @@ pub fn encode_robot(sample: &RobotSample) -> Vec<u8> {
             tm: Some(sample.tm_ms),
             mtype: Some(2),
         }),
-        feed_back: Some(EgmFeedBack {
-            joints: Some(EgmJoints {
-                joints: sample.joints_deg.clone(),
-            }),
-            external_joints: (!sample.external_deg.is_empty()).then(|| EgmJoints {
-                joints: sample.external_deg.clone(),
-            }),
-            time: sample.robot_time_s.map(|_| EgmClock {
-                sec: secs.floor() as u64,
-                usec: ((secs - secs.floor()) * 1e6).round() as u64,
-            }),
-        }),
+        feed_back: Some(feedback(sample, secs)),
         planned: Some(EgmFeedBack {
             joints: Some(EgmJoints {
                 joints: sample.planned_deg.clone(),
