@@ -2,7 +2,7 @@
 //! `jointtarget`'s `eax_a`, EGM's external joints), and every point carries all of the
 //! robot file's joints, which `calibrate` reads back.
 
-use super::{acquire, log};
+use super::{acquire_sim, log};
 use crate::common::{calibrate, stderr};
 use cablecal_daemon::acquire::config::SIM;
 use cablecal_model::robot::{IRB120_NOMINAL, IRB120_TABLE4};
@@ -37,16 +37,7 @@ fn a_seven_axis_arm_is_stepped_and_measured_with_every_joint() {
     let cfg = dir.path().join("cell.toml");
     std::fs::write(&cfg, config).unwrap();
     let file = dir.path().join("seven.mcap");
-    let out = acquire(&[
-        "--sim",
-        "-c",
-        cfg.to_str().unwrap(),
-        "--points",
-        "80",
-        "--output",
-        file.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    acquire_sim(&cfg, 80, &file);
     let contents = log(&file, false);
     let points = &contents.points;
     assert_eq!(points.len(), 80);

@@ -1,7 +1,7 @@
 //! Faults injected during a simulated run never reach a stored point; a run split by
 //! duration gives self-describing files of one session.
 
-use super::{acquire, log, python_check, sim_config, test_rmse};
+use super::{acquire, acquire_sim, log, python_check, sim_config, test_rmse};
 use crate::common::stderr;
 use cablecal_log::reader::RawEvent;
 use std::collections::BTreeSet;
@@ -19,16 +19,7 @@ fn injected_faults_never_reach_a_stored_point() {
         ],
     );
     let file = dir.path().join("faults.mcap");
-    let out = acquire(&[
-        "--sim",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--points",
-        "80",
-        "--output",
-        file.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    acquire_sim(&cfg, 80, &file);
     let l = log(&file, true);
     assert_eq!(l.points.len(), 80);
     let faults: Vec<(u64, u64)> = l

@@ -29,6 +29,20 @@ pub(crate) fn acquire(args: &[&str]) -> Output {
         .expect("acquire runs")
 }
 
+/// `acquire --sim --config CFG --points N --output FILE`, which must succeed.
+pub(crate) fn acquire_sim(cfg: &Path, points: usize, file: &Path) {
+    let out = acquire(&[
+        "--sim",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--points",
+        &points.to_string(),
+        "--output",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", crate::common::stderr(&out));
+}
+
 pub(crate) fn python_check(args: &[&str]) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/independent/mcap_check.py");
     let out = Command::new(crate::common::python())
