@@ -565,3 +565,77 @@ fn a_tracker_calibration_writes_the_arm_and_leaves_the_cable_cell_alone() {
         "the arm is calibrated"
     );
 }
+
+#[test]
+fn a_ball_bar_export_is_read_through_its_mapping_and_refused_without_it() {
+    use cablecal_model::kinematics::{flange_pose, links_of};
+    use nalgebra::Vector3;
+    let dir = tempfile::tempdir().unwrap();
+    let robot = dir.path().join("irb120-ball.toml");
+    let text = IRB120_NOMINAL.replace("tool_mm = [0.0, 0.0, 0.0]", "tool_mm = [0.0, 0.0, 60.0]");
+    std::fs::write(&robot, &text).unwrap();
+    let nominal = RobotFile::parse(&text, "ball").unwrap();
+    // Three setups, each the distance of the nominal ball from its fixed ball less the
+    // mapping's 150 mm: the nominal robot explains it exactly.
+    let mut csv = String::from("setup,q1,q2,q3,q4,q5,q6,deviation_mm\n");
+    let mut rng = cablecal_model::rng::Rng::new(7);
+    for (s, c) in [
+        [380.0, 0.0, 350.0],
+        [300.0, 220.0, 250.0],
+        [300.0, -220.0, 450.0],
+    ]
+    .iter()
+    .enumerate()
+    {
+        for _ in 0..30 {
+            let q: Vec<f64> = nominal
+                .joints
+                .iter()
+                .map(|j| rng.range(0.5 * j.min_deg, 0.5 * j.max_deg))
+                .collect();
+            let rad: Vec<f64> = q.iter().map(|v| v.to_radians()).collect();
+            let ball =
+                flange_pose(&links_of(&nominal), &rad).transform(&Vector3::new(0.0, 0.0, 60.0));
+            let reading = (ball - Vector3::from(*c)).norm() - 150.0;
+            let deg: Vec<String> = q.iter().map(f64::to_string).collect();
+            csv.push_str(&format!("s{s},{},{reading}\n", deg.join(",")));
+        }
+    }
+    let bar = dir.path().join("bar.csv");
+    std::fs::write(&bar, csv).unwrap();
+    let (robot, bar) = (robot.to_str().unwrap(), bar.to_str().unwrap());
+    let mapping = "config/mappings/ball-bar.toml";
+    let doc = json_of(&["--robot", robot, "--mapping", mapping, bar, "--json"]);
+    assert_eq!((doc.measurement.as_str(), doc.points), ("ballbar", 90));
+    assert!(
+        doc.results[0].before.train.rmse < 1e-6,
+        "the nominal arm is the truth"
+    );
+    for (args, needle) in [
+        (
+            vec!["--robot", robot, "--measurement", "ballbar", bar],
+            "needs --mapping",
+        ),
+        (
+            vec![
+                "--robot",
+                robot,
+                "--mapping",
+                mapping,
+                "--measurement",
+                "point",
+                bar,
+            ],
+            "needs a mapping that reads",
+        ),
+        (
+            vec!["--robot", UR10, "--mapping", mapping, SERIES_B],
+            "no column \"q1\"",
+        ),
+    ] {
+        let out = crate::common::calibrate(&args);
+        let err = crate::common::stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

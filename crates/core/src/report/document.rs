@@ -27,7 +27,7 @@ pub struct Report {
     pub points: usize,
     /// The model of the first fold, e.g. `dh` or `dh+compliance`.
     pub model: String,
-    /// `cable`, `point` or `pose`.
+    /// What the inputs measure: a `--measurement` name (`cable`, `point`, `pose`, `ballbar`).
     pub measurement: String,
     /// `kinematic`, or `xyz-anchored` when positions were fitted to the inputs' x, y, z.
     pub position_model: String,
