@@ -69,12 +69,19 @@ pub enum DecodeError {
 pub const ROBOT_AXES: usize = 6;
 
 impl RobotSample {
-    /// The first `n` measured axes: the robot's, then the external ones (the order a robot
-    /// file lists an arm's joints); `None` when the sample has fewer.
+    /// Every measured axis: the robot's, then the external ones (the order a robot file
+    /// lists an arm's joints).
+    pub fn all_axes(&self) -> Vec<f64> {
+        [&self.joints_deg[..], &self.external_deg[..]].concat()
+    }
+
+    /// The first `n` of [`RobotSample::all_axes`]; `None` when the sample has fewer.
     pub fn axes(&self, n: usize) -> Option<Vec<f64>> {
-        let all = self.joints_deg.iter().chain(&self.external_deg);
-        (self.joints_deg.len() + self.external_deg.len() >= n)
-            .then(|| all.take(n).copied().collect())
+        let mut all = self.all_axes();
+        (all.len() >= n).then(|| {
+            all.truncate(n);
+            all
+        })
     }
 
     /// A sample of the arm's axes `all` (degrees) as EGM carries them: the first

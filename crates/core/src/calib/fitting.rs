@@ -152,8 +152,8 @@ pub fn unseen_anchor_cols(model: &MeasurementModel<'_>, seen: &[bool]) -> Vec<us
                 cols.push(a0 + k);
             }
         }
-        if !seen_of(s) && layout.params()[layout.offset_index(s)].modelled {
-            cols.push(layout.offset_index(s));
+        if let Some(col) = layout.fitted_offset(s).filter(|_| !seen_of(s)) {
+            cols.push(col);
         }
     }
     cols

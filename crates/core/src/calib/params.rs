@@ -617,6 +617,13 @@ impl Layout {
         self.offset0 + session
     }
 
+    /// Index of session `s`'s zero when the calibration fits it (not for a known zero, nor
+    /// a tracker's, which has none).
+    pub fn fitted_offset(&self, session: usize) -> Option<usize> {
+        let j = self.offset_index(session);
+        self.params[j].modelled.then_some(j)
+    }
+
     /// Index of the cable gain error (dimensionless).
     pub fn gain_index(&self) -> usize {
         self.gain

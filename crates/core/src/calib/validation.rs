@@ -46,10 +46,10 @@ pub fn setup_cols(model: &MeasurementModel<'_>, trained: &[bool]) -> Vec<usize> 
     }
     let mut cols = unseen_anchor_cols(model, trained);
     for s in 0..layout.sessions() {
-        let col = layout.offset_index(s);
-        let fitted = layout.params()[col].modelled;
-        if fitted && present(s) && !trained.get(s).copied().unwrap_or(false) && !cols.contains(&col)
-        {
+        let Some(col) = layout.fitted_offset(s) else {
+            continue;
+        };
+        if present(s) && !trained.get(s).copied().unwrap_or(false) && !cols.contains(&col) {
             cols.push(col);
         }
     }

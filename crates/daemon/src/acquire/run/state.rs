@@ -75,16 +75,9 @@ pub(super) fn run_msg(setup: &RunSetup, file_index: u32, first_pose: usize) -> R
 /// robot file has further joints), or all it carries when `n` is 0 or more than that (the
 /// window logic then refuses the sample for its count).
 fn arm_axes(s: &abb_egm::RobotSample, n: usize) -> Vec<f64> {
-    let all = || {
-        s.joints_deg
-            .iter()
-            .chain(&s.external_deg)
-            .copied()
-            .collect()
-    };
     match n {
-        0 => all(),
-        n => s.axes(n).unwrap_or_else(all),
+        0 => s.all_axes(),
+        n => s.axes(n).unwrap_or_else(|| s.all_axes()),
     }
 }
 
